@@ -1,0 +1,1 @@
+"""Board descriptions, channel maps, code <-> physical conversion, backends; no ROS."""

@@ -1,0 +1,127 @@
+"""Board backends behind one interface (after ros2_control's ``SystemInterface``).
+
+Each call returns a :class:`Result` instead of raising, so the 1 ms loop can hold or
+zero its outputs and report the status. Lifecycle: ``configure`` -> ``activate`` ->
+``read``/``write`` ... -> ``deactivate``.
+"""
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from .channels import ChannelMap, InputDecoder
+
+
+class Status(enum.Enum):
+    OK = "ok"
+    NO_DATA = "no_data"
+    ERROR = "error"
+
+
+@dataclass(frozen=True)
+class Result:
+    """Outcome of a backend call; ``message`` says what went wrong."""
+
+    status: Status
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status is Status.OK
+
+
+OK = Result(Status.OK)
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One board reading in physical units.
+
+    Attributes
+    ----------
+    time : float
+        Sample time from the board's sample clock [s].
+    positions : ndarray, shape (n_encoders,)
+        Encoder positions [rad], in the channel map's order.
+    """
+
+    time: float
+    positions: np.ndarray
+
+
+class Backend(Protocol):
+    """What the bridge node needs from a board."""
+
+    channel_map: ChannelMap
+
+    def configure(self) -> Result: ...
+
+    def activate(self) -> Result: ...
+
+    def read(self) -> tuple[Result, Sample | None]: ...
+
+    def write(self, values: np.ndarray) -> Result: ...
+
+    def deactivate(self) -> Result: ...
+
+
+class SimBackend:
+    """The simulated plant's virtual Sensoray 626, reached over the board topics.
+
+    The node hands every received board message to :meth:`receive` and gives the
+    backend a ``send_codes`` callable that publishes DAC codes to the plant.
+    """
+
+    def __init__(self, channel_map: ChannelMap, send_codes: Callable[[np.ndarray], None]):
+        self.channel_map = channel_map
+        self._send_codes = send_codes
+        self._decoder = InputDecoder(channel_map)
+        self._pending: tuple[np.ndarray, np.ndarray] | None = None
+        self._active = False
+
+    def configure(self) -> Result:
+        self._decoder.reset()
+        return OK
+
+    def activate(self) -> Result:
+        self._active = True
+        return OK
+
+    def deactivate(self) -> Result:
+        if self._active:
+            self._send_codes(self.channel_map.zero_output_codes())
+        self._active = False
+        return OK
+
+    def receive(self, data: np.ndarray) -> Result:
+        """Take one raw board message: ``n_adc`` ADC codes followed by ``n_counter`` counts."""
+        board = self.channel_map.board
+        expected = board.n_adc + board.n_counter
+        if len(data) != expected:
+            return Result(Status.ERROR, f"board message has {len(data)} values, expected "
+                                        f"{expected} ({board.n_adc} ADC + {board.n_counter} counters)")
+        data = np.asarray(data, dtype=np.int64)
+        self._pending = (data[:board.n_adc], data[board.n_adc:])
+        return OK
+
+    def read(self) -> tuple[Result, Sample | None]:
+        if not self._active:
+            return Result(Status.ERROR, "backend is not active"), None
+        if self._pending is None:
+            return Result(Status.NO_DATA), None
+        _, counters = self._pending
+        self._pending = None
+        time, positions = self._decoder.decode(counters)
+        return OK, Sample(time=time, positions=positions)
+
+    def write(self, values: np.ndarray) -> Result:
+        if not self._active:
+            return Result(Status.ERROR, "backend is not active")
+        if len(values) != len(self.channel_map.actuators):
+            return Result(Status.ERROR, f"{len(values)} actuator values, expected "
+                                        f"{len(self.channel_map.actuators)}")
+        self._send_codes(self.channel_map.encode_outputs(np.asarray(values, dtype=float)))
+        return OK

@@ -1,0 +1,230 @@
+"""Channel maps: which board channel carries which signal, and its scaling.
+
+One YAML file describes the wiring; the bridge (any backend) and the virtual board of
+the simulated plant read the same file, so simulation and hardware are wired alike.
+Layout (SI units)::
+
+    board: s626                      # a key of daq_bridge.core.board.BOARDS
+    sample_clock: {counter: 5, period: 0.001}   # counter counting 1 ms sample ticks
+    actuators:                       # DAC outputs, physical = scale * volts
+      alpha: {dac: 0, scale: 0.106, limit: 1.0}
+    encoders:                        # counters, rad = sign * 2 pi * counts / counts_per_rev
+      theta: {counter: 0, counts_per_rev: 16384, sign: 1}
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ubhand_description.core.validation import ConfigError, Field, validate
+
+from .board import BOARDS, BoardDescription
+
+TOP_KEYS = ("board", "sample_clock", "actuators", "encoders")
+CLOCK_SCHEMA = {
+    "counter": Field("int", low=0, doc="counter channel counting sample ticks"),
+    "period": Field("float", positive=True, doc="sample period [s]"),
+}
+ACTUATOR_SCHEMA = {
+    "dac": Field("int", low=0, doc="DAC channel"),
+    "scale": Field("float", doc="physical units per volt, non-zero (e.g. N m/V)"),
+    "limit": Field("float", positive=True, doc="largest magnitude written (physical units)"),
+}
+ENCODER_SCHEMA = {
+    "counter": Field("int", low=0, doc="counter channel"),
+    "counts_per_rev": Field("int", low=1, doc="counts per revolution after quadrature"),
+    "sign": Field("int", low=-1, high=1, doc="+1 or -1"),
+}
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """One DAC output: ``volts = value / scale``, ``|value| <= limit``."""
+
+    name: str
+    dac: int
+    scale: float
+    limit: float
+
+
+@dataclass(frozen=True)
+class Encoder:
+    """One encoder counter: ``rad = sign * 2 pi * counts / counts_per_rev``."""
+
+    name: str
+    counter: int
+    counts_per_rev: int
+    sign: int
+
+    @property
+    def rad_per_count(self) -> float:
+        """Resolution [rad]."""
+        return 2.0 * math.pi / self.counts_per_rev
+
+
+@dataclass(frozen=True)
+class ChannelMap:
+    """The wiring of one device to one board."""
+
+    board: BoardDescription
+    actuators: tuple[Actuator, ...]
+    encoders: tuple[Encoder, ...]
+    clock_counter: int
+    period: float
+    source: str
+
+    @property
+    def actuator_names(self) -> list[str]:
+        return [a.name for a in self.actuators]
+
+    @property
+    def encoder_names(self) -> list[str]:
+        return [e.name for e in self.encoders]
+
+    # -- outputs: physical <-> DAC codes --------------------------------------------------
+    def encode_outputs(self, values: np.ndarray) -> np.ndarray:
+        """DAC codes, shape (n_dac,), for actuator values in :attr:`actuator_names` order.
+
+        Values are clipped to each actuator's limit; unused channels are held at 0 V.
+        """
+        volts = np.zeros(self.board.n_dac)
+        for actuator, value in zip(self.actuators, values):
+            volts[actuator.dac] = np.clip(value, -actuator.limit, actuator.limit) / actuator.scale
+        return self.board.dac.from_phys(volts)
+
+    def zero_output_codes(self) -> np.ndarray:
+        """DAC codes that command zero on every actuator, shape (n_dac,)."""
+        return self.encode_outputs(np.zeros(len(self.actuators)))
+
+    def decode_outputs(self, codes: np.ndarray) -> np.ndarray:
+        """Actuator values, shape (n_actuators,), that DAC ``codes`` produce."""
+        volts = self.board.dac.to_phys(codes)
+        return np.array([a.scale * volts[a.dac] for a in self.actuators])
+
+    # -- inputs: physical <-> counter codes -----------------------------------------------
+    def encode_inputs(self, positions: np.ndarray, tick: int) -> tuple[np.ndarray, np.ndarray]:
+        """Board input codes for encoder ``positions`` [rad] at sample ``tick``.
+
+        Returns
+        -------
+        adc : ndarray of int, shape (n_adc,)
+            ADC codes (0 V on every channel: this map wires no analog input).
+        counters : ndarray of int, shape (n_counter,)
+            Counter values, wrapped to the counter width.
+        """
+        span = 1 << self.board.counter_bits
+        counters = np.zeros(self.board.n_counter, dtype=np.int64)
+        for encoder, position in zip(self.encoders, positions):
+            counts = math.floor(encoder.sign * position / encoder.rad_per_count + 0.5)
+            counters[encoder.counter] = counts % span
+        counters[self.clock_counter] = tick % span
+        return self.board.adc.from_phys(np.zeros(self.board.n_adc)), counters
+
+
+class InputDecoder:
+    """Turns successive raw counter readings into positions and sample times.
+
+    Counters wrap; the decoder keeps the last raw value of each to unwrap them, so one
+    instance must see every reading of one board in order.
+    """
+
+    def __init__(self, channel_map: ChannelMap):
+        self._map = channel_map
+        self._raw: np.ndarray | None = None
+        self._counts = np.zeros(channel_map.board.n_counter, dtype=np.int64)
+
+    def reset(self) -> None:
+        """Forget the counter history (after a board re-open)."""
+        self._raw = None
+
+    def decode(self, counters: np.ndarray) -> tuple[float, np.ndarray]:
+        """Sample time [s] and encoder positions [rad] in :attr:`ChannelMap.encoder_names` order."""
+        counters = np.asarray(counters, dtype=np.int64)
+        board = self._map.board
+        if self._raw is None:
+            span = 1 << board.counter_bits
+            self._counts = np.where(counters >= span // 2, counters - span, counters)
+        else:
+            self._counts = self._counts + np.array(
+                [board.unwrap_counter(int(a), int(b)) for a, b in zip(self._raw, counters)])
+        self._raw = counters
+        positions = np.array([e.sign * self._counts[e.counter] * e.rad_per_count
+                              for e in self._map.encoders])
+        return float(self._counts[self._map.clock_counter]) * self._map.period, positions
+
+
+def _load_yaml(path: Path) -> dict:
+    if not path.is_file():
+        raise ConfigError(f"{path}: channel map not found. Fix: give the path of a channel "
+                          f"map YAML (see config/dlr_joint_channels.yaml).")
+    with open(path, encoding="utf-8") as stream:
+        try:
+            data = yaml.safe_load(stream)
+        except yaml.YAMLError as error:
+            raise ConfigError(f"{path}: not valid YAML ({error}). Fix the syntax.") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping with keys {', '.join(TOP_KEYS)}.")
+    return data
+
+
+def _section(path: Path, data: dict, key: str) -> dict:
+    section = data.get(key)
+    if not isinstance(section, dict) or not section:
+        raise ConfigError(f"{path}: '{key}' must map signal names to channel entries. "
+                          f"Fix: add at least one entry.")
+    return section
+
+
+def load_channel_map(path: str | Path) -> ChannelMap:
+    """Load and validate a channel map file.
+
+    Raises
+    ------
+    ConfigError
+        On a missing file, unknown keys, a channel beyond the board's, a channel used
+        twice, or a zero scale.
+    """
+    path = Path(path)
+    data = _load_yaml(path)
+    unknown = sorted(set(data) - set(TOP_KEYS))
+    if unknown:
+        raise ConfigError(f"{path}: unknown key(s) {unknown}; allowed: {', '.join(TOP_KEYS)}.")
+    if "board" not in data:
+        raise ConfigError(f"{path}: 'board' is missing. Fix: add e.g. 'board: s626'.")
+    board = BOARDS.get(data["board"])
+    if board is None:
+        raise ConfigError(f"{path}: board {data['board']!r} is unknown; known boards: "
+                          f"{', '.join(BOARDS)}.")
+    clock = validate(f"{path} [sample_clock]", data.get("sample_clock"), CLOCK_SCHEMA)
+    actuators = []
+    for name, entry in _section(path, data, "actuators").items():
+        values = validate(f"{path} [actuators.{name}]", entry, ACTUATOR_SCHEMA)
+        if values["scale"] == 0.0:
+            raise ConfigError(f"{path} [actuators.{name}]: 'scale' is 0. Fix: give the "
+                              f"physical units per volt of the amplifier.")
+        if values["dac"] >= board.n_dac:
+            raise ConfigError(f"{path} [actuators.{name}]: dac {values['dac']} does not exist "
+                              f"on {board.name} (channels 0-{board.n_dac - 1}).")
+        actuators.append(Actuator(name=str(name), **values))
+    encoders = []
+    for name, entry in _section(path, data, "encoders").items():
+        values = validate(f"{path} [encoders.{name}]", entry, ENCODER_SCHEMA)
+        if values["sign"] == 0:
+            raise ConfigError(f"{path} [encoders.{name}]: 'sign' must be +1 or -1.")
+        encoders.append(Encoder(name=str(name), **values))
+    counters = [e.counter for e in encoders] + [clock["counter"]]
+    for channel in counters:
+        if channel >= board.n_counter:
+            raise ConfigError(f"{path}: counter {channel} does not exist on {board.name} "
+                              f"(channels 0-{board.n_counter - 1}).")
+    dacs = [a.dac for a in actuators]
+    for kind, used in (("counter", counters), ("dac", dacs)):
+        if len(set(used)) != len(used):
+            raise ConfigError(f"{path}: a {kind} channel is used twice ({used}). Fix: give "
+                              f"each signal its own channel.")
+    return ChannelMap(board=board, actuators=tuple(actuators), encoders=tuple(encoders),
+                      clock_counter=clock["counter"], period=clock["period"], source=str(path))

@@ -1,0 +1,142 @@
+"""DAQ bridge node: the only node that talks to the board.
+
+Each board sample is published as ``joint_states`` (positions in rad, stamped with the
+board's sample clock). The joint control task answers with ``motor_command`` carrying
+the same stamp; the bridge writes it to the DAC at once, exactly one write per sample.
+Outputs are zero while ``enable`` is false (the supervisor's), and when no command has
+come for ``command_timeout`` seconds of sample time (a stale-command guard that works
+without the supervisor). A sample whose command never comes is counted; the DAC holds
+its last value, as hardware does.
+"""
+from __future__ import annotations
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Int32MultiArray
+
+from supervisor.node_support import (Field, declare_validated, is_lockstep, joint_state,
+                                     latched_qos, node_options, read_joint_state, run_node,
+                                     stamp_seconds, stream_qos)
+
+from ..core.backends import SimBackend
+from ..core.channels import load_channel_map
+
+SCHEMA = {
+    "backend": Field("str", default="sim", choices=("sim",),
+                     doc="board backend ('comedi' arrives with its own issue)"),
+    "channel_map": Field("str", doc="channel map YAML"),
+    "command_timeout": Field("float", default=0.005, positive=True,
+                             doc="zero the outputs when the newest command is older [s]"),
+    "require_enable": Field("bool", default=True,
+                            doc="output zero until the supervisor publishes enable = true"),
+}
+
+
+class BridgeNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("daq_bridge", **node_options(), **kwargs)
+        self.config = declare_validated(self, SCHEMA)
+        channel_map = load_channel_map(self.config["channel_map"])
+        qos = stream_qos(is_lockstep(self))
+        self._dac_pub = self.create_publisher(Int32MultiArray, "board/dac", qos)
+        self.backend = SimBackend(channel_map, self._send_codes)
+        for step in (self.backend.configure, self.backend.activate):
+            result = step()
+            if not result.ok:
+                raise RuntimeError(f"backend {self.config['backend']}: {result.message}")
+        self.actuators = channel_map.actuator_names
+        self.encoders = channel_map.encoder_names
+        self._zero = np.zeros(len(self.actuators))
+        self._state_pub = self.create_publisher(JointState, "joint_states", qos)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.create_subscription(Int32MultiArray, "board/inputs", self._on_board, qos)
+        self.create_subscription(JointState, "motor_command", self._on_command, qos)
+        self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
+        self.enabled = not self.config["require_enable"]
+        self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_zeroed": 0,
+                         "rejected_commands": 0, "late_commands": 0, "board_errors": 0}
+        self._sample_time: float | None = None
+        self._sample_stamp = None
+        self._written = True
+        self._last_command_time: float | None = None
+        self.create_timer(1.0, self._publish_status)
+
+    # -- board side ------------------------------------------------------------------
+    def _send_codes(self, codes: np.ndarray) -> None:
+        self._dac_pub.publish(Int32MultiArray(data=[int(c) for c in codes]))
+
+    def _write(self, values: np.ndarray) -> None:
+        result = self.backend.write(values)
+        if result.ok:
+            self.counters["writes"] += 1
+        else:
+            self.counters["board_errors"] += 1
+        self._written = True
+
+    def _on_board(self, msg: Int32MultiArray) -> None:
+        result = self.backend.receive(np.asarray(msg.data))
+        if not result.ok:
+            self.counters["board_errors"] += 1
+            return
+        result, sample = self.backend.read()
+        if not result.ok:
+            self.counters["board_errors"] += 1
+            return
+        if not self._written:
+            self.counters["missed_commands"] += 1
+        self.counters["samples"] += 1
+        self._sample_time = sample.time
+        sec, nsec = divmod(round(sample.time * 1e9), 1_000_000_000)
+        stamp = self.get_clock().now().to_msg()
+        stamp.sec, stamp.nanosec = sec, nsec
+        self._sample_stamp = stamp
+        self._written = False
+        stale = (self._last_command_time is None
+                 or sample.time - self._last_command_time > self.config["command_timeout"])
+        if not self.enabled:
+            self._write(self._zero)
+        elif stale and self._last_command_time is not None:
+            self.counters["stale_zeroed"] += 1
+            self._write(self._zero)
+        self._state_pub.publish(joint_state(self, self.encoders, position=sample.positions,
+                                            stamp=stamp))
+
+    # -- controller side -------------------------------------------------------------
+    def _on_command(self, msg: JointState) -> None:
+        values, _ = read_joint_state(msg, self.actuators, ("effort",))
+        if values is None:
+            self.counters["rejected_commands"] += 1
+            return
+        command_time = stamp_seconds(msg.header.stamp)
+        if self._sample_time is None or abs(command_time - self._sample_time) > 1e-6:
+            self.counters["late_commands"] += 1      # answers an older sample: too late
+            return
+        self._last_command_time = command_time
+        if not self._written:
+            self._write(values["effort"] if self.enabled else self._zero)
+
+    def _on_enable(self, msg: Bool) -> None:
+        self.enabled = bool(msg.data)
+        if not self.enabled and not self._written and self._sample_time is not None:
+            self._write(self._zero)
+
+    def _publish_status(self) -> None:
+        problems = self.counters["board_errors"] + self.counters["rejected_commands"]
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.OK if problems == 0 else DiagnosticStatus.WARN,
+            name=f"{self.get_name()}: bridge", hardware_id=self.backend.channel_map.board.name,
+            message=("enabled" if self.enabled else "outputs disabled (zero)"))
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+    def destroy_node(self):
+        self.backend.deactivate()
+        return super().destroy_node()
+
+
+def main(args=None):
+    run_node(BridgeNode, args)

@@ -1,0 +1,1 @@
+"""Watchdog rules, timing statistics and MCAP schema text (no ROS)."""

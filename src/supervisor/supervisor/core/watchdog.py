@@ -1,0 +1,102 @@
+"""The supervisor's rules (thesis 2.6): watch every task, latch faults, gate the outputs.
+
+Pure logic on times in seconds (ROS time: simulated in lockstep, wall in realtime);
+the node feeds it arrivals and signal checks and publishes what it decides.
+
+* Every watched stream has a timeout: a stream silent for longer is a fault (a task
+  that stopped, a publisher that died).
+* A signal check that fails (non-finite value, value beyond its limit) is a fault.
+* Outputs are enabled once every stream has been heard (start-up arming) and no fault
+  is active; a fault disables them and stays latched until :meth:`reset`, which is
+  refused while any fault condition persists.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Stream:
+    """A watched stream: its timeout [s] and when it was last heard [s]."""
+
+    name: str
+    timeout: float
+    last: float | None = None
+    count: int = 0
+
+
+@dataclass(frozen=True)
+class Fault:
+    """Why the outputs were disabled, and when [s]."""
+
+    time: float
+    source: str
+    reason: str
+
+
+@dataclass
+class Watchdog:
+    """Latching watchdog over named streams.
+
+    Parameters
+    ----------
+    timeouts : dict of str to float
+        Stream name -> longest allowed silence [s].
+    """
+
+    timeouts: dict[str, float]
+    streams: dict[str, Stream] = field(init=False)
+    fault: Fault | None = field(default=None, init=False)
+    armed: bool = field(default=False, init=False)
+    _signal_faults: dict[str, str] = field(default_factory=dict, init=False)
+
+    def __post_init__(self):
+        self.streams = {name: Stream(name, timeout) for name, timeout in self.timeouts.items()}
+
+    @property
+    def enabled(self) -> bool:
+        """Whether the outputs may be driven."""
+        return self.armed and self.fault is None
+
+    def heard(self, name: str, now: float) -> None:
+        """Record one message of stream ``name`` at ``now``."""
+        stream = self.streams[name]
+        stream.last = now
+        stream.count += 1
+
+    def signal(self, source: str, ok: bool, reason: str, now: float) -> None:
+        """Report the outcome of a signal check; a failure latches a fault."""
+        if ok:
+            self._signal_faults.pop(source, None)
+        else:
+            self._signal_faults[source] = reason
+            self._latch(now, source, reason)
+
+    def active_conditions(self, now: float) -> list[tuple[str, str]]:
+        """Fault conditions that hold at ``now``: (source, reason) pairs."""
+        conditions = list(self._signal_faults.items())
+        for stream in self.streams.values():
+            if stream.last is not None and now - stream.last > stream.timeout:
+                conditions.append((stream.name, f"silent for {1e3 * (now - stream.last):.1f} ms "
+                                                f"(limit {1e3 * stream.timeout:.1f} ms)"))
+        return conditions
+
+    def check(self, now: float) -> None:
+        """Evaluate the timeouts at ``now``; arm once every stream has been heard."""
+        conditions = self.active_conditions(now)
+        if conditions:
+            self._latch(now, *conditions[0])
+        elif not self.armed and all(s.last is not None for s in self.streams.values()):
+            self.armed = True
+
+    def reset(self, now: float) -> tuple[bool, str]:
+        """Operator reset: clear the latched fault unless a condition persists."""
+        conditions = self.active_conditions(now)
+        if conditions:
+            return False, "reset refused: " + "; ".join(f"{s}: {r}" for s, r in conditions)
+        self.fault = None
+        return True, "reset accepted"
+
+    def _latch(self, now: float, source: str, reason: str) -> None:
+        if self.fault is None:
+            self.fault = Fault(now, source, reason)

@@ -1,0 +1,157 @@
+"""What every node of the graph shares: QoS, validated parameters, message helpers.
+
+Every node package depends on this module so that the conventions of DESIGN.md (QoS per
+stream kind, parameters validated at start-up, bad messages rejected and counted) are
+written once.
+"""
+from __future__ import annotations
+
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from sensor_msgs.msg import JointState
+
+from ubhand_description.core.validation import ConfigError, Field, validate
+
+# Parameters rclpy declares on every node; they are not part of a node's schema.
+ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
+
+
+def stream_qos(lockstep: bool) -> QoSProfile:
+    """QoS of the 1 ms streams.
+
+    Realtime: best-effort, depth 1 (a late sample is worthless). Lockstep: reliable,
+    because a lost sample would stall simulated time until the plant's timeout.
+    """
+    if lockstep:
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def latched_qos() -> QoSProfile:
+    """QoS of set-points and the enable signal: reliable, transient-local, depth 1."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def setpoint_qos(lockstep: bool) -> QoSProfile:
+    """QoS of the 4 ms set-point streams: reliable; transient-local so a late joiner
+    starts from the last set-point."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10 if lockstep else 1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def node_options() -> dict:
+    """Keyword arguments for ``Node.__init__`` that let :func:`declare_validated` see
+    every parameter the user passed, known or not."""
+    return {"automatically_declare_parameters_from_overrides": True}
+
+
+def declare_validated(node: Node, schema: Mapping[str, Field]) -> dict[str, Any]:
+    """Declare the node's parameters from ``schema`` and validate what the user passed.
+
+    The node must have been created with :func:`node_options`, so that every override
+    (from ``--params-file``, ``-p`` or ``parameter_overrides``) is visible here.
+
+    Raises
+    ------
+    ConfigError
+        Naming the node, the parameter, what was expected and the fix.
+    """
+    given = {name: param.value for name, param in node.get_parameters_by_prefix("").items()
+             if name not in ROS_PARAMETERS and not name.startswith("qos_overrides.")}
+    values = validate(f"node '{node.get_name()}' parameters", given, schema)
+    for name, value in values.items():
+        if name not in given and value is not None:
+            node.declare_parameter(name, value)
+    return values
+
+
+def is_lockstep(node: Node) -> bool:
+    """A node runs in lockstep when it follows simulated time (``use_sim_time``)."""
+    return bool(node.get_parameter("use_sim_time").value)
+
+
+def joint_state(node: Node, names: Sequence[str], position=None, velocity=None, effort=None,
+                stamp=None) -> JointState:
+    """Build a JointState; ``stamp`` defaults to the node's clock."""
+    msg = JointState()
+    msg.header.stamp = stamp if stamp is not None else node.get_clock().now().to_msg()
+    msg.name = list(names)
+    for field_name, values in (("position", position), ("velocity", velocity),
+                               ("effort", effort)):
+        if values is not None:
+            setattr(msg, field_name, [float(v) for v in values])
+    return msg
+
+
+def read_joint_state(msg: JointState, names: Sequence[str], fields: Sequence[str]) -> (
+        tuple[dict[str, np.ndarray] | None, str]):
+    """Extract ``fields`` of a JointState, reordered to ``names``.
+
+    Returns
+    -------
+    values : dict of field name to ndarray, or None
+        None when the message is malformed.
+    reason : str
+        Why it was refused ('' when accepted).
+    """
+    index = {name: i for i, name in enumerate(msg.name)}
+    missing = [n for n in names if n not in index]
+    if missing:
+        return None, f"names {list(msg.name)} lack {missing}"
+    out = {}
+    for field_name in fields:
+        data = getattr(msg, field_name)
+        if len(data) != len(msg.name):
+            return None, (f"'{field_name}' has {len(data)} values for {len(msg.name)} names")
+        values = np.array([data[index[n]] for n in names], dtype=float)
+        if not np.all(np.isfinite(values)):
+            return None, f"'{field_name}' holds a non-finite value {values.tolist()}"
+        out[field_name] = values
+    return out, ""
+
+
+def stamp_seconds(stamp) -> float:
+    """A builtin_interfaces/Time as seconds."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+__all__ = ["ConfigError", "Field", "declare_validated", "is_lockstep", "joint_state", "run_node",
+           "latched_qos", "node_options", "read_joint_state", "setpoint_qos", "stamp_seconds",
+           "stream_qos"]
+
+
+def run_node(node_class, args=None) -> None:
+    """Entry point of every node: start, spin until Ctrl-C, refuse bad config clearly.
+
+    A :class:`ConfigError` at start-up is printed as one line naming the parameter and
+    the fix, and the process exits with status 2 instead of a traceback.
+    """
+    import sys
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = node_class()
+        rclpy.spin(node)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,138 @@
+"""Supervisor node: watches every task and signal, gates the outputs through ``enable``.
+
+Streams (default: ``joint_states``, ``motor_command`` at 1 ms, ``actuator_setpoint``,
+``setpoint`` at 4 ms) each have a timeout; their contents are checked for finite values
+and limits (joint range, motor torque, stiffness). A fault publishes ``enable = false``
+at once (the bridge then writes zero torque on the next sample), is latched, and is
+reported on ``diagnostics``; ``supervisor/reset`` (std_msgs/Empty) clears it unless the
+condition persists.
+"""
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Empty
+
+from ubhand_description.core.dlr_joint import load_dlr_joint
+
+from ..core.watchdog import Watchdog
+from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
+                            node_options, run_node, setpoint_qos, stream_qos)
+
+SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
+SCHEMA = {
+    "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
+    "streams": Field("str_list", default=["joint_states", "motor_command", "actuator_setpoint",
+                                          "setpoint"], doc="JointState topics to watch"),
+    "timeouts": Field("float_list", default=[0.0015, 0.0015, 0.0105, 0.0105], positive=True,
+                      doc="longest silence per stream [s]"),
+    "check_period": Field("float", default=0.001, positive=True, doc="[s]"),
+}
+
+
+class SupervisorNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("supervisor", **node_options(), **kwargs)
+        self.config = c = declare_validated(self, SCHEMA)
+        if len(c["timeouts"]) != len(c["streams"]):
+            raise ConfigError(f"node '{self.get_name()}' parameters: 'timeouts' has "
+                              f"{len(c['timeouts'])} values for {len(c['streams'])} streams. "
+                              f"Fix: give one timeout per stream.")
+        self.limits = load_dlr_joint(c["description_file"] or None).limits
+        self.watchdog = Watchdog(dict(zip(c["streams"], c["timeouts"])))
+        lockstep = is_lockstep(self)
+        for name in c["streams"]:
+            qos = setpoint_qos(lockstep) if name in SETPOINT_STREAMS else stream_qos(lockstep)
+            self.create_subscription(JointState, name,
+                                     lambda msg, name=name: self._on_stream(name, msg), qos)
+        self.create_subscription(Empty, "supervisor/reset", self._on_reset, 10)
+        self._enable_pub = self.create_publisher(Bool, "enable", latched_qos())
+        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self._published_enable: bool | None = None
+        self.last_reset_answer = ""
+        self.create_timer(c["check_period"], self._check)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._publish_enable()
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _limit_violation(self, name: str, msg: JointState) -> str:
+        """Why ``msg`` on stream ``name`` is unacceptable ('' when it is fine)."""
+        for field_name in ("position", "velocity", "effort"):
+            values = getattr(msg, field_name)
+            if values and len(values) != len(msg.name):
+                return f"'{field_name}' has {len(values)} values for {len(msg.name)} names"
+            if not all(math.isfinite(v) for v in values):
+                return f"non-finite {field_name} {list(values)}"
+        named = dict(zip(msg.name, msg.position)) if msg.position else {}
+        if name in ("joint_states", "setpoint") and "theta" in named and (
+                abs(named["theta"]) > self.limits.theta_max):
+            return f"theta = {named['theta']:.4f} rad beyond +-{self.limits.theta_max} rad"
+        if name == "setpoint" and "stiffness" in named and not (
+                0.0 <= named["stiffness"] <= self.limits.stiffness_max):
+            return (f"stiffness set-point {named['stiffness']:.2f} N m/rad outside "
+                    f"[0, {self.limits.stiffness_max}]")
+        if name == "motor_command":
+            limit = self.limits.motor_torque_max * (1.0 + 1e-9)
+            for actuator, torque in zip(msg.name, msg.effort):
+                if abs(torque) > limit:
+                    return f"{actuator} torque {torque:.4f} N m beyond +-{limit:.3f} N m"
+        return ""
+
+    def _on_stream(self, name: str, msg: JointState) -> None:
+        now = self._now()
+        self.watchdog.heard(name, now)
+        reason = self._limit_violation(name, msg)
+        self.watchdog.signal(name, not reason, reason, now)
+        self._publish_enable()
+
+    def _check(self) -> None:
+        self.watchdog.check(self._now())
+        self._publish_enable()
+
+    def _on_reset(self, _msg: Empty) -> None:
+        _, self.last_reset_answer = self.watchdog.reset(self._now())
+        self.get_logger().info(self.last_reset_answer)
+        self._publish_enable()
+        self._publish_diagnostics()
+
+    def _publish_enable(self) -> None:
+        enabled = self.watchdog.enabled
+        if enabled == self._published_enable:
+            return
+        self._published_enable = enabled
+        self._enable_pub.publish(Bool(data=enabled))
+        fault = self.watchdog.fault
+        if fault is not None:
+            self.get_logger().error(f"outputs disabled at t = {fault.time:.3f} s: "
+                                    f"{fault.source}: {fault.reason}")
+        self._publish_diagnostics()
+
+    def _publish_diagnostics(self) -> None:
+        fault = self.watchdog.fault
+        if fault is not None:
+            level, message = DiagnosticStatus.ERROR, f"{fault.source}: {fault.reason}"
+        elif not self.watchdog.armed:
+            level, message = DiagnosticStatus.WARN, "waiting for every stream"
+        else:
+            level, message = DiagnosticStatus.OK, "outputs enabled"
+        status = DiagnosticStatus(level=level, name=f"{self.get_name()}: watchdog",
+                                  message=message)
+        values = [("enabled", self.watchdog.enabled)]
+        if fault is not None:
+            values += [("fault_time", f"{fault.time:.6f}"), ("fault_source", fault.source)]
+        values += [(f"{s.name}.count", s.count) for s in self.watchdog.streams.values()]
+        if self.last_reset_answer:
+            values.append(("last_reset", self.last_reset_answer))
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+
+def main(args=None):
+    run_node(SupervisorNode, args)

@@ -1,0 +1,1 @@
+"""Plant models, integrators and the virtual board (numpy only, no ROS)."""

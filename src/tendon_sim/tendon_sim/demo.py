@@ -1,0 +1,117 @@
+"""The DLR joint demo: the whole graph in lockstep through a position and stiffness
+trajectory, recorded to MCAP, then summarised from the recording itself.
+
+Run ``dlr_demo`` (or ``make demo``) from the repository root.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from supervisor.isolation import isolate
+
+
+def _parse(argv):
+    parser = argparse.ArgumentParser(prog="dlr_demo", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="config/dlr_joint.yaml",
+                        help="ros__parameters file of the graph (default: %(default)s)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="simulated seconds (default: the trajectory's length)")
+    parser.add_argument("--name", default=None, help="recording name: runs/<name>.mcap")
+    return parser.parse_args(argv)
+
+
+def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
+    """Tracking errors computed from a recording of the DLR graph.
+
+    Position: measured theta (``joint_states``) minus the latest ``setpoint`` theta.
+    Stiffness: eq. (5.8) on the measured positions against the commanded stiffness after
+    the slack-free floor of eq. (5.31). ``final`` values average the last ``settle`` s.
+    """
+    from mcap_ros2.reader import read_ros2_messages
+
+    from tendon_sim.core.dlr_joint import stiffness as model_stiffness
+    from ubhand_control.core.dlr_inverse import minimum_stiffness
+
+    measured, setpoints = [], []
+    for item in read_ros2_messages(str(path), topics=["/joint_states", "/setpoint"]):
+        msg = item.ros_msg
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        (measured if item.channel.topic == "/joint_states" else setpoints).append(
+            (t, *msg.position))
+    measured, setpoints = np.array(measured), np.array(setpoints)
+    index = np.searchsorted(setpoints[:, 0], measured[:, 0], side="right") - 1
+    valid = index >= 0
+    t, theta, alpha, beta = measured[valid].T
+    theta_d = setpoints[index[valid], 1]
+    floor = minimum_stiffness(params.params, params.limits.stiffness_threshold)
+    s_d = np.maximum(setpoints[index[valid], 2], floor)
+    s = np.array([model_stiffness(a, b, c, params.params) for a, b, c in zip(theta, alpha, beta)])
+    e_theta, e_s = theta - theta_d, (s - s_d) / s_d
+    tail = t >= t[-1] - settle
+    return {"samples": int(valid.sum()), "duration": float(t[-1] - t[0]),
+            "theta_rms": float(np.sqrt(np.mean(e_theta ** 2))),
+            "theta_max": float(np.max(np.abs(e_theta))),
+            "theta_final": float(np.mean(np.abs(e_theta[tail]))),
+            "stiffness_rms": float(np.sqrt(np.mean(e_s ** 2))),
+            "stiffness_final": float(np.mean(np.abs(e_s[tail]))),
+            "gaps": int(np.sum(np.abs(np.diff(measured[:, 0]) - 1e-3) > 1e-6))}
+
+
+def main(argv=None) -> int:
+    args = _parse(argv)
+    domain = isolate()
+    from ubhand_control.core.trajectory import load_trajectory
+    from ubhand_description.core.dlr_joint import load_dlr_joint
+    from ubhand_description.core.validation import ConfigError
+
+    from .lockstep_graph import LockstepGraph
+
+    config = Path(args.config)
+    if not config.is_file():
+        print(f"error: {config}: parameters file not found. Fix: run from the repository root "
+              f"or pass --config PATH.", file=sys.stderr)
+        return 2
+    name = args.name or "dlr-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    output = Path("runs") / f"{name}.mcap"
+    try:
+        import yaml
+        traj_file = yaml.safe_load(config.read_text())["trajectory"]["ros__parameters"][
+            "trajectory_file"]
+        duration = args.duration or load_trajectory(traj_file).duration
+        graph = LockstepGraph(config, overrides={"recorder": {"output": str(output)}})
+    except (ConfigError, KeyError, TypeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"DLR joint graph, lockstep, ROS_DOMAIN_ID={domain} (localhost only): "
+          f"{duration:.1f} s of simulated time ...", file=sys.stderr)
+    wall_start = time.perf_counter()
+    try:
+        graph.run_until(duration)
+    finally:
+        wall = time.perf_counter() - wall_start
+        plant, bridge = graph.plant, graph.nodes["daq_bridge"]
+        watchdog = graph.nodes["supervisor"].watchdog
+        counts = dict(graph.nodes["recorder"].counts)
+        step_times = np.array(graph.step_wall_times)
+        late, missed = plant.late_commands, bridge.counters["missed_commands"]
+        graph.close()
+    summary = tracking_summary(output, load_dlr_joint())
+    fault = watchdog.fault
+    print(f"""
+DLR antagonistic joint, lockstep simulation: {summary['duration']:.2f} s simulated in {wall:.1f} s wall ({summary['duration'] / wall:.2f}x realtime)
+  position tracking   RMS {1e3 * summary['theta_rms']:.2f} mrad, max {1e3 * summary['theta_max']:.1f} mrad, final {1e3 * summary['theta_final']:.3f} mrad
+  stiffness tracking  RMS {100 * summary['stiffness_rms']:.2f} %, final {100 * summary['stiffness_final']:.3f} % of the commanded stiffness
+  loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(step_times, 50):.2f} ms, p99 {1e3 * np.percentile(step_times, 99):.2f} ms; late commands {late}, missed commands {missed}
+  supervisor          {'outputs enabled, no fault' if fault is None else f'FAULT at {fault.time:.3f} s: {fault.source}: {fault.reason}'}
+  recording           {output} ({output.stat().st_size / 1e6:.1f} MB, {sum(counts.values())} messages on {len(counts)} topics, {summary['gaps']} gaps in joint_states)""")
+    return 0 if fault is None else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

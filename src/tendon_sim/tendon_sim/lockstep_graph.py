@@ -1,0 +1,128 @@
+"""The whole graph in one process, on simulated time: for the demo and the tests.
+
+Every node is built exactly as ``ros2 run`` builds it (same classes, the same
+``--params-file``), in one fresh rclpy Context, spun by one executor in bounded
+``spin_once`` loops. Simulated time advances only when the control loop closes, so a
+run is deterministic and not bound to the wall clock.
+
+The default executor is rclpy's EventsExecutor: it handles events in arrival order and
+does not rebuild a wait set per callback, which made the DLR graph about 4x faster here
+than with the SingleThreadedExecutor (1.0x against 0.25x realtime); both are supported.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Mapping
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.parameter import Parameter
+
+from daq_bridge.nodes.bridge_node import BridgeNode
+from supervisor.nodes.recorder_node import RecorderNode
+from supervisor.nodes.supervisor_node import SupervisorNode
+from ubhand_control.nodes.joint_control_node import JointControlNode
+from ubhand_control.nodes.kinematics_node import KinematicsNode
+from ubhand_control.nodes.trajectory_node import TrajectoryNode
+
+from .nodes.plant_node import PlantNode
+
+NODE_CLASSES = {
+    "plant": PlantNode,
+    "daq_bridge": BridgeNode,
+    "joint_control": JointControlNode,
+    "kinematics": KinematicsNode,
+    "trajectory": TrajectoryNode,
+    "supervisor": SupervisorNode,
+    "recorder": RecorderNode,
+}
+# The recorder subscribes first, so it misses nothing; the plant comes last, so every
+# other node is listening when the first sample goes out.
+START_ORDER = ("recorder", "supervisor", "trajectory", "kinematics", "joint_control",
+               "daq_bridge", "plant")
+EXECUTORS = {"events": EventsExecutor, "single_threaded": SingleThreadedExecutor}
+
+
+class LockstepGraph:
+    """Build and run the graph.
+
+    Parameters
+    ----------
+    params_file : path
+        A ``ros__parameters`` YAML (e.g. ``config/dlr_joint.yaml``).
+    nodes : sequence of str
+        Which nodes to start (names of :data:`NODE_CLASSES`).
+    overrides : mapping of node name to mapping of parameter to value
+        Parameters that replace the file's, per node.
+    executor : {"events", "single_threaded"}
+        The rclpy executor that spins every node.
+    """
+
+    def __init__(self, params_file: str | Path, nodes=START_ORDER,
+                 overrides: Mapping[str, Mapping] | None = None, executor: str = "events"):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.executor = EXECUTORS[executor](context=self.context)
+        self.nodes = {}
+        overrides = overrides or {}
+        try:
+            for name in [n for n in START_ORDER if n in nodes]:
+                node = NODE_CLASSES[name](
+                    context=self.context,
+                    cli_args=["--ros-args", "--params-file", str(params_file)],
+                    parameter_overrides=[Parameter(k, value=v)
+                                         for k, v in overrides.get(name, {}).items()])
+                self.nodes[name] = node
+                self.executor.add_node(node)
+        except Exception:
+            self.close()
+            raise
+        self.step_wall_times: list[float] = []
+
+    @property
+    def plant(self) -> PlantNode:
+        return self.nodes["plant"]
+
+    def spin_until(self, predicate, wall_timeout: float) -> bool:
+        """Spin until ``predicate()`` is true or ``wall_timeout`` seconds pass."""
+        deadline = time.monotonic() + wall_timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def run_until(self, sim_time: float, wall_timeout: float = 600.0) -> None:
+        """Advance simulated time to ``sim_time`` [s]; record the wall time of each step.
+
+        Raises
+        ------
+        TimeoutError
+            When the wall-clock budget runs out first.
+        """
+        board = self.plant.board
+        deadline = time.monotonic() + wall_timeout
+        last_tick, last_wall = board.tick, time.perf_counter()
+        while board.time < sim_time - 1e-12:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"simulated time reached only {board.time:.3f} s of "
+                                   f"{sim_time:.3f} s in {wall_timeout:.0f} s of wall time")
+            self.executor.spin_once(timeout_sec=0.01)
+            if board.tick != last_tick:
+                now = time.perf_counter()
+                self.step_wall_times.append((now - last_wall) / (board.tick - last_tick))
+                last_tick, last_wall = board.tick, now
+
+    def remove(self, name: str) -> None:
+        """Stop spinning one node (a stalled task), without destroying it."""
+        self.executor.remove_node(self.nodes[name])
+
+    def close(self) -> None:
+        """Destroy every node (the recorder finishes its file) and shut the context down."""
+        for node in list(self.nodes.values())[::-1]:
+            node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)

@@ -1,0 +1,147 @@
+"""Plant node: a simulated device behind the virtual Sensoray 626 board.
+
+Lockstep mode: owns simulated time, publishes ``/clock`` and the board inputs, and steps
+one sample period per DAC write; if no write comes within ``lockstep_timeout`` (wall
+time) it steps with the held codes and counts it, so a stalled controller cannot stop
+simulated time (and the supervisor can see the stall). Realtime mode: steps on a 1 ms
+wall-clock timer with the latest codes.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Int32MultiArray, MultiArrayDimension
+
+from daq_bridge.core.channels import load_channel_map
+from supervisor.node_support import (ConfigError, Field, declare_validated, joint_state,
+                                     node_options, run_node, stream_qos)
+from ubhand_description.core.dlr_joint import load_dlr_joint
+
+from ..core import dlr_joint
+from ..core.virtual_board import PlantModel, VirtualBoard
+
+SCHEMA = {
+    "device": Field("str", default="dlr_joint", choices=("dlr_joint",), doc="plant model"),
+    "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
+    "channel_map": Field("str", doc="channel map YAML shared with the DAQ bridge"),
+    "mode": Field("str", default="lockstep", choices=("lockstep", "realtime")),
+    "substeps": Field("int", default=4, low=1, high=1000, doc="RK4 steps per period"),
+    "lockstep_timeout": Field("float", default=0.5, positive=True,
+                              doc="wall seconds to wait for a DAC write [s]"),
+    "initial_positions": Field("float_list", default=[0.0, 0.0, 0.0], length=3,
+                               doc="theta, alpha, beta at t = 0 [rad]"),
+}
+
+
+def build_board(values: dict) -> VirtualBoard:
+    """The virtual board for validated node parameters (also used by the tests)."""
+    channel_map = load_channel_map(values["channel_map"])
+    description = load_dlr_joint(values["description_file"] or None)
+    model = PlantModel(f=dlr_joint.f, output=dlr_joint.output, params=description.params,
+                       substeps=values["substeps"])
+    if channel_map.actuator_names != list(dlr_joint.ACTUATORS) or (
+            channel_map.encoder_names != list(dlr_joint.OUTPUTS)):
+        raise ConfigError(
+            f"{channel_map.source}: the dlr_joint plant needs actuators "
+            f"{list(dlr_joint.ACTUATORS)} and encoders {list(dlr_joint.OUTPUTS)} in that "
+            f"order; the map has {channel_map.actuator_names} and {channel_map.encoder_names}.")
+    return VirtualBoard(model, channel_map, dlr_joint.rest_state(*values["initial_positions"]))
+
+
+class PlantNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("plant", **node_options(), **kwargs)
+        self.config = declare_validated(self, SCHEMA)
+        self.board = build_board(self.config)
+        self.lockstep = self.config["mode"] == "lockstep"
+        qos = stream_qos(self.lockstep)
+        self._inputs_pub = self.create_publisher(Int32MultiArray, "board/inputs", qos)
+        self._truth_pub = self.create_publisher(JointState, "plant/state", qos)
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", qos) if self.lockstep else None
+        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.create_subscription(Int32MultiArray, "board/dac", self._on_dac, qos)
+        self.late_commands = 0
+        self.rejected_writes = 0
+        self.writes = 0
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._last_publish = time.monotonic()
+        board = self.board.channel_map.board
+        self._layout_adc = MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc)
+        self._layout_counter = MultiArrayDimension(label="counter", size=board.n_counter,
+                                                   stride=board.n_counter)
+        if self.lockstep:
+            self.create_timer(min(0.05, self.config["lockstep_timeout"] / 4), self._watchdog,
+                              clock=self._wall)
+            self._publish_sample()
+        else:
+            self.create_timer(self.board.channel_map.period, self._realtime_step, clock=self._wall)
+        self.create_timer(1.0, self._publish_status, clock=self._wall)
+
+    def _on_dac(self, msg: Int32MultiArray) -> None:
+        codes = np.asarray(msg.data, dtype=np.int64)
+        maxdata = self.board.channel_map.board.dac.maxdata
+        if len(codes) != self.board.channel_map.board.n_dac or np.any(codes < 0) or np.any(
+                codes > maxdata):
+            self.rejected_writes += 1
+            return
+        self.writes += 1
+        self.board.write(codes)
+        if self.lockstep:
+            self._advance()
+
+    def _watchdog(self) -> None:
+        if time.monotonic() - self._last_publish < self.config["lockstep_timeout"]:
+            return
+        if self.writes == 0:
+            self._publish_sample()      # nobody is listening yet: offer the sample again
+            return
+        self.late_commands += 1
+        self._advance()
+
+    def _realtime_step(self) -> None:
+        self._advance()
+
+    def _advance(self) -> None:
+        self.board.step()
+        self._publish_sample()
+
+    def _publish_sample(self) -> None:
+        if self._clock_pub is not None:
+            clock = ClockMsg()
+            clock.clock.sec, nsec = divmod(round(self.board.time * 1e9), 1_000_000_000)
+            clock.clock.nanosec = nsec
+            self._clock_pub.publish(clock)
+            stamp = clock.clock
+        else:
+            stamp = self.get_clock().now().to_msg()
+        msg = Int32MultiArray()
+        msg.layout.dim = [self._layout_adc, self._layout_counter]
+        msg.data = [int(v) for v in self.board.read()]
+        self._inputs_pub.publish(msg)
+        x = self.board.x
+        self._truth_pub.publish(joint_state(
+            self, dlr_joint.OUTPUTS, position=x[[0, 2, 4]], velocity=x[[1, 3, 5]],
+            effort=[0.0, *self.board.applied], stamp=stamp))
+        self._last_publish = time.monotonic()
+
+    def _publish_status(self) -> None:
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.OK if self.late_commands == 0 else DiagnosticStatus.WARN,
+            name=f"{self.get_name()}: plant", hardware_id=self.config["device"],
+            message=f"t = {self.board.time:.3f} s, {self.late_commands} late commands")
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in (
+            ("sim_time", self.board.time), ("writes", self.writes),
+            ("late_commands", self.late_commands), ("rejected_writes", self.rejected_writes))]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+
+def main(args=None):
+    run_node(PlantNode, args)

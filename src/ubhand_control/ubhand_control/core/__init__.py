@@ -1,0 +1,1 @@
+"""Pure control code (numpy/scipy only, no ROS, no clock)."""

@@ -1,0 +1,118 @@
+"""Actuator position PID of eq. (5.26) with the set-point compensation of eq. (5.39).
+
+For each actuator, with set-point alpha_d, its rate alpha_d' and the static element
+torque tau_s on the motor at the set-point equilibrium (from the inverse model)::
+
+    alpha_d2 = alpha_d + tau_s / K_p                  (5.39, compensation "setpoint")
+    e        = alpha_d2 - alpha
+    tau      = K_p e + K_i integral(e) + K_d (alpha_d' - zeta)
+
+zeta is the state-variable filter of eq. (6.6)-(6.9) with d = 1/N, so the derivative
+term is eq. (5.26)'s K_d s/(1 + N s) applied to the error, with the set-point's rate
+taken from the trajectory instead of differentiating a 4 ms staircase. The output is
+clipped to +-torque_limit and the integral stops growing while the output saturates.
+
+Why eq. (5.39) wants K_i = 0: at equilibrium a backdrivable motor holds tau_s, so a PD
+leaves e = tau_s/K_p (5.35); the compensation shifts the set-point by exactly that. An
+integral would drive e to zero and overshoot by the same amount, so the combination is
+refused.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .filters import StateVariableFilter
+
+COMPENSATIONS = ("none", "setpoint")
+
+
+@dataclass(frozen=True)
+class PidGains:
+    """Gains of eq. (5.26), the same for each actuator.
+
+    Attributes
+    ----------
+    kp : float
+        Proportional gain [N m/rad], > 0.
+    ki : float
+        Integral gain [N m/(rad s)], >= 0.
+    kd : float
+        Derivative gain [N m s/rad], >= 0.
+    derivative_time : float
+        N of eq. (5.26) [s], > 0: the derivative filter's time constant.
+    torque_limit : float
+        Output saturation [N m], > 0.
+    compensation : str
+        ``"none"`` or ``"setpoint"`` (eq. (5.39)).
+    """
+
+    kp: float
+    ki: float
+    kd: float
+    derivative_time: float
+    torque_limit: float
+    compensation: str = "setpoint"
+
+    def __post_init__(self):
+        if not self.kp > 0 or self.ki < 0 or self.kd < 0:
+            raise ValueError(f"PID gains need kp > 0, ki >= 0, kd >= 0; got kp={self.kp}, "
+                             f"ki={self.ki}, kd={self.kd}")
+        if not self.derivative_time > 0 or not self.torque_limit > 0:
+            raise ValueError("PID derivative_time and torque_limit must be > 0")
+        if self.compensation not in COMPENSATIONS:
+            raise ValueError(f"compensation {self.compensation!r} is not one of {COMPENSATIONS}")
+        if self.compensation == "setpoint" and self.ki != 0.0:
+            raise ValueError("set-point compensation (5.39) assumes ki = 0: an integral would "
+                             "remove the offset it adds. Set ki: 0.0 or compensation: none.")
+
+
+@dataclass(frozen=True)
+class ActuatorReference:
+    """Per-actuator references, each an array of shape (n,).
+
+    Attributes
+    ----------
+    position : ndarray
+        alpha_d [rad].
+    velocity : ndarray
+        alpha_d' [rad/s].
+    static_torque : ndarray
+        Element torque on the motor at the set-point equilibrium [N m].
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    static_torque: np.ndarray
+
+
+class ActuatorPid:
+    """PID position control of ``n`` actuators, eq. (5.26) + (5.39)."""
+
+    def __init__(self, gains: PidGains, n: int):
+        self.gains = gains
+        self._filter = StateVariableFilter(1.0 / gains.derivative_time, n)
+        self._integral = np.zeros(n)
+
+    def reset(self) -> None:
+        """Clear the integral and the velocity filter."""
+        self._filter.reset()
+        self._integral[:] = 0.0
+
+    def update(self, measured: np.ndarray, reference: ActuatorReference, dt: float) -> np.ndarray:
+        """Motor torques [N m], shape (n,), for measured positions [rad], shape (n,)."""
+        g = self.gains
+        velocity = self._filter.update(measured, dt)
+        target = reference.position
+        if g.compensation == "setpoint":
+            target = target + reference.static_torque / g.kp
+        error = target - measured
+        unclipped = (g.kp * error + g.ki * (self._integral + error * dt)
+                     + g.kd * (reference.velocity - velocity))
+        command = np.clip(unclipped, -g.torque_limit, g.torque_limit)
+        # Conditional integration: grow the integral only while it does not push further
+        # into saturation.
+        saturated = (command != unclipped) & (np.sign(error) == np.sign(unclipped))
+        self._integral = np.where(saturated, self._integral, self._integral + error * dt)
+        return command

@@ -1,0 +1,44 @@
+"""Trajectory source (4 ms): publishes ``setpoint`` from a trajectory YAML file.
+
+Names are the trajectory's channels (for the DLR joint ``theta`` [rad] and ``stiffness``
+[N m/rad]); position = value, velocity = rate. Time starts at the node's first cycle;
+after the end the final values hold.
+"""
+from __future__ import annotations
+
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from supervisor.node_support import (Field, declare_validated, is_lockstep, joint_state,
+                                     node_options, run_node, setpoint_qos)
+
+from ..core.trajectory import load_trajectory
+
+SCHEMA = {
+    "trajectory_file": Field("str", doc="trajectory YAML (see ubhand_control.core.trajectory)"),
+    "channels": Field("str_list", default=["theta", "stiffness"], doc="channel names"),
+    "period": Field("float", default=0.004, positive=True, doc="task period [s]"),
+}
+
+
+class TrajectoryNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("trajectory", **node_options(), **kwargs)
+        self.config = declare_validated(self, SCHEMA)
+        self.trajectory = load_trajectory(self.config["trajectory_file"], self.config["channels"])
+        self._pub = self.create_publisher(JointState, "setpoint", setpoint_qos(is_lockstep(self)))
+        self._start = None
+        self.create_timer(self.config["period"], self._cycle)
+
+    def _cycle(self) -> None:
+        now = self.get_clock().now()
+        if self._start is None:
+            self._start = now
+        t = (now - self._start).nanoseconds * 1e-9
+        values, rates = self.trajectory.sample(t)
+        self._pub.publish(joint_state(self, self.trajectory.channels, position=values,
+                                      velocity=rates, stamp=now.to_msg()))
+
+
+def main(args=None):
+    run_node(TrajectoryNode, args)

@@ -1,0 +1,1 @@
+"""Device descriptions as validated data; no ROS."""
