@@ -22,11 +22,13 @@ ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
 def stream_qos(lockstep: bool) -> QoSProfile:
     """QoS of the 1 ms streams.
 
-    Realtime: best-effort, depth 1 (a late sample is worthless). Lockstep: reliable,
-    because a lost sample would stall simulated time until the plant's timeout.
+    Depth 1 in both: a controller that fell behind takes the newest sample, never a
+    queue of stale ones. Realtime: best-effort (a late sample is worthless). Lockstep:
+    reliable, because a lost sample would stall simulated time until the plant's
+    timeout; the chain has one sample in flight, so depth 1 loses nothing.
     """
     if lockstep:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

@@ -110,10 +110,12 @@ class BridgeNode(Node):
             self.counters["rejected_commands"] += 1
             return
         command_time = stamp_seconds(msg.header.stamp)
+        # Any valid command shows the controller alive; only one that answers the
+        # current sample may be written.
+        self._last_command_time = max(command_time, self._last_command_time or command_time)
         if self._sample_time is None or abs(command_time - self._sample_time) > 1e-6:
             self.counters["late_commands"] += 1      # answers an older sample: too late
             return
-        self._last_command_time = command_time
         if not self._written:
             self._write(values["effort"] if self.enabled else self._zero)
 
