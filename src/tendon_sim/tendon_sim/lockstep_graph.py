@@ -80,6 +80,8 @@ class LockstepGraph:
         except Exception:
             self.close()
             raise
+        if "recorder" in self.nodes:
+            self.nodes["recorder"].discover()    # every topic exists now: record from t = 0
         self.step_wall_times: list[float] = []
 
     @property

@@ -52,14 +52,14 @@ class RecorderNode(Node):
         self.path = Path(c["output"] or f"runs/run-{stamp}.mcap")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._wanted = [t for t in c["topics"] if t]
+        metadata = Path(c["metadata_file"]) if c["metadata_file"] else None
+        if metadata is not None and not metadata.is_file():
+            raise ConfigError(f"node 'recorder' parameters: metadata_file {metadata} not "
+                              f"found. Fix: give the parameters file of the run.")
         self._stream = open(self.path, "wb")
         self._writer = Writer(self._stream, compression=CompressionType.ZSTD)
         self._writer.start(profile="ros2", library="tendon-robots recorder")
-        if c["metadata_file"]:
-            metadata = Path(c["metadata_file"])
-            if not metadata.is_file():
-                raise ConfigError(f"node 'recorder' parameters: metadata_file {metadata} not "
-                                  f"found. Fix: give the parameters file of the run.")
+        if metadata is not None:
             self._writer.add_metadata("run", {"parameters_file": str(metadata),
                                               "parameters": metadata.read_text("utf-8")})
         self._schemas: dict[str, int] = {}

@@ -70,15 +70,16 @@ class PlantNode(Node):
         self.rejected_writes = 0
         self.writes = 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self._last_publish = time.monotonic()
+        self._last_publish = -float("inf")
         board = self.board.channel_map.board
         self._layout_adc = MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc)
         self._layout_counter = MultiArrayDimension(label="counter", size=board.n_counter,
                                                    stride=board.n_counter)
         if self.lockstep:
+            # The first sample goes out on the first watchdog tick, not from here, so that
+            # nodes created after the plant (a recorder) can subscribe first.
             self.create_timer(min(0.05, self.config["lockstep_timeout"] / 4), self._watchdog,
                               clock=self._wall)
-            self._publish_sample()
         else:
             self.create_timer(self.board.channel_map.period, self._realtime_step, clock=self._wall)
         self.create_timer(1.0, self._publish_status, clock=self._wall)

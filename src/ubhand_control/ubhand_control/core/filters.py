@@ -5,9 +5,15 @@ Continuous form, per channel with bandwidth d [rad/s]::
     xi'  = -d xi - d^2 q          (6.6)
     zeta = xi + d q               (6.7)   =>   zeta(s)/q(s) = d s / (s + d)   (6.9)
 
-Discretised exactly for q held over each sample (zero-order hold), so the filter is
-stable and exact for any d T; ``zeta`` estimates q'. The PID derivative term of eq. (5.26),
-K_d s / (1 + N s), is K_d times this filter with d = 1/N.
+so zeta' = -d zeta + d q'. Discretised exactly for q varying linearly between samples
+(first-order hold)::
+
+    zeta_k = a zeta_(k-1) + (1 - a) (q_k - q_(k-1)) / T,    a = exp(-d T)
+
+which is stable for any d T and unbiased on ramps. (Holding q constant between samples
+instead would read a ramp's staircase as steps and overestimate its slope by
+d T / (1 - exp(-d T)): +27 % at d = 500 rad/s, T = 1 ms.) ``zeta`` estimates q'. The PID
+derivative term of eq. (5.26), K_d s / (1 + N s), is K_d times this filter with d = 1/N.
 """
 from __future__ import annotations
 
@@ -31,7 +37,7 @@ class StateVariableFilter:
         if not bandwidth > 0.0:
             raise ValueError(f"state-variable filter bandwidth must be > 0 rad/s, got {bandwidth}")
         self.bandwidth = bandwidth
-        self._xi = np.zeros(n)
+        self._zeta = np.zeros(n)
         self._q_previous = np.zeros(n)
         self._primed = False
 
@@ -43,16 +49,15 @@ class StateVariableFilter:
         """Take the sample ``q`` (shape (n,)) taken ``dt`` seconds after the last one.
 
         Returns the velocity estimate zeta at this sample, shape (n,) [units of q per s].
+        The first sample after construction or :meth:`reset` (or with ``dt <= 0``)
+        starts the filter at rest.
         """
         q = np.asarray(q, dtype=float)
-        d = self.bandwidth
-        if not self._primed:
-            # At rest: zeta = 0 means xi = -d q.
-            self._xi = -d * q
+        if not self._primed or dt <= 0.0:
+            self._zeta = np.zeros_like(q)
             self._primed = True
         else:
-            decay = math.exp(-d * dt)
-            # Exact ZOH update: over the past interval the input was the previous sample.
-            self._xi = decay * self._xi - (1.0 - decay) * d * self._q_previous
+            decay = math.exp(-self.bandwidth * dt)
+            self._zeta = decay * self._zeta + (1.0 - decay) * (q - self._q_previous) / dt
         self._q_previous = q
-        return self._xi + d * q
+        return self._zeta.copy()

@@ -1,0 +1,100 @@
+"""Every node refuses bad parameters at start-up with a message naming the parameter."""
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
+from daq_bridge.nodes.bridge_node import BridgeNode
+from supervisor.node_support import ConfigError
+from supervisor.nodes.recorder_node import RecorderNode
+from supervisor.nodes.supervisor_node import SupervisorNode
+from tendon_sim.nodes.plant_node import PlantNode
+from ubhand_control.nodes.joint_control_node import JointControlNode
+from ubhand_control.nodes.kinematics_node import KinematicsNode
+from ubhand_control.nodes.trajectory_node import TrajectoryNode
+
+from conftest import ROOT
+
+CHANNELS = str(ROOT / "config" / "dlr_joint_channels.yaml")
+TRAJECTORY = str(ROOT / "config" / "dlr_trajectory.yaml")
+VALID = {
+    PlantNode: {"channel_map": CHANNELS},
+    BridgeNode: {"channel_map": CHANNELS},
+    JointControlNode: {},
+    KinematicsNode: {},
+    TrajectoryNode: {"trajectory_file": TRAJECTORY},
+    SupervisorNode: {},
+}
+
+
+@pytest.fixture
+def context():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.shutdown(context=ctx)
+
+
+def start(node_class, context, **parameters):
+    node = node_class(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in parameters.items()])
+    node.destroy_node()
+
+
+@pytest.mark.parametrize("node_class", list(VALID))
+def test_valid_parameters_start_the_node(node_class, context):
+    start(node_class, context, **VALID[node_class])
+
+
+@pytest.mark.parametrize("node_class", list(VALID))
+def test_an_unknown_parameter_is_refused_by_name(node_class, context):
+    with pytest.raises(ConfigError, match="unknown key.*'no_such_parameter'"):
+        start(node_class, context, **VALID[node_class], no_such_parameter=1.0)
+
+
+@pytest.mark.parametrize("node_class, name, value, expected", [
+    (JointControlNode, "kp", "twenty", "'kp' = 'twenty' has type str"),
+    (JointControlNode, "kp", -1.0, "'kp' = -1.0 is out of range"),
+    (JointControlNode, "compensation", "magic", "'compensation' = 'magic' is not allowed"),
+    (PlantNode, "substeps", 0, "'substeps' = 0 is out of range"),
+    (PlantNode, "initial_positions", [0.0, 0.0], "'initial_positions' has 2 elements"),
+    (BridgeNode, "backend", "usb", "'backend' = 'usb' is not allowed"),
+    (KinematicsNode, "period", 0.0, "'period' = 0.0 is out of range"),
+])
+def test_a_wrong_value_is_refused_with_what_was_expected(context, node_class, name, value,
+                                                          expected):
+    with pytest.raises(ConfigError, match=expected.replace("(", r"\(")):
+        start(node_class, context, **{**VALID[node_class], name: value})
+
+
+def test_integral_action_with_setpoint_compensation_is_refused(context):
+    with pytest.raises(ConfigError, match="assumes ki = 0"):
+        start(JointControlNode, context, ki=1.0, compensation="setpoint")
+
+
+@pytest.mark.parametrize("node_class, name", [
+    (PlantNode, "channel_map"), (BridgeNode, "channel_map"), (TrajectoryNode, "trajectory_file"),
+])
+def test_a_missing_file_is_refused_with_its_path(context, node_class, name):
+    with pytest.raises(ConfigError, match="not found"):
+        start(node_class, context, **{name: "/nonexistent/file.yaml"})
+
+
+def test_recorder_refuses_a_missing_metadata_file(context, tmp_path):
+    with pytest.raises(ConfigError, match="metadata_file"):
+        start(RecorderNode, context, output=str(tmp_path / "x.mcap"),
+              metadata_file="/nonexistent.yaml")
+
+
+def test_a_node_started_from_the_command_line_exits_2_with_one_line(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    result = subprocess.run(
+        [sys.executable, "-c", "from ubhand_control.nodes.joint_control_node import main; main()",
+         "--ros-args", "-p", "kp:=-3.0"], capture_output=True, text=True, timeout=60,
+        env=os.environ.copy())
+    assert result.returncode == 2
+    assert "'kp' = -3.0 is out of range" in result.stderr
+    assert "Traceback" not in result.stderr
