@@ -133,25 +133,42 @@ __all__ = ["ConfigError", "Field", "declare_validated", "is_lockstep", "joint_st
 
 
 def run_node(node_class, args=None) -> None:
-    """Entry point of every node: start, spin until Ctrl-C, refuse bad config clearly.
+    """Entry point of every node: start, spin until Ctrl-C or SIGTERM, stop cleanly.
 
     A :class:`ConfigError` at start-up is printed as one line naming the parameter and
-    the fix, and the process exits with status 2 instead of a traceback.
+    the fix, and the process exits with status 2 instead of a traceback. rclpy's own
+    signal handler is off: it would shut the context down before the node could make
+    its last moves (the bridge zeroes its outputs, the recorder closes its file), so
+    SIGINT and SIGTERM raise KeyboardInterrupt here and the node is destroyed while
+    the context still works.
     """
+    import signal
     import sys
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    import rclpy.executors
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=args)
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    # Also SIGINT: a shell script's background jobs start with SIGINT ignored.
+    signal.signal(signal.SIGTERM, interrupt)
+    signal.signal(signal.SIGINT, interrupt)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        # Bounded waits: a signal handler runs only between Python bytecodes, and a node
+        # on simulated time whose /clock has stopped would otherwise wait forever.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except KeyboardInterrupt:
         pass
     finally:
         if node is not None:

@@ -20,7 +20,8 @@ from ubhand_description.core.dlr_joint import load_dlr_joint
 
 from ..core.watchdog import Watchdog
 from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
-                            node_options, run_node, setpoint_qos, stream_qos)
+                            node_options, run_node, setpoint_qos, stamp_seconds,
+                            stream_qos)
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
 SCHEMA = {
@@ -84,10 +85,12 @@ class SupervisorNode(Node):
         return ""
 
     def _on_stream(self, name: str, msg: JointState) -> None:
-        now = self._now()
-        self.watchdog.heard(name, now)
+        # A stream is heard at its own stamp (the sample time it carries), not at the
+        # moment this process got to it: a supervisor that starts late, or lags behind
+        # /clock for a while, must not mistake its own delay for a silent task.
+        self.watchdog.heard(name, stamp_seconds(msg.header.stamp))
         reason = self._limit_violation(name, msg)
-        self.watchdog.signal(name, not reason, reason, now)
+        self.watchdog.signal(name, not reason, reason, self._now())
         self._publish_enable()
 
     def _check(self) -> None:

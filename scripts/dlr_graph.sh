@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# Start the DLR joint graph node by node, one process each, the way it is deployed
+# without launch files; Ctrl-C (or --duration) stops every node cleanly (SIGTERM, which
+# each node handles like Ctrl-C, then wait), so the recorder closes its MCAP file.
+#
+#   scripts/dlr_graph.sh [--mode lockstep|realtime] [--duration SECONDS] [--ros2-run]
+#                        [--output runs/NAME.mcap]
+#
+# lockstep: the plant owns /clock and steps once per command (use_sim_time everywhere).
+# realtime: the plant steps on a 1 ms wall-clock timer (use_sim_time false).
+# --ros2-run starts each node with `ros2 run <pkg> <exe>` from a sourced colcon
+# workspace instead of the executables in .venv/bin.
+# Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain id of
+# this run's own, whatever the calling shell has set.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+mode=lockstep
+duration=""
+runner=venv
+output="runs/dlr-$(date +%Y%m%d-%H%M%S)-multiprocess.mcap"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --mode) mode="$2"; shift 2 ;;
+    --duration) duration="$2"; shift 2 ;;
+    --ros2-run) runner=ros2; shift ;;
+    --output) output="$2"; shift 2 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    *) echo "error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
+  esac
+done
+case "$mode" in
+  lockstep) sim_time=true; plant_mode=lockstep ;;
+  realtime) sim_time=false; plant_mode=realtime ;;
+  *) echo "error: --mode must be lockstep or realtime, got '$mode'" >&2; exit 2 ;;
+esac
+
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_DOMAIN_ID=$(( 1 + $$ % 100 ))
+unset ROS_LOCALHOST_ONLY ROS_STATIC_PEERS
+mkdir -p "$(dirname "$output")"
+
+if [ "$runner" = venv ] && [ ! -x .venv/bin/plant ]; then
+  echo "error: .venv is not set up; run 'make setup' first (or use --ros2-run)" >&2
+  exit 2
+fi
+
+pids=()
+start() {  # start <package> <executable> [param:=value ...]  (node-qualified: a -p for the
+           # node's own section beats the file's, a bare -p would lose to it)
+  local pkg="$1" exe="$2"; shift 2
+  local cmd
+  if [ "$runner" = ros2 ]; then cmd=(ros2 run "$pkg" "$exe"); else cmd=(".venv/bin/$exe"); fi
+  local node="$exe" extra=() assignment
+  for assignment in "use_sim_time:=$sim_time" "$@"; do extra+=(-p "$node:$assignment"); done
+  "${cmd[@]}" --ros-args --params-file config/dlr_joint.yaml "${extra[@]}" &
+  pids+=($!)
+}
+stop() {
+  trap - INT TERM
+  for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  echo "graph stopped; recording: $output" >&2
+}
+trap 'stop; exit 130' INT TERM
+
+echo "DLR joint graph ($mode), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, localhost only" >&2
+start supervisor recorder "output:=$output"
+start supervisor supervisor
+start ubhand_control trajectory
+start ubhand_control kinematics
+start ubhand_control joint_control
+start daq_bridge daq_bridge
+sleep 2            # let every node discover the others before the plant starts time
+start tendon_sim plant "mode:=$plant_mode"
+
+if [ -n "$duration" ]; then
+  sleep "$duration"
+  stop
+else
+  wait
+fi
