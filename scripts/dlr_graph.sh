@@ -75,7 +75,8 @@ sleep 2            # let every node discover the others before the plant starts 
 start tendon_sim plant "mode:=$plant_mode"
 
 if [ -n "$duration" ]; then
-  sleep "$duration"
+  sleep "$duration" &      # in the background, so Ctrl-C interrupts the wait at once
+  wait $!
   stop
 else
   wait

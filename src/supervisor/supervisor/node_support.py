@@ -138,9 +138,10 @@ def run_node(node_class, args=None) -> None:
     A :class:`ConfigError` at start-up is printed as one line naming the parameter and
     the fix, and the process exits with status 2 instead of a traceback. rclpy's own
     signal handler is off: it would shut the context down before the node could make
-    its last moves (the bridge zeroes its outputs, the recorder closes its file), so
-    SIGINT and SIGTERM raise KeyboardInterrupt here and the node is destroyed while
-    the context still works.
+    its last moves (the bridge zeroes its outputs, the recorder closes its file).
+    Instead SIGINT and SIGTERM set a flag that the spin loop checks between bounded
+    waits, so no exception is thrown into the middle of a callback or of the executor,
+    and the node is destroyed while the context still works.
     """
     import signal
     import sys
@@ -149,27 +150,23 @@ def run_node(node_class, args=None) -> None:
     import rclpy.executors
     from rclpy.signals import SignalHandlerOptions
 
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    # Also SIGINT: a shell script's background jobs start with SIGINT ignored.
-    signal.signal(signal.SIGTERM, interrupt)
-    signal.signal(signal.SIGINT, interrupt)
+    stop = []
+    # SIGINT too: a shell script's background jobs start with SIGINT ignored.
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.append(True))
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node = None
     try:
         node = node_class()
         executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
-        # Bounded waits: a signal handler runs only between Python bytecodes, and a node
-        # on simulated time whose /clock has stopped would otherwise wait forever.
-        while rclpy.ok():
+        # Bounded waits: the flag is seen within 0.1 s even when nothing arrives (a
+        # node on simulated time whose /clock has stopped would otherwise wait forever).
+        while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
-    except KeyboardInterrupt:
-        pass
     finally:
         if node is not None:
             node.destroy_node()

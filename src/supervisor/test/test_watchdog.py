@@ -48,3 +48,15 @@ def test_the_first_fault_is_the_one_reported():
     w.signal("b", False, "beyond limit", 0.0005)
     w.check(0.01)
     assert w.fault.source == "b"
+
+
+def test_a_stream_stale_before_arming_delays_arming_without_latching():
+    w = Watchdog({"a": 0.002, "b": 0.002})
+    w.heard("a", 0.0)
+    w.heard("b", 0.0)
+    w.check(0.5)                          # a supervisor whose clock jumped ahead at start
+    assert not w.enabled and w.fault is None
+    w.heard("a", 0.5)
+    w.heard("b", 0.5)
+    w.check(0.5)
+    assert w.enabled

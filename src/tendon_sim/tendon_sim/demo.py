@@ -33,17 +33,20 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
     Stiffness: eq. (5.8) on the measured positions against the commanded stiffness after
     the slack-free floor of eq. (5.31). ``final`` values average the last ``settle`` s.
     """
-    from mcap_ros2.reader import read_ros2_messages
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
 
     from tendon_sim.core.dlr_joint import stiffness as model_stiffness
     from ubhand_control.core.dlr_inverse import minimum_stiffness
 
     measured, setpoints = [], []
-    for item in read_ros2_messages(str(path), topics=["/joint_states", "/setpoint"]):
-        msg = item.ros_msg
-        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        (measured if item.channel.topic == "/joint_states" else setpoints).append(
-            (t, *msg.position))
+    with open(path, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=["/joint_states", "/setpoint"]):
+            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            (measured if channel.topic == "/joint_states" else setpoints).append(
+                (t, *msg.position))
     measured, setpoints = np.array(measured), np.array(setpoints)
     index = np.searchsorted(setpoints[:, 0], measured[:, 0], side="right") - 1
     valid = index >= 0

@@ -6,8 +6,8 @@ the node feeds it arrivals and signal checks and publishes what it decides.
 * Every watched stream has a timeout: a stream silent for longer is a fault (a task
   that stopped, a publisher that died).
 * A signal check that fails (non-finite value, value beyond its limit) is a fault.
-* Outputs are enabled once every stream has been heard (start-up arming) and no fault
-  is active; a fault disables them and stays latched until :meth:`reset`, which is
+* Outputs are enabled once every stream has been heard and is fresh (start-up arming)
+  and no fault is active; a fault disables them and stays latched until :meth:`reset`, which is
   refused while any fault condition persists.
 """
 from __future__ import annotations
@@ -82,12 +82,17 @@ class Watchdog:
         return conditions
 
     def check(self, now: float) -> None:
-        """Evaluate the timeouts at ``now``; arm once every stream has been heard."""
+        """Evaluate the timeouts at ``now``; arm once every stream is fresh.
+
+        Before arming, a silent stream only keeps the outputs off (tasks start in any
+        order, and a late-starting supervisor sees old stamps); after arming it latches.
+        """
         conditions = self.active_conditions(now)
-        if conditions:
+        if not self.armed:
+            self.armed = not conditions and all(s.last is not None
+                                                for s in self.streams.values())
+        elif conditions:
             self._latch(now, *conditions[0])
-        elif not self.armed and all(s.last is not None for s in self.streams.values()):
-            self.armed = True
 
     def reset(self, now: float) -> tuple[bool, str]:
         """Operator reset: clear the latched fault unless a condition persists."""
