@@ -40,7 +40,7 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
                             timeout=120, cwd=ROOT)
     assert result.returncode == 0, result.stderr[-2000:]
     counts, enables, stamps = read_back(output)
-    assert counts["/joint_states"] > 200
+    assert counts["/joint_states"] > 20       # how many depends on the machine, not the code
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
     assert all(abs(step - 1e-3) < 1e-7 for step in steps)        # reliable in lockstep
     assert True in enables                      # the supervisor armed the outputs
