@@ -18,9 +18,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from ubhand_description.core.validation import ConfigError, Field, validate
+from ubhand_description.core.validation import ConfigError, Field, load_yaml_file, validate
 
 from .board import BOARDS, BoardDescription
 
@@ -157,20 +156,6 @@ class InputDecoder:
         return float(self._counts[self._map.clock_counter]) * self._map.period, positions
 
 
-def _load_yaml(path: Path) -> dict:
-    if not path.is_file():
-        raise ConfigError(f"{path}: channel map not found. Fix: give the path of a channel "
-                          f"map YAML (see config/dlr_joint_channels.yaml).")
-    with open(path, encoding="utf-8") as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as error:
-            raise ConfigError(f"{path}: not valid YAML ({error}). Fix the syntax.") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping with keys {', '.join(TOP_KEYS)}.")
-    return data
-
-
 def _section(path: Path, data: dict, key: str) -> dict:
     section = data.get(key)
     if not isinstance(section, dict) or not section:
@@ -189,7 +174,10 @@ def load_channel_map(path: str | Path) -> ChannelMap:
         twice, or a zero scale.
     """
     path = Path(path)
-    data = _load_yaml(path)
+    data = load_yaml_file(path, "channel map", "give the path of a channel map YAML (see "
+                                               "config/dlr_joint_channels.yaml).")
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping with keys {', '.join(TOP_KEYS)}.")
     unknown = sorted(set(data) - set(TOP_KEYS))
     if unknown:
         raise ConfigError(f"{path}: unknown key(s) {unknown}; allowed: {', '.join(TOP_KEYS)}.")

@@ -28,9 +28,8 @@ from pathlib import Path
 from typing import Mapping
 
 import numpy as np
-import yaml
 
-from ubhand_description.core.validation import ConfigError, Field, validate
+from ubhand_description.core.validation import ConfigError, Field, load_yaml_file, validate
 
 SHAPES = {
     "hold": {"shape": Field("str", choices=("hold",))},
@@ -176,13 +175,6 @@ def trajectory_from_mapping(data: Mapping, source: str,
 
 def load_trajectory(path: str | Path, channels: list[str] | None = None) -> Trajectory:
     """Load a trajectory file; see :func:`trajectory_from_mapping`."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: trajectory file not found (cwd {Path.cwd()}). Fix: give an "
-                          f"absolute path or one relative to the directory you start from.")
-    with open(path, encoding="utf-8") as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as error:
-            raise ConfigError(f"{path}: not valid YAML ({error}). Fix the syntax.") from None
+    data = load_yaml_file(path, "trajectory file", "give an absolute path or one relative "
+                                                   "to the directory you start from.")
     return trajectory_from_mapping(data, str(path), channels)

@@ -11,9 +11,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
-from .validation import ConfigError, Field, validate
+from .validation import ConfigError, Field, load_yaml_file, validate
 
 _POS = dict(kind="float", positive=True)
 _NONNEG = dict(kind="float", low=0.0)
@@ -153,14 +151,8 @@ def load_dlr_joint(path: str | Path | None = None) -> DlrJointDescription:
         On a missing file, an unknown key, a wrong type or an out-of-range value.
     """
     path = Path(path) if path is not None else default_data_file()
-    if not path.is_file():
-        raise ConfigError(f"{path}: DLR joint description file not found. Fix: give the path "
-                          f"of a file laid out like {default_data_file()}.")
-    with open(path, encoding="utf-8") as stream:
-        try:
-            data = yaml.safe_load(stream)
-        except yaml.YAMLError as error:
-            raise ConfigError(f"{path}: not valid YAML ({error}). Fix the syntax.") from None
+    data = load_yaml_file(path, "DLR joint description file",
+                          f"give the path of a file laid out like {default_data_file()}.")
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected the sections {', '.join(SECTIONS)}.")
     unknown = sorted(set(data) - set(SECTIONS))

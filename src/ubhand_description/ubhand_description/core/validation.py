@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Mapping, Sequence
+
+import yaml
 
 REQUIRED = object()
 KINDS = ("float", "int", "bool", "str", "float_list", "int_list", "str_list")
@@ -161,3 +164,30 @@ def validate(source: str, data: Mapping[str, Any] | None,
         else:
             result[key] = spec.default
     return result
+
+
+def load_yaml_file(path, what: str, fix: str):
+    """Parse a YAML file, refusing a missing file or bad syntax with a clear message.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is, for the message ("channel map").
+    fix : str
+        How to give a right file, for the message.
+
+    Raises
+    ------
+    ConfigError
+        On a missing file or invalid YAML.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: {what} not found (cwd {Path.cwd()}). Fix: {fix}")
+    with open(path, encoding="utf-8") as stream:
+        try:
+            return yaml.safe_load(stream)
+        except yaml.YAMLError as error:
+            raise ConfigError(f"{path}: not valid YAML ({error}). Fix the syntax.") from None
