@@ -1,0 +1,176 @@
+"""Lumped-parameter tendon-sheath model with Dahl friction, eq. (3.14)-(3.16), (7.15)-(7.22).
+
+Nodes on one axis, positive towards the actuator: the actuator x_0, the tendon elements
+x_1..x_n, the load x_(n+1) held by the environment spring k_env; n + 1 springs k and
+dampers c join neighbours (stretched: x_0 > x_1 > ... > x_(n+1)).
+
+State ``[x_0..x_(n+1), v_0..v_(n+1), F_1..F_n]`` (3 n + 4 values: 49 at n = 15, as the
+thesis counts); input ``u = [f_act, d]``; outputs (7.22)
+``y = [x_0, x_(n+1), k (x_0 - x_1), k (x_n - x_(n+1))]`` (actuator and load positions,
+input and output tensions)::
+
+    m_0 v_0'         = f_act - b_0 v_0 - c (v_0 - v_1) - k (x_0 - x_1)                 (7.16)
+    m   v_i'         = c (v_(i+1) - 2 v_i + v_(i-1)) + k (x_(i+1) - 2 x_i + x_(i-1)) - F_i  (7.18)
+    F_i'             = K_b (v_i - F_i |v_i| / F_ci)                                   (7.19)
+    F_ci             = mu gamma k |x_(i-1) - x_(i+1)| / (2 n)     (floored)
+    m_(n+1) v_(n+1)' = c (v_n - v_(n+1)) + k (x_n - x_(n+1)) - b_L v_(n+1) - k_env x_(n+1) + d
+
+Derivations and departures from the printed text:
+
+* friction bound: element i spans the angle gamma / n, so it presses on the sheath with
+  N = T_i gamma / n, T_i being its mean tension k (x_(i-1) - x_(i+1)) / 2 (eq. (3.8)), and
+  Coulomb's bound is mu N. The printed (7.19) divides by mu gamma k (x_(i+1) - x_(i-1)),
+  which is negative for a stretched tendon (the friction then grows without bound); the
+  magnitude is used, floored at ``friction_floor`` for a slack element. As in the
+  three-mass model, F_i acts clipped to [-F_ci, F_ci], where the exact solution stays.
+* the load: the printed (7.21) subtracts the tension, which would push the load away from
+  a pulling tendon; the tension pulls the load towards the tendon (+).
+* b_0, b_L: actuator and load viscous friction, which (7.16)/(7.21) omit; ASSUMED 2 N s/m
+  (the three-mass model's b1, b2). m_0 and m_L are not in Table 7.2: ASSUMED 0.1 and
+  0.05 kg.
+* ``friction="karnopp"``: the Coulomb model smoothed by tanh, eq. (3.11)-(3.13),
+  F_i = F_ci tanh(k_v v_i); the F states then stay at zero. ``"none"``: no friction (the
+  linear chain).
+
+Defaults: Table 7.2 (c = 0.004 N s/m, k = 6e4 N/m, m = 1e-5 kg, mu = 0.1186,
+K_b = 1e3 N/m, gamma = pi/4, n = 15, k_env = 100 N/m).
+
+The right-hand side is compiled with numba when it is installed; without it the same
+Python function runs (same numbers, much slower).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+try:
+    from numba import njit
+except ImportError:                                   # pragma: no cover - fallback path
+    def njit(*args, **kwargs):
+        if args and callable(args[0]):
+            return args[0]
+        return lambda function: function
+
+FRICTION_MODES = {"none": 0, "dahl": 1, "karnopp": 2}
+INPUTS = ("f_act", "d")
+OUTPUTS = ("x_act", "x_load", "t_in", "t_out")
+
+
+@dataclass(frozen=True)
+class LumpedTendonParams:
+    """Parameters of the lumped model; see the module docstring for each symbol."""
+
+    n: int = 15
+    m: float = 1e-5
+    c: float = 0.004
+    k: float = 6e4
+    mu: float = 0.1186
+    gamma: float = math.pi / 4
+    K_b: float = 1e3
+    k_env: float = 100.0
+    m_act: float = 0.1
+    m_load: float = 0.05
+    b_act: float = 2.0
+    b_load: float = 2.0
+    friction: str = "dahl"
+    k_v: float = 1e3
+    friction_floor: float = 1e-6
+
+    def __post_init__(self):
+        if self.friction not in FRICTION_MODES:
+            raise ValueError(f"friction {self.friction!r} is not one of {list(FRICTION_MODES)}")
+        if self.n < 1:
+            raise ValueError(f"the tendon needs n >= 1 elements, got {self.n}")
+
+    @property
+    def nu(self) -> float:
+        """mu gamma = mu L / R of eq. (3.7)."""
+        return self.mu * self.gamma
+
+    @property
+    def size(self) -> int:
+        """Length of the state vector, 3 n + 4."""
+        return 3 * self.n + 4
+
+    def as_array(self) -> np.ndarray:
+        """The numbers the compiled kernel takes, in its order."""
+        return np.array([self.m, self.c, self.k, self.mu, self.gamma, self.K_b, self.k_env,
+                         self.m_act, self.m_load, self.b_act, self.b_load, self.k_v,
+                         self.friction_floor, float(FRICTION_MODES[self.friction])])
+
+
+@njit(cache=True)
+def _rhs(x, u, n, q):
+    m, c, k, mu, gamma, K_b, k_env, m_act, m_load, b_act, b_load, k_v, floor, mode = q
+    nodes = n + 2
+    pos = x[:nodes]
+    vel = x[nodes:2 * nodes]
+    fric = x[2 * nodes:]
+    dx = np.empty_like(x)
+    dx[:nodes] = vel
+    dx[nodes] = (u[0] - b_act * vel[0] - c * (vel[0] - vel[1]) - k * (pos[0] - pos[1])) / m_act
+    for i in range(1, n + 1):
+        bound = mu * gamma * k * abs(pos[i - 1] - pos[i + 1]) / (2.0 * n)
+        if bound < floor:
+            bound = floor
+        if mode == 1:
+            f_i = min(max(fric[i - 1], -bound), bound)
+            dx[2 * nodes + i - 1] = K_b * (vel[i] - f_i * abs(vel[i]) / bound)
+        else:
+            f_i = bound * math.tanh(k_v * vel[i]) if mode == 2 else 0.0
+            dx[2 * nodes + i - 1] = 0.0
+        dx[nodes + i] = (c * (vel[i + 1] - 2.0 * vel[i] + vel[i - 1])
+                         + k * (pos[i + 1] - 2.0 * pos[i] + pos[i - 1]) - f_i) / m
+    dx[2 * nodes - 1] = (c * (vel[n] - vel[n + 1]) + k * (pos[n] - pos[n + 1])
+                         - b_load * vel[n + 1] - k_env * pos[n + 1] + u[1]) / m_load
+    return dx
+
+
+@njit(cache=True)
+def _rk4_run(x, u, n, q, h, steps):
+    for _ in range(steps):
+        k1 = _rhs(x, u, n, q)
+        k2 = _rhs(x + 0.5 * h * k1, u, n, q)
+        k3 = _rhs(x + 0.5 * h * k2, u, n, q)
+        k4 = _rhs(x + h * k3, u, n, q)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def f(t: float, x: np.ndarray, u: np.ndarray, p: LumpedTendonParams) -> np.ndarray:
+    """Time derivative of the state, shape (3 n + 4,); see the module docstring."""
+    return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.n, p.as_array())
+
+
+def output(x: np.ndarray, p: LumpedTendonParams) -> np.ndarray:
+    """``[x_act, x_load, t_in, t_out]`` of eq. (7.22), shape (4,)."""
+    n = p.n
+    return np.array([x[0], x[n + 1], p.k * (x[0] - x[1]), p.k * (x[n] - x[n + 1])])
+
+
+def stable_substeps(p: LumpedTendonParams, dt: float) -> int:
+    """RK4 sub-steps per ``dt`` for the chain's fastest mode.
+
+    The highest mode of a chain of masses m joined by springs k is close to
+    2 sqrt(k/m); RK4 is stable on the imaginary axis for |lambda| h < 2.83, taken here
+    with a margin (|lambda| h <= 2).
+    """
+    omega = 2.0 * math.sqrt(p.k / p.m)
+    return max(1, math.ceil(dt * omega / 2.0))
+
+
+def advance(x: np.ndarray, u: np.ndarray, p: LumpedTendonParams, dt: float,
+            substeps: int | None = None) -> np.ndarray:
+    """State after ``dt`` with ``u`` held, by compiled RK4 (``stable_substeps`` default)."""
+    steps = stable_substeps(p, dt) if substeps is None else substeps
+    return _rk4_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.n,
+                    p.as_array(), dt / steps, steps)
+
+
+def equilibrium(tension: float, p: LumpedTendonParams) -> np.ndarray:
+    """Rest state with a uniform tension [N] held by the environment spring."""
+    n = p.n
+    positions = tension / p.k_env + tension / p.k * np.arange(n + 1, -1, -1, dtype=float)
+    return np.concatenate([positions, np.zeros(n + 2), np.zeros(n)])
