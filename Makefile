@@ -3,7 +3,7 @@
 # after that the set-up is a no-op until requirements.txt or a package's metadata change.
 PYTHON ?= python3.11
 VENV := .venv
-PACKAGES := ubhand_description supervisor daq_bridge ubhand_control tendon_sim
+PACKAGES := ubhand_description supervisor daq_bridge tendon_sim ubhand_control
 STAMP := $(VENV)/.installed
 
 .PHONY: setup demo test clean

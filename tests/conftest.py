@@ -11,7 +11,7 @@ CONFIG = ROOT / "config" / "dlr_joint.yaml"
 def make_graph(tmp_path, monkeypatch):
     """Build a LockstepGraph from config/dlr_joint.yaml with a trajectory of the test's
     own; every graph is closed after the test."""
-    from tendon_sim.lockstep_graph import LockstepGraph
+    from ubhand_control.lockstep_graph import LockstepGraph
 
     monkeypatch.chdir(ROOT)
     graphs = []

@@ -12,12 +12,12 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ["ubhand_description", "supervisor", "daq_bridge", "ubhand_control", "tendon_sim"]
+PACKAGES = ["ubhand_description", "supervisor", "daq_bridge", "tendon_sim", "ubhand_control"]
 EXECUTABLES = {
     "supervisor": {"supervisor", "recorder"},
     "daq_bridge": {"daq_bridge"},
-    "ubhand_control": {"kinematics", "joint_control", "trajectory"},
-    "tendon_sim": {"plant", "dlr_demo"},
+    "ubhand_control": {"kinematics", "joint_control", "trajectory", "dlr_demo"},
+    "tendon_sim": {"plant"},
     "ubhand_description": set(),
 }
 

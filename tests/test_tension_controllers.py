@@ -3,7 +3,7 @@ optimal controller's RMS error is the lower in each (thesis 3.6.2); the boundary
 of (3.26) reduces the compensator's chattering."""
 import pytest
 
-from tendon_sim.core import tension_scenarios as rig
+from ubhand_control import tension_scenarios as rig
 from tendon_sim.core import three_mass as tm
 
 P = tm.ThreeMassParams()

@@ -14,12 +14,11 @@ setup(
     zip_safe=True,
     maintainer='tendon-robots maintainers',
     maintainer_email='maintainers@tendon-robots.invalid',
-    description='Plant models, the virtual Sensoray 626 board, the plant node and the lockstep graph.',
+    description='Plant models, integrators, the virtual Sensoray 626 board and the plant node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'plant = tendon_sim.nodes.plant_node:main',
-            'dlr_demo = tendon_sim.demo:main',
         ],
     },
 )

@@ -14,13 +14,14 @@ setup(
     zip_safe=True,
     maintainer='tendon-robots maintainers',
     maintainer_email='maintainers@tendon-robots.invalid',
-    description='Kinematics task, joint control task and set-point sources of the UB Hand 3 and the DLR joint.',
+    description='Kinematics task, joint control task, set-point sources, and the whole graph in one process (lockstep runs, the demo).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'kinematics = ubhand_control.nodes.kinematics_node:main',
             'joint_control = ubhand_control.nodes.joint_control_node:main',
             'trajectory = ubhand_control.nodes.trajectory_node:main',
+            'dlr_demo = ubhand_control.demo:main',
         ],
     },
 )

@@ -1,1 +1,1 @@
-"""Simulated plants, the virtual Sensoray 626 board and the lockstep graph."""
+"""Simulated plants, integrators, the virtual Sensoray 626 board and the plant node."""

@@ -24,11 +24,11 @@ from rclpy.parameter import Parameter
 from daq_bridge.nodes.bridge_node import BridgeNode
 from supervisor.nodes.recorder_node import RecorderNode
 from supervisor.nodes.supervisor_node import SupervisorNode
-from ubhand_control.nodes.joint_control_node import JointControlNode
-from ubhand_control.nodes.kinematics_node import KinematicsNode
-from ubhand_control.nodes.trajectory_node import TrajectoryNode
+from tendon_sim.nodes.plant_node import PlantNode
 
-from .nodes.plant_node import PlantNode
+from .nodes.joint_control_node import JointControlNode
+from .nodes.kinematics_node import KinematicsNode
+from .nodes.trajectory_node import TrajectoryNode
 
 NODE_CLASSES = {
     "plant": PlantNode,

@@ -37,7 +37,7 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
     from mcap_ros2.decoder import DecoderFactory
 
     from tendon_sim.core.dlr_joint import stiffness as model_stiffness
-    from ubhand_control.core.dlr_inverse import minimum_stiffness
+    from .core.dlr_inverse import minimum_stiffness
 
     measured, setpoints = [], []
     with open(path, "rb") as stream:
@@ -69,7 +69,7 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
 def main(argv=None) -> int:
     args = _parse(argv)
     domain = isolate()
-    from ubhand_control.core.trajectory import load_trajectory
+    from .core.trajectory import load_trajectory
     from ubhand_description.core.dlr_joint import load_dlr_joint
     from ubhand_description.core.validation import ConfigError
 
