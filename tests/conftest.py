@@ -5,6 +5,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config" / "dlr_joint.yaml"
+RIG_CONFIG = ROOT / "config" / "tendon_rig.yaml"
 
 
 @pytest.fixture
@@ -16,7 +17,7 @@ def make_graph(tmp_path, monkeypatch):
     monkeypatch.chdir(ROOT)
     graphs = []
 
-    def build(trajectory_yaml: str, overrides=None, nodes=None, **kwargs):
+    def build(trajectory_yaml: str, overrides=None, nodes=None, config=CONFIG, **kwargs):
         trajectory = tmp_path / f"trajectory{len(graphs)}.yaml"
         trajectory.write_text(trajectory_yaml)
         merged = {"trajectory": {"trajectory_file": str(trajectory)},
@@ -24,7 +25,7 @@ def make_graph(tmp_path, monkeypatch):
         for name, values in (overrides or {}).items():
             merged.setdefault(name, {}).update(values)
         options = {} if nodes is None else {"nodes": nodes}
-        graph = LockstepGraph(CONFIG, overrides=merged, **options, **kwargs)
+        graph = LockstepGraph(config, overrides=merged, **options, **kwargs)
         graphs.append(graph)
         return graph
 

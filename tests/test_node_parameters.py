@@ -56,7 +56,7 @@ def test_an_unknown_parameter_is_refused_by_name(node_class, context):
     (JointControlNode, "kp", "twenty", "'kp' = 'twenty' has type str"),
     (JointControlNode, "kp", -1.0, "'kp' = -1.0 is out of range"),
     (JointControlNode, "compensation", "magic", "'compensation' = 'magic' is not allowed"),
-    (PlantNode, "substeps", 0, "'substeps' = 0 is out of range"),
+    (PlantNode, "substeps", -1, "'substeps' = -1 is out of range"),
     (PlantNode, "initial_positions", [0.0, 0.0], "'initial_positions' has 2 elements"),
     (BridgeNode, "backend", "usb", "'backend' = 'usb' is not allowed"),
     (KinematicsNode, "period", 0.0, "'period' = 0.0 is out of range"),

@@ -40,7 +40,7 @@ def test_encoders_quantize_to_one_count_and_unwrap_across_the_24_bit_limit():
     wrap_angle = (1 << 23) * q                  # where a 24-bit counter wraps to negative
     path = np.array([0.0, 0.1234, wrap_angle - 0.01, wrap_angle + 0.01, -0.3])
     for tick, theta in enumerate(path):
-        _, counters = cmap.encode_inputs(np.array([theta, 0.0, 0.0]), tick)
+        _, counters = cmap.encode_inputs({"theta": theta, "alpha": 0.0, "beta": 0.0}, tick)
         time, positions = decoder.decode(counters)
         if tick < 4:                            # steps smaller than half the counter span
             assert abs(positions[0] - theta) <= q / 2 + 1e-9

@@ -46,10 +46,13 @@ class Sample:
         Sample time from the board's sample clock [s].
     positions : ndarray, shape (n_encoders,)
         Encoder positions [rad], in the channel map's order.
+    analog : ndarray, shape (n_analog,)
+        Analog inputs in physical units, in the channel map's order.
     """
 
     time: float
     positions: np.ndarray
+    analog: np.ndarray
 
 
 class Backend(Protocol):
@@ -112,10 +115,11 @@ class SimBackend:
             return Result(Status.ERROR, "backend is not active"), None
         if self._pending is None:
             return Result(Status.NO_DATA), None
-        _, counters = self._pending
+        adc, counters = self._pending
         self._pending = None
         time, positions = self._decoder.decode(counters)
-        return OK, Sample(time=time, positions=positions)
+        return OK, Sample(time=time, positions=positions,
+                          analog=self.channel_map.decode_analog(adc))
 
     def write(self, values: np.ndarray) -> Result:
         if not self._active:

@@ -10,6 +10,13 @@ Layout (SI units)::
       alpha: {dac: 0, scale: 0.106, limit: 1.0}
     encoders:                        # counters, rad = sign * 2 pi * counts / counts_per_rev
       theta: {counter: 0, counts_per_rev: 16384, sign: 1}
+    analog_inputs:                   # ADC inputs, physical = scale * volts
+      t_in: {adc: 2, scale: 10.0, joint: x_act, field: effort}
+
+Signals are named as the plant model names its outputs. The bridge publishes them as one
+JointState: an encoder is the position of the joint of its own name; an analog input is
+the ``position`` or ``effort`` of the joint it names. ``encoders`` and ``analog_inputs``
+are each optional, not both.
 """
 from __future__ import annotations
 
@@ -23,7 +30,8 @@ from ubhand_description.core.validation import ConfigError, Field, load_yaml_fil
 
 from .board import BOARDS, BoardDescription
 
-TOP_KEYS = ("board", "sample_clock", "actuators", "encoders")
+TOP_KEYS = ("board", "sample_clock", "actuators", "encoders", "analog_inputs")
+FIELDS = ("position", "effort")
 CLOCK_SCHEMA = {
     "counter": Field("int", low=0, doc="counter channel counting sample ticks"),
     "period": Field("float", positive=True, doc="sample period [s]"),
@@ -32,6 +40,12 @@ ACTUATOR_SCHEMA = {
     "dac": Field("int", low=0, doc="DAC channel"),
     "scale": Field("float", doc="physical units per volt, non-zero (e.g. N m/V)"),
     "limit": Field("float", positive=True, doc="largest magnitude written (physical units)"),
+}
+ANALOG_SCHEMA = {
+    "adc": Field("int", low=0, doc="ADC channel"),
+    "scale": Field("float", doc="physical units per volt, non-zero"),
+    "joint": Field("str", doc="JointState name it belongs to"),
+    "field": Field("str", choices=FIELDS, doc="JointState field it fills"),
 }
 ENCODER_SCHEMA = {
     "counter": Field("int", low=0, doc="counter channel"),
@@ -66,15 +80,41 @@ class Encoder:
 
 
 @dataclass(frozen=True)
+class AnalogInput:
+    """One ADC input: ``value = scale * volts``, published as ``field`` of ``joint``."""
+
+    name: str
+    adc: int
+    scale: float
+    joint: str
+    field: str
+
+
+@dataclass(frozen=True)
 class ChannelMap:
     """The wiring of one device to one board."""
 
     board: BoardDescription
     actuators: tuple[Actuator, ...]
     encoders: tuple[Encoder, ...]
+    analog: tuple[AnalogInput, ...]
     clock_counter: int
     period: float
     source: str
+
+    @property
+    def joints(self) -> list[str]:
+        """JointState names: encoders, then the joints the analog inputs name."""
+        names = [e.name for e in self.encoders]
+        for a in self.analog:
+            if a.joint not in names:
+                names.append(a.joint)
+        return names
+
+    @property
+    def signal_names(self) -> list[str]:
+        """Every measured signal: encoders then analog inputs."""
+        return [e.name for e in self.encoders] + [a.name for a in self.analog]
 
     @property
     def actuator_names(self) -> list[str]:
@@ -105,23 +145,43 @@ class ChannelMap:
         return np.array([a.scale * volts[a.dac] for a in self.actuators])
 
     # -- inputs: physical <-> counter codes -----------------------------------------------
-    def encode_inputs(self, positions: np.ndarray, tick: int) -> tuple[np.ndarray, np.ndarray]:
-        """Board input codes for encoder ``positions`` [rad] at sample ``tick``.
+    def encode_inputs(self, signals, tick: int) -> tuple[np.ndarray, np.ndarray]:
+        """Board input codes for the measured ``signals`` (name -> physical value).
 
         Returns
         -------
         adc : ndarray of int, shape (n_adc,)
-            ADC codes (0 V on every channel: this map wires no analog input).
+            ADC codes; channels this map does not wire read 0 V.
         counters : ndarray of int, shape (n_counter,)
-            Counter values, wrapped to the counter width.
+            Counter values, wrapped to the counter width; the sample clock counts ``tick``.
         """
         span = 1 << self.board.counter_bits
         counters = np.zeros(self.board.n_counter, dtype=np.int64)
-        for encoder, position in zip(self.encoders, positions):
-            counts = math.floor(encoder.sign * position / encoder.rad_per_count + 0.5)
+        for encoder in self.encoders:
+            counts = math.floor(encoder.sign * signals[encoder.name] / encoder.rad_per_count + 0.5)
             counters[encoder.counter] = counts % span
         counters[self.clock_counter] = tick % span
-        return self.board.adc.from_phys(np.zeros(self.board.n_adc)), counters
+        volts = np.zeros(self.board.n_adc)
+        for channel in self.analog:
+            volts[channel.adc] = signals[channel.name] / channel.scale
+        return self.board.adc.from_phys(volts), counters
+
+    def joint_fields(self, positions: np.ndarray, analog: np.ndarray) -> dict[str, np.ndarray]:
+        """JointState fields (``position``, and ``effort`` when wired) over :attr:`joints`,
+        from encoder positions and analog values in map order."""
+        joints = self.joints
+        fields: dict[str, np.ndarray] = {}
+        for encoder, value in zip(self.encoders, positions):
+            fields.setdefault("position", np.zeros(len(joints)))[joints.index(encoder.name)] = value
+        for channel, value in zip(self.analog, analog):
+            fields.setdefault(channel.field, np.zeros(len(joints)))[
+                joints.index(channel.joint)] = value
+        return fields
+
+    def decode_analog(self, adc: np.ndarray) -> np.ndarray:
+        """Physical values of the analog inputs, in map order, from ADC codes."""
+        volts = self.board.adc.to_phys(np.asarray(adc))
+        return np.array([a.scale * volts[a.adc] for a in self.analog])
 
 
 class InputDecoder:
@@ -164,6 +224,24 @@ def _section(path: Path, data: dict, key: str) -> dict:
     return section
 
 
+def _check_joint_fields(path, encoders, analog) -> None:
+    """Each JointState field is filled for every joint or for none (its arrays must
+    match the names), and no joint field is measured twice."""
+    filled: dict[str, set] = {e.name: {"position"} for e in encoders}
+    for a in analog:
+        fields = filled.setdefault(a.joint, set())
+        if a.field in fields:
+            raise ConfigError(f"{path} [analog_inputs.{a.name}]: {a.joint}.{a.field} is "
+                              f"already measured. Fix: give each joint field one sensor.")
+        fields.add(a.field)
+    for field_name in FIELDS:
+        having = [j for j, f in filled.items() if field_name in f]
+        if having and len(having) != len(filled):
+            missing = sorted(set(filled) - set(having))
+            raise ConfigError(f"{path}: joints {missing} have no {field_name} while others do; "
+                              f"a JointState needs it for all. Fix: wire one for each.")
+
+
 def load_channel_map(path: str | Path) -> ChannelMap:
     """Load and validate a channel map file.
 
@@ -199,20 +277,34 @@ def load_channel_map(path: str | Path) -> ChannelMap:
                               f"on {board.name} (channels 0-{board.n_dac - 1}).")
         actuators.append(Actuator(name=str(name), **values))
     encoders = []
-    for name, entry in _section(path, data, "encoders").items():
+    if not data.get("encoders") and not data.get("analog_inputs"):
+        raise ConfigError(f"{path}: no sensors: give 'encoders', 'analog_inputs' or both.")
+    for name, entry in (data.get("encoders") or {}).items():
         values = validate(f"{path} [encoders.{name}]", entry, ENCODER_SCHEMA)
         if values["sign"] == 0:
             raise ConfigError(f"{path} [encoders.{name}]: 'sign' must be +1 or -1.")
         encoders.append(Encoder(name=str(name), **values))
+    analog = []
+    for name, entry in (data.get("analog_inputs") or {}).items():
+        values = validate(f"{path} [analog_inputs.{name}]", entry, ANALOG_SCHEMA)
+        if values["scale"] == 0.0:
+            raise ConfigError(f"{path} [analog_inputs.{name}]: 'scale' is 0. Fix: give the "
+                              f"physical units per volt of the sensor.")
+        if values["adc"] >= board.n_adc:
+            raise ConfigError(f"{path} [analog_inputs.{name}]: adc {values['adc']} does not "
+                              f"exist on {board.name} (channels 0-{board.n_adc - 1}).")
+        analog.append(AnalogInput(name=str(name), **values))
+    _check_joint_fields(path, encoders, analog)
     counters = [e.counter for e in encoders] + [clock["counter"]]
     for channel in counters:
         if channel >= board.n_counter:
             raise ConfigError(f"{path}: counter {channel} does not exist on {board.name} "
                               f"(channels 0-{board.n_counter - 1}).")
     dacs = [a.dac for a in actuators]
-    for kind, used in (("counter", counters), ("dac", dacs)):
+    adcs = [a.adc for a in analog]
+    for kind, used in (("counter", counters), ("dac", dacs), ("adc", adcs)):
         if len(set(used)) != len(used):
             raise ConfigError(f"{path}: a {kind} channel is used twice ({used}). Fix: give "
                               f"each signal its own channel.")
     return ChannelMap(board=board, actuators=tuple(actuators), encoders=tuple(encoders),
-                      clock_counter=clock["counter"], period=clock["period"], source=str(path))
+                      analog=tuple(analog), clock_counter=clock["counter"], period=clock["period"], source=str(path))

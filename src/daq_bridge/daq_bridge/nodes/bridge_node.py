@@ -47,7 +47,7 @@ class BridgeNode(Node):
             if not result.ok:
                 raise RuntimeError(f"backend {self.config['backend']}: {result.message}")
         self.actuators = channel_map.actuator_names
-        self.encoders = channel_map.encoder_names
+        self.joints = channel_map.joints
         self._zero = np.zeros(len(self.actuators))
         self._state_pub = self.create_publisher(JointState, "joint_states", qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
@@ -100,8 +100,8 @@ class BridgeNode(Node):
         elif stale and self._last_command_time is not None:
             self.counters["stale_zeroed"] += 1
             self._write(self._zero)
-        self._state_pub.publish(joint_state(self, self.encoders, position=sample.positions,
-                                            stamp=stamp))
+        fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog)
+        self._state_pub.publish(joint_state(self, self.joints, stamp=stamp, **fields))
 
     # -- controller side -------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:

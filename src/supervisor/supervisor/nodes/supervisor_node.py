@@ -31,6 +31,9 @@ SCHEMA = {
     "timeouts": Field("float_list", default=[0.0015, 0.0015, 0.0105, 0.0105], positive=True,
                       doc="longest silence per stream [s]"),
     "check_period": Field("float", default=0.001, positive=True, doc="[s]"),
+    "effort_limit": Field("float", default=-1.0,
+                          doc="largest motor_command effort [N m or N]; negative = the DLR "
+                              "description's motor torque limit"),
 }
 
 
@@ -43,6 +46,8 @@ class SupervisorNode(Node):
                               f"{len(c['timeouts'])} values for {len(c['streams'])} streams. "
                               f"Fix: give one timeout per stream.")
         self.limits = load_dlr_joint(c["description_file"] or None).limits
+        self.effort_limit = (c["effort_limit"] if c["effort_limit"] > 0
+                             else self.limits.motor_torque_max)
         self.watchdog = Watchdog(dict(zip(c["streams"], c["timeouts"])))
         lockstep = is_lockstep(self)
         for name in c["streams"]:
@@ -78,10 +83,10 @@ class SupervisorNode(Node):
             return (f"stiffness set-point {named['stiffness']:.2f} N m/rad outside "
                     f"[0, {self.limits.stiffness_max}]")
         if name == "motor_command":
-            limit = self.limits.motor_torque_max * (1.0 + 1e-9)
-            for actuator, torque in zip(msg.name, msg.effort):
-                if abs(torque) > limit:
-                    return f"{actuator} torque {torque:.4f} N m beyond +-{limit:.3f} N m"
+            limit = self.effort_limit * (1.0 + 1e-9)
+            for actuator, effort in zip(msg.name, msg.effort):
+                if abs(effort) > limit:
+                    return f"{actuator} command {effort:.4f} beyond +-{limit:.3f}"
         return ""
 
     def _on_stream(self, name: str, msg: JointState) -> None:

@@ -1,45 +1,63 @@
 """The simulated plant behind a virtual Sensoray 626 board.
 
 The plant is stepped one sample period at a time with the DAC codes held (ZOH); what it
-returns are board codes quantized exactly as the real board and encoders would produce
-them, so the bridge above cannot tell it from hardware (thesis 7.4.3).
+returns are board codes quantized exactly as the real board, its encoders and its ADC
+would produce them, so the bridge above cannot tell it from hardware (thesis 7.4.3).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Sequence
 
 import numpy as np
 
 from daq_bridge.core.channels import ChannelMap
-
-from .integrators import rk4
+from ubhand_description.core.validation import ConfigError
 
 
 @dataclass
 class PlantModel:
-    """A model ``f(t, x, u, p)`` with its output map and parameters."""
+    """A plant as the board sees it.
 
-    f: Callable
+    Attributes
+    ----------
+    step : callable
+        ``step(t, x, u, dt) -> x``: the state after ``dt`` with ``u`` held.
+    output : callable
+        ``output(x) -> y``, the measured signals, shape (n_outputs,).
+    output_names : sequence of str
+        Names of the outputs; the channel map's sensors refer to them.
+    actuator_names : sequence of str
+        The actuators, in the order of the model's first inputs.
+    extra_inputs : ndarray
+        Inputs not driven by the board (a load force), appended after the actuators.
+    """
+
+    step: Callable[[float, np.ndarray, np.ndarray, float], np.ndarray]
     output: Callable[[np.ndarray], np.ndarray]
-    params: object
-    substeps: int
+    output_names: Sequence[str]
+    actuator_names: Sequence[str]
+    extra_inputs: np.ndarray
 
 
 class VirtualBoard:
     """One plant wired to one board through a channel map.
 
-    Parameters
-    ----------
-    model : PlantModel
-        Inputs are the channel map's actuators in order; outputs its encoders in order.
-    channel_map : ChannelMap
-        The wiring shared with the bridge.
-    x0 : ndarray
-        Initial state.
+    Raises
+    ------
+    ConfigError
+        When the map's actuators are not the model's, or a sensor names no output.
     """
 
     def __init__(self, model: PlantModel, channel_map: ChannelMap, x0: np.ndarray):
+        if channel_map.actuator_names != list(model.actuator_names):
+            raise ConfigError(f"{channel_map.source}: this plant's actuators are "
+                              f"{list(model.actuator_names)} in that order; the map has "
+                              f"{channel_map.actuator_names}.")
+        unknown = sorted(set(channel_map.signal_names) - set(model.output_names))
+        if unknown:
+            raise ConfigError(f"{channel_map.source}: sensors {unknown} are no output of this "
+                              f"plant (outputs: {list(model.output_names)}).")
         self.model = model
         self.channel_map = channel_map
         self.x = np.asarray(x0, dtype=float).copy()
@@ -59,12 +77,15 @@ class VirtualBoard:
     def step(self) -> None:
         """Advance one sample period with the latched codes."""
         self.applied = self.channel_map.decode_outputs(self.codes)
-        period = self.channel_map.period
-        self.x = rk4(self.model.f, self.time, self.x, self.applied, self.model.params, period,
-                     self.model.substeps)
+        u = np.concatenate([self.applied, self.model.extra_inputs])
+        self.x = self.model.step(self.time, self.x, u, self.channel_map.period)
         self.tick += 1
+
+    def outputs(self) -> dict[str, float]:
+        """True (unquantized) outputs by name."""
+        return dict(zip(self.model.output_names, self.model.output(self.x)))
 
     def read(self) -> np.ndarray:
         """Board input message: ADC codes then counter values, shape (n_adc + n_counter,)."""
-        adc, counters = self.channel_map.encode_inputs(self.model.output(self.x), self.tick)
+        adc, counters = self.channel_map.encode_inputs(self.outputs(), self.tick)
         return np.concatenate([adc, counters])

@@ -19,39 +19,35 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
-from supervisor.node_support import (ConfigError, Field, declare_validated, joint_state,
-                                     node_options, run_node, stream_qos)
-from ubhand_description.core.dlr_joint import load_dlr_joint
+from supervisor.node_support import (Field, declare_validated, joint_state, node_options,
+                                     run_node, stream_qos)
 
-from ..core import dlr_joint
-from ..core.virtual_board import PlantModel, VirtualBoard
+from ..core.plants import DEVICES, TENDON_MODELS, build_plant
+from ..core.virtual_board import VirtualBoard
 
 SCHEMA = {
-    "device": Field("str", default="dlr_joint", choices=("dlr_joint",), doc="plant model"),
+    "device": Field("str", default="dlr_joint", choices=DEVICES, doc="plant model"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
     "channel_map": Field("str", doc="channel map YAML shared with the DAQ bridge"),
     "mode": Field("str", default="lockstep", choices=("lockstep", "realtime")),
-    "substeps": Field("int", default=4, low=1, high=1000, doc="RK4 steps per period"),
+    "substeps": Field("int", default=0, low=0, high=10000,
+                      doc="RK4 steps per period; 0 = the model's own choice"),
     "lockstep_timeout": Field("float", default=0.5, positive=True,
                               doc="wall seconds to wait for a DAC write [s]"),
     "initial_positions": Field("float_list", default=[0.0, 0.0, 0.0], length=3,
-                               doc="theta, alpha, beta at t = 0 [rad]"),
+                               doc="dlr_joint: theta, alpha, beta at t = 0 [rad]"),
+    "tendon_model": Field("str", default="three_mass", choices=TENDON_MODELS,
+                          doc="tendon_rig: the transmission model"),
+    "initial_tension": Field("float", default=2.0, positive=True,
+                             doc="tendon_rig: preload at rest at t = 0 [N]"),
+    "load_force": Field("float", default=0.0, doc="tendon_rig: constant force d on the load [N]"),
 }
 
 
 def build_board(values: dict) -> VirtualBoard:
     """The virtual board for validated node parameters (also used by the tests)."""
-    channel_map = load_channel_map(values["channel_map"])
-    description = load_dlr_joint(values["description_file"] or None)
-    model = PlantModel(f=dlr_joint.f, output=dlr_joint.output, params=description.params,
-                       substeps=values["substeps"])
-    if channel_map.actuator_names != list(dlr_joint.ACTUATORS) or (
-            channel_map.encoder_names != list(dlr_joint.OUTPUTS)):
-        raise ConfigError(
-            f"{channel_map.source}: the dlr_joint plant needs actuators "
-            f"{list(dlr_joint.ACTUATORS)} and encoders {list(dlr_joint.OUTPUTS)} in that "
-            f"order; the map has {channel_map.actuator_names} and {channel_map.encoder_names}.")
-    return VirtualBoard(model, channel_map, dlr_joint.rest_state(*values["initial_positions"]))
+    model, x0 = build_plant(values)
+    return VirtualBoard(model, load_channel_map(values["channel_map"]), x0)
 
 
 class PlantNode(Node):
@@ -125,10 +121,9 @@ class PlantNode(Node):
         msg.layout.dim = [self._layout_adc, self._layout_counter]
         msg.data = [int(v) for v in self.board.read()]
         self._inputs_pub.publish(msg)
-        x = self.board.x
-        self._truth_pub.publish(joint_state(
-            self, dlr_joint.OUTPUTS, position=x[[0, 2, 4]], velocity=x[[1, 3, 5]],
-            effort=[0.0, *self.board.applied], stamp=stamp))
+        truth = self.board.outputs()
+        self._truth_pub.publish(joint_state(self, list(truth), position=list(truth.values()),
+                                            stamp=stamp))
         self._last_publish = time.monotonic()
 
     def _publish_status(self) -> None:

@@ -1,0 +1,53 @@
+"""The plants the plant node can simulate, built from validated node parameters.
+
+* ``dlr_joint``: eq. (5.40)-(5.42), actuators ``alpha``, ``beta`` (motor torques),
+  outputs ``theta``, ``alpha``, ``beta`` [rad];
+* ``tendon_rig``: the tendon-sheath rig of Fig. 3.13, the three-mass model (3.17)-(3.20)
+  or the lumped model (7.15)-(7.22); actuator ``x_act`` (force [N]), outputs ``x_act``,
+  ``x_load`` [m] (potentiometers) and ``t_in``, ``t_out`` [N] (load cells); a constant
+  ``load_force`` d on the load.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ubhand_description.core.dlr_joint import load_dlr_joint
+
+from . import dlr_joint, tendon_lumped, three_mass
+from .integrators import rk4
+from .virtual_board import PlantModel
+
+DEVICES = ("dlr_joint", "tendon_rig")
+TENDON_MODELS = ("three_mass", "lumped")
+RIG_OUTPUTS = ("x_act", "x_load", "t_in", "t_out")
+# RK4 sub-steps per 1 ms: DLR fastest mode ~600 1/s (h lambda < 0.2); three-mass tendon
+# mode 1e4 rad/s (h lambda = 1.25); the lumped chain picks its own (stable_substeps).
+DEFAULT_SUBSTEPS = {"dlr_joint": 4, "three_mass": 8}
+
+
+def _rk4_step(f, params, substeps):
+    return lambda t, x, u, dt: rk4(f, t, x, u, params, dt, substeps)
+
+
+def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
+    """The model and its initial state for the plant node's validated parameters."""
+    substeps = config["substeps"]
+    if config["device"] == "dlr_joint":
+        params = load_dlr_joint(config["description_file"] or None).params
+        model = PlantModel(step=_rk4_step(dlr_joint.f, params, substeps or DEFAULT_SUBSTEPS[
+            "dlr_joint"]), output=dlr_joint.output, output_names=dlr_joint.OUTPUTS,
+            actuator_names=dlr_joint.ACTUATORS, extra_inputs=np.zeros(0))
+        return model, dlr_joint.rest_state(*config["initial_positions"])
+    load = np.array([config["load_force"]])
+    if config["tendon_model"] == "three_mass":
+        params = three_mass.ThreeMassParams()
+        model = PlantModel(step=_rk4_step(three_mass.f, params, substeps or DEFAULT_SUBSTEPS[
+            "three_mass"]), output=lambda x: three_mass.output(x, params),
+            output_names=RIG_OUTPUTS, actuator_names=("x_act",), extra_inputs=load)
+        return model, three_mass.equilibrium(config["initial_tension"], params)
+    params = tendon_lumped.LumpedTendonParams()
+    model = PlantModel(
+        step=lambda t, x, u, dt: tendon_lumped.advance(x, u, params, dt, substeps or None),
+        output=lambda x: tendon_lumped.output(x, params), output_names=RIG_OUTPUTS,
+        actuator_names=("x_act",), extra_inputs=load)
+    return model, tendon_lumped.equilibrium(config["initial_tension"], params)
