@@ -4,7 +4,10 @@
 # each node handles like Ctrl-C, then wait), so the recorder closes its MCAP file.
 #
 #   scripts/dlr_graph.sh [--mode lockstep|realtime] [--duration SECONDS] [--ros2-run]
-#                        [--output runs/NAME.mcap]
+#                        [--output runs/NAME.mcap] [--config config/FILE.yaml]
+#
+# --config picks the graph's parameters file (default config/dlr_joint.yaml; the
+# tendon-sheath rig: config/tendon_rig.yaml).
 #
 # lockstep: the plant owns /clock and steps once per command (use_sim_time everywhere).
 # realtime: the plant steps on a 1 ms wall-clock timer (use_sim_time false).
@@ -16,6 +19,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 mode=lockstep
+config=config/dlr_joint.yaml
 duration=""
 runner=venv
 output="runs/dlr-$(date +%Y%m%d-%H%M%S)-multiprocess.mcap"
@@ -25,7 +29,8 @@ while [ $# -gt 0 ]; do
     --duration) duration="$2"; shift 2 ;;
     --ros2-run) runner=ros2; shift ;;
     --output) output="$2"; shift 2 ;;
-    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
+    --config) config="$2"; shift 2 ;;
+    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
     *) echo "error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -53,7 +58,7 @@ start() {  # start <package> <executable> [param:=value ...]  (node-qualified: a
   if [ "$runner" = ros2 ]; then cmd=(ros2 run "$pkg" "$exe"); else cmd=(".venv/bin/$exe"); fi
   local node="$exe" extra=() assignment
   for assignment in "use_sim_time:=$sim_time" "$@"; do extra+=(-p "$node:$assignment"); done
-  "${cmd[@]}" --ros-args --params-file config/dlr_joint.yaml "${extra[@]}" &
+  "${cmd[@]}" --ros-args --params-file "$config" "${extra[@]}" &
   pids+=($!)
 }
 stop() {
@@ -64,7 +69,8 @@ stop() {
 }
 trap 'stop; exit 130' INT TERM
 
-echo "DLR joint graph ($mode), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, localhost only" >&2
+[ -f "$config" ] || { echo "error: parameters file '$config' not found" >&2; exit 2; }
+echo "graph of $config ($mode), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, localhost only" >&2
 start supervisor recorder "output:=$output"
 start supervisor supervisor
 start ubhand_control trajectory

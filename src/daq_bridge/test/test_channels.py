@@ -74,3 +74,34 @@ def test_sim_backend_reports_errors_as_results():
     assert backend.write(np.array([0.1, 0.2])).ok and len(sent[-1]) == 4
     assert backend.deactivate().ok
     assert np.all(np.abs(backend.channel_map.decode_outputs(sent[-1])) < 1e-3)  # zeroed
+
+
+RIG_MAP = Path(__file__).resolve().parents[3] / "config" / "tendon_rig_channels.yaml"
+
+
+def test_analog_inputs_quantize_to_one_adc_code_and_fill_joint_fields():
+    cmap = load_channel_map(RIG_MAP)
+    signals = {"x_act": 0.0123, "x_load": -0.004, "t_in": 7.5, "t_out": 6.25}
+    adc, counters = cmap.encode_inputs(signals, tick=3)
+    values = cmap.decode_analog(adc)
+    for channel, value in zip(cmap.analog, values):
+        assert abs(value - signals[channel.name]) <= channel.scale * SENSORAY_626.adc.lsb / 2 + 1e-12
+    fields = cmap.joint_fields(np.zeros(0), values)
+    assert cmap.joints == ["x_act", "x_load"]
+    assert np.allclose(fields["position"], [0.0123, -0.004], atol=1e-6)
+    assert np.allclose(fields["effort"], [7.5, 6.25], atol=2e-3)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace("adc: 3", "adc: 2"), "adc channel is used twice"),
+    (lambda t: t.replace("adc: 3", "adc: 16"), "adc 16 does not exist"),
+    (lambda t: t.replace("t_out: {adc: 3, scale: 10.0, joint: x_load, field: effort}\n", ""),
+     r"joints \['x_load'\] have no effort"),
+    (lambda t: t.replace("joint: x_load, field: effort", "joint: x_act, field: effort"),
+     "x_act.effort is already measured"),
+])
+def test_a_bad_analog_map_is_refused(tmp_path, edit, message):
+    path = tmp_path / "rig.yaml"
+    path.write_text(edit(RIG_MAP.read_text()))
+    with pytest.raises(ConfigError, match=message):
+        load_channel_map(path)
