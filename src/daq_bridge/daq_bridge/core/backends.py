@@ -42,15 +42,16 @@ class Sample:
 
     Attributes
     ----------
-    time : float
-        Sample time from the board's sample clock [s].
+    time : float or None
+        Sample time from the board's sample clock [s]; None when the board has none
+        (the bridge then stamps the sample with its own clock).
     positions : ndarray, shape (n_encoders,)
         Encoder positions [rad], in the channel map's order.
     analog : ndarray, shape (n_analog,)
         Analog inputs in physical units, in the channel map's order.
     """
 
-    time: float
+    time: float | None
     positions: np.ndarray
     analog: np.ndarray
 
@@ -86,6 +87,10 @@ class SimBackend:
         self._active = False
 
     def configure(self) -> Result:
+        if self.channel_map.multiplexer is not None:
+            return Result(Status.ERROR, f"{self.channel_map.source}: the sim backend's plants "
+                                        f"are wired without a multiplexer; remove it from the "
+                                        f"map or use the comedi backend")
         self._decoder.reset()
         return OK
 

@@ -30,7 +30,11 @@ from ubhand_description.core.validation import ConfigError, Field, load_yaml_fil
 
 from .board import BOARDS, BoardDescription
 
-TOP_KEYS = ("board", "sample_clock", "actuators", "encoders", "analog_inputs")
+TOP_KEYS = ("board", "sample_clock", "actuators", "encoders", "analog_inputs", "multiplexer")
+MUX_SCHEMA = {
+    "select_lines": Field("int_list", low=0, doc="digital output channels of the slot number"),
+    "slots": Field("int", low=2, doc="actuators sharing each DAC channel"),
+}
 FIELDS = ("position", "effort")
 CLOCK_SCHEMA = {
     "counter": Field("int", low=0, doc="counter channel counting sample ticks"),
@@ -40,6 +44,7 @@ ACTUATOR_SCHEMA = {
     "dac": Field("int", low=0, doc="DAC channel"),
     "scale": Field("float", doc="physical units per volt, non-zero (e.g. N m/V)"),
     "limit": Field("float", positive=True, doc="largest magnitude written (physical units)"),
+    "slot": Field("int", default=0, low=0, doc="multiplexer slot (0 without a multiplexer)"),
 }
 ANALOG_SCHEMA = {
     "adc": Field("int", low=0, doc="ADC channel"),
@@ -62,6 +67,16 @@ class Actuator:
     dac: int
     scale: float
     limit: float
+    slot: int = 0
+
+
+@dataclass(frozen=True)
+class Multiplexer:
+    """The UB Hand's output multiplexer (thesis 2.6): ``slots`` actuators share each DAC
+    channel; the slot number is set in binary on ``select_lines`` (digital outputs)."""
+
+    select_lines: tuple[int, ...]
+    slots: int
 
 
 @dataclass(frozen=True)
@@ -101,6 +116,7 @@ class ChannelMap:
     clock_counter: int
     period: float
     source: str
+    multiplexer: Multiplexer | None = None
 
     @property
     def joints(self) -> list[str]:
@@ -300,11 +316,28 @@ def load_channel_map(path: str | Path) -> ChannelMap:
         if channel >= board.n_counter:
             raise ConfigError(f"{path}: counter {channel} does not exist on {board.name} "
                               f"(channels 0-{board.n_counter - 1}).")
-    dacs = [a.dac for a in actuators]
+    multiplexer = None
+    if data.get("multiplexer") is not None:
+        mux = validate(f"{path} [multiplexer]", data["multiplexer"], MUX_SCHEMA)
+        multiplexer = Multiplexer(tuple(mux["select_lines"]), mux["slots"])
+        if (1 << len(multiplexer.select_lines)) < multiplexer.slots:
+            raise ConfigError(f"{path} [multiplexer]: {len(multiplexer.select_lines)} select "
+                              f"lines address {1 << len(multiplexer.select_lines)} slots, not "
+                              f"{multiplexer.slots}. Fix: add lines or lower 'slots'.")
+        beyond = [c for c in multiplexer.select_lines if c >= board.n_dio]
+        if beyond:
+            raise ConfigError(f"{path} [multiplexer]: digital line(s) {beyond} do not exist on "
+                              f"{board.name} (0-{board.n_dio - 1}).")
+    for actuator in actuators:
+        slots = multiplexer.slots if multiplexer is not None else 1
+        if actuator.slot >= slots:
+            raise ConfigError(f"{path} [actuators.{actuator.name}]: slot {actuator.slot} with "
+                              f"{slots} slot(s). Fix: give a slot below {slots}.")
+    dacs = [(a.dac, a.slot) for a in actuators]
     adcs = [a.adc for a in analog]
     for kind, used in (("counter", counters), ("dac", dacs), ("adc", adcs)):
         if len(set(used)) != len(used):
             raise ConfigError(f"{path}: a {kind} channel is used twice ({used}). Fix: give "
                               f"each signal its own channel.")
     return ChannelMap(board=board, actuators=tuple(actuators), encoders=tuple(encoders),
-                      analog=tuple(analog), clock_counter=clock["counter"], period=clock["period"], source=str(path))
+                      analog=tuple(analog), multiplexer=multiplexer, clock_counter=clock["counter"], period=clock["period"], source=str(path))

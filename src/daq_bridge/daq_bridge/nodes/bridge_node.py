@@ -1,12 +1,19 @@
 """DAQ bridge node: the only node that talks to the board.
 
-Each board sample is published as ``joint_states`` (positions in rad, stamped with the
-board's sample clock). The joint control task answers with ``motor_command`` carrying
-the same stamp; the bridge writes it to the DAC at once, exactly one write per sample.
-Outputs are zero while ``enable`` is false (the supervisor's), and when no command has
-come for ``command_timeout`` seconds of sample time (a stale-command guard that works
-without the supervisor). A sample whose command never comes is counted; the DAC holds
-its last value, as hardware does.
+Each board sample is published as ``joint_states`` (the channel map's joints; positions
+in rad or m, efforts in N m or N), stamped with the board's sample clock (``sim``) or
+the node's clock (``comedi``). The joint control task answers with ``motor_command``
+carrying the same stamp; the bridge writes it to the DAC at once, exactly one write per
+sample. Outputs are zero while ``enable`` is false (the supervisor's), and when no
+command has come for ``command_timeout`` seconds of sample time (a stale-command guard
+that works without the supervisor). A sample whose command never comes is counted; the
+DAC holds its last value, as hardware does.
+
+Backends (switching is the only change, thesis 7.4.3): ``sim`` reaches the simulated
+plant's virtual board over the ``board/*`` topics and follows its samples; ``comedi``
+reads a COMEDI board every ``channel_map`` period on the node's clock. A read or write
+error zeroes the outputs, is counted, and is reported at once as an ERROR on
+``diagnostics``, on which the supervisor disables the outputs.
 """
 from __future__ import annotations
 
@@ -16,17 +23,19 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Int32MultiArray
 
-from supervisor.node_support import (Field, declare_validated, is_lockstep, joint_state,
-                                     latched_qos, node_options, read_joint_state, run_node,
-                                     stamp_seconds, stream_qos)
+from supervisor.node_support import (ConfigError, Field, declare_validated, is_lockstep,
+                                     joint_state, latched_qos, node_options, read_joint_state,
+                                     run_node, stamp_seconds, stream_qos)
 
-from ..core.backends import SimBackend
+from ..core.backends import Sample, SimBackend
 from ..core.channels import load_channel_map
 
 SCHEMA = {
-    "backend": Field("str", default="sim", choices=("sim",),
-                     doc="board backend ('comedi' arrives with its own issue)"),
+    "backend": Field("str", default="sim", choices=("sim", "comedi"), doc="board backend"),
     "channel_map": Field("str", doc="channel map YAML"),
+    "device": Field("str", default="/dev/comedi0", doc="comedi: device file"),
+    "comedi_library": Field("str", default="libcomedi.so.0", doc="comedi: comedilib to load"),
+    "board_names": Field("str_list", default=["s626"], doc="comedi: accepted board names"),
     "command_timeout": Field("float", default=0.005, positive=True,
                              doc="zero the outputs when the newest command is older [s]"),
     "require_enable": Field("bool", default=True,
@@ -37,67 +46,92 @@ SCHEMA = {
 class BridgeNode(Node):
     def __init__(self, **kwargs):
         super().__init__("daq_bridge", **node_options(), **kwargs)
-        self.config = declare_validated(self, SCHEMA)
-        channel_map = load_channel_map(self.config["channel_map"])
+        self.config = c = declare_validated(self, SCHEMA)
+        channel_map = load_channel_map(c["channel_map"])
         qos = stream_qos(is_lockstep(self))
-        self._dac_pub = self.create_publisher(Int32MultiArray, "board/dac", qos)
-        self.backend = SimBackend(channel_map, self._send_codes)
+        if c["backend"] == "sim":
+            self._dac_pub = self.create_publisher(Int32MultiArray, "board/dac", qos)
+            self.backend = SimBackend(channel_map, self._send_codes)
+        else:
+            from ..core.comedi import ComediBackend       # loads comedilib only when chosen
+            self.backend = ComediBackend(channel_map, c["device"], c["comedi_library"],
+                                         c["board_names"])
         for step in (self.backend.configure, self.backend.activate):
             result = step()
             if not result.ok:
-                raise RuntimeError(f"backend {self.config['backend']}: {result.message}")
+                raise ConfigError(f"node '{self.get_name()}', backend {c['backend']}: "
+                                  f"{result.message}")
         self.actuators = channel_map.actuator_names
         self.joints = channel_map.joints
         self._zero = np.zeros(len(self.actuators))
         self._state_pub = self.create_publisher(JointState, "joint_states", qos)
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.create_subscription(Int32MultiArray, "board/inputs", self._on_board, qos)
         self.create_subscription(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
-        self.enabled = not self.config["require_enable"]
+        self.enabled = not c["require_enable"]
         self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_zeroed": 0,
                          "rejected_commands": 0, "late_commands": 0, "board_errors": 0}
+        self.last_board_error = ""
         self._sample_time: float | None = None
-        self._sample_stamp = None
         self._written = True
         self._last_command_time: float | None = None
+        if c["backend"] == "sim":
+            self.create_subscription(Int32MultiArray, "board/inputs", self._on_board, qos)
+        else:
+            self.create_timer(channel_map.period, self._poll)
         self.create_timer(1.0, self._publish_status)
 
     # -- board side ------------------------------------------------------------------
     def _send_codes(self, codes: np.ndarray) -> None:
         self._dac_pub.publish(Int32MultiArray(data=[int(c) for c in codes]))
 
+    def _board_error(self, message: str) -> None:
+        self.counters["board_errors"] += 1
+        self.last_board_error = message
+        self._publish_status()
+
     def _write(self, values: np.ndarray) -> None:
         result = self.backend.write(values)
+        self._written = True
         if result.ok:
             self.counters["writes"] += 1
-        else:
-            self.counters["board_errors"] += 1
-        self._written = True
+            if self.last_board_error:               # a good cycle again: report recovery
+                self.last_board_error = ""
+                self._publish_status()
+            return
+        self._board_error(result.message)
+        if np.any(values != 0.0):
+            self.backend.write(self._zero)
 
     def _on_board(self, msg: Int32MultiArray) -> None:
         result = self.backend.receive(np.asarray(msg.data))
         if not result.ok:
-            self.counters["board_errors"] += 1
+            self._board_error(result.message)
             return
+        self._poll()
+
+    def _poll(self) -> None:
         result, sample = self.backend.read()
         if not result.ok:
-            self.counters["board_errors"] += 1
+            self._board_error(result.message)
+            self._write(self._zero)
             return
+        self._on_sample(sample)
+
+    def _on_sample(self, sample: Sample) -> None:
         if not self._written:
             self.counters["missed_commands"] += 1
         self.counters["samples"] += 1
-        self._sample_time = sample.time
-        sec, nsec = divmod(round(sample.time * 1e9), 1_000_000_000)
         stamp = self.get_clock().now().to_msg()
-        stamp.sec, stamp.nanosec = sec, nsec
-        self._sample_stamp = stamp
+        if sample.time is not None:
+            stamp.sec, stamp.nanosec = divmod(round(sample.time * 1e9), 1_000_000_000)
+        self._sample_time = stamp_seconds(stamp)
         self._written = False
-        stale = (self._last_command_time is None
-                 or sample.time - self._last_command_time > self.config["command_timeout"])
+        stale = (self._last_command_time is not None
+                 and self._sample_time - self._last_command_time > self.config["command_timeout"])
         if not self.enabled:
             self._write(self._zero)
-        elif stale and self._last_command_time is not None:
+        elif stale:
             self.counters["stale_zeroed"] += 1
             self._write(self._zero)
         fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog)
@@ -125,11 +159,16 @@ class BridgeNode(Node):
             self._write(self._zero)
 
     def _publish_status(self) -> None:
-        problems = self.counters["board_errors"] + self.counters["rejected_commands"]
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.OK if problems == 0 else DiagnosticStatus.WARN,
-            name=f"{self.get_name()}: bridge", hardware_id=self.backend.channel_map.board.name,
-            message=("enabled" if self.enabled else "outputs disabled (zero)"))
+        if self.last_board_error:
+            level, message = DiagnosticStatus.ERROR, f"board error: {self.last_board_error}"
+        elif self.counters["rejected_commands"]:
+            level, message = DiagnosticStatus.WARN, "rejected malformed commands"
+        else:
+            level = DiagnosticStatus.OK
+            message = "enabled" if self.enabled else "outputs disabled (zero)"
+        status = DiagnosticStatus(level=level, name=f"{self.get_name()}: bridge",
+                                  hardware_id=self.backend.channel_map.board.name,
+                                  message=message)
         status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()

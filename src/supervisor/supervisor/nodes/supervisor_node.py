@@ -5,7 +5,8 @@ Streams (default: ``joint_states``, ``motor_command`` at 1 ms, ``actuator_setpoi
 and limits (joint range, motor torque, stiffness). A fault publishes ``enable = false``
 at once (the bridge then writes zero torque on the next sample), is latched, and is
 reported on ``diagnostics``; ``supervisor/reset`` (std_msgs/Empty) clears it unless the
-condition persists.
+condition persists. An ERROR on ``diagnostics`` from a node in ``fault_reporters`` (the
+DAQ bridge's board errors) is a fault too.
 """
 from __future__ import annotations
 
@@ -31,6 +32,8 @@ SCHEMA = {
     "timeouts": Field("float_list", default=[0.0015, 0.0015, 0.0105, 0.0105], positive=True,
                       doc="longest silence per stream [s]"),
     "check_period": Field("float", default=0.001, positive=True, doc="[s]"),
+    "fault_reporters": Field("str_list", default=["daq_bridge"],
+                             doc="nodes whose ERROR on diagnostics disables the outputs"),
     "effort_limit": Field("float", default=-1.0,
                           doc="largest motor_command effort [N m or N]; negative = the DLR "
                               "description's motor torque limit"),
@@ -55,6 +58,7 @@ class SupervisorNode(Node):
             self.create_subscription(JointState, name,
                                      lambda msg, name=name: self._on_stream(name, msg), qos)
         self.create_subscription(Empty, "supervisor/reset", self._on_reset, 10)
+        self.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 100)
         self._enable_pub = self.create_publisher(Bool, "enable", latched_qos())
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self._published_enable: bool | None = None
@@ -96,6 +100,16 @@ class SupervisorNode(Node):
         self.watchdog.heard(name, stamp_seconds(msg.header.stamp))
         reason = self._limit_violation(name, msg)
         self.watchdog.signal(name, not reason, reason, self._now())
+        self._publish_enable()
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """An ERROR from a fault reporter (a board read/write error) is a fault; its next
+        OK or WARN clears the condition (the latch still waits for a reset)."""
+        for status in msg.status:
+            reporter = status.name.split(":", 1)[0]
+            if reporter in self.config["fault_reporters"]:
+                failed = status.level == DiagnosticStatus.ERROR
+                self.watchdog.signal(reporter, not failed, status.message, self._now())
         self._publish_enable()
 
     def _check(self) -> None:
