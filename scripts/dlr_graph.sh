@@ -64,7 +64,20 @@ start() {  # start <package> <executable> [param:=value ...]  (node-qualified: a
 stop() {
   trap - INT TERM
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-  for pid in "${pids[@]}"; do wait "$pid" 2>/dev/null || true; done
+  # Each node stops within a second; one that does not is killed after 10 s (and said).
+  for _ in $(seq 100); do
+    alive=0
+    for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
+    [ "$alive" = 0 ] && break
+    sleep 0.1
+  done
+  for pid in "${pids[@]}"; do
+    if kill -0 "$pid" 2>/dev/null; then
+      echo "warning: process $pid did not stop on SIGTERM; killed" >&2
+      kill -KILL "$pid" 2>/dev/null || true
+    fi
+    wait "$pid" 2>/dev/null || true
+  done
   echo "graph stopped; recording: $output" >&2
 }
 trap 'stop; exit 130' INT TERM
@@ -77,7 +90,8 @@ start ubhand_control trajectory
 start ubhand_control kinematics
 start ubhand_control joint_control
 start daq_bridge daq_bridge
-sleep 2            # let every node discover the others before the plant starts time
+sleep 2 &          # let every node discover the others before the plant starts time;
+wait $!            # (waiting on a background sleep lets Ctrl-C run the trap at once)
 start tendon_sim plant "mode:=$plant_mode"
 
 if [ -n "$duration" ]; then

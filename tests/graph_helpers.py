@@ -11,7 +11,7 @@ PERIOD = 1e-3
 def record(graph, until: float) -> dict:
     """Step the graph to ``until`` [s], one sample at a time, and return per-step arrays:
     time, true state and the torques the plant applied over the step just taken."""
-    board = graph.plant.board
+    board = graph.board
     times, states, applied = [], [], []
     while board.time < until - 1e-9:
         graph.run_until(board.time + PERIOD, wall_timeout=60.0)

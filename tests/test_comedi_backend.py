@@ -6,14 +6,13 @@ import re
 
 import numpy as np
 import pytest
-from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 
-import comedi_stub
 from conftest import ROOT
+from graph_helpers import record
 from daq_bridge.core.backends import Status
 from daq_bridge.core.channels import load_channel_map
 from daq_bridge.core.comedi import ComediBackend
+from daq_bridge import stub as comedi_stub
 from tendon_sim.core.virtual_board import VirtualBoard
 from tendon_sim.nodes.plant_node import SCHEMA as PLANT_SCHEMA
 from tendon_sim.core.plants import build_plant
@@ -128,21 +127,6 @@ def test_the_multiplexer_refreshes_each_actuator_once_per_four_cycles(stub, devi
     assert len(seen) == 16
 
 
-class ClockDriver(Node):
-    """Owns /clock for a graph without a plant node: one 1 ms tick per closed loop."""
-
-    def __init__(self, context):
-        super().__init__("clock_driver", context=context)
-        self.publisher = self.create_publisher(Clock, "/clock", 10)
-        self.time_ns = 0
-
-    def tick(self):
-        self.time_ns += 1_000_000
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(self.time_ns, 1_000_000_000)
-        self.publisher.publish(msg)
-
-
 STEP = """
 initial: {theta: 0.0, stiffness: 80.0}
 segments:
@@ -152,49 +136,36 @@ segments:
 """
 
 
-def test_dlr_graph_closes_its_loop_through_the_comedi_backend(make_graph, stub, device):
+NO_PLANT = ["recorder", "supervisor", "trajectory", "kinematics", "joint_control", "daq_bridge"]
+
+
+def comedi_graph(make_graph, stub, device, nodes=NO_PLANT):
     board = plant_board()
     stub.attach(board)
-    graph = make_graph(STEP, nodes=["recorder", "supervisor", "trajectory", "kinematics",
-                                    "joint_control", "daq_bridge"],
-                       overrides={"daq_bridge": {"backend": "comedi", "device": device,
-                                                 "comedi_library": stub.path}})
-    driver = ClockDriver(graph.context)
-    graph.executor.add_node(driver)
+    return make_graph(STEP, nodes=nodes, board=board,
+                      overrides={"daq_bridge": {"backend": "comedi", "device": device,
+                                                "comedi_library": stub.path}})
+
+
+def test_dlr_graph_closes_its_loop_through_the_comedi_backend(make_graph, stub, device):
+    graph = comedi_graph(make_graph, stub, device)
+    run = record(graph, 1.2)
     bridge = graph.nodes["daq_bridge"]
-    theta = []
-    for _ in range(1200):
-        writes = bridge.counters["writes"]
-        driver.tick()
-        assert graph.spin_until(lambda: bridge.counters["writes"] > writes, wall_timeout=10.0)
-        theta.append(board.x[0])
     assert graph.nodes["supervisor"].watchdog.enabled
     assert bridge.counters["board_errors"] == 0
     # The same steady-state bound as through the sim backend (test_graph_tracking.py).
-    assert np.max(np.abs(np.array(theta[-200:]) - 0.1)) < 0.25e-3
-    driver.destroy_node()
+    assert np.max(np.abs(run["x"][-200:, 0] - 0.1)) < 0.25e-3
 
 
 def test_a_board_read_error_disables_the_outputs_through_the_supervisor(make_graph, stub,
                                                                          device):
-    board = plant_board()
-    stub.attach(board)
-    graph = make_graph(STEP, nodes=["supervisor", "trajectory", "kinematics", "joint_control",
-                                    "daq_bridge"],
-                       overrides={"daq_bridge": {"backend": "comedi", "device": device,
-                                                 "comedi_library": stub.path}})
-    driver = ClockDriver(graph.context)
-    graph.executor.add_node(driver)
+    graph = comedi_graph(make_graph, stub, device, nodes=NO_PLANT[1:])
+    record(graph, 0.3)
     bridge, supervisor = graph.nodes["daq_bridge"], graph.nodes["supervisor"].watchdog
-    for _ in range(300):
-        writes = bridge.counters["writes"]
-        driver.tick()
-        graph.spin_until(lambda: bridge.counters["writes"] > writes, wall_timeout=10.0)
     assert supervisor.enabled
     stub.lib.stub_fail_reads_after(0)
-    driver.tick()
+    graph.clock.tick()
     graph.spin_until(lambda: not supervisor.enabled, wall_timeout=10.0)
     assert not supervisor.enabled and supervisor.fault.source == "daq_bridge"
     assert bridge.counters["board_errors"] >= 1
     assert "read failed" in supervisor.fault.reason
-    driver.destroy_node()

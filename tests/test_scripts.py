@@ -45,6 +45,7 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
     assert all(abs(step - 1e-3) < 1e-7 for step in steps)        # reliable in lockstep
     assert True in enables                      # the supervisor armed the outputs
     assert "Traceback" not in result.stderr
+    assert "did not stop" not in result.stderr
 
 
 def test_ctrl_c_stops_every_node_and_closes_the_recording(tmp_path):
@@ -56,6 +57,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_recording(tmp_path):
     os.killpg(process.pid, signal.SIGINT)      # what a terminal's Ctrl-C does
     _, stderr = process.communicate(timeout=30)
     assert "graph stopped" in stderr
+    assert "did not stop" not in stderr
     counts, _, _ = read_back(output)
     assert counts["/joint_states"] > 0
     leftovers = subprocess.run(["pgrep", "-f", str(output)], capture_output=True, text=True)

@@ -155,7 +155,7 @@ def run_node(node_class, args=None) -> None:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = None
+    node = executor = None
     try:
         node = node_class()
         executor = rclpy.executors.SingleThreadedExecutor()
@@ -168,6 +168,13 @@ def run_node(node_class, args=None) -> None:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
     finally:
+        # Take the node out of the executor before destroying it: destroying a node an
+        # executor still holds can spin forever in rclpy's destroy_node (its guard
+        # condition stays in use), which hung stops here.
+        if executor is not None:
+            if node is not None:
+                executor.remove_node(node)
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

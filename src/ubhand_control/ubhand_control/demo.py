@@ -23,7 +23,27 @@ def _parse(argv):
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds (default: the trajectory's length)")
     parser.add_argument("--name", default=None, help="recording name: runs/<name>.mcap")
+    parser.add_argument("--board", choices=("sim", "comedi-stub"), default="sim",
+                        help="sim: the plant node behind the sim backend; comedi-stub: the "
+                             "comedi backend on a comedilib stand-in built here with cc, "
+                             "whose board is the same simulated plant (default: %(default)s)")
     return parser.parse_args(argv)
+
+
+def _comedi_stub_setup(config: Path):
+    """Build the comedilib stand-in, back it with the config's plant, and return the
+    board and the bridge's overrides."""
+    from daq_bridge import stub
+    from tendon_sim.nodes.plant_node import board_from_params_file
+
+    directory = Path("runs") / ".comedi-stub"
+    stand_in = stub.Stub(stub.build(directory))
+    device = directory / "comedi0"
+    device.touch()
+    board = board_from_params_file(config)
+    stand_in.attach(board)
+    return stand_in, board, {"backend": "comedi", "device": str(device),
+                             "comedi_library": stand_in.path}
 
 
 def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
@@ -73,7 +93,7 @@ def main(argv=None) -> int:
     from ubhand_description.core.dlr_joint import load_dlr_joint
     from ubhand_description.core.validation import ConfigError
 
-    from .lockstep_graph import LockstepGraph
+    from .lockstep_graph import START_ORDER, LockstepGraph
 
     config = Path(args.config)
     if not config.is_file():
@@ -87,27 +107,33 @@ def main(argv=None) -> int:
         traj_file = yaml.safe_load(config.read_text())["trajectory"]["ros__parameters"][
             "trajectory_file"]
         duration = args.duration or load_trajectory(traj_file).duration
-        graph = LockstepGraph(config, overrides={"recorder": {"output": str(output)}})
-    except (ConfigError, KeyError, TypeError) as error:
+        overrides = {"recorder": {"output": str(output)}}
+        options = {}
+        if args.board == "comedi-stub":
+            stand_in, board, overrides["daq_bridge"] = _comedi_stub_setup(config)
+            options = {"board": board, "nodes": [n for n in START_ORDER if n != "plant"]}
+        graph = LockstepGraph(config, overrides=overrides, **options)
+    except (ConfigError, KeyError, TypeError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(f"DLR joint graph, lockstep, ROS_DOMAIN_ID={domain} (localhost only): "
+    print(f"DLR joint graph, lockstep, board {args.board}, ROS_DOMAIN_ID={domain} (localhost only): "
           f"{duration:.1f} s of simulated time ...", file=sys.stderr)
     wall_start = time.perf_counter()
     try:
         graph.run_until(duration)
     finally:
         wall = time.perf_counter() - wall_start
-        plant, bridge = graph.plant, graph.nodes["daq_bridge"]
+        bridge = graph.nodes["daq_bridge"]
         watchdog = graph.nodes["supervisor"].watchdog
         counts = dict(graph.nodes["recorder"].counts)
         step_times = np.array(graph.step_wall_times)
-        late, missed = plant.late_commands, bridge.counters["missed_commands"]
+        late = graph.plant.late_commands if "plant" in graph.nodes else 0
+        missed = bridge.counters["missed_commands"]
         graph.close()
     summary = tracking_summary(output, load_dlr_joint())
     fault = watchdog.fault
     print(f"""
-DLR antagonistic joint, lockstep simulation: {summary['duration']:.2f} s simulated in {wall:.1f} s wall ({summary['duration'] / wall:.2f}x realtime)
+DLR antagonistic joint, lockstep simulation ({args.board} board): {summary['duration']:.2f} s simulated in {wall:.1f} s wall ({summary['duration'] / wall:.2f}x realtime)
   position tracking   RMS {1e3 * summary['theta_rms']:.2f} mrad, max {1e3 * summary['theta_max']:.1f} mrad, final {1e3 * summary['theta_final']:.3f} mrad
   stiffness tracking  RMS {100 * summary['stiffness_rms']:.2f} %, final {100 * summary['stiffness_final']:.3f} % of the commanded stiffness
   loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(step_times, 50):.2f} ms, p99 {1e3 * np.percentile(step_times, 99):.2f} ms; late commands {late}, missed commands {missed}

@@ -19,7 +19,9 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental.events_executor import EventsExecutor
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 
 from daq_bridge.nodes.bridge_node import BridgeNode
 from supervisor.nodes.recorder_node import RecorderNode
@@ -46,6 +48,21 @@ START_ORDER = ("recorder", "supervisor", "trajectory", "kinematics", "joint_cont
 EXECUTORS = {"events": EventsExecutor, "single_threaded": SingleThreadedExecutor}
 
 
+class ClockDriver(Node):
+    """Owns /clock when no plant node does (a board behind the comedi backend)."""
+
+    def __init__(self, context):
+        super().__init__("clock_driver", context=context)
+        self._publisher = self.create_publisher(Clock, "/clock", 10)
+        self.time_ns = 0
+
+    def tick(self, period_ns: int = 1_000_000) -> None:
+        self.time_ns += period_ns
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(self.time_ns, 1_000_000_000)
+        self._publisher.publish(msg)
+
+
 class LockstepGraph:
     """Build and run the graph.
 
@@ -59,10 +76,15 @@ class LockstepGraph:
         Parameters that replace the file's, per node.
     executor : {"events", "single_threaded"}
         The rclpy executor that spins every node.
+    board : VirtualBoard, optional
+        A plant the bridge reaches by itself (behind the comedi backend and the comedilib
+        stand-in). Then no plant node starts: a :class:`ClockDriver` advances /clock one
+        period each time the bridge has written the sample's command.
     """
 
     def __init__(self, params_file: str | Path, nodes=START_ORDER,
-                 overrides: Mapping[str, Mapping] | None = None, executor: str = "events"):
+                 overrides: Mapping[str, Mapping] | None = None, executor: str = "events",
+                 board=None):
         self.context = Context()
         rclpy.init(context=self.context)
         self.executor = EXECUTORS[executor](context=self.context)
@@ -80,6 +102,11 @@ class LockstepGraph:
         except Exception:
             self.close()
             raise
+        self._external_board = board
+        self.clock = None
+        if board is not None:
+            self.clock = ClockDriver(self.context)
+            self.executor.add_node(self.clock)
         if "recorder" in self.nodes:
             self.nodes["recorder"].discover()    # every topic exists now: record from t = 0
         self.step_wall_times: list[float] = []
@@ -87,6 +114,11 @@ class LockstepGraph:
     @property
     def plant(self) -> PlantNode:
         return self.nodes["plant"]
+
+    @property
+    def board(self):
+        """The simulated plant's virtual board, wherever it runs."""
+        return self._external_board if self._external_board is not None else self.plant.board
 
     def spin_until(self, predicate, wall_timeout: float) -> bool:
         """Spin until ``predicate()`` is true or ``wall_timeout`` seconds pass."""
@@ -105,14 +137,22 @@ class LockstepGraph:
         TimeoutError
             When the wall-clock budget runs out first.
         """
-        board = self.plant.board
+        board = self.board
         deadline = time.monotonic() + wall_timeout
         last_tick, last_wall = board.tick, time.perf_counter()
+        bridge = self.nodes["daq_bridge"]
         while board.time < sim_time - 1e-12:
             if time.monotonic() > deadline:
                 raise TimeoutError(f"simulated time reached only {board.time:.3f} s of "
                                    f"{sim_time:.3f} s in {wall_timeout:.0f} s of wall time")
-            self.executor.spin_once(timeout_sec=0.01)
+            if self.clock is not None:
+                writes = bridge.counters["writes"]
+                self.clock.tick()
+                if not self.spin_until(lambda: bridge.counters["writes"] > writes,
+                                       deadline - time.monotonic()):
+                    continue
+            else:
+                self.executor.spin_once(timeout_sec=0.01)
             if board.tick != last_tick:
                 now = time.perf_counter()
                 self.step_wall_times.append((now - last_wall) / (board.tick - last_tick))
@@ -124,7 +164,7 @@ class LockstepGraph:
 
     def close(self) -> None:
         """Destroy every node (the recorder finishes its file) and shut the context down."""
-        for node in list(self.nodes.values())[::-1]:
+        for node in list(self.nodes.values())[::-1] + ([self.clock] if self.clock else []):
             node.destroy_node()
         self.executor.shutdown()
         rclpy.try_shutdown(context=self.context)

@@ -19,8 +19,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
-from supervisor.node_support import (Field, declare_validated, joint_state, node_options,
-                                     run_node, stream_qos)
+from supervisor.node_support import (ConfigError, Field, declare_validated, joint_state,
+                                     node_options, run_node, stream_qos)
 
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
 from ..core.virtual_board import VirtualBoard
@@ -141,3 +141,17 @@ class PlantNode(Node):
 
 def main(args=None):
     run_node(PlantNode, args)
+
+
+def board_from_params_file(path) -> VirtualBoard:
+    """The virtual board the ``plant`` section of a ros__parameters file describes (for a
+    plant run in-process behind the comedilib stand-in instead of as a node)."""
+    from ubhand_description.core.validation import load_yaml_file, validate
+
+    data = load_yaml_file(path, "parameters file", "give the graph's ros__parameters YAML")
+    try:
+        given = dict(data["plant"]["ros__parameters"])
+    except (KeyError, TypeError):
+        raise ConfigError(f"{path}: no 'plant: ros__parameters:' section. Fix: add one.") from None
+    given.pop("use_sim_time", None)
+    return build_board(validate(f"{path} [plant]", given, SCHEMA))

@@ -1,4 +1,9 @@
-"""Build and drive the comedilib stand-in (src/daq_bridge/daq_bridge/stub/comedi_stub.c)."""
+"""A user-space stand-in for comedilib whose board is a simulated plant (the thesis's
+virtual COMEDI board of chapter 7): build it with the system's C compiler, point the
+bridge's ``comedi_library`` at it, and back its board with a
+:class:`tendon_sim.core.virtual_board.VirtualBoard` in the same process. It lets the
+``comedi`` backend's real binding code run without hardware (tests, ``dlr_demo
+--board comedi-stub``)."""
 import ctypes
 import shutil
 import subprocess
@@ -6,13 +11,18 @@ from pathlib import Path
 
 import numpy as np
 
-SOURCE = Path(__file__).resolve().parents[1] / "src" / "daq_bridge" / "daq_bridge" / "stub" / "comedi_stub.c"
+SOURCE = Path(__file__).resolve().parent / "comedi_stub.c"
 COMPILER = shutil.which("cc") or shutil.which("gcc")
 STEP = ctypes.CFUNCTYPE(None)
 
 
 def build(directory: Path) -> Path:
-    """Compile the stub into a shared library in ``directory``."""
+    """Compile the stub into ``directory``/libcomedi_stub.so (needs ``cc``)."""
+    if COMPILER is None:
+        raise RuntimeError("no C compiler (cc or gcc) on the PATH to build the comedilib "
+                           "stand-in; install one (Debian: apt-get install gcc)")
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
     library = directory / "libcomedi_stub.so"
     subprocess.run([COMPILER, "-shared", "-fPIC", "-O2", "-Wall", "-Werror", "-o", str(library),
                     str(SOURCE), "-lm"], check=True, capture_output=True, text=True)
