@@ -6,7 +6,7 @@ VENV := .venv
 PACKAGES := ubhand_description supervisor daq_bridge tendon_sim ubhand_control
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test clean
+.PHONY: setup setup-comedi demo demo-comedi test clean
 
 setup: $(STAMP)
 
@@ -18,6 +18,15 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/se
 
 demo: $(STAMP)
 	$(VENV)/bin/dlr_demo
+
+# The DLR graph on the comedi backend, through a comedilib stand-in compiled here (cc)
+# whose board is the simulated plant: the binding code that drives a real Sensoray 626.
+demo-comedi: $(STAMP)
+	$(VENV)/bin/dlr_demo --board comedi-stub
+
+# For a real board: comedilib from Debian (the comedi backend loads libcomedi.so.0).
+setup-comedi: $(STAMP)
+	apt-get install -y libcomedi0 || { echo "apt-get failed: run as root, after apt-get update" >&2; exit 1; }
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest

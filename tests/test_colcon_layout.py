@@ -16,7 +16,7 @@ PACKAGES = ["ubhand_description", "supervisor", "daq_bridge", "tendon_sim", "ubh
 EXECUTABLES = {
     "supervisor": {"supervisor", "recorder"},
     "daq_bridge": {"daq_bridge"},
-    "ubhand_control": {"kinematics", "joint_control", "trajectory", "dlr_demo"},
+    "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_demo"},
     "tendon_sim": {"plant"},
     "ubhand_description": set(),
 }

@@ -21,6 +21,7 @@ setup(
             'kinematics = ubhand_control.nodes.kinematics_node:main',
             'joint_control = ubhand_control.nodes.joint_control_node:main',
             'trajectory = ubhand_control.nodes.trajectory_node:main',
+            'glove = ubhand_control.nodes.glove_node:main',
             'dlr_demo = ubhand_control.demo:main',
         ],
     },

@@ -1,0 +1,168 @@
+"""The glove source through a pseudo-terminal: framing, calibration, faults, safe stop."""
+import os
+import time
+import tty
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from supervisor.node_support import setpoint_qos
+from ubhand_control.core.glove import FrameParser, load_calibration
+from ubhand_control.nodes.glove_node import GloveNode
+from ubhand_description.core.validation import ConfigError
+
+CALIBRATION = """
+sensors: 4
+timeout: 0.1
+joints:
+  - {name: a, sensor: 0, gain: 0.01, offset: -0.5, min: -0.5, max: 2.0}
+  - {name: b, sensor: 2, gain: 0.005, offset: 0.0, min: 0.0, max: 0.5}
+"""
+
+
+def record(*raw):
+    return bytes([0x47, *raw, 0x00])
+
+
+def test_parser_returns_only_whole_valid_records():
+    parser = FrameParser(4)
+    assert [r.tolist() for r in parser.feed(record(1, 2, 3, 4))] == [[1, 2, 3, 4]]
+    assert parser.feed(record(1, 2, 3)[:3]) == []                 # incomplete: wait
+    assert [r.tolist() for r in parser.feed(bytes([3, 4, 0]))] == [[1, 2, 3, 4]]
+    assert parser.feed(b"\x47\x01\x02\x00") == [] and parser.framing_errors == 1   # short
+    assert parser.feed(b"xyzw\x00") == [] and parser.framing_errors == 2            # header
+    assert parser.feed(b"eg\x00") == [] and parser.glove_errors == ["g"]
+    assert [r.tolist() for r in parser.feed(record(9, 9, 9, 9))] == [[9, 9, 9, 9]]
+
+
+def test_calibration_is_validated(tmp_path):
+    path = tmp_path / "cal.yaml"
+    path.write_text(CALIBRATION.replace("sensor: 2", "sensor: 7"))
+    with pytest.raises(ConfigError, match="sensor 7 is beyond the 4 bytes"):
+        load_calibration(path)
+    path.write_text(CALIBRATION.replace("gain: 0.005", "gian: 0.005"))
+    with pytest.raises(ConfigError, match="unknown key"):
+        load_calibration(path)
+
+
+class Harness:
+    """The glove node on the slave side of a pty; the test plays the glove on the master."""
+
+    def __init__(self, tmp_path):
+        self.master, slave = os.openpty()
+        tty.setraw(slave)
+        tty.setraw(self.master)
+        self.slave_name = os.ttyname(slave)
+        self._slave = slave
+        calibration = tmp_path / "cal.yaml"
+        calibration.write_text(CALIBRATION)
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = GloveNode(context=self.context, parameter_overrides=[
+            Parameter("calibration_file", value=str(calibration)),
+            Parameter("port", value=self.slave_name)])
+        self.listener = Node("listener", context=self.context)
+        self.received = []
+        self.listener.create_subscription(JointState, "setpoint",
+                                          lambda m: self.received.append(list(m.position)),
+                                          setpoint_qos(False))
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.listener)
+
+    def send(self, data: bytes):
+        # pyserial flushes the input when it opens the port: send only once it is open.
+        assert self.spin_until(lambda: self.node._serial is not None)
+        os.write(self.master, data)
+
+    def spin_until(self, predicate, timeout=5.0):
+        deadline = time.monotonic() + timeout
+        while not predicate() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.005)
+            try:
+                os.read(self.master, 4096) if self.master is not None else None   # requests
+            except (BlockingIOError, OSError):
+                pass
+        return predicate()
+
+    def close(self):
+        self.node.destroy_node()
+        self.listener.destroy_node()
+        self.executor.shutdown()
+        rclpy.shutdown(context=self.context)
+        for fd in (self.master, self._slave):
+            if fd is not None:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+
+
+@pytest.fixture
+def glove(tmp_path):
+    h = Harness(tmp_path)
+    os.set_blocking(h.master, False)
+    yield h
+    h.close()
+
+
+def test_good_records_become_calibrated_setpoints(glove):
+    glove.send(record(100, 7, 60, 7))
+    assert glove.spin_until(lambda: glove.received and glove.received[-1] != [0.0, 0.0])
+    assert np.allclose(glove.received[-1], [100 * 0.01 - 0.5, 60 * 0.005])
+
+
+def test_framing_errors_and_out_of_range_values_hold_the_last_good_value(glove):
+    glove.send(record(100, 7, 60, 7))
+    assert glove.spin_until(lambda: glove.node.status.counters["records"] >= 1)
+    good = [0.5, 0.3]
+    glove.send(b"\x47\x05\x00" + b"junk\x00")                         # two framing errors
+    assert glove.spin_until(lambda: glove.node.status.counters["rejected_frames"] >= 2)
+    glove.send(record(120, 7, 250, 7))                                  # b = 1.25 > max 0.5
+    assert glove.spin_until(lambda: glove.node.status.counters["rejected_values"] == 1)
+    assert glove.spin_until(lambda: np.allclose(glove.received[-1], [0.7, 0.3]))
+    assert all(np.allclose(p, good) or np.allclose(p, [0.7, 0.3]) or p == [0.0, 0.0]
+               for p in glove.received)                                 # never a bad value
+
+
+def test_a_disconnected_port_holds_then_stops_safely(glove):
+    glove.send(record(100, 7, 60, 7))
+    assert glove.spin_until(lambda: glove.node.status.counters["records"] >= 1)
+    os.close(glove.master)                                              # unplugged
+    glove.master = None
+    lost_at = time.monotonic()
+    assert glove.spin_until(lambda: glove.node.stopped, timeout=5.0)
+    assert glove.node.status.counters["disconnects"] >= 1
+    assert glove.node.status.error and "safe stop" in glove.node.status.message
+    assert time.monotonic() - lost_at >= glove.node.calibration.timeout
+    count = len(glove.received)
+    assert all(np.allclose(p, [0.5, 0.3]) for p in glove.received[-3:])   # held, no jump
+    glove.spin_until(lambda: False, timeout=0.2)
+    assert len(glove.received) == count                                  # stopped publishing
+
+
+def test_a_recorded_session_replays_through_the_calibration(tmp_path):
+    csv = tmp_path / "session.csv"
+    csv.write_text("t,s0,s1,s2,s3\n0.0,100,1,60,1\n0.05,150,1,80,1\n")
+    calibration = tmp_path / "cal.yaml"
+    calibration.write_text(CALIBRATION)
+    context = Context()
+    rclpy.init(context=context)
+    node = GloveNode(context=context, parameter_overrides=[
+        Parameter("calibration_file", value=str(calibration)),
+        Parameter("csv_file", value=str(csv))])
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    deadline = time.monotonic() + 5.0
+    while not np.allclose(node.angles, [1.0, 0.4]) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.005)
+    assert np.allclose(node.angles, [1.0, 0.4])
+    node.destroy_node()
+    executor.shutdown()
+    rclpy.shutdown(context=context)

@@ -1,0 +1,138 @@
+"""Glove source (4 ms): hand joint set-points from a data glove, or from a recording.
+
+Each cycle requests a record from the glove (``G``, see
+:mod:`ubhand_control.core.glove` for the framing), takes the newest complete record that
+has arrived, applies the user's calibration and publishes ``setpoint`` (names = the
+calibration's joints, position = angle [rad], velocity = 0). With ``csv_file`` set the
+records come from a recorded session instead (columns t, s0..s<n-1>).
+
+Faults never move the set-points: a framing error or an out-of-range value is counted
+and the last good value is held; without any good record for the calibration's
+``timeout`` (0.1 s by default, 25 cycles) the source stops publishing (safe stop: the
+supervisor's set-point timeout then disables the outputs) and reports ERROR; a lost port
+is re-opened every ``reopen_period``, and publishing resumes with the next good record.
+"""
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from supervisor.node_support import (Field, declare_validated, is_lockstep, joint_state,
+                                     node_options, run_node, setpoint_qos)
+
+from ..core.glove import REQUEST, FrameParser, load_calibration, load_glove_csv
+from .common import StatusReporter
+
+SCHEMA = {
+    "calibration_file": Field("str", doc="glove calibration YAML"),
+    "port": Field("str", default="/dev/ttyUSB0", doc="serial device of the glove"),
+    "baudrate": Field("int", default=115200, positive=True, doc="[baud]"),
+    "csv_file": Field("str", default="", doc="replay this recording instead of the port"),
+    "period": Field("float", default=0.004, positive=True, doc="task period [s]"),
+    "reopen_period": Field("float", default=0.5, positive=True, doc="[s] between re-opens"),
+}
+
+
+class GloveNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("glove", **node_options(), **kwargs)
+        self.config = c = declare_validated(self, SCHEMA)
+        self.calibration = load_calibration(c["calibration_file"])
+        self.parser = FrameParser(self.calibration.sensors)
+        self.replay = (load_glove_csv(c["csv_file"], self.calibration.sensors)
+                       if c["csv_file"] else None)
+        self.status = StatusReporter(self, "glove", {
+            "records": 0, "rejected_frames": 0, "rejected_values": 0, "glove_errors": 0,
+            "disconnects": 0, "safe_stops": 0})
+        self._pub = self.create_publisher(JointState, "setpoint",
+                                          setpoint_qos(is_lockstep(self)))
+        self.angles = self.calibration.rest()
+        self._serial = None
+        self._start = None
+        self._last_good = None
+        self._last_open_attempt = None
+        self.stopped = False
+        self.create_timer(c["period"], self._cycle)
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # -- sources ---------------------------------------------------------------------
+    def _open(self, now: float) -> None:
+        import serial
+
+        if self._last_open_attempt is not None and (
+                now - self._last_open_attempt < self.config["reopen_period"]):
+            return
+        self._last_open_attempt = now
+        try:
+            self._serial = serial.Serial(self.config["port"], self.config["baudrate"],
+                                         timeout=0, write_timeout=0)
+            self.status.message = f"glove on {self.config['port']}"
+        except (serial.SerialException, OSError) as error:
+            self._serial = None
+            self.status.message = f"cannot open {self.config['port']}: {error}"
+
+    def _serial_records(self, now: float) -> list[np.ndarray]:
+        import serial
+
+        if self._serial is None:
+            self._open(now)
+            if self._serial is None:
+                return []
+        try:
+            self._serial.write(REQUEST)
+            data = self._serial.read(self._serial.in_waiting or 1)
+        except (serial.SerialException, OSError) as error:
+            self.status.counters["disconnects"] += 1
+            self.status.message = f"lost {self.config['port']}: {error}"
+            self._serial.close()
+            self._serial = None
+            return []
+        errors_before = self.parser.framing_errors, len(self.parser.glove_errors)
+        records = self.parser.feed(data)
+        self.status.counters["rejected_frames"] += self.parser.framing_errors - errors_before[0]
+        self.status.counters["glove_errors"] += len(self.parser.glove_errors) - errors_before[1]
+        return records
+
+    def _replay_records(self, now: float) -> list[np.ndarray]:
+        times, raw = self.replay
+        if self._start is None:
+            self._start = now
+        index = np.searchsorted(times, now - self._start, side="right") - 1
+        return [raw[index]] if index >= 0 else []
+
+    # -- the task --------------------------------------------------------------------
+    def _cycle(self) -> None:
+        now = self._now()
+        records = self._replay_records(now) if self.replay else self._serial_records(now)
+        if records:
+            self.angles, refused = self.calibration.apply(records[-1], self.angles)
+            self.status.counters["records"] += 1
+            self.status.counters["rejected_values"] += refused
+            self._last_good = now
+            if self.stopped:
+                self.stopped, self.status.error = False, False
+                self.status.message = "glove records again"
+                self.status.publish()
+        silent = self._last_good is None or now - self._last_good > self.calibration.timeout
+        if silent:
+            if self._last_good is not None and not self.stopped:
+                self.stopped, self.status.error = True, True
+                self.status.counters["safe_stops"] += 1
+                self.status.message = (f"no good glove record for {now - self._last_good:.3f} s "
+                                       f"(timeout {self.calibration.timeout} s): safe stop")
+                self.status.publish()
+            return
+        self._pub.publish(joint_state(self, self.calibration.names, position=self.angles,
+                                      velocity=np.zeros(len(self.angles))))
+
+    def destroy_node(self):
+        if self._serial is not None:
+            self._serial.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    run_node(GloveNode, args)
