@@ -8,6 +8,8 @@
 #
 # --config picks the graph's parameters file (default config/dlr_joint.yaml; the
 # tendon-sheath rig: config/tendon_rig.yaml).
+# --comedi [DEVICE] runs on a real COMEDI board (default /dev/comedi0): the bridge's
+# backend becomes comedi, no plant node starts (the board is the plant), time is realtime.
 #
 # lockstep: the plant owns /clock and steps once per command (use_sim_time everywhere).
 # realtime: the plant steps on a 1 ms wall-clock timer (use_sim_time false).
@@ -22,6 +24,7 @@ mode=lockstep
 config=config/dlr_joint.yaml
 duration=""
 runner=venv
+comedi_device=""
 output="runs/dlr-$(date +%Y%m%d-%H%M%S)-multiprocess.mcap"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -30,7 +33,9 @@ while [ $# -gt 0 ]; do
     --ros2-run) runner=ros2; shift ;;
     --output) output="$2"; shift 2 ;;
     --config) config="$2"; shift 2 ;;
-    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
+    --comedi) if [ $# -gt 1 ] && [ "${2#--}" = "$2" ]; then comedi_device="$2"; shift 2;
+              else comedi_device=/dev/comedi0; shift; fi; mode=realtime ;;
+    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
     *) echo "error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -89,10 +94,14 @@ start supervisor supervisor
 start ubhand_control trajectory
 start ubhand_control kinematics
 start ubhand_control joint_control
-start daq_bridge daq_bridge
+if [ -n "$comedi_device" ]; then
+  start daq_bridge daq_bridge "backend:=comedi" "device:=$comedi_device"
+else
+  start daq_bridge daq_bridge
+fi
 sleep 2 &          # let every node discover the others before the plant starts time;
 wait $!            # (waiting on a background sleep lets Ctrl-C run the trap at once)
-start tendon_sim plant "mode:=$plant_mode"
+[ -n "$comedi_device" ] || start tendon_sim plant "mode:=$plant_mode"
 
 if [ -n "$duration" ]; then
   sleep "$duration" &      # in the background, so Ctrl-C interrupts the wait at once

@@ -169,3 +169,21 @@ def test_a_board_read_error_disables_the_outputs_through_the_supervisor(make_gra
     assert not supervisor.enabled and supervisor.fault.source == "daq_bridge"
     assert bridge.counters["board_errors"] >= 1
     assert "read failed" in supervisor.fault.reason
+
+
+def _real_comedilib():
+    import ctypes.util
+    return ctypes.util.find_library("comedi")
+
+
+@pytest.mark.skipif(_real_comedilib() is None,
+                    reason="Debian's libcomedi0 is not installed (make setup-comedi)")
+def test_the_real_comedilib_binds_every_call_and_refuses_a_non_device(tmp_path):
+    from daq_bridge.core.comedi import load_library
+
+    load_library("libcomedi.so.0")                  # every signature the backend declares
+    not_a_device = tmp_path / "comedi0"
+    not_a_device.write_text("")
+    result = ComediBackend(load_channel_map(CHANNELS), str(not_a_device),
+                           "libcomedi.so.0").configure()
+    assert result.status is Status.ERROR and "comedi_open failed" in result.message
