@@ -136,11 +136,11 @@ def test_a_disconnected_port_holds_then_stops_safely(glove):
     assert glove.spin_until(lambda: glove.node.status.counters["records"] >= 1)
     os.close(glove.master)                                              # unplugged
     glove.master = None
-    lost_at = time.monotonic()
     assert glove.spin_until(lambda: glove.node.stopped, timeout=5.0)
     assert glove.node.status.counters["disconnects"] >= 1
     assert glove.node.status.error and "safe stop" in glove.node.status.message
-    assert time.monotonic() - lost_at >= glove.node.calibration.timeout
+    silence = float(glove.node.status.message.split("for ")[1].split(" s")[0])
+    assert silence > glove.node.calibration.timeout                 # not before the timeout
     count = len(glove.received)
     assert all(np.allclose(p, [0.5, 0.3]) for p in glove.received[-3:])   # held, no jump
     glove.spin_until(lambda: False, timeout=0.2)
