@@ -140,7 +140,7 @@ def test_a_disconnected_port_holds_then_stops_safely(glove):
     assert glove.node.status.counters["disconnects"] >= 1
     assert glove.node.status.error and "safe stop" in glove.node.status.message
     silence = float(glove.node.status.message.split("for ")[1].split(" s")[0])
-    assert silence > glove.node.calibration.timeout                 # not before the timeout
+    assert silence >= glove.node.calibration.timeout           # not before it (ms rounding)
     count = len(glove.received)
     assert all(np.allclose(p, [0.5, 0.3]) for p in glove.received[-3:])   # held, no jump
     glove.spin_until(lambda: False, timeout=0.2)
