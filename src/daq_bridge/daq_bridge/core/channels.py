@@ -240,6 +240,19 @@ def _section(path: Path, data: dict, key: str) -> dict:
     return section
 
 
+def _scaled_channel(path, where: str, entry, schema, channel_key: str, available: int,
+                    board_name: str) -> dict:
+    """Validate one DAC or ADC entry: a non-zero scale and a channel the board has."""
+    values = validate(f"{path} [{where}]", entry, schema)
+    if values["scale"] == 0.0:
+        raise ConfigError(f"{path} [{where}]: 'scale' is 0. Fix: give the physical units per "
+                          f"volt of the amplifier or sensor.")
+    if values[channel_key] >= available:
+        raise ConfigError(f"{path} [{where}]: {channel_key} {values[channel_key]} does not "
+                          f"exist on {board_name} (channels 0-{available - 1}).")
+    return values
+
+
 def _check_joint_fields(path, encoders, analog) -> None:
     """Each JointState field is filled for every joint or for none (its arrays must
     match the names), and no joint field is measured twice."""
@@ -284,13 +297,8 @@ def load_channel_map(path: str | Path) -> ChannelMap:
     clock = validate(f"{path} [sample_clock]", data.get("sample_clock"), CLOCK_SCHEMA)
     actuators = []
     for name, entry in _section(path, data, "actuators").items():
-        values = validate(f"{path} [actuators.{name}]", entry, ACTUATOR_SCHEMA)
-        if values["scale"] == 0.0:
-            raise ConfigError(f"{path} [actuators.{name}]: 'scale' is 0. Fix: give the "
-                              f"physical units per volt of the amplifier.")
-        if values["dac"] >= board.n_dac:
-            raise ConfigError(f"{path} [actuators.{name}]: dac {values['dac']} does not exist "
-                              f"on {board.name} (channels 0-{board.n_dac - 1}).")
+        values = _scaled_channel(path, f"actuators.{name}", entry, ACTUATOR_SCHEMA, "dac",
+                                 board.n_dac, board.name)
         actuators.append(Actuator(name=str(name), **values))
     encoders = []
     if not data.get("encoders") and not data.get("analog_inputs"):
@@ -302,13 +310,8 @@ def load_channel_map(path: str | Path) -> ChannelMap:
         encoders.append(Encoder(name=str(name), **values))
     analog = []
     for name, entry in (data.get("analog_inputs") or {}).items():
-        values = validate(f"{path} [analog_inputs.{name}]", entry, ANALOG_SCHEMA)
-        if values["scale"] == 0.0:
-            raise ConfigError(f"{path} [analog_inputs.{name}]: 'scale' is 0. Fix: give the "
-                              f"physical units per volt of the sensor.")
-        if values["adc"] >= board.n_adc:
-            raise ConfigError(f"{path} [analog_inputs.{name}]: adc {values['adc']} does not "
-                              f"exist on {board.name} (channels 0-{board.n_adc - 1}).")
+        values = _scaled_channel(path, f"analog_inputs.{name}", entry, ANALOG_SCHEMA, "adc",
+                                 board.n_adc, board.name)
         analog.append(AnalogInput(name=str(name), **values))
     _check_joint_fields(path, encoders, analog)
     counters = [e.counter for e in encoders] + [clock["counter"]]
