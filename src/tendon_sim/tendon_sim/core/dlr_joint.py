@@ -75,6 +75,13 @@ def f(t: float, x: np.ndarray, u: np.ndarray, p: DlrJointParams) -> np.ndarray:
     ])
 
 
+def element_static_torques(theta: float, alpha: float, beta: float,
+                           p: DlrJointParams) -> np.ndarray:
+    """Torques of the two elements on their motors at rest, eq. (5.5)-(5.6) [N m], shape (2,)."""
+    return np.array([p.r_m * element_force(eps, 0.0, p)
+                     for eps in compressions(theta, alpha, beta, p)])
+
+
 def output(x: np.ndarray) -> np.ndarray:
     """Measured positions ``[theta, alpha, beta]`` [rad], shape (3,)."""
     return x[[0, 2, 4]]

@@ -1,11 +1,17 @@
-"""Actuator position PID of eq. (5.26) with the set-point compensation of eq. (5.39).
+"""Actuator position PID of eq. (5.26) with the compensations of eq. (5.36)-(5.39).
 
 For each actuator, with set-point alpha_d, its rate alpha_d' and the static element
 torque tau_s on the motor at the set-point equilibrium (from the inverse model)::
 
     alpha_d2 = alpha_d + tau_s / K_p                  (5.39, compensation "setpoint")
-    e        = alpha_d2 - alpha
+    e        = alpha_d2 - alpha                       (alpha_d2 = alpha_d otherwise)
     tau      = K_p e + K_i integral(e) + K_d (alpha_d' - zeta)
+             + r_m k (exp(gamma eps) - 1)             (5.36)-(5.37), compensation "feedforward"
+
+``"none"`` is the plain PD(ID) of eq. (5.26): on backdrivable motors it leaves the
+steady-state error e = tau_s / K_p of eq. (5.35), hence a stiffness error (Fig. 5.5).
+``"feedforward"`` adds the element torque the motor feels now, computed by the caller
+from the measured compressions (Fig. 5.6).
 
 zeta is the state-variable filter of eq. (6.6)-(6.9) with d = 1/N, so the derivative
 term is eq. (5.26)'s K_d s/(1 + N s) applied to the error, with the set-point's rate
@@ -25,7 +31,7 @@ import numpy as np
 
 from .filters import StateVariableFilter
 
-COMPENSATIONS = ("none", "setpoint")
+COMPENSATIONS = ("none", "setpoint", "feedforward")
 
 
 @dataclass(frozen=True)
@@ -100,8 +106,13 @@ class ActuatorPid:
         self._filter.reset()
         self._integral[:] = 0.0
 
-    def update(self, measured: np.ndarray, reference: ActuatorReference, dt: float) -> np.ndarray:
-        """Motor torques [N m], shape (n,), for measured positions [rad], shape (n,)."""
+    def update(self, measured: np.ndarray, reference: ActuatorReference, dt: float,
+               element_torque: np.ndarray | None = None) -> np.ndarray:
+        """Motor torques [N m], shape (n,), for measured positions [rad], shape (n,).
+
+        ``element_torque`` [N m], shape (n,): the elements' present torque on each motor,
+        required by the ``"feedforward"`` compensation and ignored by the others.
+        """
         g = self.gains
         velocity = self._filter.update(measured, dt)
         target = reference.position
@@ -110,6 +121,10 @@ class ActuatorPid:
         error = target - measured
         unclipped = (g.kp * error + g.ki * (self._integral + error * dt)
                      + g.kd * (reference.velocity - velocity))
+        if g.compensation == "feedforward":
+            if element_torque is None:
+                raise ValueError("the feedforward compensation needs the measured element torque")
+            unclipped = unclipped + element_torque
         command = np.clip(unclipped, -g.torque_limit, g.torque_limit)
         # Conditional integration: grow the integral only while it does not push further
         # into saturation.

@@ -7,9 +7,11 @@ measurement, the command is zero; malformed messages are counted, never used.
 
 Controllers:
 
-* ``actuator_pid`` (DLR joint): the actuator PID of eq. (5.26) with the set-point
-  compensation of eq. (5.39); references from ``actuator_setpoint`` (position, velocity,
-  effort = static element torque);
+* ``actuator_pid`` (DLR joint): the actuator PID of eq. (5.26), plain (``compensation:
+  none``), with the set-point compensation of eq. (5.39) (``setpoint``), or with the
+  feedforward of eq. (5.36)-(5.37) (``feedforward``: the element torques from the
+  measured joint and motor positions); references from ``actuator_setpoint`` (position,
+  velocity, effort = static element torque);
 * ``friction_compensation`` (tendon rig): eq. (3.25), or (3.26) with ``boundary_layer``;
   reference T_s = the actuator set-point's effort, measured T_out = the load joint's
   effort;
@@ -26,6 +28,7 @@ from supervisor.node_support import (ConfigError, Field, declare_validated, is_l
                                      joint_state, node_options, read_joint_state, run_node,
                                      setpoint_qos, stamp_seconds, stream_qos)
 from tendon_sim.core import three_mass
+from tendon_sim.core.dlr_joint import element_static_torques
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
 from ..core.actuator_pid import COMPENSATIONS, ActuatorPid, ActuatorReference, PidGains
@@ -44,6 +47,7 @@ SCHEMA = {
     "torque_limit": Field("float", default=-1.0,
                           doc="output limit [N m or N]; negative = the DLR description's"),
     "compensation": Field("str", default="setpoint", choices=COMPENSATIONS),
+    "joint": Field("str", default="theta", doc="actuator_pid feedforward: the joint's name"),
     "load_joint": Field("str", default="x_load", doc="tension controllers: the load's name"),
     "friction_overestimate": Field("float", default=1.2, positive=True,
                                    doc="compensator nu = this times mu gamma (3.6.1)"),
@@ -70,7 +74,10 @@ class JointControlNode(Node):
         except ValueError as error:
             raise ConfigError(f"node '{self.get_name()}' parameters: {error}") from None
         if self.kind == "actuator_pid":
-            self._measured_names, self._measured_fields = self.actuators, ("position",)
+            feedforward = c["compensation"] == "feedforward"
+            self._measured_names = ([c["joint"]] if feedforward else []) + self.actuators
+            self._measured_fields = ("position",)
+            self._params = load_dlr_joint(c["description_file"] or None).params
         else:
             self._measured_names = [self.actuators[0], c["load_joint"]]
             self._measured_fields = ("position", "effort")
@@ -113,7 +120,11 @@ class JointControlNode(Node):
 
     def _command(self, values: dict, dt: float) -> np.ndarray:
         if self.kind == "actuator_pid":
-            return self.controller.update(values["position"], self._reference, dt)
+            positions = values["position"]
+            if len(positions) == len(self.actuators):
+                return self.controller.update(positions, self._reference, dt)
+            return self.controller.update(positions[1:], self._reference, dt,
+                                          element_static_torques(*positions, self._params))
         target = float(self._reference.static_torque[0])
         if self.kind == "friction_compensation":
             return np.array([self.controller.update(values["effort"][1], target, dt)])
