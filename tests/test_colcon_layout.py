@@ -17,7 +17,7 @@ EXECUTABLES = {
     "supervisor": {"supervisor", "recorder"},
     "daq_bridge": {"daq_bridge"},
     "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_demo"},
-    "tendon_sim": {"plant"},
+    "tendon_sim": {"plant", "sim2real"},
     "ubhand_description": set(),
 }
 

@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             'plant = tendon_sim.nodes.plant_node:main',
+            'sim2real = tendon_sim.gap.cli:main',
         ],
     },
 )

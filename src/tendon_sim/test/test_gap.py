@@ -1,0 +1,125 @@
+"""The sim-to-real diagnosis on clean simulated data and on bad tables."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tendon_sim.gap import cli
+from tendon_sim.gap.data import DataError, Experiment, load_csv
+from tendon_sim.gap.diagnose import diagnose
+from tendon_sim.gap.models import DRIVE
+
+NOMINAL = DRIVE.with_params({"J": 0.0626, "k_u": 1.0, "F_v": 0.047, "m_g": 1.0}, "test")
+
+
+def simulate(true_accel, seconds, seed, dt=1e-3, every=5):
+    """A pendulum run driven by a smooth random torque, integrated at 1 ms (RK4) and
+    sampled every 5 ms; ``true_accel(q, qd, u)`` is the real plant's acceleration."""
+    rng = np.random.default_rng(seed)
+    n = round(seconds / dt)
+    knots = rng.uniform(-1.2, 1.2, size=n // 200 + 2)
+    u = np.interp(np.arange(n), np.arange(len(knots)) * 200, knots)
+    x = np.zeros(2)
+    q = np.empty(n)
+
+    def f(x, ui):
+        return np.array([x[1], true_accel(x[0], x[1], ui)])
+
+    for i in range(n):
+        q[i] = x[0]
+        k1 = f(x, u[i])
+        k2 = f(x + 0.5 * dt * k1, u[i])
+        k3 = f(x + 0.5 * dt * k2, u[i])
+        k4 = f(x + dt * k3, u[i])
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    t = np.arange(n)[::every] * dt
+    return Experiment("simulated", t - t[0], {"u": u[::every], "q": q[::every]})
+
+
+def plant(extra=lambda q, qd, u: 0.0, u_map=lambda u: u, p=NOMINAL.params):
+    return lambda q, qd, u: (p.k_u * u_map(u) - p.F_v * qd - p.m_g * math.sin(q)
+                             + extra(q, qd, u)) / p.J
+
+
+CASES = {
+    "coulomb_friction": (plant(lambda q, qd, u: -0.15 * math.tanh(qd / 0.01)), {"F_c": 0.15}),
+    "offset": (plant(lambda q, qd, u: 0.08), {"tau_0": 0.08}),
+    "viscous_friction": (plant(lambda q, qd, u: -0.1 * qd), {"c": 0.1}),
+    "saturation": (plant(u_map=lambda u: max(-0.7, min(0.7, u))), {"limit": 0.7}),
+}
+
+
+@pytest.mark.parametrize("effect", list(CASES))
+def test_a_single_effect_is_named_and_its_parameters_recovered(effect):
+    accel, truth = CASES[effect]
+    result = diagnose(NOMINAL, simulate(accel, 20.0, seed=1), simulate(accel, 20.0, seed=2))
+    verdict = result["verdict"]
+    assert verdict["effect"] == effect, result["candidates"][:3]
+    assert verdict["gap_closed"] > 0.7
+    best = result["candidates"][0]
+    for name, value in truth.items():
+        assert abs(best["params"][name] / value - 1) < 0.10, (name, best["params"])
+
+
+def test_no_effect_gives_none():
+    accel = plant()
+    result = diagnose(NOMINAL, simulate(accel, 10.0, seed=3), simulate(accel, 10.0, seed=4))
+    assert result["verdict"]["effect"] == "none"
+
+
+def test_diagnosis_json_has_the_fixed_keys(tmp_path):
+    accel, _ = CASES["offset"]
+    for name, seed in (("train", 5), ("test", 6)):
+        e = simulate(accel, 8.0, seed)
+        rows = "\n".join(f"{t},{u},{q}" for t, u, q in zip(e.t, e.signals["u"], e.signals["q"]))
+        (tmp_path / f"{name}.csv").write_text("t,u,q\n" + rows + "\n")
+    params = tmp_path / "p.yaml"
+    params.write_text("model: drive\nparams: {J: 0.0626, k_u: 1.0, F_v: 0.047, m_g: 1.0}\n")
+    out = tmp_path / "out"
+    assert cli.main(["diagnose", str(tmp_path / "train.csv"), "--holdout",
+                     str(tmp_path / "test.csv"), "--model", "drive", "--params", str(params),
+                     "--out", str(out)]) == 0
+    result = json.loads((out / "diagnosis.json").read_text())
+    assert set(result) >= {"model", "nominal", "localization", "candidates", "verdict"}
+    assert set(result["localization"]) >= {"channels", "regimes", "block"}
+    assert set(result["candidates"][0]) >= {"effect", "location", "params", "train_gap_closed",
+                                            "holdout_gap_closed"}
+    assert result["verdict"]["effect"] == "offset"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("t,u\n" + "\n".join(f"{i},0" for i in range(20)), "column 'q' .* is missing"),
+    ("t,u,q\n0,1,x\n" + "\n".join(f"{i},0,0" for i in range(1, 20)), "row 2, column 'q'"),
+    ("t,u,q\n0,1,nan\n" + "\n".join(f"{i},0,0" for i in range(1, 20)), "not finite"),
+    ("t,u,q\n0,0,0\n1,0,0\n1,0,0\n" + "\n".join(f"{i},0,0" for i in range(2, 20)),
+     "row 4: column 't' does not increase"),
+])
+def test_a_bad_table_is_refused_naming_the_row_or_column(tmp_path, text, message):
+    path = tmp_path / "bad.csv"
+    path.write_text(text)
+    with pytest.raises(DataError, match=message):
+        load_csv(path, ["u", "q"])
+
+
+def test_the_cli_exits_2_and_writes_nothing_on_a_bad_file(tmp_path, capsys):
+    good = tmp_path / "good.csv"
+    good.write_text("t,u,q\n" + "\n".join(f"{i * 0.01},0,0" for i in range(50)))
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,u,q\n0,0,0\n0.01,zero,0\n" + "\n".join(f"{i * 0.01},0,0"
+                                                            for i in range(2, 50)))
+    out = tmp_path / "out"
+    code = cli.main(["diagnose", str(good), "--holdout", str(bad), "--model", "drive",
+                     "--out", str(out)])
+    assert code == 2 and not out.exists()
+    assert "row 3, column 'u'" in capsys.readouterr().err
+
+
+def test_params_file_with_an_unknown_parameter_is_refused(tmp_path, capsys):
+    good = tmp_path / "good.csv"
+    good.write_text("t,u,q\n" + "\n".join(f"{i * 0.01},0,0" for i in range(50)))
+    params = tmp_path / "p.yaml"
+    params.write_text("model: drive\nparams: {J: 1.0, inertia: 2.0}\n")
+    assert cli.main(["diagnose", str(good), "--holdout", str(good), "--model", "drive",
+                     "--params", str(params), "--out", str(tmp_path / "o")]) == 2
+    assert "unknown key" in capsys.readouterr().err
