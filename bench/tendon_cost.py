@@ -38,7 +38,7 @@ def main(argv=None) -> int:
     results = {}
     for n in (15, 40, 160):
         p = tendon_lumped.LumpedTendonParams(n=n)
-        row = time_steps(lambda x, u: tendon_lumped.advance(x, u, p, 1e-3),
+        row = time_steps(lambda x, u, p=p: tendon_lumped.advance(x, u, p, 1e-3),
                          tendon_lumped.equilibrium(2.0, p), args.steps)
         row["substeps"] = tendon_lumped.stable_substeps(p, 1e-3)
         results[f"lumped n={n} ({p.size} states)"] = row

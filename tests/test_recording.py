@@ -36,7 +36,7 @@ def test_recording_holds_every_topic_decodable_and_gapless(make_graph, tmp_path)
         assert "ros__parameters" in metadata["run"]["parameters"]
 
         decoded, stamps = {}, {"/joint_states": [], "/motor_command": []}
-        for schema, channel, message, ros_msg in reader.iter_decoded_messages():
+        for _, channel, _, ros_msg in reader.iter_decoded_messages():
             decoded.setdefault(channel.topic, ros_msg)
             if channel.topic in stamps:
                 stamps[channel.topic].append(ros_msg.header.stamp.sec

@@ -6,7 +6,6 @@ against the load's 45 rad/s mode, so the characteristic is the static one of eq.
 import math
 
 import numpy as np
-import pytest
 from scipy.linalg import expm, matrix_balance
 
 from tendon_sim.core import tendon_lumped as tl

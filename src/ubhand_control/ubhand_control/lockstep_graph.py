@@ -148,7 +148,7 @@ class LockstepGraph:
             if self.clock is not None:
                 writes = bridge.counters["writes"]
                 self.clock.tick()
-                if not self.spin_until(lambda: bridge.counters["writes"] > writes,
+                if not self.spin_until(lambda writes=writes: bridge.counters["writes"] > writes,
                                        deadline - time.monotonic()):
                     continue
             else:

@@ -110,7 +110,8 @@ class SimBackend:
         expected = board.n_adc + board.n_counter
         if len(data) != expected:
             return Result(Status.ERROR, f"board message has {len(data)} values, expected "
-                                        f"{expected} ({board.n_adc} ADC + {board.n_counter} counters)")
+                                        f"{expected} ({board.n_adc} ADC + {board.n_counter} "
+                                        f"counters)")
         data = np.asarray(data, dtype=np.int64)
         self._pending = (data[:board.n_adc], data[board.n_adc:])
         return OK

@@ -343,4 +343,5 @@ def load_channel_map(path: str | Path) -> ChannelMap:
             raise ConfigError(f"{path}: a {kind} channel is used twice ({used}). Fix: give "
                               f"each signal its own channel.")
     return ChannelMap(board=board, actuators=tuple(actuators), encoders=tuple(encoders),
-                      analog=tuple(analog), multiplexer=multiplexer, clock_counter=clock["counter"], period=clock["period"], source=str(path))
+                      analog=tuple(analog), multiplexer=multiplexer,
+                      clock_counter=clock["counter"], period=clock["period"], source=str(path))
