@@ -1,0 +1,71 @@
+"""Rotary inverted pendulum (thesis 7.4): energy, linearization, LQR balance."""
+import math
+
+import numpy as np
+import pytest
+
+from daq_bridge.core.board import SENSORAY_626
+from tendon_sim.core import pendulum as pm
+from tendon_sim.core.integrators import rk4
+from ubhand_control.core.pendulum_control import BalanceController, lqr_gain
+
+P = pm.PendulumParams()
+FREE = pm.PendulumParams(d_alpha=0.0, d_theta=0.0, Km=0.0)    # no friction, no motor
+
+
+def test_energy_is_conserved_without_input_and_friction():
+    x = np.array([0.0, 0.3, 2.0, 0.0])
+    e0 = pm.energy(x, FREE)
+    for i in range(3000):
+        x = rk4(pm.f, i * 1e-3, x, np.zeros(1), FREE, 1e-3, 4)
+    assert abs(pm.energy(x, FREE) - e0) < 1e-6 * abs(e0) + 1e-9
+    assert abs(x[1]) > 1.0                              # it fell and swung: a real test
+
+
+def test_the_printed_sign_of_eq_7_7_would_not_conserve_energy(monkeypatch):
+    x0 = np.array([0.0, 0.3, 2.0, 0.0])
+    e0 = pm.energy(x0, FREE)
+    original = pm.coriolis
+    monkeypatch.setattr(pm, "coriolis", lambda *a: -original(*a))
+    x = x0
+    for i in range(3000):
+        x = rk4(pm.f, i * 1e-3, x, np.zeros(1), FREE, 1e-3, 4)
+    assert abs(pm.energy(x, FREE) - e0) > 1e-3 * abs(e0)
+
+
+def test_linearization_matches_the_model_at_the_top():
+    A, B = pm.linearized_upright(P)
+    h = 1e-6
+    J = np.column_stack([(pm.f(0, h * e, np.zeros(1), P) - pm.f(0, -h * e, np.zeros(1), P))
+                         / (2 * h) for e in np.eye(4)])
+    Bn = (pm.f(0, np.zeros(4), np.array([h]), P) - pm.f(0, np.zeros(4), np.array([-h]), P)) / (2 * h)
+    assert np.allclose(A, J, rtol=1e-6, atol=1e-8)
+    assert np.allclose(B[:, 0], Bn, rtol=1e-6, atol=1e-8)
+    assert np.max(np.linalg.eigvals(A).real) > 0        # the top is unstable
+
+
+def balance_run(theta0, seconds=3.0, dt=1e-3):
+    """1 kHz closed loop with the board's quantization: pot on a 16-bit +-10 V ADC,
+    encoder counts, 14-bit +-10 V DAC."""
+    A, B = pm.linearized_upright(P)
+    K = lqr_gain(A, B, np.diag([5.0, 50.0, 0.1, 0.5]), np.array([[1.0]]))
+    controller = BalanceController(K)
+    x = np.array([0.0, theta0, 0.0, 0.0])
+    thetas = []
+    for i in range(round(seconds / dt)):
+        volts = SENSORAY_626.adc.to_phys(SENSORAY_626.adc.from_phys(x[0] / P.P_s))
+        alpha = float(volts) * P.P_s
+        theta = math.floor(x[1] * P.E_r + 0.5) / P.E_r
+        v = controller.update(np.array([alpha, theta]), 0.0, dt)
+        v = float(SENSORAY_626.dac.to_phys(SENSORAY_626.dac.from_phys(v)))
+        x = rk4(pm.f, i * dt, x, np.array([v]), P, dt, 2)
+        thetas.append(x[1])
+    return np.array(thetas), K, A, B
+
+
+@pytest.mark.parametrize("theta0", [-0.2, -0.1, 0.1, 0.2])
+def test_lqr_catches_the_pendulum_from_within_0_2_rad(theta0):
+    """Region stated: |theta(0)| <= 0.2 rad at rest, arm at 0, 10 V limit."""
+    thetas, K, A, B = balance_run(theta0)
+    assert np.all(np.linalg.eigvals(A - B @ K).real < 0)
+    assert np.max(np.abs(thetas[-500:])) < 0.01
