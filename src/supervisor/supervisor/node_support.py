@@ -127,8 +127,17 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def stamp_from_seconds(seconds: float):
+    """A builtin_interfaces/Time for ``seconds`` (rounded to the nanosecond)."""
+    from builtin_interfaces.msg import Time
+
+    sec, nanosec = divmod(round(seconds * 1e9), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
 __all__ = ["ConfigError", "Field", "declare_validated", "is_lockstep", "joint_state", "run_node",
-           "latched_qos", "node_options", "read_joint_state", "setpoint_qos", "stamp_seconds",
+           "latched_qos", "node_options", "read_joint_state", "setpoint_qos", "stamp_from_seconds",
+           "stamp_seconds",
            "stream_qos"]
 
 

@@ -56,6 +56,7 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
+    from supervisor.node_support import stamp_seconds
     from tendon_sim.core.dlr_joint import stiffness as model_stiffness
     from .core.dlr_inverse import minimum_stiffness
 
@@ -64,7 +65,7 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
                 topics=["/joint_states", "/setpoint"]):
-            t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            t = stamp_seconds(msg.header.stamp)
             (measured if channel.topic == "/joint_states" else setpoints).append(
                 (t, *msg.position))
     measured, setpoints = np.array(measured), np.array(setpoints)

@@ -25,7 +25,7 @@ from std_msgs.msg import Bool, Int32MultiArray
 
 from supervisor.node_support import (ConfigError, Field, declare_validated, is_lockstep,
                                      joint_state, latched_qos, node_options, read_joint_state,
-                                     run_node, stamp_seconds, stream_qos)
+                                     run_node, stamp_from_seconds, stamp_seconds, stream_qos)
 
 from ..core.backends import Sample, SimBackend
 from ..core.channels import load_channel_map
@@ -122,9 +122,8 @@ class BridgeNode(Node):
         if not self._written:
             self.counters["missed_commands"] += 1
         self.counters["samples"] += 1
-        stamp = self.get_clock().now().to_msg()
-        if sample.time is not None:
-            stamp.sec, stamp.nanosec = divmod(round(sample.time * 1e9), 1_000_000_000)
+        stamp = (self.get_clock().now().to_msg() if sample.time is None
+                 else stamp_from_seconds(sample.time))
         self._sample_time = stamp_seconds(stamp)
         self._written = False
         stale = (self._last_command_time is not None

@@ -20,7 +20,7 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
 from supervisor.node_support import (ConfigError, Field, declare_validated, joint_state,
-                                     node_options, run_node, stream_qos)
+                                     node_options, run_node, stamp_from_seconds, stream_qos)
 
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
 from ..core.virtual_board import VirtualBoard
@@ -77,7 +77,7 @@ class PlantNode(Node):
             self.create_timer(min(0.05, self.config["lockstep_timeout"] / 4), self._watchdog,
                               clock=self._wall)
         else:
-            self.create_timer(self.board.channel_map.period, self._realtime_step, clock=self._wall)
+            self.create_timer(self.board.channel_map.period, self._advance, clock=self._wall)
         self.create_timer(1.0, self._publish_status, clock=self._wall)
 
     def _on_dac(self, msg: Int32MultiArray) -> None:
@@ -101,20 +101,14 @@ class PlantNode(Node):
         self.late_commands += 1
         self._advance()
 
-    def _realtime_step(self) -> None:
-        self._advance()
-
     def _advance(self) -> None:
         self.board.step()
         self._publish_sample()
 
     def _publish_sample(self) -> None:
         if self._clock_pub is not None:
-            clock = ClockMsg()
-            clock.clock.sec, nsec = divmod(round(self.board.time * 1e9), 1_000_000_000)
-            clock.clock.nanosec = nsec
-            self._clock_pub.publish(clock)
-            stamp = clock.clock
+            stamp = stamp_from_seconds(self.board.time)
+            self._clock_pub.publish(ClockMsg(clock=stamp))
         else:
             stamp = self.get_clock().now().to_msg()
         msg = Int32MultiArray()
