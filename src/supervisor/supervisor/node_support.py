@@ -11,6 +11,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState
 
 from ubhand_description.core.validation import ConfigError, Field, validate
@@ -135,10 +136,42 @@ def stamp_from_seconds(seconds: float):
     return Time(sec=sec, nanosec=nanosec)
 
 
-__all__ = ["ConfigError", "Field", "declare_validated", "is_lockstep", "joint_state", "run_node",
-           "latched_qos", "node_options", "read_joint_state", "setpoint_qos", "stamp_from_seconds",
-           "stamp_seconds",
-           "stream_qos"]
+__all__ = ["ConfigError", "Field", "StatusReporter", "declare_validated", "is_lockstep",
+           "joint_state", "latched_qos", "node_options", "read_joint_state", "run_node",
+           "setpoint_qos", "stamp_from_seconds", "stamp_seconds", "stream_qos"]
+
+
+class StatusReporter:
+    """Publishes a node's counters on ``diagnostics`` once a second.
+
+    The level is ERROR while ``error`` is true, WARN while a counter whose name starts
+    with one of ``warn_prefixes`` is non-zero, OK otherwise; :meth:`publish` may also be
+    called at once to report a change. ``clock`` times the period (default: the node's
+    clock; a node that owns simulated time reports on the wall clock).
+    """
+
+    def __init__(self, node: Node, component: str, counters: dict, hardware_id: str = "",
+                 warn_prefixes: Sequence[str] = ("rejected",), clock=None):
+        self._node = node
+        self._name = f"{node.get_name()}: {component}"
+        self.counters = counters
+        self.hardware_id = hardware_id
+        self.warn_prefixes = tuple(warn_prefixes)
+        self.message = ""
+        self.error = False
+        self._pub = node.create_publisher(DiagnosticArray, "diagnostics", 10)
+        node.create_timer(1.0, self.publish, clock=clock)
+
+    def publish(self) -> None:
+        warned = any(v for k, v in self.counters.items() if k.startswith(self.warn_prefixes))
+        level = (DiagnosticStatus.ERROR if self.error else
+                 DiagnosticStatus.WARN if warned else DiagnosticStatus.OK)
+        status = DiagnosticStatus(level=level, name=self._name, message=self.message,
+                                  hardware_id=self.hardware_id)
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self._node.get_clock().now().to_msg()
+        self._pub.publish(array)
 
 
 def run_node(node_class, args=None) -> None:

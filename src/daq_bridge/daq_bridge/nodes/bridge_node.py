@@ -18,14 +18,14 @@ error zeroes the outputs, is counted, and is reported at once as an ERROR on
 from __future__ import annotations
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Int32MultiArray
 
-from supervisor.node_support import (ConfigError, Field, declare_validated, is_lockstep,
-                                     joint_state, latched_qos, node_options, read_joint_state,
-                                     run_node, stamp_from_seconds, stamp_seconds, stream_qos)
+from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
+                                     is_lockstep, joint_state, latched_qos, node_options,
+                                     read_joint_state, run_node, stamp_from_seconds,
+                                     stamp_seconds, stream_qos)
 
 from ..core.backends import Sample, SimBackend
 from ..core.channels import load_channel_map
@@ -65,13 +65,14 @@ class BridgeNode(Node):
         self.joints = channel_map.joints
         self._zero = np.zeros(len(self.actuators))
         self._state_pub = self.create_publisher(JointState, "joint_states", qos)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_subscription(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
         self.enabled = not c["require_enable"]
         self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_zeroed": 0,
                          "rejected_commands": 0, "late_commands": 0, "board_errors": 0}
-        self.last_board_error = ""
+        self.status = StatusReporter(self, "bridge", self.counters,
+                                     hardware_id=channel_map.board.name)
+        self.status.message = self._output_state()
         self._sample_time: float | None = None
         self._written = True
         self._last_command_time: float | None = None
@@ -79,25 +80,27 @@ class BridgeNode(Node):
             self.create_subscription(Int32MultiArray, "board/inputs", self._on_board, qos)
         else:
             self.create_timer(channel_map.period, self._poll)
-        self.create_timer(1.0, self._publish_status)
 
     # -- board side ------------------------------------------------------------------
     def _send_codes(self, codes: np.ndarray) -> None:
         self._dac_pub.publish(Int32MultiArray(data=[int(c) for c in codes]))
 
+    def _output_state(self) -> str:
+        return "enabled" if self.enabled else "outputs disabled (zero)"
+
     def _board_error(self, message: str) -> None:
         self.counters["board_errors"] += 1
-        self.last_board_error = message
-        self._publish_status()
+        self.status.error, self.status.message = True, f"board error: {message}"
+        self.status.publish()
 
     def _write(self, values: np.ndarray) -> None:
         result = self.backend.write(values)
         self._written = True
         if result.ok:
             self.counters["writes"] += 1
-            if self.last_board_error:               # a good cycle again: report recovery
-                self.last_board_error = ""
-                self._publish_status()
+            if self.status.error:                   # a good cycle again: report recovery
+                self.status.error, self.status.message = False, self._output_state()
+                self.status.publish()
             return
         self._board_error(result.message)
         if np.any(values != 0.0):
@@ -154,24 +157,10 @@ class BridgeNode(Node):
 
     def _on_enable(self, msg: Bool) -> None:
         self.enabled = bool(msg.data)
+        if not self.status.error:
+            self.status.message = self._output_state()
         if not self.enabled and not self._written and self._sample_time is not None:
             self._write(self._zero)
-
-    def _publish_status(self) -> None:
-        if self.last_board_error:
-            level, message = DiagnosticStatus.ERROR, f"board error: {self.last_board_error}"
-        elif self.counters["rejected_commands"]:
-            level, message = DiagnosticStatus.WARN, "rejected malformed commands"
-        else:
-            level = DiagnosticStatus.OK
-            message = "enabled" if self.enabled else "outputs disabled (zero)"
-        status = DiagnosticStatus(level=level, name=f"{self.get_name()}: bridge",
-                                  hardware_id=self.backend.channel_map.board.name,
-                                  message=message)
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.counters.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(array)
 
     def destroy_node(self):
         self.backend.deactivate()

@@ -11,7 +11,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -19,8 +18,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
-from supervisor.node_support import (ConfigError, Field, declare_validated, joint_state,
-                                     node_options, run_node, stamp_from_seconds, stream_qos)
+from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
+                                     joint_state, node_options, run_node, stamp_from_seconds,
+                                     stream_qos)
 
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
 from ..core.virtual_board import VirtualBoard
@@ -60,12 +60,13 @@ class PlantNode(Node):
         self._inputs_pub = self.create_publisher(Int32MultiArray, "board/inputs", qos)
         self._truth_pub = self.create_publisher(JointState, "plant/state", qos)
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", qos) if self.lockstep else None
-        self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_subscription(Int32MultiArray, "board/dac", self._on_dac, qos)
-        self.late_commands = 0
-        self.rejected_writes = 0
-        self.writes = 0
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        # Reported on the wall clock: in lockstep simulated time stops when the graph does.
+        self.status = StatusReporter(self, "plant", {"writes": 0, "late_commands": 0,
+                                                     "rejected_writes": 0},
+                                     hardware_id=self.config["device"],
+                                     warn_prefixes=("late", "rejected"), clock=self._wall)
         self._last_publish = -float("inf")
         board = self.board.channel_map.board
         self._layout_adc = MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc)
@@ -78,16 +79,15 @@ class PlantNode(Node):
                               clock=self._wall)
         else:
             self.create_timer(self.board.channel_map.period, self._advance, clock=self._wall)
-        self.create_timer(1.0, self._publish_status, clock=self._wall)
 
     def _on_dac(self, msg: Int32MultiArray) -> None:
         codes = np.asarray(msg.data, dtype=np.int64)
         maxdata = self.board.channel_map.board.dac.maxdata
         if len(codes) != self.board.channel_map.board.n_dac or np.any(codes < 0) or np.any(
                 codes > maxdata):
-            self.rejected_writes += 1
+            self.status.counters["rejected_writes"] += 1
             return
-        self.writes += 1
+        self.status.counters["writes"] += 1
         self.board.write(codes)
         if self.lockstep:
             self._advance()
@@ -95,10 +95,10 @@ class PlantNode(Node):
     def _watchdog(self) -> None:
         if time.monotonic() - self._last_publish < self.config["lockstep_timeout"]:
             return
-        if self.writes == 0:
+        if self.status.counters["writes"] == 0:
             self._publish_sample()      # nobody is listening yet: offer the sample again
             return
-        self.late_commands += 1
+        self.status.counters["late_commands"] += 1
         self._advance()
 
     def _advance(self) -> None:
@@ -120,17 +120,10 @@ class PlantNode(Node):
                                             stamp=stamp))
         self._last_publish = time.monotonic()
 
-    def _publish_status(self) -> None:
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.OK if self.late_commands == 0 else DiagnosticStatus.WARN,
-            name=f"{self.get_name()}: plant", hardware_id=self.config["device"],
-            message=f"t = {self.board.time:.3f} s, {self.late_commands} late commands")
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in (
-            ("sim_time", self.board.time), ("writes", self.writes),
-            ("late_commands", self.late_commands), ("rejected_writes", self.rejected_writes))]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self._diag_pub.publish(array)
+    @property
+    def late_commands(self) -> int:
+        """Steps taken on the timeout, with the held codes."""
+        return self.status.counters["late_commands"]
 
 
 def main(args=None):

@@ -18,11 +18,11 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import (Field, declare_validated, is_lockstep, joint_state,
-                                     node_options, run_node, setpoint_qos)
+from supervisor.node_support import (Field, StatusReporter, declare_validated, is_lockstep,
+                                     joint_state, node_options, run_node, setpoint_qos)
 
 from ..core.glove import REQUEST, FrameParser, load_calibration, load_glove_csv
-from .common import StatusReporter
+
 
 SCHEMA = {
     "calibration_file": Field("str", doc="glove calibration YAML"),
@@ -90,10 +90,10 @@ class GloveNode(Node):
             self._serial.close()
             self._serial = None
             return []
-        errors_before = self.parser.framing_errors, len(self.parser.glove_errors)
         records = self.parser.feed(data)
-        self.status.counters["rejected_frames"] += self.parser.framing_errors - errors_before[0]
-        self.status.counters["glove_errors"] += len(self.parser.glove_errors) - errors_before[1]
+        # The parser counts for the node's whole life; the report shows its totals.
+        self.status.counters["rejected_frames"] = self.parser.framing_errors
+        self.status.counters["glove_errors"] = len(self.parser.glove_errors)
         return records
 
     def _replay_records(self, now: float) -> list[np.ndarray]:

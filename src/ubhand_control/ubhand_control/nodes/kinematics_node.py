@@ -17,12 +17,13 @@ from __future__ import annotations
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import (Field, declare_validated, is_lockstep, joint_state,
-                                     node_options, read_joint_state, run_node, setpoint_qos)
+from supervisor.node_support import (Field, StatusReporter, declare_validated, is_lockstep,
+                                     joint_state, node_options, read_joint_state, run_node,
+                                     setpoint_qos)
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
 from ..core.dlr_inverse import inverse_model
-from .common import StatusReporter
+
 
 SETPOINT_NAMES = {"dlr_joint": ("theta", "stiffness"), "tendon_rig": ("tension",)}
 ACTUATOR_NAMES = {"dlr_joint": ("alpha", "beta"), "tendon_rig": ("x_act",)}
