@@ -11,6 +11,7 @@ from daq_bridge.core.channels import InputDecoder, load_channel_map
 from ubhand_description.core.validation import ConfigError
 
 MAP_FILE = Path(__file__).resolve().parents[3] / "config" / "dlr_joint_channels.yaml"
+RIG_MAP = Path(__file__).resolve().parents[3] / "config" / "tendon_rig_channels.yaml"
 
 
 def test_s626_resolution_is_14_bit_out_16_bit_in_over_20_volts():
@@ -47,18 +48,24 @@ def test_encoders_quantize_to_one_count_and_unwrap_across_the_24_bit_limit():
         assert math.isclose(time, tick * 1e-3)
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace("dac: 1", "dac: 4"), "dac 4 does not exist on s626"),
-    (lambda t: t.replace("counter: 2", "counter: 0"), "counter channel is used twice"),
-    (lambda t: t.replace("board: s626", "board: pci6221"), "board: 'pci6221' is not allowed|unknown"),
-    (lambda t: t.replace("sign: 1}\n  alpha", "sign: 0}\n  alpha"), "'sign' must be"),
-    (lambda t: t + "extra: 1\n", "unknown key"),
-    (lambda t: t.replace("scale: 0.106, limit: 1.0}\n  beta", "scale: 0.0, limit: 1.0}\n  beta"),
+@pytest.mark.parametrize("source, edit, message", [
+    (MAP_FILE, lambda t: t.replace("dac: 1", "dac: 4"), "dac 4 does not exist on s626"),
+    (MAP_FILE, lambda t: t.replace("counter: 2", "counter: 0"), "counter channel is used twice"),
+    (MAP_FILE, lambda t: t.replace("board: s626", "board: pci6221"), "board: 'pci6221' is not allowed|unknown"),
+    (MAP_FILE, lambda t: t.replace("sign: 1}\n  alpha", "sign: 0}\n  alpha"), "'sign' must be"),
+    (MAP_FILE, lambda t: t + "extra: 1\n", "unknown key"),
+    (MAP_FILE, lambda t: t.replace("scale: 0.106, limit: 1.0}\n  beta", "scale: 0.0, limit: 1.0}\n  beta"),
      "'scale' is 0"),
+    (RIG_MAP, lambda t: t.replace("adc: 3", "adc: 2"), "adc channel is used twice"),
+    (RIG_MAP, lambda t: t.replace("adc: 3", "adc: 16"), "adc 16 does not exist"),
+    (RIG_MAP, lambda t: t.replace("t_out: {adc: 3, scale: 10.0, joint: x_load, field: effort}\n", ""),
+     r"joints \['x_load'\] have no effort"),
+    (RIG_MAP, lambda t: t.replace("joint: x_load, field: effort", "joint: x_act, field: effort"),
+     "x_act.effort is already measured"),
 ])
-def test_a_bad_channel_map_is_refused_with_the_reason(tmp_path, edit, message):
+def test_a_bad_channel_map_is_refused_with_the_reason(tmp_path, source, edit, message):
     path = tmp_path / "map.yaml"
-    path.write_text(edit(MAP_FILE.read_text()))
+    path.write_text(edit(source.read_text()))
     with pytest.raises(ConfigError, match=message):
         load_channel_map(path)
 
@@ -76,8 +83,6 @@ def test_sim_backend_reports_errors_as_results():
     assert np.all(np.abs(backend.channel_map.decode_outputs(sent[-1])) < 1e-3)  # zeroed
 
 
-RIG_MAP = Path(__file__).resolve().parents[3] / "config" / "tendon_rig_channels.yaml"
-
 
 def test_analog_inputs_quantize_to_one_adc_code_and_fill_joint_fields():
     cmap = load_channel_map(RIG_MAP)
@@ -90,18 +95,3 @@ def test_analog_inputs_quantize_to_one_adc_code_and_fill_joint_fields():
     assert cmap.joints == ["x_act", "x_load"]
     assert np.allclose(fields["position"], [0.0123, -0.004], atol=1e-6)
     assert np.allclose(fields["effort"], [7.5, 6.25], atol=2e-3)
-
-
-@pytest.mark.parametrize("edit, message", [
-    (lambda t: t.replace("adc: 3", "adc: 2"), "adc channel is used twice"),
-    (lambda t: t.replace("adc: 3", "adc: 16"), "adc 16 does not exist"),
-    (lambda t: t.replace("t_out: {adc: 3, scale: 10.0, joint: x_load, field: effort}\n", ""),
-     r"joints \['x_load'\] have no effort"),
-    (lambda t: t.replace("joint: x_load, field: effort", "joint: x_act, field: effort"),
-     "x_act.effort is already measured"),
-])
-def test_a_bad_analog_map_is_refused(tmp_path, edit, message):
-    path = tmp_path / "rig.yaml"
-    path.write_text(edit(RIG_MAP.read_text()))
-    with pytest.raises(ConfigError, match=message):
-        load_channel_map(path)

@@ -24,16 +24,16 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import (ConfigError, Field, declare_validated, is_lockstep,
-                                     joint_state, node_options, read_joint_state, run_node,
-                                     setpoint_qos, stamp_seconds, stream_qos)
+from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
+                                     is_lockstep, joint_state, node_options, read_joint_state,
+                                     run_node, setpoint_qos, stamp_seconds, stream_qos)
 from tendon_sim.core import three_mass
 from tendon_sim.core.dlr_joint import element_static_torques
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
 from ..core.actuator_pid import COMPENSATIONS, ActuatorPid, ActuatorReference, PidGains
 from ..core.tension_control import FrictionCompensator, OptimalTensionController
-from .common import StatusReporter
+
 
 CONTROLLERS = ("actuator_pid", "friction_compensation", "optimal_tension")
 SCHEMA = {
@@ -73,9 +73,9 @@ class JointControlNode(Node):
             self.controller = self._build(c, limit)
         except ValueError as error:
             raise ConfigError(f"node '{self.get_name()}' parameters: {error}") from None
+        self._feedforward = self.kind == "actuator_pid" and c["compensation"] == "feedforward"
         if self.kind == "actuator_pid":
-            feedforward = c["compensation"] == "feedforward"
-            self._measured_names = ([c["joint"]] if feedforward else []) + self.actuators
+            self._measured_names = ([c["joint"]] if self._feedforward else []) + self.actuators
             self._measured_fields = ("position",)
             self._params = load_dlr_joint(c["description_file"] or None).params
         else:
@@ -121,7 +121,7 @@ class JointControlNode(Node):
     def _command(self, values: dict, dt: float) -> np.ndarray:
         if self.kind == "actuator_pid":
             positions = values["position"]
-            if len(positions) == len(self.actuators):
+            if not self._feedforward:
                 return self.controller.update(positions, self._reference, dt)
             return self.controller.update(positions[1:], self._reference, dt,
                                           element_static_torques(*positions, self._params))
