@@ -22,7 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-
+            'ubhand_urdf = ubhand_description.core.ub_hand_urdf:main',
         ],
     },
 )

@@ -76,22 +76,25 @@ class SimBackend:
     """The simulated plant's virtual Sensoray 626, reached over the board topics.
 
     The node hands every received board message to :meth:`receive` and gives the
-    backend a ``send_codes`` callable that publishes DAC codes to the plant.
+    backend a ``send_codes`` callable that publishes DAC codes to the plant. With a
+    multiplexer, each write serves the next slot (its select value is sent after the
+    codes), each board message carries the slot its ADC codes belong to, and the sample
+    holds the other slots' last values (NaN until a slot was first read).
     """
 
     def __init__(self, channel_map: ChannelMap, send_codes: Callable[[np.ndarray], None]):
         self.channel_map = channel_map
         self._send_codes = send_codes
         self._decoder = InputDecoder(channel_map)
-        self._pending: tuple[np.ndarray, np.ndarray] | None = None
+        self._pending: tuple[np.ndarray, np.ndarray, int] | None = None
         self._active = False
+        self._cycle = 0
+        self._analog = np.full(len(channel_map.analog), np.nan)
+        self._muxed = channel_map.multiplexer is not None
 
     def configure(self) -> Result:
-        if self.channel_map.multiplexer is not None:
-            return Result(Status.ERROR, f"{self.channel_map.source}: the sim backend's plants "
-                                        f"are wired without a multiplexer; remove it from the "
-                                        f"map or use the comedi backend")
         self._decoder.reset()
+        self._analog[:] = np.nan
         return OK
 
     def activate(self) -> Result:
@@ -100,20 +103,31 @@ class SimBackend:
 
     def deactivate(self) -> Result:
         if self._active:
-            self._send_codes(self.channel_map.zero_output_codes())
+            zero = self.channel_map.zero_output_codes()
+            for slot in range(self.channel_map.slots):
+                self._send(zero, slot)
         self._active = False
         return OK
 
+    def _send(self, codes: np.ndarray, slot: int) -> None:
+        self._send_codes(np.append(codes, slot) if self._muxed else codes)
+
     def receive(self, data: np.ndarray) -> Result:
-        """Take one raw board message: ``n_adc`` ADC codes followed by ``n_counter`` counts."""
+        """Take one raw board message: ``n_adc`` ADC codes, ``n_counter`` counts and,
+        with a multiplexer, the slot the ADC codes belong to."""
         board = self.channel_map.board
-        expected = board.n_adc + board.n_counter
+        expected = board.n_adc + board.n_counter + int(self._muxed)
         if len(data) != expected:
             return Result(Status.ERROR, f"board message has {len(data)} values, expected "
                                         f"{expected} ({board.n_adc} ADC + {board.n_counter} "
-                                        f"counters)")
+                                        f"counters{' + select' if self._muxed else ''})")
         data = np.asarray(data, dtype=np.int64)
-        self._pending = (data[:board.n_adc], data[board.n_adc:])
+        slot = int(data[-1]) if self._muxed else 0
+        if not 0 <= slot < self.channel_map.slots:
+            return Result(Status.ERROR, f"board message names slot {slot}; the multiplexer "
+                                        f"has {self.channel_map.slots}")
+        self._pending = (data[:board.n_adc], data[board.n_adc:board.n_adc + board.n_counter],
+                         slot)
         return OK
 
     def read(self) -> tuple[Result, Sample | None]:
@@ -121,11 +135,12 @@ class SimBackend:
             return Result(Status.ERROR, "backend is not active"), None
         if self._pending is None:
             return Result(Status.NO_DATA), None
-        adc, counters = self._pending
+        adc, counters, slot = self._pending
         self._pending = None
         time, positions = self._decoder.decode(counters)
-        return OK, Sample(time=time, positions=positions,
-                          analog=self.channel_map.decode_analog(adc))
+        mask = self.channel_map.slot_mask(slot, analog=True)
+        self._analog[mask] = self.channel_map.decode_analog(adc)[mask]
+        return OK, Sample(time=time, positions=positions, analog=self._analog.copy())
 
     def write(self, values: np.ndarray) -> Result:
         if not self._active:
@@ -133,5 +148,7 @@ class SimBackend:
         if len(values) != len(self.channel_map.actuators):
             return Result(Status.ERROR, f"{len(values)} actuator values, expected "
                                         f"{len(self.channel_map.actuators)}")
-        self._send_codes(self.channel_map.encode_outputs(np.asarray(values, dtype=float)))
+        slot = self._cycle % self.channel_map.slots
+        self._cycle += 1
+        self._send(self.channel_map.encode_outputs(np.asarray(values, dtype=float), slot), slot)
         return OK

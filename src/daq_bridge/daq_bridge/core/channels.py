@@ -33,7 +33,7 @@ from .board import BOARDS, BoardDescription
 TOP_KEYS = ("board", "sample_clock", "actuators", "encoders", "analog_inputs", "multiplexer")
 MUX_SCHEMA = {
     "select_lines": Field("int_list", low=0, doc="digital output channels of the slot number"),
-    "slots": Field("int", low=2, doc="actuators sharing each DAC channel"),
+    "slots": Field("int", low=2, doc="actuators (sensors) sharing each DAC (ADC) channel"),
 }
 FIELDS = ("position", "effort")
 CLOCK_SCHEMA = {
@@ -51,6 +51,7 @@ ANALOG_SCHEMA = {
     "scale": Field("float", doc="physical units per volt, non-zero"),
     "joint": Field("str", doc="JointState name it belongs to"),
     "field": Field("str", choices=FIELDS, doc="JointState field it fills"),
+    "slot": Field("int", default=0, low=0, doc="multiplexer slot (0 without a multiplexer)"),
 }
 ENCODER_SCHEMA = {
     "counter": Field("int", low=0, doc="counter channel"),
@@ -72,8 +73,10 @@ class Actuator:
 
 @dataclass(frozen=True)
 class Multiplexer:
-    """The UB Hand's output multiplexer (thesis 2.6): ``slots`` actuators share each DAC
-    channel; the slot number is set in binary on ``select_lines`` (digital outputs)."""
+    """The UB Hand's multiplexing boards (thesis 2.6): ``slots`` actuators share each DAC
+    channel and ``slots`` sensors each ADC channel; the slot number is set in binary on
+    ``select_lines`` (digital outputs). One read/write cycle serves one slot, so each
+    actuator and sensor is refreshed once every ``slots`` cycles (4 ms for the hand)."""
 
     select_lines: tuple[int, ...]
     slots: int
@@ -103,6 +106,7 @@ class AnalogInput:
     scale: float
     joint: str
     field: str
+    slot: int = 0
 
 
 @dataclass(frozen=True)
@@ -141,14 +145,22 @@ class ChannelMap:
         return [e.name for e in self.encoders]
 
     # -- outputs: physical <-> DAC codes --------------------------------------------------
-    def encode_outputs(self, values: np.ndarray) -> np.ndarray:
-        """DAC codes, shape (n_dac,), for actuator values in :attr:`actuator_names` order.
+    @property
+    def slots(self) -> int:
+        """Read/write cycles for one full update (1 without a multiplexer)."""
+        return 1 if self.multiplexer is None else self.multiplexer.slots
+
+    def encode_outputs(self, values: np.ndarray, slot: int = 0) -> np.ndarray:
+        """DAC codes, shape (n_dac,), for actuator values in :attr:`actuator_names` order:
+        the actuators of multiplexer ``slot`` on their channels.
 
         Values are clipped to each actuator's limit; unused channels are held at 0 V.
         """
         volts = np.zeros(self.board.n_dac)
         for actuator, value in zip(self.actuators, values):
-            volts[actuator.dac] = np.clip(value, -actuator.limit, actuator.limit) / actuator.scale
+            if actuator.slot == slot:
+                volts[actuator.dac] = (np.clip(value, -actuator.limit, actuator.limit)
+                                       / actuator.scale)
         return self.board.dac.from_phys(volts)
 
     def zero_output_codes(self) -> np.ndarray:
@@ -156,13 +168,20 @@ class ChannelMap:
         return self.encode_outputs(np.zeros(len(self.actuators)))
 
     def decode_outputs(self, codes: np.ndarray) -> np.ndarray:
-        """Actuator values, shape (n_actuators,), that DAC ``codes`` produce."""
+        """Actuator values, shape (n_actuators,), that DAC ``codes`` produce (each
+        actuator read from its channel, whatever slot is selected)."""
         volts = self.board.dac.to_phys(codes)
         return np.array([a.scale * volts[a.dac] for a in self.actuators])
 
+    def slot_mask(self, slot: int, analog: bool = False) -> np.ndarray:
+        """Which actuators (or analog inputs) multiplexer ``slot`` serves, shape (n,)."""
+        channels = self.analog if analog else self.actuators
+        return np.array([c.slot == slot for c in channels], dtype=bool)
+
     # -- inputs: physical <-> counter codes -----------------------------------------------
-    def encode_inputs(self, signals, tick: int) -> tuple[np.ndarray, np.ndarray]:
-        """Board input codes for the measured ``signals`` (name -> physical value).
+    def encode_inputs(self, signals, tick: int, slot: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Board input codes for the measured ``signals`` (name -> physical value), with
+        the analog inputs of multiplexer ``slot`` on the ADC.
 
         Returns
         -------
@@ -179,7 +198,8 @@ class ChannelMap:
         counters[self.clock_counter] = tick % span
         volts = np.zeros(self.board.n_adc)
         for channel in self.analog:
-            volts[channel.adc] = signals[channel.name] / channel.scale
+            if channel.slot == slot:
+                volts[channel.adc] = signals[channel.name] / channel.scale
         return self.board.adc.from_phys(volts), counters
 
     def joint_fields(self, positions: np.ndarray, analog: np.ndarray) -> dict[str, np.ndarray]:
@@ -195,7 +215,8 @@ class ChannelMap:
         return fields
 
     def decode_analog(self, adc: np.ndarray) -> np.ndarray:
-        """Physical values of the analog inputs, in map order, from ADC codes."""
+        """Physical values of the analog inputs, in map order, from ADC codes (each
+        input read from its channel, whatever slot is selected)."""
         volts = self.board.adc.to_phys(np.asarray(adc))
         return np.array([a.scale * volts[a.adc] for a in self.analog])
 
@@ -331,13 +352,14 @@ def load_channel_map(path: str | Path) -> ChannelMap:
         if beyond:
             raise ConfigError(f"{path} [multiplexer]: digital line(s) {beyond} do not exist on "
                               f"{board.name} (0-{board.n_dio - 1}).")
-    for actuator in actuators:
-        slots = multiplexer.slots if multiplexer is not None else 1
-        if actuator.slot >= slots:
-            raise ConfigError(f"{path} [actuators.{actuator.name}]: slot {actuator.slot} with "
-                              f"{slots} slot(s). Fix: give a slot below {slots}.")
+    slots = multiplexer.slots if multiplexer is not None else 1
+    for kind, channels in (("actuators", actuators), ("analog_inputs", analog)):
+        for channel in channels:
+            if channel.slot >= slots:
+                raise ConfigError(f"{path} [{kind}.{channel.name}]: slot {channel.slot} with "
+                                  f"{slots} slot(s). Fix: give a slot below {slots}.")
     dacs = [(a.dac, a.slot) for a in actuators]
-    adcs = [a.adc for a in analog]
+    adcs = [(a.adc, a.slot) for a in analog]
     for kind, used in (("counter", counters), ("dac", dacs), ("adc", adcs)):
         if len(set(used)) != len(used):
             raise ConfigError(f"{path}: a {kind} channel is used twice ({used}). Fix: give "

@@ -10,7 +10,8 @@ Each read cycle reads the sample-clock counter first (on the simulated board of 
 tests that read latches the sample), then the encoder counters and the analog inputs.
 With a multiplexer in the map (the UB Hand's, thesis 2.6), each write cycle drives one
 slot: the select lines on the digital outputs, then that slot's DAC channels, so every
-actuator is refreshed once per ``slots`` cycles.
+actuator is refreshed once per ``slots`` cycles; the next read takes that slot's analog
+inputs and holds the other slots' last values (NaN before a slot was first read).
 
 Start-up problems (no library, no device file, no permission, another board, a missing
 subdevice, a channel the board does not have) are :class:`Result` errors whose message
@@ -98,6 +99,8 @@ class ComediBackend:
         self._handle = None
         self._decoder = InputDecoder(channel_map)
         self._cycle = 0
+        self._selected = 0
+        self._analog = np.full(len(channel_map.analog), np.nan)
         self.subdevices: dict[str, int] = {}
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -222,8 +225,10 @@ class ComediBackend:
                 return Result(Status.ERROR, f"{self.device}: counter {channel} read failed: "
                                             f"{self._last_error()}"), None
             counters[channel] = value
-        analog = np.empty(len(m.analog))
+        analog = self._analog
         for i, channel in enumerate(m.analog):
+            if channel.slot != self._selected:
+                continue
             code = self._read("analog input", channel.adc)
             if code is None:
                 return Result(Status.ERROR, f"{self.device}: ADC {channel.adc} read failed: "
@@ -233,7 +238,7 @@ class ComediBackend:
         _, positions = self._decoder.decode(counters)
         # The bridge stamps a comedi sample with its own clock: a real board's counters
         # carry no sample clock.
-        return OK, Sample(time=None, positions=positions, analog=analog)
+        return OK, Sample(time=None, positions=positions, analog=analog.copy())
 
     def _write_channel(self, actuator, value: float) -> bool:
         rng, maxdata = self._ranges["analog output", actuator.dac]
@@ -248,6 +253,7 @@ class ComediBackend:
             if self._lib.comedi_dio_write(self._handle, self.subdevices["digital I/O"], line,
                                           (slot >> bit) & 1) < 0:
                 return False
+        self._selected = slot
         return True
 
     def _write_all(self, values: np.ndarray) -> Result:

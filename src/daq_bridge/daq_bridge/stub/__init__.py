@@ -46,8 +46,12 @@ class Stub:
     def attach(self, board) -> None:
         """Back the stub's board with a VirtualBoard: each sample read steps the plant
         with the DAC codes written so far and refreshes the ADC and counter codes."""
+        mux = board.channel_map.multiplexer
+
         def step():
-            board.write(np.array(self.ao[:], dtype=np.int64))
+            select = 0 if mux is None else sum(
+                (self.dio[line] & 1) << bit for bit, line in enumerate(mux.select_lines))
+            board.write(np.array(self.ao[:], dtype=np.int64), select)
             board.step()
             codes = board.read()
             n_adc = board.channel_map.board.n_adc

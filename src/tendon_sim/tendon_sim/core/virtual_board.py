@@ -3,6 +3,11 @@
 The plant is stepped one sample period at a time with the DAC codes held (ZOH); what it
 returns are board codes quantized exactly as the real board, its encoders and its ADC
 would produce them, so the bridge above cannot tell it from hardware (thesis 7.4.3).
+
+With a multiplexer in the channel map (the UB Hand's two interfacing boards, 2.6), each
+write carries the slot on the select lines: only that slot's actuators take the new
+values (the demultiplexer's sample-and-hold keeps the others), and the ADC then reads
+that slot's sensors. Board messages then end with the select value.
 """
 from __future__ import annotations
 
@@ -63,20 +68,27 @@ class VirtualBoard:
         self.x = np.asarray(x0, dtype=float).copy()
         self.tick = 0
         self.codes = channel_map.zero_output_codes()
+        self.select = 0
         self.applied = np.zeros(len(channel_map.actuators))
+        # Sample tick at which each actuator last took a value (-1: never).
+        self.latched_at = np.full(len(channel_map.actuators), -1, dtype=np.int64)
 
     @property
     def time(self) -> float:
         """Simulated time [s]."""
         return self.tick * self.channel_map.period
 
-    def write(self, codes: np.ndarray) -> None:
-        """Latch new DAC codes, shape (n_dac,); they hold until the next write."""
+    def write(self, codes: np.ndarray, select: int = 0) -> None:
+        """Latch new DAC codes, shape (n_dac,), into the actuators of multiplexer slot
+        ``select`` (all of them without a multiplexer); they hold until rewritten."""
         self.codes = np.asarray(codes, dtype=np.int64)
+        self.select = int(select)
+        mask = self.channel_map.slot_mask(self.select)
+        self.applied = np.where(mask, self.channel_map.decode_outputs(self.codes), self.applied)
+        self.latched_at[mask] = self.tick
 
     def step(self) -> None:
-        """Advance one sample period with the latched codes."""
-        self.applied = self.channel_map.decode_outputs(self.codes)
+        """Advance one sample period with the latched actuator values."""
         u = np.concatenate([self.applied, self.model.extra_inputs])
         self.x = self.model.step(self.time, self.x, u, self.channel_map.period)
         self.tick += 1
@@ -86,6 +98,8 @@ class VirtualBoard:
         return dict(zip(self.model.output_names, self.model.output(self.x)))
 
     def read(self) -> np.ndarray:
-        """Board input message: ADC codes then counter values, shape (n_adc + n_counter,)."""
-        adc, counters = self.channel_map.encode_inputs(self.outputs(), self.tick)
-        return np.concatenate([adc, counters])
+        """Board input message: ADC codes (of the selected slot's sensors), counter values
+        and, with a multiplexer, the select value: shape (n_adc + n_counter [+ 1],)."""
+        adc, counters = self.channel_map.encode_inputs(self.outputs(), self.tick, self.select)
+        tail = [] if self.channel_map.multiplexer is None else [self.select]
+        return np.concatenate([adc, counters, np.array(tail, dtype=np.int64)])

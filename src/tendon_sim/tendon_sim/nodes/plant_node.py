@@ -1,5 +1,8 @@
 """Plant node: a simulated device behind the virtual Sensoray 626 board.
 
+Board topics: ``board/dac`` carries the DAC codes (then, with a multiplexer, the slot
+selected), ``board/inputs`` the ADC codes, the counters (then the slot read).
+
 Lockstep mode: owns simulated time, publishes ``/clock`` and the board inputs, and steps
 one sample period per DAC write; if no write comes within ``lockstep_timeout`` (wall
 time) it steps with the held codes and counts it, so a stalled controller cannot stop
@@ -81,14 +84,17 @@ class PlantNode(Node):
             self.create_timer(self.board.channel_map.period, self._advance, clock=self._wall)
 
     def _on_dac(self, msg: Int32MultiArray) -> None:
-        codes = np.asarray(msg.data, dtype=np.int64)
-        maxdata = self.board.channel_map.board.dac.maxdata
-        if len(codes) != self.board.channel_map.board.n_dac or np.any(codes < 0) or np.any(
-                codes > maxdata):
+        data = np.asarray(msg.data, dtype=np.int64)
+        channel_map = self.board.channel_map
+        n_dac, muxed = channel_map.board.n_dac, channel_map.multiplexer is not None
+        codes, select = data[:n_dac], (int(data[-1]) if muxed and len(data) else 0)
+        if (len(data) != n_dac + int(muxed) or np.any(codes < 0)
+                or np.any(codes > channel_map.board.dac.maxdata)
+                or not 0 <= select < channel_map.slots):
             self.status.counters["rejected_writes"] += 1
             return
         self.status.counters["writes"] += 1
-        self.board.write(codes)
+        self.board.write(codes, select)
         if self.lockstep:
             self._advance()
 

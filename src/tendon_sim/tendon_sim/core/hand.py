@@ -1,0 +1,283 @@
+"""The UB Hand 3 plant: 16 motors, 16 tendon-sheath transmissions, the hinged fingers.
+
+For each tendon t (T of them), on its own axis, positive towards the actuator:
+
+* the motor with its hardware torque loop (2.5) as a force source behind a torque-speed
+  line: it delivers the commanded force f_cmd = tau / R clipped to
+  [-F_s (1 + v1/v0), F_s (1 - v1/v0)] (stall force F_s, no-load speed v0), on its
+  reflected mass m1 with damping b1;
+* the tendon in its sheath as the three-mass model of eq. (3.17)-(3.20): the motor end
+  x1, the tendon's macro element x3 with Dahl friction F_f bounded by
+  mu gamma_t (T_in + T_out) / 2, and, as load end, the tendon's displacement at the hinge
+  x2 = h_t(phi_t) of eq. (2.1), phi = N q. Tendons pull only:
+  T_in = k max(x1 - x3, 0), T_out = k max(x3 - x2, 0)::
+
+    m1 x1'' = f - b1 x1' - T_in
+    m3 x3'' = T_in - T_out - b3 x3' - F_f
+    F_f'    = sigma (x3' - F_f |x3'| / F_c)                                  (3.20)
+
+The fingers (J independent joints q; coupled joints follow through q_all = C q, locked
+ones stay at 0, so they carry no state)::
+
+    I q'' = N^T (rho(phi) T_out) - K q - D q' + tau_stop + C_f^T J_f^T F_f,tip      (2.5)
+
+with I, K, D the hinges' inertia, stiffness and damping folded through C (C^T diag C),
+rho the moment arms of eq. (2.1), tau_stop a stiff spring beyond each joint's range, and
+at each fingertip an external force (an input) plus, optionally, the soft pad's
+visco-elastic contact with a cylinder (a bottle): F = max(k_c delta + d_c delta', 0)
+along the outward normal, delta the pad's penetration.
+
+State ``[x1 (T), x1' (T), x3 (T), x3' (T), F_f (T), q (J), q' (J)]``; input
+``[tau_motor (T) [N m], F_tip (n_fingers x 3) [N]]``. Outputs, by name: ``<tendon>_angle``
+(motor angle x1 / R [rad], its potentiometer), ``<tendon>_tension`` (T_in at the actuator
+[N], its load cell), ``<tendon>_joint_tension`` (T_out [N]), and every joint's hinge angle
+``<joint>`` [rad] (locked and coupled included).
+
+The right-hand side and its RK4 loop are compiled with numba; the same Python functions
+(``.py_func``) give the same numbers without it.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ubhand_description.core.ub_hand import (HandDescription, chain_tip, moment_arm,
+                                             tendon_displacement)
+
+try:
+    from numba import njit
+except ImportError:                                   # pragma: no cover - fallback path
+    def njit(*args, **kwargs):
+        if args and callable(args[0]):
+            return args[0]
+        return lambda function: function
+
+# RK4 steps per 1 ms: the tendon mode sqrt(2 k / m3) = 2e4 rad/s at the defaults wants
+# h lambda < 2.8; 12 steps give h lambda = 1.7.
+DEFAULT_SUBSTEPS = 12
+_tip = njit(cache=True)(chain_tip)
+_displacement = njit(cache=True)(tendon_displacement)
+_moment_arm = njit(cache=True)(moment_arm)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A cylinder the fingertips' soft pads press on (the grasped object).
+
+    Attributes
+    ----------
+    point : tuple of 3 floats
+        A point of the cylinder's axis, hand frame [m].
+    axis : tuple of 3 floats
+        The axis direction (normalised here).
+    radius : float
+        [m].
+    stiffness, damping : float
+        The pad's visco-elastic law [N/m], [N s/m].
+    """
+
+    point: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    radius: float
+    stiffness: float = 2000.0
+    damping: float = 5.0
+
+
+@dataclass(frozen=True)
+class HandPlantParams:
+    """Arrays of the hand plant, built by :func:`hand_params` from a description."""
+
+    description: HandDescription = field(repr=False)
+    N: np.ndarray             # (T, J)
+    C: np.ndarray             # (M, J)
+    routing: np.ndarray       # (5, T): r, d, theta0, h0, nu = mu * sheath angle
+    joints: np.ndarray        # (7, J): I, K, D, stop stiffness, lower, upper, unused
+    scalars: np.ndarray       # m1, b1, F_s, v0, k, m3, b3, sigma, friction floor, R
+    chains: np.ndarray        # (F, 4, 4) DH rows
+    bases: np.ndarray         # (F, 4, 4)
+    rows: np.ndarray          # (F, 4) rows of q_all per finger
+    contact: np.ndarray       # point (3), axis (3), radius, k_c, d_c, enabled
+
+    @property
+    def n_tendons(self) -> int:
+        return self.N.shape[0]
+
+    @property
+    def n_joints(self) -> int:
+        return self.N.shape[1]
+
+    @property
+    def n_fingers(self) -> int:
+        return self.chains.shape[0]
+
+    @property
+    def size(self) -> int:
+        return 5 * self.n_tendons + 2 * self.n_joints
+
+
+def hand_params(hand: HandDescription, contact: Contact | None = None) -> HandPlantParams:
+    """The plant's arrays for ``hand``, optionally with a grasped cylinder."""
+    C = hand.coupling
+    hinges = hand.hinges()
+    independent = hand.hinges(hand.independent_joints)
+    folded = [(C ** 2).T @ hinges[key] for key in ("inertia", "stiffness", "damping")]
+    joints = np.vstack(folded + [independent["limit_stiffness"], independent["lower"],
+                                 independent["upper"], np.zeros(C.shape[1])])
+    routing = hand.routing()
+    tendon, actuation = hand.tendon, hand.actuation
+    chains = np.zeros((len(hand.fingers), 4, 4))
+    rows = np.zeros((len(hand.fingers), 4), dtype=np.int64)
+    for i, finger in enumerate(hand.fingers):
+        chains[i] = finger.dh
+        rows[i] = hand.finger_rows(finger)
+    contact_array = np.zeros(10)
+    if contact is not None:
+        axis = np.asarray(contact.axis, dtype=float)
+        contact_array = np.r_[contact.point, axis / np.linalg.norm(axis), contact.radius,
+                              contact.stiffness, contact.damping, 1.0]
+    return HandPlantParams(
+        description=hand, N=hand.tendon_weights, C=C,
+        routing=np.vstack([routing["r"], routing["d"], routing["theta0"], routing["h0"],
+                           tendon["friction"] * routing["sheath_angle"]]),
+        joints=joints,
+        scalars=np.array([actuation["motor_mass"], actuation["motor_damping"],
+                          actuation["motor_stall_force"], actuation["motor_no_load_speed"],
+                          tendon["stiffness"], tendon["mass"], tendon["damping"],
+                          tendon["bristle_stiffness"], 1e-6, actuation["pulley_radius"]]),
+        chains=chains, bases=np.array([f.base for f in hand.fingers]), rows=rows,
+        contact=contact_array)
+
+
+@njit(cache=True)
+def _fingertip_torques(q, qd, u_tip, C, chains, bases, rows, contact):
+    """Joint torques [N m], shape (J,), of the fingertip forces: the external ones plus
+    the pad's contact with the cylinder."""
+    n_joints = q.shape[0]
+    tau = np.zeros(n_joints)
+    q_all = C @ q
+    qd_all = C @ qd
+    for f in range(chains.shape[0]):
+        idx = rows[f]
+        p, jac = _tip(q_all[idx], chains[f], bases[f])
+        force = u_tip[3 * f:3 * f + 3].copy()
+        if contact[9] > 0.0:
+            rel = p - contact[0:3]
+            radial = rel - (rel @ contact[3:6]) * contact[3:6]
+            distance = math.sqrt(radial @ radial)
+            depth = contact[6] - distance
+            if depth > 0.0 and distance > 1e-12:
+                normal = radial / distance
+                depth_rate = -(normal @ (jac @ qd_all[idx]))
+                push = contact[7] * depth + contact[8] * depth_rate
+                if push > 0.0:
+                    force += push * normal
+        tau_chain = jac.T @ force
+        tau += C[idx].T @ tau_chain
+    return tau
+
+
+@njit(cache=True)
+def _rhs(x, u, N, C, routing, joints, s, chains, bases, rows, contact):
+    T, J = N.shape
+    x1, v1, x3, v3, ff = x[0:T], x[T:2 * T], x[2 * T:3 * T], x[3 * T:4 * T], x[4 * T:5 * T]
+    q, qd = x[5 * T:5 * T + J], x[5 * T + J:5 * T + 2 * J]
+    m1, b1, stall, v0, k, m3, b3, sigma, floor, radius = (s[0], s[1], s[2], s[3], s[4], s[5],
+                                                         s[6], s[7], s[8], s[9])
+    r, d, theta0, h0, nu = routing[0], routing[1], routing[2], routing[3], routing[4]
+    phi = N @ q
+    x2 = _displacement(phi, r, d, theta0, h0)
+    rho = _moment_arm(phi, r, d, theta0)
+    dx = np.empty_like(x)
+    tau_joint = np.zeros(J)
+    for t in range(T):
+        t_in = k * max(x1[t] - x3[t], 0.0)
+        t_out = k * max(x3[t] - x2[t], 0.0)
+        command = u[t] / radius
+        force = min(max(command, -stall * (1.0 + v1[t] / v0)), stall * (1.0 - v1[t] / v0))
+        bound = max(nu[t] * (t_in + t_out) / 2.0, floor)
+        friction = min(max(ff[t], -bound), bound)
+        dx[t] = v1[t]
+        dx[T + t] = (force - b1 * v1[t] - t_in) / m1
+        dx[2 * T + t] = v3[t]
+        dx[3 * T + t] = (t_in - t_out - b3 * v3[t] - friction) / m3
+        dx[4 * T + t] = sigma * (v3[t] - friction * abs(v3[t]) / bound)
+        for j in range(J):
+            tau_joint[j] += N[t, j] * rho[t] * t_out
+    tip_forces = u[T:]
+    if contact[9] > 0.0 or np.any(tip_forces != 0.0):
+        tau_tip = _fingertip_torques(q, qd, tip_forces, C, chains, bases, rows, contact)
+    else:
+        tau_tip = np.zeros(J)
+    inertia, stiffness, damping, stop, lower, upper = (joints[0], joints[1], joints[2],
+                                                       joints[3], joints[4], joints[5])
+    for j in range(J):
+        torque = tau_joint[j] + tau_tip[j] - stiffness[j] * q[j] - damping[j] * qd[j]
+        if q[j] < lower[j]:
+            torque += stop[j] * (lower[j] - q[j])
+        elif q[j] > upper[j]:
+            torque -= stop[j] * (q[j] - upper[j])
+        dx[5 * T + j] = qd[j]
+        dx[5 * T + J + j] = torque / inertia[j]
+    return dx
+
+
+@njit(cache=True)
+def _rk4_run(x, u, N, C, routing, joints, s, chains, bases, rows, contact, h, steps):
+    for _ in range(steps):
+        k1 = _rhs(x, u, N, C, routing, joints, s, chains, bases, rows, contact)
+        k2 = _rhs(x + 0.5 * h * k1, u, N, C, routing, joints, s, chains, bases, rows, contact)
+        k3 = _rhs(x + 0.5 * h * k2, u, N, C, routing, joints, s, chains, bases, rows, contact)
+        k4 = _rhs(x + h * k3, u, N, C, routing, joints, s, chains, bases, rows, contact)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def _arrays(p: HandPlantParams):
+    return (p.N, p.C, p.routing, p.joints, p.scalars, p.chains, p.bases, p.rows, p.contact)
+
+
+def f(t: float, x: np.ndarray, u: np.ndarray, p: HandPlantParams) -> np.ndarray:
+    """Time derivative of the state (module docstring); ``t`` is unused."""
+    return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), *_arrays(p))
+
+
+def advance(x: np.ndarray, u: np.ndarray, p: HandPlantParams, dt: float,
+            substeps: int | None = None, compiled: bool = True) -> np.ndarray:
+    """The state after ``dt`` [s] with ``u`` held, by ``substeps`` RK4 steps.
+
+    ``compiled=False`` runs the same functions uncompiled (for checking the JIT)."""
+    steps = substeps or DEFAULT_SUBSTEPS
+    run = _rk4_run if compiled else _rk4_run.py_func
+    return run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), *_arrays(p),
+               dt / steps, steps)
+
+
+def rest_state(p: HandPlantParams) -> np.ndarray:
+    """Every joint at 0, every tendon just taut (zero tension), at rest."""
+    return np.zeros(p.size)
+
+
+def output_names(p: HandPlantParams) -> list[str]:
+    """Names of :func:`output`'s values."""
+    tendons = p.description.actuator_names
+    return ([f"{t}_angle" for t in tendons] + [f"{t}_tension" for t in tendons]
+            + [f"{t}_joint_tension" for t in tendons] + p.description.joint_names)
+
+
+def output(x: np.ndarray, p: HandPlantParams) -> np.ndarray:
+    """Motor angles [rad], T_in, T_out [N] (T each), hinge angles of all joints [rad]."""
+    T, J = p.N.shape
+    k, radius = p.scalars[4], p.scalars[9]
+    q = x[5 * T:5 * T + J]
+    x2 = tendon_displacement(p.N @ q, *p.routing[:4])
+    t_in = k * np.maximum(x[:T] - x[2 * T:3 * T], 0.0)
+    t_out = k * np.maximum(x[2 * T:3 * T] - x2, 0.0)
+    return np.concatenate([x[:T] / radius, t_in, t_out, p.C @ q])
+
+
+def joint_positions(x: np.ndarray, p: HandPlantParams) -> np.ndarray:
+    """The independent joints' angles q [rad], shape (J,)."""
+    T, J = p.N.shape
+    return x[5 * T:5 * T + J].copy()
