@@ -23,6 +23,7 @@ setup(
             'trajectory = ubhand_control.nodes.trajectory_node:main',
             'glove = ubhand_control.nodes.glove_node:main',
             'dlr_demo = ubhand_control.demo:main',
+            'hand_demo = ubhand_control.hand_demo:main',
         ],
     },
 )

@@ -89,6 +89,7 @@ class LockstepGraph:
         rclpy.init(context=self.context)
         self.executor = EXECUTORS[executor](context=self.context)
         self.nodes = {}
+        self.clock = None
         overrides = overrides or {}
         try:
             for name in [n for n in START_ORDER if n in nodes]:
@@ -103,7 +104,6 @@ class LockstepGraph:
             self.close()
             raise
         self._external_board = board
-        self.clock = None
         if board is not None:
             self.clock = ClockDriver(self.context)
             self.executor.add_node(self.clock)

@@ -5,19 +5,24 @@
 * ``tendon_rig``: the tendon-sheath rig of Fig. 3.13, the three-mass model (3.17)-(3.20)
   or the lumped model (7.15)-(7.22); actuator ``x_act`` (force [N]), outputs ``x_act``,
   ``x_load`` [m] (potentiometers) and ``t_in``, ``t_out`` [N] (load cells); a constant
-  ``load_force`` d on the load.
+  ``load_force`` d on the load;
+* ``ub_hand``: the UB Hand 3 (:mod:`.hand`): actuators are the 16 tendons' motors (torque
+  [N m]), outputs every motor angle, tendon tension and hinge angle; optionally the
+  fingertip pads press on a cylinder (``contact_cylinder``).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
+from ubhand_description.core.ub_hand import load_hand
+from ubhand_description.core.validation import ConfigError
 
-from . import dlr_joint, tendon_lumped, three_mass
+from . import dlr_joint, hand, tendon_lumped, three_mass
 from .integrators import rk4
 from .virtual_board import PlantModel
 
-DEVICES = ("dlr_joint", "tendon_rig")
+DEVICES = ("dlr_joint", "tendon_rig", "ub_hand")
 TENDON_MODELS = ("three_mass", "lumped")
 RIG_OUTPUTS = ("x_act", "x_load", "t_in", "t_out")
 # RK4 sub-steps per 1 ms: DLR fastest mode ~600 1/s (h lambda < 0.2); three-mass tendon
@@ -32,6 +37,8 @@ def _rk4_step(f, params, substeps):
 def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
     """The model and its initial state for the plant node's validated parameters."""
     substeps = config["substeps"]
+    if config["device"] == "ub_hand":
+        return _hand_plant(config, substeps)
     if config["device"] == "dlr_joint":
         params = load_dlr_joint(config["description_file"] or None).params
         model = PlantModel(step=_rk4_step(dlr_joint.f, params, substeps or DEFAULT_SUBSTEPS[
@@ -51,3 +58,23 @@ def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
         output=lambda x: tendon_lumped.output(x, params), output_names=RIG_OUTPUTS,
         actuator_names=("x_act",), extra_inputs=load)
     return model, tendon_lumped.equilibrium(config["initial_tension"], params)
+
+
+def _hand_plant(config: dict, substeps: int) -> tuple[PlantModel, np.ndarray]:
+    description = load_hand(config["description_file"] or None)
+    cylinder = config["contact_cylinder"]
+    if cylinder and (len(cylinder) != 7 or cylinder[6] <= 0.0
+                     or not any(cylinder[3:6])):
+        raise ConfigError(f"plant parameter 'contact_cylinder' = {cylinder}: expected "
+                          f"[px, py, pz, ax, ay, az, radius] (a point of the axis [m], a "
+                          f"non-zero axis, radius > 0 [m]) or [] for no object.")
+    contact = hand.Contact(point=tuple(cylinder[:3]), axis=tuple(cylinder[3:6]),
+                           radius=cylinder[6], stiffness=config["pad_stiffness"],
+                           damping=config["pad_damping"]) if cylinder else None
+    params = hand.hand_params(description, contact)
+    model = PlantModel(
+        step=lambda t, x, u, dt: hand.advance(x, u, params, dt, substeps or None),
+        output=lambda x: hand.output(x, params), output_names=hand.output_names(params),
+        actuator_names=description.actuator_names,
+        extra_inputs=np.zeros(3 * params.n_fingers))
+    return model, hand.rest_state(params)

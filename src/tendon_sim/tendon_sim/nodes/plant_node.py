@@ -44,6 +44,12 @@ SCHEMA = {
     "initial_tension": Field("float", default=2.0, positive=True,
                              doc="tendon_rig: preload at rest at t = 0 [N]"),
     "load_force": Field("float", default=0.0, doc="tendon_rig: constant force d on the load [N]"),
+    "contact_cylinder": Field("float_list", default=[],
+                              doc="ub_hand: grasped cylinder [px, py, pz, ax, ay, az, radius] "
+                                  "in the hand frame [m], or [] for none"),
+    "pad_stiffness": Field("float", default=2000.0, positive=True,
+                           doc="ub_hand: fingertip pad stiffness [N/m]"),
+    "pad_damping": Field("float", default=5.0, low=0.0, doc="ub_hand: pad damping [N s/m]"),
 }
 
 

@@ -16,7 +16,11 @@ Controllers:
   reference T_s = the actuator set-point's effort, measured T_out = the load joint's
   effort;
 * ``optimal_tension`` (tendon rig): observer + LQR of 3.6.2 on the rig's three-mass
-  model; measures [x_act, x_load] positions and their efforts (T_in, T_out).
+  model; measures [x_act, x_load] positions and their efforts (T_in, T_out);
+* ``hand`` (UB Hand 3): one controller per tendon motor, ``actuator_controllers`` naming
+  ``pid`` (default) or ``friction_compensation`` for each (:mod:`..core.hand_control`);
+  measures each motor's angle (position) and actuator tension (effort); the set-point's
+  effort is the tendon tension [N]. ``actuators`` defaults to the description's tendons.
 """
 from __future__ import annotations
 
@@ -30,15 +34,23 @@ from supervisor.node_support import (ConfigError, Field, StatusReporter, declare
 from tendon_sim.core import three_mass
 from tendon_sim.core.dlr_joint import element_static_torques
 from ubhand_description.core.dlr_joint import load_dlr_joint
+from ubhand_description.core.ub_hand import load_hand
 
 from ..core.actuator_pid import COMPENSATIONS, ActuatorPid, ActuatorReference, PidGains
+from ..core.hand_control import KINDS as HAND_KINDS
+from ..core.hand_control import TendonActuatorControl
 from ..core.tension_control import FrictionCompensator, OptimalTensionController
 
 
-CONTROLLERS = ("actuator_pid", "friction_compensation", "optimal_tension")
+CONTROLLERS = ("actuator_pid", "friction_compensation", "optimal_tension", "hand")
 SCHEMA = {
     "controller": Field("str", default="actuator_pid", choices=CONTROLLERS),
-    "actuators": Field("str_list", default=["alpha", "beta"], doc="actuator names"),
+    "actuators": Field("str_list", default=[""],
+                       doc="actuator names; [''] = the device's (alpha, beta; the hand's tendons)"),
+    "actuator_controllers": Field("str_list", default=[""], choices=HAND_KINDS + ("",),
+                                  doc="hand: one kind per actuator; [''] = all pid"),
+    "velocity_band": Field("float", default=0.002, positive=True,
+                           doc="hand friction_compensation: v_th [m/s]"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
     "kp": Field("float", default=20.0, positive=True, doc="K_p [N m/rad]"),
     "ki": Field("float", default=0.0, low=0.0, doc="K_i [N m/(rad s)]"),
@@ -65,10 +77,17 @@ class JointControlNode(Node):
         super().__init__("joint_control", **node_options(), **kwargs)
         self.config = c = declare_validated(self, SCHEMA)
         limit = c["torque_limit"]
-        if limit <= 0:
-            limit = load_dlr_joint(c["description_file"] or None).limits.motor_torque_max
-        self.actuators = c["actuators"]
         self.kind = c["controller"]
+        self.actuators = [a for a in c["actuators"] if a]
+        if self.kind == "hand":
+            self.hand = load_hand(c["description_file"] or None)
+            self.actuators = self.actuators or self.hand.actuator_names
+            if limit <= 0:          # the motor torque that pulls the largest tension
+                limit = (self.hand.actuation["tendon_force_max"]
+                         * self.hand.actuation["pulley_radius"])
+        elif limit <= 0:
+            limit = load_dlr_joint(c["description_file"] or None).limits.motor_torque_max
+        self.actuators = self.actuators or ["alpha", "beta"]
         try:
             self.controller = self._build(c, limit)
         except ValueError as error:
@@ -78,6 +97,9 @@ class JointControlNode(Node):
             self._measured_names = ([c["joint"]] if self._feedforward else []) + self.actuators
             self._measured_fields = ("position",)
             self._params = load_dlr_joint(c["description_file"] or None).params
+        elif self.kind == "hand":
+            self._measured_names = self.actuators
+            self._measured_fields = ("position", "effort")
         else:
             self._measured_names = [self.actuators[0], c["load_joint"]]
             self._measured_fields = ("position", "effort")
@@ -93,6 +115,20 @@ class JointControlNode(Node):
         self._last_time: float | None = None
 
     def _build(self, c: dict, limit: float):
+        if c["controller"] == "hand":
+            kinds = [k for k in c["actuator_controllers"] if k] or ["pid"] * len(self.actuators)
+            if len(kinds) != len(self.actuators):
+                raise ValueError(f"'actuator_controllers' has {len(kinds)} entries for "
+                                 f"{len(self.actuators)} actuators; give one per actuator")
+            tendons = {t.name: t for t in self.hand.tendons}
+            unknown = [a for a in self.actuators if a not in tendons]
+            if unknown:
+                raise ValueError(f"actuators {unknown} are no tendons of {self.hand.source}")
+            nu = [self.hand.tendon["friction"] * tendons[a].sheath_angle for a in self.actuators]
+            gains = PidGains(c["kp"], c["ki"], c["kd"], c["derivative_time"], limit,
+                             c["compensation"])
+            return TendonActuatorControl(kinds, gains, self.hand.actuation["pulley_radius"],
+                                         nu, c["velocity_band"])
         if c["controller"] == "actuator_pid":
             gains = PidGains(c["kp"], c["ki"], c["kd"], c["derivative_time"], limit,
                              c["compensation"])
@@ -119,6 +155,9 @@ class JointControlNode(Node):
                                             values["effort"])
 
     def _command(self, values: dict, dt: float) -> np.ndarray:
+        if self.kind == "hand":
+            return self.controller.update(values["position"], values["effort"],
+                                          self._reference, dt)
         if self.kind == "actuator_pid":
             positions = values["position"]
             if not self._feedforward:

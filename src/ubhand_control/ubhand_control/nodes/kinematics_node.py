@@ -10,26 +10,61 @@ of eq. (5.11) is raised and counted.
 ``tension`` (position = T_s [N]) becomes ``actuator_setpoint`` name ``x_act`` with
 effort = T_s (the tension the tension controller must produce at the load).
 
+``ub_hand``: one or more UB Hands (``hand_files``, each with its ``hand_prefixes``
+entry), through :mod:`ubhand_control.core.hand_kinematics`. ``mode``:
+
+* ``joint``: ``setpoint`` names any of the hands' independent joints (position [rad],
+  velocity [rad/s]); joints not named keep their last set-point (0 at start);
+* ``fingertip``: ``setpoint`` names ``<finger>_tip_x``/``_y``/``_z`` (position [m],
+  velocity [m/s], hand frame); inverse kinematics per finger, warm-started;
+* ``impedance``: fingertip targets as above, and the Cartesian impedance law (2.3)-(2.7)
+  with ``impedance_stiffness``/``impedance_damping`` on the fingertips, from the joints
+  estimated from ``joint_states`` (motor angles and actuator tensions);
+
+``actuator_setpoint`` then names every tendon: position = motor angle [rad], velocity
+[rad/s], effort = tendon tension [N] (static holding tension, or the impedance law's).
+
 A malformed set-point is refused and counted, and the last good one is kept.
 """
 from __future__ import annotations
 
+import math
+
+import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import (Field, StatusReporter, declare_validated, is_lockstep,
-                                     joint_state, node_options, read_joint_state, run_node,
-                                     setpoint_qos)
+from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
+                                     is_lockstep, joint_state, node_options, read_joint_state,
+                                     run_node, setpoint_qos, stream_qos)
 from ubhand_description.core.dlr_joint import load_dlr_joint
+from ubhand_description.core.ub_hand import load_hand
 
 from ..core.dlr_inverse import inverse_model
+from ..core.filters import StateVariableFilter
+from ..core.hand_kinematics import HandKinematics
 
 
 SETPOINT_NAMES = {"dlr_joint": ("theta", "stiffness"), "tendon_rig": ("tension",)}
 ACTUATOR_NAMES = {"dlr_joint": ("alpha", "beta"), "tendon_rig": ("x_act",)}
+HAND_MODES = ("joint", "fingertip", "impedance")
+AXES = ("x", "y", "z")
 
 SCHEMA = {
-    "device": Field("str", default="dlr_joint", choices=tuple(SETPOINT_NAMES)),
+    "device": Field("str", default="dlr_joint", choices=(*SETPOINT_NAMES, "ub_hand")),
+    "hand_files": Field("str_list", default=[""],
+                        doc="ub_hand: description YAML per hand; '' = the packaged UB Hand 3"),
+    "hand_prefixes": Field("str_list", default=[""], doc="ub_hand: name prefix per hand"),
+    "mode": Field("str", default="joint", choices=HAND_MODES, doc="ub_hand: set-point space"),
+    "pretension": Field("float", default=0.5, low=0.0, doc="ub_hand: least tendon tension [N]"),
+    "impedance_stiffness": Field("float", default=30.0, positive=True,
+                                 doc="ub_hand impedance: K_d [N/m]"),
+    "impedance_damping": Field("float", default=0.0, low=0.0,
+                               doc="ub_hand impedance: D_d [N s/m]"),
+    "posture_stiffness": Field("float", default=0.05, low=0.0,
+                               doc="ub_hand impedance: null-space posture [N m/rad]"),
+    "rate_bandwidth": Field("float", default=60.0, positive=True,
+                            doc="ub_hand impedance: joint-rate filter bandwidth [rad/s]"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
     "period": Field("float", default=0.004, positive=True, doc="task period [s]"),
     "load_torque": Field("float", default=0.0, doc="known load torque T_l [N m]"),
@@ -42,6 +77,9 @@ class KinematicsNode(Node):
     def __init__(self, **kwargs):
         super().__init__("kinematics", **node_options(), **kwargs)
         self.config = declare_validated(self, SCHEMA)
+        if self.config["device"] == "ub_hand":
+            self._init_hand()
+            return
         description = load_dlr_joint(self.config["description_file"] or None)
         self.params = description.params
         self.threshold = (self.config["stiffness_threshold"]
@@ -82,6 +120,122 @@ class KinematicsNode(Node):
             self, ACTUATOR_NAMES["dlr_joint"], position=(result.alpha, result.beta),
             velocity=(result.alpha_dot, result.beta_dot),
             effort=(result.static_torque_alpha, result.static_torque_beta)))
+
+
+    # -- UB Hand ---------------------------------------------------------------------
+    def _init_hand(self) -> None:
+        c = self.config
+        if len(c["hand_files"]) != len(c["hand_prefixes"]):
+            raise ConfigError(f"node '{self.get_name()}' parameters: {len(c['hand_files'])} "
+                              f"hand_files for {len(c['hand_prefixes'])} hand_prefixes. Fix: "
+                              f"give one prefix per hand ('' for a single hand).")
+        try:
+            self.hands = HandKinematics([load_hand(path or None, prefix) for path, prefix in
+                                         zip(c["hand_files"], c["hand_prefixes"])],
+                                        c["pretension"])
+        except ValueError as error:
+            raise ConfigError(f"node '{self.get_name()}' parameters: {error}") from None
+        lockstep = is_lockstep(self)
+        self._pub = self.create_publisher(JointState, "actuator_setpoint", setpoint_qos(lockstep))
+        self.create_subscription(JointState, "setpoint", self._on_hand_setpoint,
+                                 setpoint_qos(lockstep))
+        counters = {"cycles": 0, "setpoints": 0, "rejected_setpoints": 0,
+                    "unreachable_targets": 0}
+        if c["mode"] == "impedance":
+            counters["rejected_measurements"] = 0
+            self.create_subscription(JointState, "joint_states", self._on_hand_measurement,
+                                     stream_qos(lockstep))
+        self.status = StatusReporter(self, "kinematics", counters)
+        self._q = [np.zeros(len(h.joint_names)) for h in self.hands.hands]
+        self._q_rate = [np.zeros(len(h.joint_names)) for h in self.hands.hands]
+        self._measured = [None] * len(self.hands.hands)
+        # Joint rates for the damping term D_d p', filtered from the 4 ms joint estimates.
+        self._rate_filters = [StateVariableFilter(c["rate_bandwidth"], len(h.joint_names))
+                              for h in self.hands.hands]
+        self._targets: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._setpoint = None
+        tip_names = [f"{f}_tip_{a}" for f in self.hands.finger_names for a in AXES]
+        self._accepted = set(self.hands.joint_names if c["mode"] == "joint" else tip_names)
+        self.create_timer(c["period"], self._hand_cycle)
+
+    def _on_hand_setpoint(self, msg: JointState) -> None:
+        names = list(msg.name)
+        reason = ""
+        unknown = sorted(set(names) - self._accepted)
+        if unknown:
+            reason = f"unknown name(s) {unknown}"
+        elif len(msg.position) != len(names) or len(msg.velocity) not in (0, len(names)):
+            reason = "position (and velocity, when given) need one value per name"
+        elif not all(math.isfinite(v) for v in [*msg.position, *msg.velocity]):
+            reason = "non-finite value"
+        if reason:
+            self.status.counters["rejected_setpoints"] += 1
+            self.status.message = f"refused a set-point: {reason}"
+            return
+        velocity = list(msg.velocity) or [0.0] * len(names)
+        self.status.counters["setpoints"] += 1
+        if self.config["mode"] == "joint":
+            for hand, q, rate in zip(self.hands.hands, self._q, self._q_rate):
+                for name, value, speed in zip(names, msg.position, velocity):
+                    if name in hand.joint_names:
+                        i = hand.joint_names.index(name)
+                        q[i], rate[i] = value, speed
+        else:
+            for name, value, speed in zip(names, msg.position, velocity):
+                finger, axis = name[:-len("_tip_x")], AXES.index(name[-1])
+                p, v = self._targets.setdefault(finger, (np.full(3, np.nan), np.zeros(3)))
+                p[axis], v[axis] = value, speed
+        self._setpoint = True
+
+    def _on_hand_measurement(self, msg: JointState) -> None:
+        for i, hand in enumerate(self.hands.hands):
+            values, reason = read_joint_state(msg, hand.actuator_names, ("position", "effort"))
+            if values is None:
+                self.status.counters["rejected_measurements"] += 1
+                self.status.message = f"refused a measurement: {reason}"
+                continue
+            q = hand.joints_from_motors(values["position"], values["effort"])
+            if np.all(np.isfinite(q)):
+                self._measured[i] = q
+
+    def _hand_cycle(self) -> None:
+        if self._setpoint is None:
+            return
+        c = self.config
+        self.status.counters["cycles"] += 1
+        angles, rates, tensions = [], [], []
+        for i, hand in enumerate(self.hands.hands):
+            targets = {f: t for f, t in self._targets.items() if f in hand.finger_names
+                       and np.all(np.isfinite(t[0]))}
+            if c["mode"] == "fingertip":
+                for finger, (p_d, v_d) in targets.items():
+                    self._q[i], miss = hand.inverse_kinematics(finger, p_d, self._q[i])
+                    cols = hand.finger_joints(finger)
+                    jac = hand.fingertip(finger, self._q[i])[1][:, cols]
+                    self._q_rate[i][cols] = np.linalg.pinv(jac) @ v_d
+                    self.status.counters["unreachable_targets"] += int(miss > 1e-3)
+            if c["mode"] == "impedance":
+                q = self._measured[i]
+                if q is None:
+                    q = self._q[i]
+                eye = np.eye(3)
+                q_rate = self._rate_filters[i].update(q, c["period"])
+                tau = hand.impedance_torques(
+                    q, q_rate, {f: t[0] for f, t in targets.items()},
+                    c["impedance_stiffness"] * eye, c["impedance_damping"] * eye,
+                    self._q[i], c["posture_stiffness"])
+                force, feasible = hand.static_tensions(q, tau)
+                self.status.counters["unreachable_targets"] += int(not feasible)
+                setpoint = hand.tendon_setpoint(q, None, force)
+            else:
+                setpoint = hand.tendon_setpoint(self._q[i], self._q_rate[i])
+            angles.append(setpoint.angle)
+            rates.append(setpoint.rate)
+            tensions.append(setpoint.tension)
+        self._pub.publish(joint_state(self, self.hands.actuator_names,
+                                      position=np.concatenate(angles),
+                                      velocity=np.concatenate(rates),
+                                      effort=np.concatenate(tensions)))
 
 
 def main(args=None):

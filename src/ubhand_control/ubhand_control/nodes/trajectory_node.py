@@ -16,7 +16,8 @@ from ..core.trajectory import load_trajectory
 
 SCHEMA = {
     "trajectory_file": Field("str", doc="trajectory YAML (see ubhand_control.core.trajectory)"),
-    "channels": Field("str_list", default=["theta", "stiffness"], doc="channel names"),
+    "channels": Field("str_list", default=["theta", "stiffness"],
+                      doc="channel names the file must have; [''] = whatever it has"),
     "period": Field("float", default=0.004, positive=True, doc="task period [s]"),
 }
 
@@ -25,7 +26,8 @@ class TrajectoryNode(Node):
     def __init__(self, **kwargs):
         super().__init__("trajectory", **node_options(), **kwargs)
         self.config = declare_validated(self, SCHEMA)
-        self.trajectory = load_trajectory(self.config["trajectory_file"], self.config["channels"])
+        channels = [c for c in self.config["channels"] if c] or None
+        self.trajectory = load_trajectory(self.config["trajectory_file"], channels)
         self._pub = self.create_publisher(JointState, "setpoint", setpoint_qos(is_lockstep(self)))
         self._start = None
         self.create_timer(self.config["period"], self._cycle)

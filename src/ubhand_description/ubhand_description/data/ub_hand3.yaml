@@ -28,7 +28,8 @@ actuation:
   closing_time: 0.36             # [s] to close a finger joint through 90 degrees (2.5)
   motor_stall_force: 90.0        # ASSUMED Hitec HS-475HB, 0.54 N m / R [N]
   motor_no_load_speed: 0.035     # ASSUMED HS-475HB, 5.8 rad/s * R [m/s]
-  motor_mass: 0.05               # ASSUMED rotor and gearbox inertia seen at the tendon, J_m / R^2 [kg]
+  motor_mass: 2.0                # ASSUMED rotor and gearbox inertia at the tendon, J_m / R^2 [kg]:
+                                 # mechanical time constant m v0 / F_s = 0.8 ms
   motor_damping: 1.0             # ASSUMED [N s/m]
 tendon:                          # three-mass transmission of each tendon, eq. (3.17)-(3.20)
   stiffness: 1.0e+5              # ASSUMED each half of the tendon [N/m] ("inelastic tendons", 2.2.3)

@@ -1,0 +1,63 @@
+# The UB Hand 3 graph (thesis chapter 2) in ros__parameters form: start each node with
+#   ros2 run <pkg> <exe> --ros-args --params-file config/ub_hand.yaml
+# (scripts/dlr_graph.sh --config config/ub_hand.yaml does so). Paths are relative to the
+# repository root. The hand description is the packaged ub_hand3.yaml unless a node's
+# description_file (hand_files for the kinematics task) names another.
+/**:
+  ros__parameters:
+    use_sim_time: true
+
+plant:
+  ros__parameters:
+    device: ub_hand
+    channel_map: config/ub_hand_channels.yaml
+    mode: lockstep
+    substeps: 12                  # RK4 steps per 1 ms (tendon mode 2e4 rad/s: h*lambda = 1.7)
+    # An object for the fingertip pads: a cylinder in the hand frame [point of its axis
+    # (3) [m], axis direction (3), radius [m]]; left out = free air (the grasp sequence then
+    # shows the tracking alone). A bottle across the palm that the closing index, middle
+    # and ring fingers meet:
+    # contact_cylinder: [0.132, 0.0, 0.047, 0.0, 1.0, 0.0, 0.046]
+    pad_stiffness: 2000.0         # fingertip soft pad [N/m]
+    pad_damping: 5.0              # [N s/m]
+
+daq_bridge:
+  ros__parameters:
+    backend: sim
+    channel_map: config/ub_hand_channels.yaml
+    command_timeout: 0.005
+
+kinematics:
+  ros__parameters:
+    device: ub_hand
+    hand_files: [""]              # one entry per hand; "" = the packaged UB Hand 3
+    hand_prefixes: [""]
+    mode: joint                   # joint | fingertip | impedance
+    period: 0.004
+    pretension: 0.5               # least tendon tension of any set-point [N]
+
+joint_control:
+  ros__parameters:
+    controller: hand              # one controller per tendon motor
+    actuator_controllers: [""]    # [""] = pid for all; else one of pid | friction_compensation each
+    kp: 0.5                       # [N m/rad] on the motor angle (4 ms per actuator: mux)
+    ki: 0.0
+    kd: 0.01                      # [N m s/rad]
+    derivative_time: 0.008        # [s]
+    compensation: setpoint        # eq. (5.39) with the static tendon tension
+
+trajectory:
+  ros__parameters:
+    trajectory_file: config/ub_hand_grasp.yaml
+    channels: [""]                # the file's channels
+    period: 0.004
+
+supervisor:
+  ros__parameters:
+    streams: [joint_states, motor_command, actuator_setpoint, setpoint]
+    timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
+    effort_limit: 0.42            # motor torque for 70 N on the 6 mm pulley [N m]
+
+recorder:
+  ros__parameters:
+    metadata_file: config/ub_hand.yaml

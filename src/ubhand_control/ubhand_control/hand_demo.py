@@ -1,0 +1,127 @@
+"""The UB Hand 3 demo: the whole hand graph in lockstep through the grasp sequences of
+thesis 2.7, recorded to MCAP, then summarised from the recording itself.
+
+Run ``hand_demo`` (or ``make demo``) from the repository root.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from supervisor.isolation import isolate
+
+
+def _parse(argv):
+    parser = argparse.ArgumentParser(prog="hand_demo", description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="config/ub_hand.yaml",
+                        help="ros__parameters file of the graph (default: %(default)s)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="simulated seconds (default: the trajectory's length)")
+    parser.add_argument("--name", default=None, help="recording name: runs/<name>.mcap")
+    return parser.parse_args(argv)
+
+
+def hand_tracking_summary(path: Path, joint_names) -> dict:
+    """Tracking errors of the hand's joints computed from a recording.
+
+    Error: the plant's true hinge angle (``plant/state``) minus the latest joint
+    ``setpoint``, for every independent joint; tensions from ``joint_states`` (the
+    actuators' load cells).
+    """
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from supervisor.node_support import stamp_seconds
+
+    truth, setpoints, tensions, gaps, last = [], [], [], 0, None
+    with open(path, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=["/plant/state", "/setpoint", "/joint_states"]):
+            t = stamp_seconds(msg.header.stamp)
+            if channel.topic == "/setpoint":
+                named = dict(zip(msg.name, msg.position))
+                setpoints.append((t, [named[n] for n in joint_names]))
+            elif channel.topic == "/plant/state":
+                named = dict(zip(msg.name, msg.position))
+                truth.append((t, [named[n] for n in joint_names]))
+            else:
+                tensions.append(max(msg.effort))
+                gaps += int(last is not None and abs(t - last - 1e-3) > 1e-6)
+                last = t
+    set_t = np.array([s[0] for s in setpoints])
+    set_q = np.array([s[1] for s in setpoints])
+    t = np.array([s[0] for s in truth])
+    q = np.array([s[1] for s in truth])
+    index = np.searchsorted(set_t, t, side="right") - 1
+    valid = index >= 0
+    error = q[valid] - set_q[index[valid]]
+    per_joint = np.sqrt(np.mean(error ** 2, axis=0))
+    worst = int(np.argmax(per_joint))
+    return {"duration": float(t[valid][-1] - t[valid][0]),
+            "rms": float(np.sqrt(np.mean(error ** 2))), "max": float(np.max(np.abs(error))),
+            "final": float(np.max(np.abs(error[-1]))), "worst_joint": joint_names[worst],
+            "worst_rms": float(per_joint[worst]), "tension_max": float(max(tensions)),
+            "gaps": gaps}
+
+
+def main(argv=None) -> int:
+    args = _parse(argv)
+    domain = isolate()
+    import yaml
+
+    from ubhand_description.core.ub_hand import load_hand
+    from ubhand_description.core.validation import ConfigError
+
+    from .core.trajectory import load_trajectory
+    from .lockstep_graph import LockstepGraph
+
+    config = Path(args.config)
+    if not config.is_file():
+        print(f"error: {config}: parameters file not found. Fix: run from the repository root "
+              f"or pass --config PATH.", file=sys.stderr)
+        return 2
+    name = args.name or "hand-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    output = Path("runs") / f"{name}.mcap"
+    try:
+        params = yaml.safe_load(config.read_text())
+        trajectory = load_trajectory(params["trajectory"]["ros__parameters"]["trajectory_file"])
+        description = load_hand(params["plant"]["ros__parameters"].get("description_file")
+                                or None)
+        duration = args.duration or trajectory.duration
+        graph = LockstepGraph(config, overrides={"recorder": {"output": str(output)}})
+    except (ConfigError, KeyError, TypeError, RuntimeError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"UB Hand 3 graph, lockstep, ROS_DOMAIN_ID={domain} (localhost only): "
+          f"{duration:.1f} s of simulated time ...", file=sys.stderr)
+    wall_start = time.perf_counter()
+    try:
+        graph.run_until(duration)
+    finally:
+        wall = time.perf_counter() - wall_start
+        watchdog = graph.nodes["supervisor"].watchdog
+        counts = dict(graph.nodes["recorder"].counts)
+        step_times = np.array(graph.step_wall_times)
+        late, missed = graph.plant.late_commands, graph.nodes["daq_bridge"].counters[
+            "missed_commands"]
+        graph.close()
+    s = hand_tracking_summary(output, description.independent_names)
+    fault = watchdog.fault
+    print(f"""
+UB Hand 3, lockstep simulation (sim board, 4-slot multiplexer): {s['duration']:.2f} s simulated in {wall:.1f} s wall ({s['duration'] / wall:.2f}x realtime)
+  joint tracking      {len(description.independent_names)} joints: RMS {np.degrees(s['rms']):.2f} deg, max {np.degrees(s['max']):.1f} deg, final {np.degrees(s['final']):.2f} deg (worst joint {s['worst_joint']}, RMS {np.degrees(s['worst_rms']):.2f} deg)
+  tendon tension      largest {s['tension_max']:.1f} N of the {description.actuation['tendon_force_max']:.0f} N the actuators can pull
+  loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(step_times, 50):.2f} ms, p99 {1e3 * np.percentile(step_times, 99):.2f} ms; late commands {late}, missed commands {missed}
+  supervisor          {'outputs enabled, no fault' if fault is None else f'FAULT at {fault.time:.3f} s: {fault.source}: {fault.reason}'}
+  recording           {output} ({output.stat().st_size / 1e6:.1f} MB, {sum(counts.values())} messages on {len(counts)} topics, {s['gaps']} gaps in joint_states)""")
+    return 0 if fault is None else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
