@@ -33,8 +33,8 @@ State ``[x1 (T), x1' (T), x3 (T), x3' (T), F_f (T), q (J), q' (J)]``; input
 [N], its load cell), ``<tendon>_joint_tension`` (T_out [N]), and every joint's hinge angle
 ``<joint>`` [rad] (locked and coupled included).
 
-The right-hand side and its RK4 loop are compiled with numba; the same Python functions
-(``.py_func``) give the same numbers without it.
+The right-hand side and its RK4 loop are compiled with numba; without numba (or with
+``NUMBA_DISABLE_JIT=1``) the same Python functions run and give the same numbers.
 """
 from __future__ import annotations
 
@@ -244,14 +244,11 @@ def f(t: float, x: np.ndarray, u: np.ndarray, p: HandPlantParams) -> np.ndarray:
 
 
 def advance(x: np.ndarray, u: np.ndarray, p: HandPlantParams, dt: float,
-            substeps: int | None = None, compiled: bool = True) -> np.ndarray:
-    """The state after ``dt`` [s] with ``u`` held, by ``substeps`` RK4 steps.
-
-    ``compiled=False`` runs the same functions uncompiled (for checking the JIT)."""
+            substeps: int | None = None) -> np.ndarray:
+    """The state after ``dt`` [s] with ``u`` held, by ``substeps`` RK4 steps."""
     steps = substeps or DEFAULT_SUBSTEPS
-    run = _rk4_run if compiled else _rk4_run.py_func
-    return run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), *_arrays(p),
-               dt / steps, steps)
+    return _rk4_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), *_arrays(p),
+                    dt / steps, steps)
 
 
 def rest_state(p: HandPlantParams) -> np.ndarray:
