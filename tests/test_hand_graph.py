@@ -1,0 +1,160 @@
+"""The UB Hand 3 graph in one process, lockstep: a finger closes within the thesis's
+0.36 s, the multiplexed board updates each motor once per 4 ms, the whole hand follows
+the grasp sequence, and one kinematics task serves two hands of different sizes.
+
+Tracking bounds for the grasp sequence (config/ub_hand_grasp.yaml): the joint follows
+its set-point through the motor PD with the static tension fed forward, each motor
+refreshed every 4 ms; the sheath's friction (nu = mu gamma = 0.19-0.24) is not
+compensated, and at rest it can hold the tension at the joint anywhere within
+exp(-+nu) of the actuator's, about 2 degrees of joint angle on a closed finger (measured
+1.8 degrees, a single finger closed through 90 degrees). Asserted: RMS < 2 deg, max < 8 deg
+(moving at up to 2.2 rad/s behind a 4 ms update), every tension below the 70 N the
+actuators can pull.
+"""
+import math
+
+import numpy as np
+import pytest
+import rclpy
+import yaml
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from supervisor.node_support import joint_state, setpoint_qos
+from ubhand_control.core.hand_kinematics import HandModel
+from ubhand_control.hand_demo import hand_tracking_summary
+from ubhand_control.nodes.kinematics_node import KinematicsNode
+from ubhand_description.core.ub_hand import default_hand_file, load_hand
+
+from conftest import ROOT
+
+HAND_CONFIG = ROOT / "config" / "ub_hand.yaml"
+DESCRIPTION = load_hand()
+FORCE_MAX = DESCRIPTION.actuation["tendon_force_max"]
+CLOSE = """
+initial: {index_proximal: 0.0, index_medial: 0.0, index_distal: 0.0}
+segments:
+  - duration: 0.1
+  - duration: 0.6
+    index_proximal: {shape: step, to: 1.5708, tau: 0.002}
+    index_medial: {shape: step, to: 1.5708, tau: 0.002}
+    index_distal: {shape: step, to: 1.5708, tau: 0.002}
+"""
+
+
+def test_a_finger_closes_through_90_degrees_within_0_36_s_and_70_n(make_graph):
+    graph = make_graph(CLOSE, config=HAND_CONFIG)
+    board = graph.board
+    joints = ["index_proximal", "index_medial", "index_distal"]
+    tensions = [f"{t}_tension" for t in DESCRIPTION.actuator_names]
+    times, angles, largest, latched = [], [], 0.0, []
+    while board.time < 0.7 - 1e-9:
+        graph.run_until(board.time + 1e-3, wall_timeout=60.0)
+        out = board.outputs()
+        times.append(board.time)
+        angles.append([out[j] for j in joints])
+        largest = max(largest, max(out[t] for t in tensions))
+        latched.append(board.latched_at.copy())
+    times, angles = np.array(times), np.array(angles)
+    closed = np.all(np.abs(angles - math.pi / 2) < math.radians(3.0), axis=1)
+    assert closed.any()
+    closing_time = times[np.argmax(closed)] - 0.1
+    assert closing_time <= DESCRIPTION.actuation["closing_time"], closing_time
+    assert largest <= FORCE_MAX
+    assert graph.nodes["supervisor"].watchdog.enabled
+    # The multiplexer: every motor takes a new torque exactly every 4th sample.
+    latched = np.array(latched)
+    for column in latched.T:
+        ticks = np.unique(column[column >= 0])
+        assert len(ticks) > 100 and np.all(np.diff(ticks) == 4)
+
+
+def test_the_hand_follows_the_grasp_sequence(make_graph, tmp_path):
+    grasp = (ROOT / "config" / "ub_hand_grasp.yaml").read_text()
+    graph = make_graph(grasp, config=HAND_CONFIG)
+    graph.run_until(6.0)
+    recording = graph.nodes["recorder"].path
+    enabled = graph.nodes["supervisor"].watchdog.enabled
+    graph.close()
+    assert enabled
+    summary = hand_tracking_summary(recording, DESCRIPTION.independent_names)
+    assert summary["duration"] > 5.9 and summary["gaps"] == 0
+    assert summary["rms"] < math.radians(2.0), math.degrees(summary["rms"])
+    assert summary["max"] < math.radians(8.0), math.degrees(summary["max"])
+    assert summary["tension_max"] < FORCE_MAX
+
+
+def test_one_kinematics_task_drives_two_hands_of_different_sizes(tmp_path):
+    data = yaml.safe_load(default_hand_file().read_text())
+    for finger in data["fingers"].values():
+        for joint in finger["joints"].values():
+            joint["dh"][0] *= 0.8
+    small = tmp_path / "small_hand.yaml"
+    small.write_text(yaml.safe_dump(data, sort_keys=False))
+    hands = {"right_": HandModel(load_hand(prefix="right_")),
+             "left_": HandModel(load_hand(small, prefix="left_"))}
+    target = [0.1346, 0.0317, 0.0499]                  # reachable by both index fingers
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = KinematicsNode(context=context, parameter_overrides=[
+            Parameter("device", value="ub_hand"), Parameter("mode", value="fingertip"),
+            Parameter("hand_files", value=["", str(small)]),
+            Parameter("hand_prefixes", value=["right_", "left_"])])
+        helper = rclpy.create_node("hand_helper", context=context)
+        received = []
+        helper.create_subscription(JointState, "actuator_setpoint", received.append,
+                                   setpoint_qos(False))
+        publisher = helper.create_publisher(JointState, "setpoint", setpoint_qos(False))
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        executor.add_node(helper)
+        names = [f"{prefix}index_tip_{axis}" for prefix in hands for axis in "xyz"]
+        for _ in range(500):
+            if received:
+                break
+            publisher.publish(joint_state(helper, names, position=target * 2,
+                                          velocity=[0.0] * 6))
+            executor.spin_once(timeout_sec=0.01)
+        assert received, "no actuator set-point"
+        msg = received[-1]
+        assert len(msg.name) == 32
+        values = dict(zip(msg.name, zip(msg.position, msg.effort)))
+        reached = []
+        for prefix, model in hands.items():
+            angle = np.array([values[a][0] for a in model.actuator_names])
+            tension = np.array([values[a][1] for a in model.actuator_names])
+            q = model.joints_from_motors(angle, tension)
+            tip, _ = model.fingertip(f"{prefix}index", q)
+            assert np.allclose(tip, target, atol=1e-4)
+            reached.append(angle)
+        assert not np.allclose(reached[0], reached[1], atol=1e-3)   # sizes differ
+        assert node.status.counters["rejected_setpoints"] == 0
+        executor.shutdown()
+        node.destroy_node()
+        helper.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize("overrides, words", [
+    ({"hand_files": ["", ""], "hand_prefixes": [""]}, ["hand_files", "prefix"]),
+    ({"hand_files": ["", ""], "hand_prefixes": ["", ""]}, ["prefix"]),
+    ({"hand_files": ["no_such_hand.yaml"]}, ["not found"]),
+])
+def test_bad_hand_parameters_are_refused_by_name(overrides, words):
+    from supervisor.node_support import ConfigError
+
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        with pytest.raises(ConfigError) as error:
+            KinematicsNode(context=context, parameter_overrides=[
+                Parameter("device", value="ub_hand"),
+                *[Parameter(k, value=v) for k, v in overrides.items()]])
+        for word in words:
+            assert word in str(error.value)
+    finally:
+        rclpy.try_shutdown(context=context)
