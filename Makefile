@@ -1,4 +1,5 @@
-# Two commands: `make demo` runs the DLR joint graph, `make test` runs the test suite.
+# Two commands: `make demo` runs the DLR joint graph then the UB Hand 3 graph, `make test`
+# runs the test suite.
 # Each sets up .venv (Python 3.11, pinned requirements, the five packages) on first use;
 # after that the set-up is a no-op until requirements.txt or a package's metadata change.
 PYTHON ?= python3.11
@@ -18,6 +19,7 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/se
 
 demo: $(STAMP)
 	$(VENV)/bin/dlr_demo
+	$(VENV)/bin/hand_demo
 
 # The DLR graph on the comedi backend, through a comedilib stand-in compiled here (cc)
 # whose board is the simulated plant: the binding code that drives a real Sensoray 626.

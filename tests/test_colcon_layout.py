@@ -16,9 +16,10 @@ PACKAGES = ["ubhand_description", "supervisor", "daq_bridge", "tendon_sim", "ubh
 EXECUTABLES = {
     "supervisor": {"supervisor", "recorder"},
     "daq_bridge": {"daq_bridge"},
-    "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_demo"},
+    "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_demo",
+                       "hand_demo"},
     "tendon_sim": {"plant", "sim2real"},
-    "ubhand_description": set(),
+    "ubhand_description": {"ubhand_urdf"},
 }
 
 

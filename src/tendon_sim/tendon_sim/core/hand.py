@@ -154,27 +154,42 @@ def hand_params(hand: HandDescription, contact: Contact | None = None) -> HandPl
 def _fingertip_torques(q, qd, u_tip, C, chains, bases, rows, contact):
     """Joint torques [N m], shape (J,), of the fingertip forces: the external ones plus
     the pad's contact with the cylinder."""
-    n_joints = q.shape[0]
+    n_joints = C.shape[1]
     tau = np.zeros(n_joints)
     q_all = C @ q
     qd_all = C @ qd
+    chain_q = np.empty(4)
+    force = np.empty(3)
     for f in range(chains.shape[0]):
         idx = rows[f]
-        p, jac = _tip(q_all[idx], chains[f], bases[f])
-        force = u_tip[3 * f:3 * f + 3].copy()
+        for k in range(4):
+            chain_q[k] = q_all[idx[k]]
+        p, jac = _tip(chain_q, chains[f], bases[f])
+        for k in range(3):
+            force[k] = u_tip[3 * f + k]
         if contact[9] > 0.0:
             rel = p - contact[0:3]
-            radial = rel - (rel @ contact[3:6]) * contact[3:6]
-            distance = math.sqrt(radial @ radial)
+            along = rel[0] * contact[3] + rel[1] * contact[4] + rel[2] * contact[5]
+            radial = rel - along * contact[3:6]
+            distance = math.sqrt(radial[0] ** 2 + radial[1] ** 2 + radial[2] ** 2)
             depth = contact[6] - distance
             if depth > 0.0 and distance > 1e-12:
-                normal = radial / distance
-                depth_rate = -(normal @ (jac @ qd_all[idx]))
+                depth_rate = 0.0
+                for k in range(4):
+                    speed = qd_all[idx[k]]
+                    depth_rate -= speed * (jac[0, k] * radial[0] + jac[1, k] * radial[1]
+                                           + jac[2, k] * radial[2]) / distance
                 push = contact[7] * depth + contact[8] * depth_rate
                 if push > 0.0:
-                    force += push * normal
-        tau_chain = jac.T @ force
-        tau += C[idx].T @ tau_chain
+                    for k in range(3):
+                        force[k] += push * radial[k] / distance
+        # Joint torques of the chain, then through the coupling to the independent joints.
+        for k in range(4):
+            torque = jac[0, k] * force[0] + jac[1, k] * force[1] + jac[2, k] * force[2]
+            for j in range(n_joints):
+                weight = C[idx[k], j]
+                if weight != 0.0:
+                    tau[j] += weight * torque
     return tau
 
 

@@ -331,37 +331,42 @@ def chain_tip(q, dh, base):
     jacobian : ndarray, shape (3, n)
         dp/dq [m/rad]: z_i x (p - o_i) for each revolute joint i.
     """
-    # The DH product is written out (no call to dh_transform) so numba compiles this
-    # function on its own.
+    # Written out with scalar loops (no call to dh_transform, no temporaries in the
+    # loop) so that numba compiles this function on its own into allocation-light code:
+    # the hand plant evaluates it for every fingertip in every RK4 stage.
     n = q.shape[0]
     origins = np.empty((n, 3))
     axes = np.empty((n, 3))
     T = base.copy()
     A = np.zeros((4, 4))
     A[3, 3] = 1.0
+    product = np.empty((4, 4))
     for i in range(n):
-        origins[i] = T[:3, 3]
-        axes[i] = T[:3, 2]
+        for k in range(3):
+            origins[i, k] = T[k, 3]
+            axes[i, k] = T[k, 2]
         a, alpha, d, theta = dh[i, 0], dh[i, 1], dh[i, 2], q[i] + dh[i, 3]
         ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
         A[0, 0], A[0, 1], A[0, 2], A[0, 3] = ct, -st * ca, st * sa, a * ct
         A[1, 0], A[1, 1], A[1, 2], A[1, 3] = st, ct * ca, -ct * sa, a * st
         A[2, 1], A[2, 2], A[2, 3] = sa, ca, d
-        product = np.zeros((4, 4))
         for row in range(4):
             for col in range(4):
                 total = 0.0
                 for k in range(4):
                     total += T[row, k] * A[k, col]
                 product[row, col] = total
-        T = product
-    p = T[:3, 3].copy()
+        T[:, :] = product
+    p = np.empty(3)
+    for k in range(3):
+        p[k] = T[k, 3]
     jacobian = np.empty((3, n))
     for i in range(n):
-        z, r = axes[i], p - origins[i]
-        jacobian[0, i] = z[1] * r[2] - z[2] * r[1]
-        jacobian[1, i] = z[2] * r[0] - z[0] * r[2]
-        jacobian[2, i] = z[0] * r[1] - z[1] * r[0]
+        rx, ry, rz = p[0] - origins[i, 0], p[1] - origins[i, 1], p[2] - origins[i, 2]
+        zx, zy, zz = axes[i, 0], axes[i, 1], axes[i, 2]
+        jacobian[0, i] = zy * rz - zz * ry
+        jacobian[1, i] = zz * rx - zx * rz
+        jacobian[2, i] = zx * ry - zy * rx
     return p, jacobian
 
 
