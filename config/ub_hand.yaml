@@ -39,8 +39,10 @@ kinematics:
 joint_control:
   ros__parameters:
     controller: hand              # one controller per tendon motor
-    actuator_controllers: [""]    # [""] = pid for all; else one of pid | friction_compensation each
-    kp: 0.5                       # [N m/rad] on the motor angle (4 ms per actuator: mux)
+    actuator_controllers: [""]    # [""] = pid for all; else one each of
+                                  # pid | friction_compensation | optimal_tension
+    refresh_period: 0.004         # each motor is read and written every 4 ms (multiplexer)
+    kp: 0.5                       # [N m/rad] on the motor angle
     ki: 0.0
     kd: 0.01                      # [N m s/rad]
     derivative_time: 0.008        # [s]

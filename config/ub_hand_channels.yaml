@@ -1,11 +1,12 @@
-# Wiring of the UB Hand 3 to a Sensoray 626 through the two multiplexing boards of
-# thesis 2.6 (Fig. 2.18): 16 motor torques on 4 DAC channels in 4 slots, and each
-# actuator's potentiometer (motor angle) and tendon load cell (tension at the actuator)
-# on the ADC in the same slot, so one read/write cycle serves 4 actuators and the whole
-# hand is updated every 4 cycles (4 ms). ADC channels 8-15 are free for hinge sensors.
+# Wiring of the UB Hand 3 to a Sensoray 626 through the two interfacing boards of thesis
+# 2.6 (Fig. 2.18): 16 motor torques on 4 DAC channels in 4 slots (output board addressed on
+# digital lines 0-1), and each actuator's potentiometer (motor angle) and tendon load cell
+# (tension at the actuator) on the ADC in the same slot (input board, lines 2-3). One
+# read/write cycle serves the 4 actuators of a slot with their own fresh readings; the
+# whole hand is updated every 4 cycles (4 ms). ADC channels 8-15 are free for hinge sensors.
 board: s626
 sample_clock: {counter: 5, period: 0.001}
-multiplexer: {select_lines: [0, 1], slots: 4}
+multiplexer: {select_lines: [0, 1], input_select_lines: [2, 3], slots: 4}
 actuators:                      # motor torque; ASSUMED amplifier 0.05 N m/V; 0.42 N m = 70 N * R
   index_yaw_tendon: {dac: 0, slot: 0, scale: 0.05, limit: 0.42}
   index_proximal_tendon: {dac: 1, slot: 0, scale: 0.05, limit: 0.42}

@@ -103,21 +103,31 @@ def test_runtime_read_and_write_errors_are_results(stub, device):
     assert b.write(np.zeros(2)).status is Status.ERROR
 
 
-def test_the_multiplexer_refreshes_each_actuator_once_per_four_cycles(stub, device, tmp_path):
+def test_the_multiplexer_serves_one_slot_per_cycle_with_its_own_readings(stub, device,
+                                                                          tmp_path):
     actuators = "\n".join(f"  m{i}: {{dac: {i % 4}, slot: {i // 4}, scale: 0.1, limit: 1.0}}"
                           for i in range(16))
+    sensors = "\n".join(f"  s{i}: {{adc: 0, slot: {i}, scale: 1.0, joint: s{i}, "
+                        f"field: position}}" for i in range(4))
     path = tmp_path / "mux.yaml"
     path.write_text(f"board: s626\nsample_clock: {{counter: 5, period: 0.001}}\n"
-                    f"multiplexer: {{select_lines: [0, 1], slots: 4}}\nactuators:\n{actuators}\n"
+                    f"multiplexer: {{select_lines: [0, 1], input_select_lines: [2, 3], "
+                    f"slots: 4}}\nactuators:\n{actuators}\nanalog_inputs:\n{sensors}\n"
                     f"encoders:\n  q: {{counter: 0, counts_per_rev: 4096, sign: 1}}\n")
     b = backend(stub, device, channel_map=path)
     assert b.configure().ok and b.activate().ok
     values = np.linspace(-0.8, 0.8, 16)
     seen = {}
     for cycle in range(8):
+        stub.ai[0] = 40000 + cycle                     # what the addressed sensor reads now
+        result, sample = b.read()
+        assert result.ok and sample.slot == cycle % 4
+        read = np.flatnonzero(np.isfinite(sample.analog))
+        assert list(read) == [cycle % 4]               # only that slot's sensor
         assert b.write(values).ok
         slot = stub.dio[0] + 2 * stub.dio[1]
-        assert slot == cycle % 4                       # select lines carry the slot number
+        assert slot == cycle % 4                       # written to the slot just read
+        assert stub.dio[2] + 2 * stub.dio[3] == (cycle + 1) % 4   # next slot addressed
         for dac in range(4):
             seen.setdefault(slot * 4 + dac, []).append(cycle)
             expected = round((values[slot * 4 + dac] / 0.1 + 10) / 20 * 16383)

@@ -86,6 +86,25 @@ def test_the_hand_follows_the_grasp_sequence(make_graph, tmp_path):
     assert summary["tension_max"] < FORCE_MAX
 
 
+def test_each_tendon_runs_the_controller_its_parameters_name(make_graph):
+    """Index tendons on the optimal tension controller, the middle finger's on the
+    friction compensator, the rest on the PID, through the first half of the grasp."""
+    kinds = ["optimal_tension" if a.startswith("index") else "friction_compensation"
+             if a.startswith("middle") else "pid" for a in DESCRIPTION.actuator_names]
+    grasp = (ROOT / "config" / "ub_hand_grasp.yaml").read_text()
+    graph = make_graph(grasp, config=HAND_CONFIG,
+                       overrides={"joint_control": {"actuator_controllers": kinds}})
+    graph.run_until(2.5)
+    control = graph.nodes["joint_control"]
+    assert control.controller.kinds == kinds
+    recording, enabled = graph.nodes["recorder"].path, graph.nodes["supervisor"].watchdog.enabled
+    graph.close()
+    assert enabled
+    summary = hand_tracking_summary(recording, DESCRIPTION.independent_names)
+    assert summary["tension_max"] < FORCE_MAX
+    assert summary["rms"] < math.radians(5.0), math.degrees(summary["rms"])
+
+
 def test_one_kinematics_task_drives_two_hands_of_different_sizes(tmp_path):
     data = yaml.safe_load(default_hand_file().read_text())
     for finger in data["fingers"].values():

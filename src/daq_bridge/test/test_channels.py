@@ -91,7 +91,7 @@ def test_analog_inputs_quantize_to_one_adc_code_and_fill_joint_fields():
     values = cmap.decode_analog(adc)
     for channel, value in zip(cmap.analog, values):
         assert abs(value - signals[channel.name]) <= channel.scale * SENSORAY_626.adc.lsb / 2 + 1e-12
-    fields = cmap.joint_fields(np.zeros(0), values)
-    assert cmap.joints == ["x_act", "x_load"]
+    names, fields = cmap.joint_fields(np.zeros(0), values)
+    assert names == cmap.joints == ["x_act", "x_load"]
     assert np.allclose(fields["position"], [0.0123, -0.004], atol=1e-6)
     assert np.allclose(fields["effort"], [7.5, 6.25], atol=2e-3)

@@ -48,12 +48,16 @@ class Sample:
     positions : ndarray, shape (n_encoders,)
         Encoder positions [rad], in the channel map's order.
     analog : ndarray, shape (n_analog,)
-        Analog inputs in physical units, in the channel map's order.
+        Analog inputs in physical units, in the channel map's order; with a multiplexer
+        only those of ``slot`` were read (the others are NaN).
+    slot : int or None
+        The multiplexer slot this cycle read (None without a multiplexer).
     """
 
     time: float | None
     positions: np.ndarray
     analog: np.ndarray
+    slot: int | None = None
 
 
 class Backend(Protocol):
@@ -77,9 +81,9 @@ class SimBackend:
 
     The node hands every received board message to :meth:`receive` and gives the
     backend a ``send_codes`` callable that publishes DAC codes to the plant. With a
-    multiplexer, each write serves the next slot (its select value is sent after the
-    codes), each board message carries the slot its ADC codes belong to, and the sample
-    holds the other slots' last values (NaN until a slot was first read).
+    multiplexer, a cycle serves the slot the board message says it read: the write goes
+    to that slot's actuators and addresses the next slot's sensors (both slots are sent
+    after the codes).
     """
 
     def __init__(self, channel_map: ChannelMap, send_codes: Callable[[np.ndarray], None]):
@@ -88,13 +92,11 @@ class SimBackend:
         self._decoder = InputDecoder(channel_map)
         self._pending: tuple[np.ndarray, np.ndarray, int] | None = None
         self._active = False
-        self._cycle = 0
-        self._analog = np.full(len(channel_map.analog), np.nan)
+        self._slot = 0
         self._muxed = channel_map.multiplexer is not None
 
     def configure(self) -> Result:
         self._decoder.reset()
-        self._analog[:] = np.nan
         return OK
 
     def activate(self) -> Result:
@@ -110,7 +112,9 @@ class SimBackend:
         return OK
 
     def _send(self, codes: np.ndarray, slot: int) -> None:
-        self._send_codes(np.append(codes, slot) if self._muxed else codes)
+        if self._muxed:
+            codes = np.append(codes, [slot, (slot + 1) % self.channel_map.slots])
+        self._send_codes(codes)
 
     def receive(self, data: np.ndarray) -> Result:
         """Take one raw board message: ``n_adc`` ADC codes, ``n_counter`` counts and,
@@ -120,7 +124,7 @@ class SimBackend:
         if len(data) != expected:
             return Result(Status.ERROR, f"board message has {len(data)} values, expected "
                                         f"{expected} ({board.n_adc} ADC + {board.n_counter} "
-                                        f"counters{' + select' if self._muxed else ''})")
+                                        f"counters{' + slot' if self._muxed else ''})")
         data = np.asarray(data, dtype=np.int64)
         slot = int(data[-1]) if self._muxed else 0
         if not 0 <= slot < self.channel_map.slots:
@@ -135,12 +139,14 @@ class SimBackend:
             return Result(Status.ERROR, "backend is not active"), None
         if self._pending is None:
             return Result(Status.NO_DATA), None
-        adc, counters, slot = self._pending
+        adc, counters, self._slot = self._pending
         self._pending = None
         time, positions = self._decoder.decode(counters)
-        mask = self.channel_map.slot_mask(slot, analog=True)
-        self._analog[mask] = self.channel_map.decode_analog(adc)[mask]
-        return OK, Sample(time=time, positions=positions, analog=self._analog.copy())
+        analog = self.channel_map.decode_analog(adc)
+        if not self._muxed:
+            return OK, Sample(time=time, positions=positions, analog=analog)
+        analog[~self.channel_map.slot_mask(self._slot, analog=True)] = np.nan
+        return OK, Sample(time=time, positions=positions, analog=analog, slot=self._slot)
 
     def write(self, values: np.ndarray) -> Result:
         if not self._active:
@@ -148,7 +154,6 @@ class SimBackend:
         if len(values) != len(self.channel_map.actuators):
             return Result(Status.ERROR, f"{len(values)} actuator values, expected "
                                         f"{len(self.channel_map.actuators)}")
-        slot = self._cycle % self.channel_map.slots
-        self._cycle += 1
-        self._send(self.channel_map.encode_outputs(np.asarray(values, dtype=float), slot), slot)
+        self._send(self.channel_map.encode_outputs(np.asarray(values, dtype=float), self._slot),
+                   self._slot)
         return OK

@@ -32,7 +32,10 @@ from .board import BOARDS, BoardDescription
 
 TOP_KEYS = ("board", "sample_clock", "actuators", "encoders", "analog_inputs", "multiplexer")
 MUX_SCHEMA = {
-    "select_lines": Field("int_list", low=0, doc="digital output channels of the slot number"),
+    "select_lines": Field("int_list", low=0,
+                          doc="digital outputs that address the output (DAC) board's slot"),
+    "input_select_lines": Field("int_list", low=0,
+                                doc="digital outputs that address the input (ADC) board's slot"),
     "slots": Field("int", low=2, doc="actuators (sensors) sharing each DAC (ADC) channel"),
 }
 FIELDS = ("position", "effort")
@@ -73,12 +76,19 @@ class Actuator:
 
 @dataclass(frozen=True)
 class Multiplexer:
-    """The UB Hand's multiplexing boards (thesis 2.6): ``slots`` actuators share each DAC
-    channel and ``slots`` sensors each ADC channel; the slot number is set in binary on
-    ``select_lines`` (digital outputs). One read/write cycle serves one slot, so each
-    actuator and sensor is refreshed once every ``slots`` cycles (4 ms for the hand)."""
+    """The UB Hand's two interfacing boards (thesis 2.6, Fig. 2.18): ``slots`` actuators
+    share each DAC channel (demultiplexed by the output board, addressed in binary on
+    ``select_lines``) and ``slots`` sensors each ADC channel (multiplexed by the input
+    board, addressed on ``input_select_lines``).
+
+    One read/write cycle serves one slot: read that slot's sensors, write its actuators,
+    then address the next slot's sensors, so that they settle before the next cycle's
+    conversion. Each actuator and sensor is refreshed once every ``slots`` cycles (4 ms
+    for the hand), and an actuator's command is computed from its own sensors' reading
+    of the same cycle."""
 
     select_lines: tuple[int, ...]
+    input_select_lines: tuple[int, ...]
     slots: int
 
 
@@ -150,6 +160,13 @@ class ChannelMap:
         """Read/write cycles for one full update (1 without a multiplexer)."""
         return 1 if self.multiplexer is None else self.multiplexer.slots
 
+    def joint_slot(self, joint: str) -> int | None:
+        """The multiplexer slot whose cycle refreshes ``joint`` (None: every cycle)."""
+        if self.multiplexer is None:
+            return None
+        slots = {a.slot for a in self.analog if a.joint == joint}
+        return slots.pop() if slots else None
+
     def encode_outputs(self, values: np.ndarray, slot: int = 0) -> np.ndarray:
         """DAC codes, shape (n_dac,), for actuator values in :attr:`actuator_names` order:
         the actuators of multiplexer ``slot`` on their channels.
@@ -202,17 +219,27 @@ class ChannelMap:
                 volts[channel.adc] = signals[channel.name] / channel.scale
         return self.board.adc.from_phys(volts), counters
 
-    def joint_fields(self, positions: np.ndarray, analog: np.ndarray) -> dict[str, np.ndarray]:
-        """JointState fields (``position``, and ``effort`` when wired) over :attr:`joints`,
-        from encoder positions and analog values in map order."""
-        joints = self.joints
+    def joint_fields(self, positions: np.ndarray, analog: np.ndarray, slot: int | None = None
+                     ) -> tuple[list[str], dict[str, np.ndarray]]:
+        """JointState names and fields (``position``, and ``effort`` when wired) from
+        encoder positions and analog values in map order.
+
+        With a multiplexer, only the joints that multiplexer ``slot``'s cycle refreshed
+        (and those read every cycle) are returned: a value is published when it was
+        measured, never held over from an older cycle.
+        """
+        joints = [j for j in self.joints
+                  if slot is None or self.joint_slot(j) in (None, slot)]
         fields: dict[str, np.ndarray] = {}
         for encoder, value in zip(self.encoders, positions):
-            fields.setdefault("position", np.zeros(len(joints)))[joints.index(encoder.name)] = value
+            if encoder.name in joints:
+                fields.setdefault("position", np.zeros(len(joints)))[
+                    joints.index(encoder.name)] = value
         for channel, value in zip(self.analog, analog):
-            fields.setdefault(channel.field, np.zeros(len(joints)))[
-                joints.index(channel.joint)] = value
-        return fields
+            if channel.joint in joints:
+                fields.setdefault(channel.field, np.zeros(len(joints)))[
+                    joints.index(channel.joint)] = value
+        return joints, fields
 
     def decode_analog(self, adc: np.ndarray) -> np.ndarray:
         """Physical values of the analog inputs, in map order, from ADC codes (each
@@ -343,15 +370,31 @@ def load_channel_map(path: str | Path) -> ChannelMap:
     multiplexer = None
     if data.get("multiplexer") is not None:
         mux = validate(f"{path} [multiplexer]", data["multiplexer"], MUX_SCHEMA)
-        multiplexer = Multiplexer(tuple(mux["select_lines"]), mux["slots"])
-        if (1 << len(multiplexer.select_lines)) < multiplexer.slots:
-            raise ConfigError(f"{path} [multiplexer]: {len(multiplexer.select_lines)} select "
-                              f"lines address {1 << len(multiplexer.select_lines)} slots, not "
-                              f"{multiplexer.slots}. Fix: add lines or lower 'slots'.")
-        beyond = [c for c in multiplexer.select_lines if c >= board.n_dio]
+        multiplexer = Multiplexer(tuple(mux["select_lines"]), tuple(mux["input_select_lines"]),
+                                  mux["slots"])
+        for key, lines in (("select_lines", multiplexer.select_lines),
+                           ("input_select_lines", multiplexer.input_select_lines)):
+            if (1 << len(lines)) < multiplexer.slots:
+                raise ConfigError(f"{path} [multiplexer]: {len(lines)} {key} address "
+                                  f"{1 << len(lines)} slots, not {multiplexer.slots}. Fix: add "
+                                  f"lines or lower 'slots'.")
+        lines = multiplexer.select_lines + multiplexer.input_select_lines
+        beyond = [c for c in lines if c >= board.n_dio]
         if beyond:
             raise ConfigError(f"{path} [multiplexer]: digital line(s) {beyond} do not exist on "
                               f"{board.name} (0-{board.n_dio - 1}).")
+        if len(set(lines)) != len(lines):
+            raise ConfigError(f"{path} [multiplexer]: a digital line is used twice ({list(lines)})."
+                              f" Fix: give each select line its own channel.")
+        encoder_names = {e.name for e in encoders}
+        for joint in sorted({a.joint for a in analog}):
+            joint_slots = sorted({a.slot for a in analog if a.joint == joint})
+            if len(joint_slots) > 1 or joint in encoder_names:
+                also = " and an encoder, read every cycle" if joint in encoder_names else ""
+                raise ConfigError(f"{path} [analog_inputs]: joint {joint!r} has multiplexed "
+                                  f"sensors in slots {joint_slots}{also}, so no cycle would "
+                                  f"measure it whole. Fix: put all of a joint's sensors in one "
+                                  f"slot, and no encoder on a multiplexed joint.")
     slots = multiplexer.slots if multiplexer is not None else 1
     for kind, channels in (("actuators", actuators), ("analog_inputs", analog)):
         for channel in channels:

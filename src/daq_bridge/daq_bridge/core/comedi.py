@@ -8,10 +8,12 @@ driver reports, then scaled by the map (physical units per volt).
 
 Each read cycle reads the sample-clock counter first (on the simulated board of the
 tests that read latches the sample), then the encoder counters and the analog inputs.
-With a multiplexer in the map (the UB Hand's, thesis 2.6), each write cycle drives one
-slot: the select lines on the digital outputs, then that slot's DAC channels, so every
-actuator is refreshed once per ``slots`` cycles; the next read takes that slot's analog
-inputs and holds the other slots' last values (NaN before a slot was first read).
+With a multiplexer in the map (the UB Hand's two interfacing boards, thesis 2.6), each
+cycle serves one slot: the read takes the analog inputs of the slot the input board
+addresses, the write puts that slot's actuators' values on the DAC with the output
+board addressed to the same slot, then addresses the next slot's sensors (so they
+settle before the next conversion). Every actuator and sensor is refreshed once per
+``slots`` cycles.
 
 Start-up problems (no library, no device file, no permission, another board, a missing
 subdevice, a channel the board does not have) are :class:`Result` errors whose message
@@ -98,9 +100,8 @@ class ComediBackend:
         self._lib = None
         self._handle = None
         self._decoder = InputDecoder(channel_map)
-        self._cycle = 0
-        self._selected = 0
-        self._analog = np.full(len(channel_map.analog), np.nan)
+        self._input_slot = 0          # the slot the input board addresses
+        self._read_slot = 0           # the slot the last read took
         self.subdevices: dict[str, int] = {}
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -157,7 +158,7 @@ class ComediBackend:
         if m.analog:
             used["analog input"] = [a.adc for a in m.analog]
         if m.multiplexer is not None:
-            used["digital I/O"] = list(m.multiplexer.select_lines)
+            used["digital I/O"] = list(m.multiplexer.select_lines + m.multiplexer.input_select_lines)
         for label, channels in used.items():
             available = self._lib.comedi_get_n_channels(self._handle, self.subdevices[label])
             beyond = [c for c in channels if c >= available]
@@ -192,12 +193,16 @@ class ComediBackend:
             return self._error("not configured", "call configure() first")
         mux = self.channel_map.multiplexer
         if mux is not None:
-            for line in mux.select_lines:
+            for line in mux.select_lines + mux.input_select_lines:
                 if self._lib.comedi_dio_config(self._handle, self.subdevices["digital I/O"],
                                                line, COMEDI_OUTPUT) < 0:
                     return self._error(f"digital line {line} cannot be an output: "
                                        f"{self._last_error()}", "check the channel map")
-        return self._write_all(np.zeros(len(self.channel_map.actuators)))
+        result = self._write_all(np.zeros(len(self.channel_map.actuators)))
+        if result.ok and mux is not None and not self._address_input(0):
+            return Result(Status.ERROR, f"{self.device}: select write failed: "
+                                        f"{self._last_error()}")
+        return result
 
     def deactivate(self) -> Result:
         if self._handle is None:
@@ -225,9 +230,9 @@ class ComediBackend:
                 return Result(Status.ERROR, f"{self.device}: counter {channel} read failed: "
                                             f"{self._last_error()}"), None
             counters[channel] = value
-        analog = self._analog
+        analog = np.full(len(m.analog), np.nan)
         for i, channel in enumerate(m.analog):
-            if channel.slot != self._selected:
+            if channel.slot != self._input_slot:
                 continue
             code = self._read("analog input", channel.adc)
             if code is None:
@@ -236,9 +241,11 @@ class ComediBackend:
             rng, maxdata = self._ranges["analog input", channel.adc]
             analog[i] = channel.scale * self._lib.comedi_to_phys(code, rng, maxdata)
         _, positions = self._decoder.decode(counters)
+        self._read_slot = self._input_slot
         # The bridge stamps a comedi sample with its own clock: a real board's counters
         # carry no sample clock.
-        return OK, Sample(time=None, positions=positions, analog=analog.copy())
+        return OK, Sample(time=None, positions=positions, analog=analog,
+                          slot=None if m.multiplexer is None else self._read_slot)
 
     def _write_channel(self, actuator, value: float) -> bool:
         rng, maxdata = self._ranges["analog output", actuator.dac]
@@ -247,13 +254,15 @@ class ComediBackend:
         return self._lib.comedi_data_write(self._handle, self.subdevices["analog output"],
                                            actuator.dac, 0, AREF_GROUND, code) >= 0
 
-    def _select(self, slot: int) -> bool:
-        mux = self.channel_map.multiplexer
-        for bit, line in enumerate(mux.select_lines):
-            if self._lib.comedi_dio_write(self._handle, self.subdevices["digital I/O"], line,
-                                          (slot >> bit) & 1) < 0:
-                return False
-        self._selected = slot
+    def _address(self, lines, slot: int) -> bool:
+        return all(self._lib.comedi_dio_write(self._handle, self.subdevices["digital I/O"], line,
+                                              (slot >> bit) & 1) >= 0
+                   for bit, line in enumerate(lines))
+
+    def _address_input(self, slot: int) -> bool:
+        if not self._address(self.channel_map.multiplexer.input_select_lines, slot):
+            return False
+        self._input_slot = slot
         return True
 
     def _write_all(self, values: np.ndarray) -> Result:
@@ -264,7 +273,8 @@ class ComediBackend:
         return OK
 
     def _write_slot(self, values: np.ndarray, slot: int) -> bool:
-        if self.channel_map.multiplexer is not None and not self._select(slot):
+        mux = self.channel_map.multiplexer
+        if mux is not None and not self._address(mux.select_lines, slot):
             return False
         return all(self._write_channel(a, v) for a, v in zip(self.channel_map.actuators, values)
                    if a.slot == slot)
@@ -276,8 +286,8 @@ class ComediBackend:
             return Result(Status.ERROR, f"{len(values)} actuator values, expected "
                                         f"{len(self.channel_map.actuators)}")
         mux = self.channel_map.multiplexer
-        slot = 0 if mux is None else self._cycle % mux.slots
-        self._cycle += 1
-        if not self._write_slot(np.asarray(values, dtype=float), slot):
+        slot = 0 if mux is None else self._read_slot
+        if not self._write_slot(np.asarray(values, dtype=float), slot) or (
+                mux is not None and not self._address_input((slot + 1) % mux.slots)):
             return Result(Status.ERROR, f"{self.device}: write failed: {self._last_error()}")
         return OK

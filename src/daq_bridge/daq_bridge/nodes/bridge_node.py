@@ -4,8 +4,9 @@ Each board sample is published as ``joint_states`` (the channel map's joints; po
 in rad or m, efforts in N m or N), stamped with the board's sample clock (``sim``) or
 the node's clock (``comedi``). The joint control task answers with ``motor_command``
 carrying the same stamp; the bridge writes it to the DAC at once, exactly one write per
-sample. With a multiplexed board (the UB Hand's) each cycle serves one slot, and
-``joint_states`` starts once every slot has been read (zero written until then).
+sample. With a multiplexed board (the UB Hand's) each cycle serves one slot: its
+``joint_states`` carries only the joints that cycle measured (a JointState names the
+joints it has), and the command is written to that slot's actuators.
 Outputs are zero while ``enable`` is false (the supervisor's), and when no
 command has come for ``command_timeout`` seconds of sample time (a stale-command guard
 that works without the supervisor). A sample whose command never comes is counted; the
@@ -64,15 +65,13 @@ class BridgeNode(Node):
                 raise ConfigError(f"node '{self.get_name()}', backend {c['backend']}: "
                                   f"{result.message}")
         self.actuators = channel_map.actuator_names
-        self.joints = channel_map.joints
         self._zero = np.zeros(len(self.actuators))
         self._state_pub = self.create_publisher(JointState, "joint_states", qos)
         self.create_subscription(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
         self.enabled = not c["require_enable"]
         self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_zeroed": 0,
-                         "rejected_commands": 0, "late_commands": 0, "board_errors": 0,
-                         "warm_up_samples": 0}
+                         "rejected_commands": 0, "late_commands": 0, "board_errors": 0}
         self.status = StatusReporter(self, "bridge", self.counters,
                                      hardware_id=channel_map.board.name)
         self.status.message = self._output_state()
@@ -132,11 +131,6 @@ class BridgeNode(Node):
                  else stamp_from_seconds(sample.time))
         self._sample_time = stamp_seconds(stamp)
         self._written = False
-        if not np.all(np.isfinite(sample.analog)):
-            # A multiplexed board has not read every slot yet: nothing half-known goes out.
-            self.counters["warm_up_samples"] += 1
-            self._write(self._zero)
-            return
         stale = (self._last_command_time is not None
                  and self._sample_time - self._last_command_time > self.config["command_timeout"])
         if not self.enabled:
@@ -144,8 +138,9 @@ class BridgeNode(Node):
         elif stale:
             self.counters["stale_zeroed"] += 1
             self._write(self._zero)
-        fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog)
-        self._state_pub.publish(joint_state(self, self.joints, stamp=stamp, **fields))
+        names, fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog,
+                                                              sample.slot)
+        self._state_pub.publish(joint_state(self, names, stamp=stamp, **fields))
 
     # -- controller side -------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:

@@ -48,10 +48,13 @@ class Stub:
         with the DAC codes written so far and refreshes the ADC and counter codes."""
         mux = board.channel_map.multiplexer
 
+        def address(lines) -> int:
+            return sum((self.dio[line] & 1) << bit for bit, line in enumerate(lines))
+
         def step():
-            select = 0 if mux is None else sum(
-                (self.dio[line] & 1) << bit for bit, line in enumerate(mux.select_lines))
-            board.write(np.array(self.ao[:], dtype=np.int64), select)
+            selects = (0, 0) if mux is None else (address(mux.select_lines),
+                                                  address(mux.input_select_lines))
+            board.write(np.array(self.ao[:], dtype=np.int64), *selects)
             board.step()
             codes = board.read()
             n_adc = board.channel_map.board.n_adc

@@ -5,9 +5,9 @@ returns are board codes quantized exactly as the real board, its encoders and it
 would produce them, so the bridge above cannot tell it from hardware (thesis 7.4.3).
 
 With a multiplexer in the channel map (the UB Hand's two interfacing boards, 2.6), each
-write carries the slot on the select lines: only that slot's actuators take the new
-values (the demultiplexer's sample-and-hold keeps the others), and the ADC then reads
-that slot's sensors. Board messages then end with the select value.
+write carries the output board's slot, whose actuators alone take the new values (the
+demultiplexer's sample-and-hold keeps the others), and the slot the input board is to
+address next; the ADC then reads that slot's sensors, and the board message ends with it.
 """
 from __future__ import annotations
 
@@ -69,6 +69,7 @@ class VirtualBoard:
         self.tick = 0
         self.codes = channel_map.zero_output_codes()
         self.select = 0
+        self.input_select = 0
         self.applied = np.zeros(len(channel_map.actuators))
         # Sample tick at which each actuator last took a value (-1: never).
         self.latched_at = np.full(len(channel_map.actuators), -1, dtype=np.int64)
@@ -78,11 +79,13 @@ class VirtualBoard:
         """Simulated time [s]."""
         return self.tick * self.channel_map.period
 
-    def write(self, codes: np.ndarray, select: int = 0) -> None:
+    def write(self, codes: np.ndarray, select: int = 0, input_select: int = 0) -> None:
         """Latch new DAC codes, shape (n_dac,), into the actuators of multiplexer slot
-        ``select`` (all of them without a multiplexer); they hold until rewritten."""
+        ``select`` (all of them without a multiplexer), which hold them until rewritten;
+        address the sensors of slot ``input_select`` for the next reading."""
         self.codes = np.asarray(codes, dtype=np.int64)
         self.select = int(select)
+        self.input_select = int(input_select)
         mask = self.channel_map.slot_mask(self.select)
         self.applied = np.where(mask, self.channel_map.decode_outputs(self.codes), self.applied)
         self.latched_at[mask] = self.tick
@@ -98,8 +101,9 @@ class VirtualBoard:
         return dict(zip(self.model.output_names, self.model.output(self.x)))
 
     def read(self) -> np.ndarray:
-        """Board input message: ADC codes (of the selected slot's sensors), counter values
-        and, with a multiplexer, the select value: shape (n_adc + n_counter [+ 1],)."""
-        adc, counters = self.channel_map.encode_inputs(self.outputs(), self.tick, self.select)
-        tail = [] if self.channel_map.multiplexer is None else [self.select]
+        """Board input message: ADC codes (of the addressed slot's sensors), counter values
+        and, with a multiplexer, that slot: shape (n_adc + n_counter [+ 1],)."""
+        adc, counters = self.channel_map.encode_inputs(self.outputs(), self.tick,
+                                                       self.input_select)
+        tail = [] if self.channel_map.multiplexer is None else [self.input_select]
         return np.concatenate([adc, counters, np.array(tail, dtype=np.int64)])

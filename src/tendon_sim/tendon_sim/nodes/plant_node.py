@@ -1,7 +1,8 @@
 """Plant node: a simulated device behind the virtual Sensoray 626 board.
 
-Board topics: ``board/dac`` carries the DAC codes (then, with a multiplexer, the slot
-selected), ``board/inputs`` the ADC codes, the counters (then the slot read).
+Board topics: ``board/dac`` carries the DAC codes (then, with a multiplexer, the slot they
+are for and the slot the input board addresses next), ``board/inputs`` the ADC codes,
+the counters (then the slot they were read from).
 
 Lockstep mode: owns simulated time, publishes ``/clock`` and the board inputs, and steps
 one sample period per DAC write; if no write comes within ``lockstep_timeout`` (wall
@@ -93,14 +94,15 @@ class PlantNode(Node):
         data = np.asarray(msg.data, dtype=np.int64)
         channel_map = self.board.channel_map
         n_dac, muxed = channel_map.board.n_dac, channel_map.multiplexer is not None
-        codes, select = data[:n_dac], (int(data[-1]) if muxed and len(data) else 0)
-        if (len(data) != n_dac + int(muxed) or np.any(codes < 0)
+        codes = data[:n_dac]
+        selects = [int(v) for v in data[n_dac:]] if muxed else [0, 0]
+        if (len(data) != n_dac + 2 * int(muxed) or np.any(codes < 0)
                 or np.any(codes > channel_map.board.dac.maxdata)
-                or not 0 <= select < channel_map.slots):
+                or not all(0 <= v < channel_map.slots for v in selects)):
             self.status.counters["rejected_writes"] += 1
             return
         self.status.counters["writes"] += 1
-        self.board.write(codes, select)
+        self.board.write(codes, *selects)
         if self.lockstep:
             self._advance()
 

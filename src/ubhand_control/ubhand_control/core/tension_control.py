@@ -80,12 +80,14 @@ class OptimalTensionController:
     Parameters
     ----------
     A, B, H, C, E : ndarray
-        The rig's linear model (see :func:`tendon_sim.core.three_mass.linear_model`),
-        shapes (6, 6), (6, 1), (6, 2), (4, 6), (1, 6).
+        The linear three-mass model (see :func:`tendon_sim.core.three_mass.linear_model`),
+        shapes (6, 6), (6, 1), (6, 2), (m, 6), (1, 6): C has one row per measured signal
+        (m = 4 on the rig; the hand measures [x1, T_in], m = 2).
     d2 : float
         Control weight D2 of eq. (3.31): smaller tracks tighter and pushes harder.
-    measurement_weights : sequence of 4 floats
-        Diagonal of the observer's measurement weight (x1, x2 [m^2]; T_in, T_out [N^2]).
+    measurement_weights : sequence of m floats
+        Diagonal of the observer's measurement weight, per row of C (positions [m^2],
+        tensions [N^2]).
     disturbance_weights : sequence of 2 floats
         Process weights of the disturbance states (F_env, F_f) [N^2 s^-1]: how fast the
         observer lets them move.
@@ -133,6 +135,8 @@ class OptimalTensionController:
         self.dt = dt
         self.force_limit = force_limit
         self._n, self._nd = n, nd
+        # The first estimate: the state nearest the first measurement, at rest.
+        self._initial_map = pinv(C)
         self.reset()
 
     def reset(self) -> None:
@@ -141,13 +145,20 @@ class OptimalTensionController:
         self._u = 0.0
         self._y = None
 
+    def take_over(self, other: "OptimalTensionController") -> None:
+        """Continue from ``other``'s estimate (a controller of the same plant at another
+        operating point, in gain scheduling)."""
+        self._z = None if other._z is None else other._z.copy()
+        self._u, self._y = other._u, None if other._y is None else other._y.copy()
+
     @property
     def estimate(self) -> np.ndarray:
         """State and disturbance estimate [x (6), F_env, F_f], shape (8,)."""
         return np.zeros(self._n + self._nd) if self._z is None else self._z.copy()
 
     def update(self, measured: np.ndarray, reference: float, dt: float) -> float:
-        """Actuator force [N] from y = [x1, x2, T_in, T_out] and the set-point w_d [N].
+        """Actuator force [N] from the measurements y (the rows of C, e.g. [x1, x2, T_in,
+        T_out] on the rig) and the set-point w_d [N].
 
         ``dt`` must be the design period (the observer is discretised for it).
         """
@@ -157,7 +168,7 @@ class OptimalTensionController:
                              f"called with {dt} s")
         if self._z is None:
             self._z = np.zeros(self._n + self._nd)
-            self._z[[0, 2, 4]] = y[0], y[1], 0.5 * (y[0] + y[1])
+            self._z[:self._n] = self._initial_map @ y
         else:
             self._z = self._Ad @ self._z + self._Bd @ np.concatenate([[self._u], self._y])
         self._y = y

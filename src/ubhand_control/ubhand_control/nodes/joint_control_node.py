@@ -18,9 +18,13 @@ Controllers:
 * ``optimal_tension`` (tendon rig): observer + LQR of 3.6.2 on the rig's three-mass
   model; measures [x_act, x_load] positions and their efforts (T_in, T_out);
 * ``hand`` (UB Hand 3): one controller per tendon motor, ``actuator_controllers`` naming
-  ``pid`` (default) or ``friction_compensation`` for each (:mod:`..core.hand_control`);
-  measures each motor's angle (position) and actuator tension (effort); the set-point's
-  effort is the tendon tension [N]. ``actuators`` defaults to the description's tendons.
+  ``pid`` (default), ``friction_compensation`` or ``optimal_tension`` for each
+  (:mod:`..core.hand_control`); measures each motor's angle (position) and actuator
+  tension (effort). A ``joint_states`` message may name only some motors (the
+  multiplexed board's cycle): those controllers run, with the interval since their own
+  last reading, and the others hold their torque; every command names all motors. The
+  set-point's effort is the tendon tension [N]. ``actuators`` defaults to the
+  description's tendons.
 """
 from __future__ import annotations
 
@@ -38,7 +42,7 @@ from ubhand_description.core.ub_hand import load_hand
 
 from ..core.actuator_pid import COMPENSATIONS, ActuatorPid, ActuatorReference, PidGains
 from ..core.hand_control import KINDS as HAND_KINDS
-from ..core.hand_control import TendonActuatorControl
+from ..core.hand_control import TendonActuatorControl, TendonReference
 from ..core.tension_control import FrictionCompensator, OptimalTensionController
 
 
@@ -49,6 +53,9 @@ SCHEMA = {
                        doc="actuator names; [''] = the device's (alpha, beta; the hand's tendons)"),
     "actuator_controllers": Field("str_list", default=[""], choices=HAND_KINDS + ("",),
                                   doc="hand: one kind per actuator; [''] = all pid"),
+    "refresh_period": Field("float", default=0.001, positive=True,
+                            doc="hand: interval between one motor's readings [s] (4 ms on "
+                                "the multiplexed board)"),
     "velocity_band": Field("float", default=0.002, positive=True,
                            doc="hand friction_compensation: v_th [m/s]"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
@@ -97,10 +104,7 @@ class JointControlNode(Node):
             self._measured_names = ([c["joint"]] if self._feedforward else []) + self.actuators
             self._measured_fields = ("position",)
             self._params = load_dlr_joint(c["description_file"] or None).params
-        elif self.kind == "hand":
-            self._measured_names = self.actuators
-            self._measured_fields = ("position", "effort")
-        else:
+        elif self.kind != "hand":
             self._measured_names = [self.actuators[0], c["load_joint"]]
             self._measured_fields = ("position", "effort")
         lockstep = is_lockstep(self)
@@ -113,22 +117,16 @@ class JointControlNode(Node):
             "cycles": 0, "rejected_measurements": 0, "rejected_setpoints": 0, "restarts": 0})
         self._reference: ActuatorReference | None = None
         self._last_time: float | None = None
+        self._fresh_times = np.full(len(self.actuators), np.nan)   # hand: per motor
 
     def _build(self, c: dict, limit: float):
         if c["controller"] == "hand":
             kinds = [k for k in c["actuator_controllers"] if k] or ["pid"] * len(self.actuators)
-            if len(kinds) != len(self.actuators):
-                raise ValueError(f"'actuator_controllers' has {len(kinds)} entries for "
-                                 f"{len(self.actuators)} actuators; give one per actuator")
-            tendons = {t.name: t for t in self.hand.tendons}
-            unknown = [a for a in self.actuators if a not in tendons]
-            if unknown:
-                raise ValueError(f"actuators {unknown} are no tendons of {self.hand.source}")
-            nu = [self.hand.tendon["friction"] * tendons[a].sheath_angle for a in self.actuators]
             gains = PidGains(c["kp"], c["ki"], c["kd"], c["derivative_time"], limit,
                              c["compensation"])
-            return TendonActuatorControl(kinds, gains, self.hand.actuation["pulley_radius"],
-                                         nu, c["velocity_band"])
+            return TendonActuatorControl(self.hand, self.actuators, kinds, gains,
+                                         c["velocity_band"], c["control_weight"],
+                                         c["refresh_period"])
         if c["controller"] == "actuator_pid":
             gains = PidGains(c["kp"], c["ki"], c["kd"], c["derivative_time"], limit,
                              c["compensation"])
@@ -155,9 +153,6 @@ class JointControlNode(Node):
                                             values["effort"])
 
     def _command(self, values: dict, dt: float) -> np.ndarray:
-        if self.kind == "hand":
-            return self.controller.update(values["position"], values["effort"],
-                                          self._reference, dt)
         if self.kind == "actuator_pid":
             positions = values["position"]
             if not self._feedforward:
@@ -170,7 +165,46 @@ class JointControlNode(Node):
         measured = np.r_[values["position"], values["effort"]]        # x1, x2, T_in, T_out
         return np.array([self.controller.update(measured, target, self.config["period"])])
 
+    def _on_hand_measurement(self, msg: JointState) -> None:
+        index = {name: i for i, name in enumerate(msg.name)}
+        fresh = np.array([a in index for a in self.actuators])
+        rows = [index[a] for a in self.actuators if a in index]
+        reason = ""
+        if len(msg.position) != len(msg.name) or len(msg.effort) != len(msg.name):
+            reason = "position and effort need one value per name"
+        elif not fresh.any():
+            reason = f"names {list(msg.name)} include none of the motors"
+        elif not np.all(np.isfinite([[msg.position[r], msg.effort[r]] for r in rows])):
+            reason = "non-finite motor angle or tension"
+        self.status.counters["cycles"] += 1
+        if reason:
+            self.status.counters["rejected_measurements"] += 1
+            self.status.message = f"refused a measurement: {reason}"
+            self.controller.reset()
+            self._fresh_times[:] = np.nan
+        elif self._reference is not None:
+            now = stamp_seconds(msg.header.stamp)
+            angles, tensions = np.zeros(len(fresh)), np.zeros(len(fresh))
+            angles[fresh] = [msg.position[r] for r in rows]
+            tensions[fresh] = [msg.effort[r] for r in rows]
+            dt = now - self._fresh_times
+            restart = fresh & ~((dt > 0.0) & (dt <= self.config["max_sample_gap"]))
+            for i in np.flatnonzero(restart):
+                self.controller.controllers[i].reset()
+            self.status.counters["restarts"] += int(restart.sum())
+            dt[restart] = self.config["refresh_period"]
+            self._fresh_times[fresh] = now
+            references = [TendonReference(*values) for values in zip(
+                self._reference.position, self._reference.velocity,
+                self._reference.static_torque)]
+            self.controller.update(fresh, angles, tensions, references, dt)
+        self._pub.publish(joint_state(self, self.actuators, effort=self.controller.torques,
+                                      stamp=msg.header.stamp))
+
     def _on_measurement(self, msg: JointState) -> None:
+        if self.kind == "hand":
+            self._on_hand_measurement(msg)
+            return
         values, reason = read_joint_state(msg, self._measured_names, self._measured_fields)
         command = np.zeros(len(self.actuators))
         if values is None:

@@ -149,6 +149,7 @@ class KinematicsNode(Node):
         self._q = [np.zeros(len(h.joint_names)) for h in self.hands.hands]
         self._q_rate = [np.zeros(len(h.joint_names)) for h in self.hands.hands]
         self._measured = [None] * len(self.hands.hands)
+        self._readings = dict.fromkeys(self.hands.actuator_names)
         # Joint rates for the damping term D_d p', filtered from the 4 ms joint estimates.
         self._rate_filters = [StateVariableFilter(c["rate_bandwidth"], len(h.joint_names))
                               for h in self.hands.hands]
@@ -188,15 +189,21 @@ class KinematicsNode(Node):
         self._setpoint = True
 
     def _on_hand_measurement(self, msg: JointState) -> None:
+        # A multiplexed board's cycle names only some motors: keep each motor's latest
+        # reading, and estimate the joints once every motor of a hand has been read.
+        if len(msg.position) != len(msg.name) or len(msg.effort) != len(msg.name) or not (
+                np.all(np.isfinite(msg.position)) and np.all(np.isfinite(msg.effort))):
+            self.status.counters["rejected_measurements"] += 1
+            self.status.message = "refused a measurement: malformed or non-finite values"
+            return
+        for name, angle, tension in zip(msg.name, msg.position, msg.effort):
+            if name in self._readings:
+                self._readings[name] = (angle, tension)
         for i, hand in enumerate(self.hands.hands):
-            values, reason = read_joint_state(msg, hand.actuator_names, ("position", "effort"))
-            if values is None:
-                self.status.counters["rejected_measurements"] += 1
-                self.status.message = f"refused a measurement: {reason}"
-                continue
-            q = hand.joints_from_motors(values["position"], values["effort"])
-            if np.all(np.isfinite(q)):
-                self._measured[i] = q
+            readings = [self._readings[a] for a in hand.actuator_names]
+            if all(r is not None for r in readings):
+                angles, tensions = np.array(readings).T
+                self._measured[i] = hand.joints_from_motors(angles, tensions)
 
     def _hand_cycle(self) -> None:
         if self._setpoint is None:

@@ -1,0 +1,98 @@
+"""Per-tendon controllers of the hand's joint control task, on the hand plant at the
+multiplexed board's 4 ms.
+
+Tension bound: pulling a tendon through its sheath (gamma = pi/2, mu = 0.1186) loses the
+Capstan share, T_out = T_in exp(-nu), nu = 0.186 (eq. (3.7)): a motor that just applies
+R T_s delivers 0.83 T_s at the joint. Both tension controllers must come within 5 % of
+T_s on a pulling step.
+"""
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from tendon_sim.core import hand as plant
+from ubhand_control.core.actuator_pid import PidGains
+from ubhand_control.core.hand_control import TendonActuatorControl, TendonReference
+from ubhand_control.core.hand_kinematics import HandModel
+from ubhand_description.core.ub_hand import load_hand
+
+DESCRIPTION = load_hand()
+PARAMS = plant.hand_params(DESCRIPTION)
+MODEL = HandModel(DESCRIPTION)
+GAINS = PidGains(0.5, 0.0, 0.01, 0.008, 0.42, "setpoint")
+TENDON = "index_medial_tendon"
+RADIUS = DESCRIPTION.actuation["pulley_radius"]
+
+
+def _reference(tension: float) -> TendonReference:
+    """The set-point the kinematics task sends for a joint held by ``tension`` [N]."""
+    joint = MODEL.joint_names.index("index_medial")
+    column = MODEL.actuator_names.index(TENDON)
+
+    def unbalanced(angle):
+        q = np.zeros(len(MODEL.joint_names))
+        q[joint] = angle
+        return MODEL.hinge_stiffness[joint] * angle - MODEL.moment_arms(q)[column] * tension
+
+    q = np.zeros(len(MODEL.joint_names))
+    q[joint] = brentq(unbalanced, 0.0, math.pi / 2)
+    return TendonReference(MODEL.tendon_setpoint(q).angle[column], 0.0, tension)
+
+
+def _joint_tension(kind: str, schedule) -> list[float]:
+    """Run one tendon's controller on the plant at 4 ms; the mean joint-side tension in
+    each window of ``schedule`` [(start, end, T_s)]."""
+    control = TendonActuatorControl(DESCRIPTION, [TENDON], [kind], GAINS, 0.002, 0.2, 0.004)
+    T = PARAMS.n_tendons
+    i = DESCRIPTION.actuator_names.index(TENDON)
+    references = {ts: _reference(ts) for _, _, ts in schedule}
+    x, u = plant.rest_state(PARAMS), np.zeros(T + 3 * PARAMS.n_fingers)
+    samples = []
+    for k in range(int(schedule[-1][1] / 0.004)):
+        t = k * 0.004
+        target = next(ts for start, end, ts in schedule if t < end)
+        y = plant.output(x, PARAMS)
+        u[i] = control.update(np.array([True]), y[[i]], y[[T + i]], [references[target]],
+                              np.array([0.004]))[0]
+        for _ in range(4):
+            x = plant.advance(x, u, PARAMS, 1e-3)
+        samples.append((t, plant.output(x, PARAMS)[2 * T + i]))
+    samples = np.array(samples)
+    means = []
+    for start, end, _ in schedule:
+        window = (samples[:, 0] > end - 0.2) & (samples[:, 0] < end)
+        means.append(float(samples[window, 1].mean()))
+    return means
+
+
+@pytest.mark.parametrize("kind", ["friction_compensation", "optimal_tension"])
+def test_tension_controllers_deliver_the_set_tension_at_the_joint(kind):
+    schedule = [(0.0, 0.5, 3.0), (0.5, 1.2, 8.0)]
+    for (_, _, target), reached in zip(schedule, _joint_tension(kind, schedule)):
+        assert abs(reached - target) < 0.05 * target, (kind, target, reached)
+
+
+def test_only_fresh_actuators_run_and_the_others_hold_their_torque():
+    names = DESCRIPTION.actuator_names[:3]
+    control = TendonActuatorControl(DESCRIPTION, names, ["pid", "friction_compensation",
+                                                         "pid"], GAINS, 0.002, 0.2, 0.004)
+    references = [TendonReference(1.0, 0.0, 5.0)] * 3
+    first = control.update(np.array([True, True, True]), np.zeros(3), np.zeros(3), references,
+                           np.full(3, 0.004))
+    assert np.all(first != 0.0)
+    second = control.update(np.array([False, True, False]), np.full(3, 0.5), np.zeros(3),
+                            references, np.full(3, 0.004))
+    assert second[0] == first[0] and second[2] == first[2]
+    assert second[1] != 0.0
+
+
+@pytest.mark.parametrize("actuators, kinds, words", [
+    (["index_medial_tendon"], ["magic"], "unknown"),
+    (["index_medial_tendon"], ["pid", "pid"], "one per actuator"),
+    (["index_medial"], ["pid"], "no tendons"),
+])
+def test_bad_controller_choices_are_refused(actuators, kinds, words):
+    with pytest.raises(ValueError, match=words):
+        TendonActuatorControl(DESCRIPTION, actuators, kinds, GAINS, 0.002, 0.2, 0.004)
