@@ -10,7 +10,9 @@ joints it has), and the command is written to that slot's actuators.
 Outputs are zero while ``enable`` is false (the supervisor's), and when no
 command has come for ``command_timeout`` seconds of sample time (a stale-command guard
 that works without the supervisor). A sample whose command never comes is counted; the
-DAC holds its last value, as hardware does.
+DAC holds its last value, as hardware does. While disabled, the bridge writes zero as
+soon as the command comes (at once before any controller has answered, or when commands
+have gone stale).
 
 Backends (switching is the only change, thesis 7.4.3): ``sim`` reaches the simulated
 plant's virtual board over the ``board/*`` topics and follows its samples; ``comedi``
@@ -133,10 +135,14 @@ class BridgeNode(Node):
         self._written = False
         stale = (self._last_command_time is not None
                  and self._sample_time - self._last_command_time > self.config["command_timeout"])
-        if not self.enabled:
-            self._write(self._zero)
-        elif stale:
+        if stale:
             self.counters["stale_zeroed"] += 1
+            self._write(self._zero)
+        elif not self.enabled and self._last_command_time is None:
+            # No controller has answered yet: nothing to wait for. Once one has, a disabled
+            # bridge still waits for its answer and writes zero then, so that in lockstep
+            # simulated time cannot run ahead of the control task while the supervisor is
+            # still deciding to enable (a task left behind would look silent to it).
             self._write(self._zero)
         names, fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog,
                                                               sample.slot)
