@@ -79,10 +79,28 @@ def test_the_hand_follows_the_grasp_sequence(make_graph, tmp_path):
     enabled = graph.nodes["supervisor"].watchdog.enabled
     graph.close()
     assert enabled
-    summary = hand_tracking_summary(recording, DESCRIPTION.independent_names)
+    summary = hand_tracking_summary(recording, DESCRIPTION)
     assert summary["duration"] > 5.9 and summary["gaps"] == 0
     assert summary["rms"] < math.radians(2.0), math.degrees(summary["rms"])
     assert summary["max"] < math.radians(8.0), math.degrees(summary["max"])
+    assert summary["tension_max"] < FORCE_MAX
+
+
+def test_fingertips_follow_a_cartesian_manipulation_sequence(make_graph):
+    """config/ub_hand_fingertip.yaml through the kinematics task's inverse kinematics:
+    bounds, as for the joints, for a fingertip 4 ms behind its target moving at up to
+    0.1 m/s: RMS < 5 mm, and back at rest within 2 mm."""
+    path = ROOT / "config" / "ub_hand_fingertip.yaml"
+    graph = make_graph(path.read_text(), config=HAND_CONFIG,
+                       overrides={"kinematics": {"mode": "fingertip"}})
+    graph.run_until(3.75)
+    recording, enabled = graph.nodes["recorder"].path, graph.nodes["supervisor"].watchdog.enabled
+    unreachable = graph.nodes["kinematics"].status.counters["unreachable_targets"]
+    graph.close()
+    assert enabled and unreachable == 0
+    summary = hand_tracking_summary(recording, DESCRIPTION)
+    assert summary["space"] == "fingertip" and summary["count"] == 2
+    assert summary["rms"] < 5e-3 and summary["final"] < 2e-3, summary
     assert summary["tension_max"] < FORCE_MAX
 
 
@@ -100,7 +118,7 @@ def test_each_tendon_runs_the_controller_its_parameters_name(make_graph):
     recording, enabled = graph.nodes["recorder"].path, graph.nodes["supervisor"].watchdog.enabled
     graph.close()
     assert enabled
-    summary = hand_tracking_summary(recording, DESCRIPTION.independent_names)
+    summary = hand_tracking_summary(recording, DESCRIPTION)
     assert summary["tension_max"] < FORCE_MAX
     assert summary["rms"] < math.radians(5.0), math.degrees(summary["rms"])
 

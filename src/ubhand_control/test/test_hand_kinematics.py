@@ -53,6 +53,20 @@ def test_inverse_kinematics_reaches_what_forward_kinematics_gives(finger):
         assert np.all(solution[cols] >= LOWER[cols]) and np.all(solution[cols] <= UPPER[cols])
 
 
+def test_inverse_kinematics_finishes_near_the_straight_singular_posture():
+    """A case met along config/ub_hand_fingertip.yaml: the thumb almost straight (its
+    chain singular, flexion on its lower bound), where 30 damped steps alone stop 0.13 mm
+    short; the bounded least-squares finish must reach the target (within the 5 um that
+    rounding the target to the micrometre puts it beyond the range's end)."""
+    q0 = np.zeros(len(LOWER))
+    q0[[MODEL.joint_names.index(n) for n in ("thumb_rotation", "thumb_flexion",
+                                              "thumb_medial")]] = 0.000414, 0.001207, 4.4e-05
+    target = np.array([0.080322, 0.110956, 0.010183])
+    solution, miss = MODEL.inverse_kinematics("thumb", target, q0)
+    assert miss < 1e-5
+    assert np.allclose(MODEL.fingertip("thumb", solution)[0], target, atol=1e-5)
+
+
 def test_the_thumb_s_three_tendons_reach_its_two_dof_workspace():
     """Every point of the hinge's range is held by pulling tendons only, within 70 N,
     with the torques the springs need (eq. (2.5), (2.7))."""

@@ -23,21 +23,29 @@ def _parse(argv):
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds (default: the trajectory's length)")
     parser.add_argument("--name", default=None, help="recording name: runs/<name>.mcap")
+    parser.add_argument("--mode", choices=("joint", "fingertip", "impedance"), default=None,
+                        help="the kinematics task's set-point space (default: the config's)")
+    parser.add_argument("--trajectory", default=None,
+                        help="set-point trajectory YAML (default: the config's)")
     return parser.parse_args(argv)
 
 
-def hand_tracking_summary(path: Path, joint_names) -> dict:
-    """Tracking errors of the hand's joints computed from a recording.
+def hand_tracking_summary(path: Path, description) -> dict:
+    """Tracking errors of the hand computed from a recording.
 
-    Error: the plant's true hinge angle (``plant/state``) minus the latest joint
-    ``setpoint``, for every independent joint; tensions from ``joint_states`` (the
-    actuators' load cells).
+    Joint set-points: the plant's true hinge angle (``plant/state``) minus the latest
+    ``setpoint``, for every independent joint [rad]. Fingertip set-points: the true
+    fingertip (forward kinematics of the true hinge angles) minus the latest target, for
+    every finger that has one [m]. Tensions from ``joint_states`` (the actuators' load
+    cells).
     """
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
     from supervisor.node_support import stamp_seconds
+    from .core.hand_kinematics import HandModel
 
+    model = HandModel(description)
     truth, setpoints, tensions, gaps, last = [], [], [], 0, None
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
@@ -45,29 +53,50 @@ def hand_tracking_summary(path: Path, joint_names) -> dict:
                 topics=["/plant/state", "/setpoint", "/joint_states"]):
             t = stamp_seconds(msg.header.stamp)
             if channel.topic == "/setpoint":
-                named = dict(zip(msg.name, msg.position))
-                setpoints.append((t, [named[n] for n in joint_names]))
+                setpoints.append((t, dict(zip(msg.name, msg.position))))
             elif channel.topic == "/plant/state":
                 named = dict(zip(msg.name, msg.position))
-                truth.append((t, [named[n] for n in joint_names]))
+                truth.append((t, np.array([named[n] for n in model.joint_names])))
             else:
                 tensions.append(max(msg.effort))
                 gaps += int(last is not None and abs(t - last - 1e-3) > 1e-6)
                 last = t
+    names = sorted(setpoints[0][1])
+    fingertip = names[0].endswith(("_tip_x", "_tip_y", "_tip_z"))
+    fingers = sorted({n[:-len("_tip_x")] for n in names}) if fingertip else []
     set_t = np.array([s[0] for s in setpoints])
-    set_q = np.array([s[1] for s in setpoints])
-    t = np.array([s[0] for s in truth])
-    q = np.array([s[1] for s in truth])
-    index = np.searchsorted(set_t, t, side="right") - 1
-    valid = index >= 0
-    error = q[valid] - set_q[index[valid]]
-    per_joint = np.sqrt(np.mean(error ** 2, axis=0))
-    worst = int(np.argmax(per_joint))
-    return {"duration": float(t[valid][-1] - t[valid][0]),
+    index = np.searchsorted(set_t, [t for t, _ in truth], side="right") - 1
+    errors, labels = [], fingers if fingertip else model.joint_names
+    for (t, q), i in zip(truth, index):
+        if i < 0:
+            continue
+        target = setpoints[i][1]
+        if fingertip:
+            errors.append([np.linalg.norm(model.fingertip(f, q)[0] - [
+                target[f"{f}_tip_{a}"] for a in "xyz"]) for f in fingers])
+        else:
+            errors.append(q - [target.get(n, 0.0) for n in model.joint_names])
+    error = np.array(errors)
+    valid_t = [t for (t, _), i in zip(truth, index) if i >= 0]
+    per_label = np.sqrt(np.mean(error ** 2, axis=0))
+    worst = int(np.argmax(per_label))
+    return {"space": "fingertip" if fingertip else "joint", "count": len(labels),
+            "duration": float(valid_t[-1] - valid_t[0]),
             "rms": float(np.sqrt(np.mean(error ** 2))), "max": float(np.max(np.abs(error))),
-            "final": float(np.max(np.abs(error[-1]))), "worst_joint": joint_names[worst],
-            "worst_rms": float(per_joint[worst]), "tension_max": float(max(tensions)),
+            "final": float(np.max(np.abs(error[-1]))), "worst": labels[worst],
+            "worst_rms": float(per_label[worst]), "tension_max": float(max(tensions)),
             "gaps": gaps}
+
+
+def _tracking_line(s: dict) -> str:
+    if s["space"] == "joint":
+        d = np.degrees
+        return (f"joint tracking      {s['count']} joints: RMS {d(s['rms']):.2f} deg, max "
+                f"{d(s['max']):.1f} deg, final {d(s['final']):.2f} deg (worst joint "
+                f"{s['worst']}, RMS {d(s['worst_rms']):.2f} deg)")
+    return (f"fingertip tracking  {s['count']} fingertips: RMS {1e3 * s['rms']:.2f} mm, max "
+            f"{1e3 * s['max']:.1f} mm, final {1e3 * s['final']:.2f} mm (worst {s['worst']}, "
+            f"RMS {1e3 * s['worst_rms']:.2f} mm)")
 
 
 def main(argv=None) -> int:
@@ -90,11 +119,17 @@ def main(argv=None) -> int:
     output = Path("runs") / f"{name}.mcap"
     try:
         params = yaml.safe_load(config.read_text())
-        trajectory = load_trajectory(params["trajectory"]["ros__parameters"]["trajectory_file"])
+        trajectory_file = (args.trajectory
+                           or params["trajectory"]["ros__parameters"]["trajectory_file"])
+        trajectory = load_trajectory(trajectory_file)
         description = load_hand(params["plant"]["ros__parameters"].get("description_file")
                                 or None)
         duration = args.duration or trajectory.duration
-        graph = LockstepGraph(config, overrides={"recorder": {"output": str(output)}})
+        overrides = {"recorder": {"output": str(output)},
+                     "trajectory": {"trajectory_file": str(trajectory_file)}}
+        if args.mode:
+            overrides["kinematics"] = {"mode": args.mode}
+        graph = LockstepGraph(config, overrides=overrides)
     except (ConfigError, KeyError, TypeError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
@@ -111,11 +146,11 @@ def main(argv=None) -> int:
         late, missed = graph.plant.late_commands, graph.nodes["daq_bridge"].counters[
             "missed_commands"]
         graph.close()
-    s = hand_tracking_summary(output, description.independent_names)
+    s = hand_tracking_summary(output, description)
     fault = watchdog.fault
     print(f"""
 UB Hand 3, lockstep simulation (sim board, 4-slot multiplexer): {s['duration']:.2f} s simulated in {wall:.1f} s wall ({s['duration'] / wall:.2f}x realtime)
-  joint tracking      {len(description.independent_names)} joints: RMS {np.degrees(s['rms']):.2f} deg, max {np.degrees(s['max']):.1f} deg, final {np.degrees(s['final']):.2f} deg (worst joint {s['worst_joint']}, RMS {np.degrees(s['worst_rms']):.2f} deg)
+  {_tracking_line(s)}
   tendon tension      largest {s['tension_max']:.1f} N of the {description.actuation['tendon_force_max']:.0f} N the actuators can pull
   loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(step_times, 50):.2f} ms, p99 {1e3 * np.percentile(step_times, 99):.2f} ms; late commands {late}, missed commands {missed}
   supervisor          {'outputs enabled, no fault' if fault is None else f'FAULT at {fault.time:.3f} s: {fault.source}: {fault.reason}'}

@@ -58,6 +58,8 @@ except ImportError:                                   # pragma: no cover - fallb
 # h lambda < 2.8; 12 steps give h lambda = 1.7.
 DEFAULT_SUBSTEPS = 12
 _tip = njit(cache=True)(chain_tip)
+# The same forward kinematics, compiled, for the kinematics task's inner loops.
+fingertip_kinematics = _tip
 _displacement = njit(cache=True)(tendon_displacement)
 _moment_arm = njit(cache=True)(moment_arm)
 

@@ -18,7 +18,10 @@ Per hand, with q the J independent joints (A and A3) and T tendons:
   at the pretension (tendons only pull);
 * tendons -> joints (the estimate of 2.2.3 from motor angles): h = R theta_m - f / k_s
   with the measured tensions, eq. (2.2) per tendon, q from phi = N q by least squares;
-* fingertips from the DH chains; inverse kinematics by bounded least squares;
+* fingertips from the DH chains (the plant's compiled code); inverse kinematics by
+  damped least squares (steps J^T (J J^T + lambda^2 I)^-1 e, clipped to the joint
+  ranges), warm-started from the last solution, finished by bounded least squares when
+  a bound stalls it;
 * Cartesian impedance, eq. (2.3)-(2.7): tau = K_e q + J^T [K_d (p_d - p) - D_d p'] plus a
   posture term in J's null space, then tensions as above. The printed (2.6),
   J^T [K_d (p - p_0) + D_d p'] + K_e q, has the elastic term's sign reversed (with
@@ -36,7 +39,8 @@ import numpy as np
 from scipy.linalg import null_space
 from scipy.optimize import least_squares
 
-from ubhand_description.core.ub_hand import (HandDescription, chain_tip, moment_arm,
+from tendon_sim.core.hand import fingertip_kinematics
+from ubhand_description.core.ub_hand import (HandDescription, moment_arm,
                                              tendon_bending_angle, tendon_displacement)
 
 
@@ -82,6 +86,7 @@ class HandModel:
             C_f = self.C[rows]
             columns = np.flatnonzero(np.any(C_f != 0.0, axis=0))
             self._fingers[finger.name] = (finger, rows, C_f, columns)
+        self._dh = {f.name: np.ascontiguousarray(f.dh) for f in description.fingers}
         self._groups = self._tendon_groups()
 
     # -- tendons <-> joints ------------------------------------------------------------
@@ -166,38 +171,52 @@ class HandModel:
     def fingertip(self, finger: str, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Fingertip [m], shape (3,), and dp/dq over all J joints, shape (3, J)."""
         spec, rows, C_f, _ = self._fingers[finger]
-        p, jacobian = chain_tip(C_f @ np.asarray(q, dtype=float), spec.dh, spec.base)
+        p, jacobian = fingertip_kinematics(C_f @ np.asarray(q, dtype=float), self._dh[finger],
+                                           spec.base)
         return p, jacobian @ C_f
 
     def finger_joints(self, finger: str) -> np.ndarray:
         """Indices (into q) of the independent joints that move ``finger``."""
         return self._fingers[finger][3]
 
-    def inverse_kinematics(self, finger: str, target: np.ndarray, q0: np.ndarray
-                           ) -> tuple[np.ndarray, float]:
+    def inverse_kinematics(self, finger: str, target: np.ndarray, q0: np.ndarray,
+                           iterations: int = 30, tolerance: float = 1e-8,
+                           damping: float = 1e-3) -> tuple[np.ndarray, float]:
         """Joint angles that put ``finger``'s tip at ``target`` [m] (the other joints
-        kept from ``q0``), within the joint ranges; and the distance left [m]."""
-        q0 = np.clip(np.asarray(q0, dtype=float), self.lower, self.upper)
+        kept from ``q0``), within the joint ranges; and the distance left [m].
+
+        Damped least squares from ``q0`` (a few cheap steps from a warm start);
+        ``damping`` lambda [m] keeps the steps bounded near singular postures. Clipping
+        to the ranges can stall such steps on a bound (a start on the range's end), so
+        an unfinished solve continues with scipy's bounded trust-region least squares. A
+        target out of reach ends at the nearest reachable point found."""
+        q = np.clip(np.asarray(q0, dtype=float), self.lower, self.upper)
         cols = self.finger_joints(finger)
         target = np.asarray(target, dtype=float)
+        lower, upper = self.lower[cols], self.upper[cols]
+        for _ in range(iterations):
+            p, jac = self.fingertip(finger, q)
+            error = target - p
+            if error @ error < tolerance ** 2:
+                return q, float(np.linalg.norm(error))
+            J = jac[:, cols]
+            step = J.T @ np.linalg.solve(J @ J.T + damping ** 2 * np.eye(3), error)
+            q[cols] = np.clip(q[cols] + step, lower, upper)
 
         def residual(x):
-            q = q0.copy()
-            q[cols] = x
-            return self.fingertip(finger, q)[0] - target
+            trial = q.copy()
+            trial[cols] = x
+            return self.fingertip(finger, trial)[0] - target
 
-        def jac(x):
-            q = q0.copy()
-            q[cols] = x
-            return self.fingertip(finger, q)[1][:, cols]
+        def jacobian(x):
+            trial = q.copy()
+            trial[cols] = x
+            return self.fingertip(finger, trial)[1][:, cols]
 
-        # Start inside the range: least_squares refuses a start on the bound.
-        span = self.upper[cols] - self.lower[cols]
-        start = np.clip(q0[cols], self.lower[cols] + 1e-6 * span, self.upper[cols] - 1e-6 * span)
-        fit = least_squares(residual, start, jac=jac, bounds=(self.lower[cols],
-                                                              self.upper[cols]),
+        span = upper - lower
+        start = np.clip(q[cols], lower + 1e-9 * span, upper - 1e-9 * span)
+        fit = least_squares(residual, start, jac=jacobian, bounds=(lower, upper),
                             xtol=1e-12, ftol=1e-12, gtol=1e-12)
-        q = q0.copy()
         q[cols] = fit.x
         return q, float(np.linalg.norm(fit.fun))
 
