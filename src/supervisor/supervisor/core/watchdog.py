@@ -4,7 +4,12 @@ Pure logic on times in seconds (ROS time: simulated in lockstep, wall in realtim
 the node feeds it arrivals and signal checks and publishes what it decides.
 
 * Every watched stream has a timeout: a stream silent for longer is a fault (a task
-  that stopped, a publisher that died).
+  that stopped, a publisher that died). Silence is measured at "now" or, in lockstep
+  (the caller gives a :class:`LockstepTolerance`), at the frontier: the newest stamp
+  heard on any stream, the time the graph has shown it reached, less ``reorder`` (a
+  lagging supervisor may take one stream's newest message after another's: a step, on
+  2 cores and 7 processes). A task that stops falls behind the others' stamps; the clock
+  backs the frontier up, ``clock`` seconds later (a graph whose every stream stopped).
 * A signal check that fails (non-finite value, value beyond its limit) is a fault.
 * Outputs are enabled once every stream has been heard and is fresh (start-up arming)
   and no fault is active; a fault disables them and stays latched until :meth:`reset`, which is
@@ -23,6 +28,14 @@ class Stream:
     timeout: float
     last: float | None = None
     count: int = 0
+
+
+@dataclass(frozen=True)
+class LockstepTolerance:
+    """How far, in lockstep, silence may be misjudged [s] (module docstring)."""
+
+    reorder: float
+    clock: float
 
 
 @dataclass(frozen=True)
@@ -54,6 +67,12 @@ class Watchdog:
         self.streams = {name: Stream(name, timeout) for name, timeout in self.timeouts.items()}
 
     @property
+    def frontier(self) -> float | None:
+        """The newest stamp heard on any stream [s] (None before any)."""
+        stamps = [s.last for s in self.streams.values() if s.last is not None]
+        return max(stamps) if stamps else None
+
+    @property
     def enabled(self) -> bool:
         """Whether the outputs may be driven."""
         return self.armed and self.fault is None
@@ -72,31 +91,41 @@ class Watchdog:
             self._signal_faults[source] = reason
             self._latch(now, source, reason)
 
-    def active_conditions(self, now: float) -> list[tuple[str, str]]:
-        """Fault conditions that hold at ``now``: (source, reason) pairs."""
+    def active_conditions(self, now: float, lockstep: LockstepTolerance | None = None
+                          ) -> list[tuple[str, str]]:
+        """Fault conditions that hold at ``now``: (source, reason) pairs; in
+        ``lockstep``, silences are measured at the frontier (module docstring)."""
         conditions = list(self._signal_faults.items())
+        frontier = self.frontier
         for stream in self.streams.values():
-            if stream.last is not None and now - stream.last > stream.timeout:
-                conditions.append((stream.name, f"silent for {1e3 * (now - stream.last):.1f} ms "
+            if stream.last is None:
+                continue
+            silence = now - stream.last
+            if lockstep is not None and frontier is not None:
+                silence = max(frontier - stream.last - lockstep.reorder,
+                              silence - lockstep.clock)
+            if silence > stream.timeout:
+                conditions.append((stream.name, f"silent for {1e3 * silence:.1f} ms "
                                                 f"(limit {1e3 * stream.timeout:.1f} ms)"))
         return conditions
 
-    def check(self, now: float) -> None:
+    def check(self, now: float, lockstep: LockstepTolerance | None = None) -> None:
         """Evaluate the timeouts at ``now``; arm once every stream is fresh.
 
         Before arming, a silent stream only keeps the outputs off (tasks start in any
         order, and a late-starting supervisor sees old stamps); after arming it latches.
         """
-        conditions = self.active_conditions(now)
+        conditions = self.active_conditions(now, lockstep)
         if not self.armed:
             self.armed = not conditions and all(s.last is not None
                                                 for s in self.streams.values())
         elif conditions:
             self._latch(now, *conditions[0])
 
-    def reset(self, now: float) -> tuple[bool, str]:
+    def reset(self, now: float, lockstep: LockstepTolerance | None = None
+              ) -> tuple[bool, str]:
         """Operator reset: clear the latched fault unless a condition persists."""
-        conditions = self.active_conditions(now)
+        conditions = self.active_conditions(now, lockstep)
         if conditions:
             return False, "reset refused: " + "; ".join(f"{s}: {r}" for s, r in conditions)
         self.fault = None

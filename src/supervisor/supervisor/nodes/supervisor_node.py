@@ -1,7 +1,9 @@
 """Supervisor node: watches every task and signal, gates the outputs through ``enable``.
 
 Streams (default: ``joint_states``, ``motor_command`` at 1 ms, ``actuator_setpoint``,
-``setpoint`` at 4 ms) each have a timeout; their contents are checked for finite values
+``setpoint`` at 4 ms) each have a timeout (in lockstep judged against the newest stamp
+heard on any stream less ``reorder_tolerance``, with /clock as a backstop
+``clock_allowance`` later); their contents are checked for finite values
 and limits (joint range, motor torque, stiffness). A fault publishes ``enable = false``
 at once (the bridge then writes zero torque on the next sample), is latched, and is
 reported on ``diagnostics``; ``supervisor/reset`` (std_msgs/Empty) clears it unless the
@@ -19,7 +21,7 @@ from std_msgs.msg import Bool, Empty
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
-from ..core.watchdog import Watchdog
+from ..core.watchdog import LockstepTolerance, Watchdog
 from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
                             node_options, run_node, setpoint_qos, stamp_seconds,
                             stream_qos)
@@ -34,6 +36,12 @@ SCHEMA = {
     "check_period": Field("float", default=0.001, positive=True, doc="[s]"),
     "fault_reporters": Field("str_list", default=["daq_bridge"],
                              doc="nodes whose ERROR on diagnostics disables the outputs"),
+    "reorder_tolerance": Field("float", default=0.001, low=0.0,
+                               doc="lockstep: how far one stream's newest message may trail "
+                                   "another's in this process [s]"),
+    "clock_allowance": Field("float", default=0.005, low=0.0,
+                             doc="lockstep: how far /clock may run ahead of every stream's "
+                                 "newest stamp before silence is judged at /clock [s]"),
     "effort_limit": Field("float", default=-1.0,
                           doc="largest motor_command effort [N m or N]; negative = the DLR "
                               "description's motor torque limit"),
@@ -53,6 +61,8 @@ class SupervisorNode(Node):
                              else self.limits.motor_torque_max)
         self.watchdog = Watchdog(dict(zip(c["streams"], c["timeouts"])))
         lockstep = is_lockstep(self)
+        self._allowance = (LockstepTolerance(c["reorder_tolerance"], c["clock_allowance"])
+                           if lockstep else None)
         for name in c["streams"]:
             qos = setpoint_qos(lockstep) if name in SETPOINT_STREAMS else stream_qos(lockstep)
             self.create_subscription(JointState, name,
@@ -100,6 +110,9 @@ class SupervisorNode(Node):
         self.watchdog.heard(name, stamp_seconds(msg.header.stamp))
         reason = self._limit_violation(name, msg)
         self.watchdog.signal(name, not reason, reason, self._now())
+        if self._allowance is not None:
+            # In lockstep a new stamp moves the frontier: judge the others at once.
+            self.watchdog.check(self._now(), self._allowance)
         self._publish_enable()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
@@ -113,11 +126,11 @@ class SupervisorNode(Node):
         self._publish_enable()
 
     def _check(self) -> None:
-        self.watchdog.check(self._now())
+        self.watchdog.check(self._now(), self._allowance)
         self._publish_enable()
 
     def _on_reset(self, _msg: Empty) -> None:
-        _, self.last_reset_answer = self.watchdog.reset(self._now())
+        _, self.last_reset_answer = self.watchdog.reset(self._now(), self._allowance)
         self.get_logger().info(self.last_reset_answer)
         self._publish_enable()
         self._publish_diagnostics()
