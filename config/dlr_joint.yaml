@@ -20,6 +20,7 @@ daq_bridge:
     channel_map: config/dlr_joint_channels.yaml
     command_timeout: 0.005
     require_enable: true
+    safe_state: dlr_pretension    # disabled: each motor holds the least pretension (S_T), or zero on a slack element
 
 kinematics:
   ros__parameters:

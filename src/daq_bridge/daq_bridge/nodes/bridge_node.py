@@ -7,12 +7,13 @@ carrying the same stamp; the bridge writes it to the DAC at once, exactly one wr
 sample. With a multiplexed board (the UB Hand's) each cycle serves one slot: its
 ``joint_states`` carries only the joints that cycle measured (a JointState names the
 joints it has), and the command is written to that slot's actuators.
-Outputs are zero while ``enable`` is false (the supervisor's), and when no
-command has come for ``command_timeout`` seconds of sample time (a stale-command guard
-that works without the supervisor). A sample whose command never comes is counted; the
-DAC holds its last value, as hardware does. While disabled, the bridge writes zero as
-soon as the command comes (at once before any controller has answered, or when commands
-have gone stale).
+The outputs are the device's safe state (``safe_state``: zero, or the DLR joint's least
+pretension, :mod:`..core.safe_state`) while ``enable`` is false (the supervisor's), and
+when no command has come for ``command_timeout`` seconds of sample time (a stale-command
+guard that works without the supervisor). A sample whose command never comes is
+counted; the DAC holds its last value, as hardware does. While disabled, the bridge
+writes the safe state as soon as the command comes (at once before any controller has
+answered, or when commands have gone stale).
 
 Backends (switching is the only change, thesis 7.4.3): ``sim`` reaches the simulated
 plant's virtual board over the ``board/*`` topics and follows its samples; ``comedi``
@@ -32,8 +33,11 @@ from supervisor.node_support import (ConfigError, Field, StatusReporter, declare
                                      read_joint_state, run_node, stamp_from_seconds,
                                      stamp_seconds, stream_qos)
 
+from ubhand_description.core.dlr_joint import load_dlr_joint
+
 from ..core.backends import Sample, SimBackend
 from ..core.channels import load_channel_map
+from ..core.safe_state import SAFE_STATES, dlr_safe_torques
 
 SCHEMA = {
     "backend": Field("str", default="sim", choices=("sim", "comedi"), doc="board backend"),
@@ -44,7 +48,12 @@ SCHEMA = {
     "command_timeout": Field("float", default=0.005, positive=True,
                              doc="zero the outputs when the newest command is older [s]"),
     "require_enable": Field("bool", default=True,
-                            doc="output zero until the supervisor publishes enable = true"),
+                            doc="output the safe state until the supervisor publishes "
+                                "enable = true"),
+    "safe_state": Field("str", default="zero", choices=SAFE_STATES,
+                        doc="what is written while outputs are not enabled (core.safe_state)"),
+    "description_file": Field("str", default="",
+                              doc="dlr_pretension: the DLR joint's data YAML; '' = packaged"),
 }
 
 
@@ -68,11 +77,21 @@ class BridgeNode(Node):
                                   f"{result.message}")
         self.actuators = channel_map.actuator_names
         self._zero = np.zeros(len(self.actuators))
+        self._positions: dict[str, float] | None = None
+        self._dlr = None
+        if c["safe_state"] == "dlr_pretension":
+            if self.actuators != ["alpha", "beta"] or not {"theta", "alpha", "beta"} <= set(
+                    channel_map.encoder_names):
+                raise ConfigError(f"node '{self.get_name()}' parameters: safe_state "
+                                  f"'dlr_pretension' needs actuators [alpha, beta] and encoders "
+                                  f"theta, alpha, beta in {channel_map.source}. Fix: use "
+                                  f"safe_state 'zero' for another device.")
+            self._dlr = load_dlr_joint(c["description_file"] or None)
         self._state_pub = self.create_publisher(JointState, "joint_states", qos)
         self.create_subscription(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
         self.enabled = not c["require_enable"]
-        self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_zeroed": 0,
+        self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_commands": 0,
                          "rejected_commands": 0, "late_commands": 0, "board_errors": 0}
         self.status = StatusReporter(self, "bridge", self.counters,
                                      hardware_id=channel_map.board.name)
@@ -85,12 +104,18 @@ class BridgeNode(Node):
         else:
             self.create_timer(channel_map.period, self._poll)
 
+    def _safe(self) -> np.ndarray:
+        """The device's safe state for the actuators (core.safe_state)."""
+        if self._dlr is None:
+            return self._zero
+        return dlr_safe_torques(self._positions, self._dlr)
+
     # -- board side ------------------------------------------------------------------
     def _send_codes(self, codes: np.ndarray) -> None:
         self._dac_pub.publish(Int32MultiArray(data=[int(c) for c in codes]))
 
     def _output_state(self) -> str:
-        return "enabled" if self.enabled else "outputs disabled (zero)"
+        return "enabled" if self.enabled else f"outputs disabled ({self.config['safe_state']})"
 
     def _board_error(self, message: str) -> None:
         self.counters["board_errors"] += 1
@@ -135,15 +160,18 @@ class BridgeNode(Node):
         self._written = False
         stale = (self._last_command_time is not None
                  and self._sample_time - self._last_command_time > self.config["command_timeout"])
+        if self._dlr is not None:
+            self._positions = dict(zip(self.backend.channel_map.encoder_names,
+                                       sample.positions))
         if stale:
-            self.counters["stale_zeroed"] += 1
-            self._write(self._zero)
+            self.counters["stale_commands"] += 1
+            self._write(self._safe())
         elif not self.enabled and self._last_command_time is None:
             # No controller has answered yet: nothing to wait for. Once one has, a disabled
-            # bridge still waits for its answer and writes zero then, so that in lockstep
-            # simulated time cannot run ahead of the control task while the supervisor is
-            # still deciding to enable (a task left behind would look silent to it).
-            self._write(self._zero)
+            # bridge still waits for its answer and writes the safe state then, so that in
+            # lockstep simulated time cannot run ahead of the control task while the
+            # supervisor is still deciding to enable (a task left behind would look silent).
+            self._write(self._safe())
         names, fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog,
                                                               sample.slot)
         self._state_pub.publish(joint_state(self, names, stamp=stamp, **fields))
@@ -162,14 +190,14 @@ class BridgeNode(Node):
             self.counters["late_commands"] += 1      # answers an older sample: too late
             return
         if not self._written:
-            self._write(values["effort"] if self.enabled else self._zero)
+            self._write(values["effort"] if self.enabled else self._safe())
 
     def _on_enable(self, msg: Bool) -> None:
         self.enabled = bool(msg.data)
         if not self.status.error:
             self.status.message = self._output_state()
         if not self.enabled and not self._written and self._sample_time is not None:
-            self._write(self._zero)
+            self._write(self._safe())
 
     def destroy_node(self):
         self.backend.deactivate()

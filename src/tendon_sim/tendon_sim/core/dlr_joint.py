@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from ubhand_description.core.dlr_joint import DlrJointParams
+from ubhand_description.core.dlr_joint import DlrJointParams, compressions
 
 STATES = ("theta", "theta_dot", "alpha", "alpha_dot", "beta", "beta_dot")
 INPUTS = ("tau_alpha", "tau_beta")
@@ -51,11 +51,6 @@ def element_force(eps: float, eps_dot: float, p: DlrJointParams) -> float:
         return 0.0
     e = math.exp(min(p.gamma * eps, _MAX_EXPONENT))
     return max(0.0, p.k * (e - 1.0) + p.b * eps_dot * e)
-
-
-def compressions(theta: float, alpha: float, beta: float, p: DlrJointParams):
-    """Element compressions (eps_alpha, eps_beta) of eq. (5.3)-(5.4) [m]."""
-    return p.r_m * alpha + p.r_j * theta, p.r_m * beta - p.r_j * theta
 
 
 def f(t: float, x: np.ndarray, u: np.ndarray, p: DlrJointParams) -> np.ndarray:

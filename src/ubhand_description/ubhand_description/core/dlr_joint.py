@@ -120,6 +120,13 @@ LIMITS_SCHEMA = {
 SECTIONS = ("mechanics", "elastic", "elastic_offline", "limits")
 
 
+def compressions(theta: float, alpha: float, beta: float, p: DlrJointParams):
+    """Element compressions (eps_alpha, eps_beta) of eq. (5.3)-(5.4) [m] for the joint
+    angle and motor angles [rad]: eps_a = r_m alpha + r_j theta, eps_b = r_m beta - r_j
+    theta (positive: compressed)."""
+    return p.r_m * alpha + p.r_j * theta, p.r_m * beta - p.r_j * theta
+
+
 def dlr_params_from_mapping(values: Mapping[str, Any], source: str) -> DlrJointParams:
     """Build :class:`DlrJointParams` from a flat mapping of the thesis's symbols.
 
