@@ -39,8 +39,12 @@ kinematics:
 joint_control:
   ros__parameters:
     controller: hand              # one controller per tendon motor
-    actuator_controllers: [""]    # [""] = pid for all; else one each of
-                                  # pid | friction_compensation | optimal_tension
+    # One each of pid | friction_compensation | optimal_tension, in the order of the
+    # description's tendons; [""] = pid for all. The thumb's hinge has 3 tendons for 2
+    # axes: t1 and t2 hold its position, t3 its tension (the null space), or the three
+    # position loops fight over it and one goes slack.
+    actuator_controllers: [pid, pid, pid, pid, pid, pid, pid, pid, pid, pid, pid, pid,
+                           pid, pid, friction_compensation, pid]
     refresh_period: 0.004         # each motor is read and written every 4 ms (multiplexer)
     kp: 0.5                       # [N m/rad] on the motor angle
     ki: 0.0
@@ -56,9 +60,12 @@ trajectory:
 
 supervisor:
   ros__parameters:
+    device: ub_hand               # tension <= 70 N, no slack tendon, motor angles in range
     streams: [joint_states, motor_command, actuator_setpoint, setpoint]
+    # joint_states: each motor is read every 4 ms (one slot a cycle), the stream every 1 ms
     timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
     effort_limit: 0.42            # motor torque for 70 N on the 6 mm pulley [N m]
+    slack_tension: 0.1            # a taut tendon below 0.1 N is slack [N]
 
 recorder:
   ros__parameters:

@@ -64,10 +64,12 @@ def test_a_finger_closes_through_90_degrees_within_0_36_s_and_70_n(make_graph):
     assert closing_time <= DESCRIPTION.actuation["closing_time"], closing_time
     assert largest <= FORCE_MAX
     assert graph.nodes["supervisor"].watchdog.enabled
-    # The multiplexer: every motor takes a new torque exactly every 4th sample.
+    # The multiplexer: every motor takes a new torque exactly every 4th sample once the
+    # outputs are enabled (until then the safe state, zero, goes to every slot at once).
     latched = np.array(latched)
-    for column in latched.T:
-        ticks = np.unique(column[column >= 0])
+    enabled_tick = 20
+    for column in latched[enabled_tick:].T:
+        ticks = np.unique(column)
         assert len(ticks) > 100 and np.all(np.diff(ticks) == 4)
 
 

@@ -15,6 +15,7 @@ from std_msgs.msg import Empty
 from daq_bridge.core.safe_state import dlr_safe_torques, pretension_torque
 from graph_helpers import PERIOD, record
 from supervisor.node_support import setpoint_qos
+from ubhand_control.core.dlr_inverse import inverse_model
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
 HOLD = """
@@ -23,8 +24,12 @@ segments:
   - duration: 5.0
 """
 DAC_CODE = 1.3e-4      # [N m]: one DAC code after the amplifier
-FAST_TIMEOUT = {"plant": {"lockstep_timeout": 0.02}}
 DLR = load_dlr_joint()
+# The graph starts at rest at the hold point (the inverse model's motor angles for theta
+# = 0.05 rad, S = 100 N m/rad), so no start-up transient is mistaken for a fault.
+_REST = inverse_model(0.05, 100.0, DLR.params, DLR.limits.stiffness_threshold)
+AT_REST = {"plant": {"initial_positions": [0.05, _REST.alpha, _REST.beta]}}
+FAST_TIMEOUT = {"plant": {"lockstep_timeout": 0.02, **AT_REST["plant"]}}
 
 
 def is_safe(state, torque) -> bool:
@@ -53,7 +58,7 @@ def test_the_dlr_safe_state_holds_the_least_pretension():
     assert pretension_torque(DLR) == pytest.approx(p.r_m * force)
     assert 2 * p.gamma * p.r_j ** 2 * (p.k + force) == pytest.approx(p.S0 + limits.stiffness_threshold)
     slack = dlr_safe_torques({"theta": 0.1, "alpha": 0.0, "beta": 0.0}, DLR)
-    assert slack[1] == 0.0 and slack[0] > 0.0          # eps_b = -r_j theta < 0: slack
+    assert np.all(slack == 0.0)                        # eps_b = -r_j theta < 0: slack
 
 
 def test_stalled_joint_control_task_disables_outputs_within_3ms(make_graph):
@@ -93,7 +98,7 @@ def test_fault_latches_and_reset_is_refused_while_the_task_is_still_down(make_gr
 
 @pytest.mark.parametrize("bad_value", [math.nan, math.inf])
 def test_non_finite_setpoint_disables_outputs_within_3ms(make_graph, bad_value):
-    graph = make_graph(HOLD)
+    graph = make_graph(HOLD, overrides=AT_REST)
     record(graph, 0.3)
     injector = Node("fault_injector", context=graph.context)
     graph.executor.add_node(injector)

@@ -73,6 +73,8 @@ class Backend(Protocol):
 
     def write(self, values: np.ndarray) -> Result: ...
 
+    def write_zero_everywhere(self) -> Result: ...
+
     def deactivate(self) -> Result: ...
 
 
@@ -156,4 +158,17 @@ class SimBackend:
                                         f"{len(self.channel_map.actuators)}")
         self._send(self.channel_map.encode_outputs(np.asarray(values, dtype=float), self._slot),
                    self._slot)
+        return OK
+
+    def write_zero_everywhere(self) -> Result:
+        """Zero on every actuator in this one write (with a multiplexer: all slots at
+        once), in place of this cycle's write."""
+        if not self._active:
+            return Result(Status.ERROR, "backend is not active")
+        zero = self.channel_map.zero_output_codes()
+        if not self._muxed:
+            self._send_codes(zero)
+            return OK
+        self._send_codes(np.append(zero, [self.channel_map.slots,
+                                          (self._slot + 1) % self.channel_map.slots]))
         return OK

@@ -279,6 +279,18 @@ class ComediBackend:
         return all(self._write_channel(a, v) for a, v in zip(self.channel_map.actuators, values)
                    if a.slot == slot)
 
+    def write_zero_everywhere(self) -> Result:
+        """Zero on every actuator now: every slot written in this one cycle."""
+        if self._handle is None:
+            return Result(Status.ERROR, "backend is not active")
+        result = self._write_all(np.zeros(len(self.channel_map.actuators)))
+        mux = self.channel_map.multiplexer
+        if result.ok and mux is not None and not self._address_input(
+                (self._read_slot + 1) % mux.slots):
+            return Result(Status.ERROR, f"{self.device}: select write failed: "
+                                        f"{self._last_error()}")
+        return result
+
     def write(self, values: np.ndarray) -> Result:
         if self._handle is None:
             return Result(Status.ERROR, "backend is not active")

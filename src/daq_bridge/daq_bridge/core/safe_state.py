@@ -7,9 +7,10 @@
   snaps open nor stores more energy than it must: each motor holds the torque
   r_m F_pre with F_pre = S_T / (2 gamma r_j^2) (from S = 2 gamma r_j^2 (k + F) per
   element pair, eq. (5.8) at equal compressions). Both motor torques are then constant,
-  so the joint settles where the two element forces balance. An element that is slack
-  at the last measurement (compression <= 0, eq. (5.3)-(5.4)) gets zero instead: pushing
-  its motor into a slack element would drive it into the element at full speed.
+  so the joint settles where the two element forces balance. If an element is slack at
+  the last measurement (compression <= 0, eq. (5.3)-(5.4)), both motors get zero
+  instead: the motor of a slack element would run into it at full speed, and the other
+  one, unopposed, would swing the joint to its end.
 """
 from __future__ import annotations
 
@@ -35,5 +36,6 @@ def dlr_safe_torques(positions: dict[str, float] | None, description: DlrJointDe
         return np.zeros(2)
     eps = compressions(positions["theta"], positions["alpha"], positions["beta"],
                        description.params)
-    torque = pretension_torque(description)
-    return np.array([torque if e > 0.0 else 0.0 for e in eps])
+    if min(eps) <= 0.0:
+        return np.zeros(2)
+    return np.full(2, pretension_torque(description))

@@ -81,10 +81,11 @@ class BridgeNode(Node):
         self._dlr = None
         if c["safe_state"] == "dlr_pretension":
             if self.actuators != ["alpha", "beta"] or not {"theta", "alpha", "beta"} <= set(
-                    channel_map.encoder_names):
+                    channel_map.encoder_names) or channel_map.multiplexer is not None:
                 raise ConfigError(f"node '{self.get_name()}' parameters: safe_state "
-                                  f"'dlr_pretension' needs actuators [alpha, beta] and encoders "
-                                  f"theta, alpha, beta in {channel_map.source}. Fix: use "
+                                  f"'dlr_pretension' needs actuators [alpha, beta], encoders "
+                                  f"theta, alpha, beta and no multiplexer in "
+                                  f"{channel_map.source}. Fix: use "
                                   f"safe_state 'zero' for another device.")
             self._dlr = load_dlr_joint(c["description_file"] or None)
         self._state_pub = self.create_publisher(JointState, "joint_states", qos)
@@ -110,6 +111,9 @@ class BridgeNode(Node):
             return self._zero
         return dlr_safe_torques(self._positions, self._dlr)
 
+    def _write_safe(self) -> None:
+        self._write(self._safe(), safe=True)
+
     # -- board side ------------------------------------------------------------------
     def _send_codes(self, codes: np.ndarray) -> None:
         self._dac_pub.publish(Int32MultiArray(data=[int(c) for c in codes]))
@@ -122,8 +126,12 @@ class BridgeNode(Node):
         self.status.error, self.status.message = True, f"board error: {message}"
         self.status.publish()
 
-    def _write(self, values: np.ndarray) -> None:
-        result = self.backend.write(values)
+    def _write(self, values: np.ndarray, safe: bool = False) -> None:
+        # The safe state of a multiplexed board goes to every slot in this cycle (zero
+        # is the only one such a device has): one slot a cycle would take 4 ms.
+        everywhere = safe and self.backend.channel_map.multiplexer is not None
+        result = self.backend.write_zero_everywhere() if everywhere else self.backend.write(
+            values)
         self._written = True
         if result.ok:
             self.counters["writes"] += 1
@@ -165,13 +173,13 @@ class BridgeNode(Node):
                                        sample.positions))
         if stale:
             self.counters["stale_commands"] += 1
-            self._write(self._safe())
+            self._write_safe()
         elif not self.enabled and self._last_command_time is None:
             # No controller has answered yet: nothing to wait for. Once one has, a disabled
             # bridge still waits for its answer and writes the safe state then, so that in
             # lockstep simulated time cannot run ahead of the control task while the
             # supervisor is still deciding to enable (a task left behind would look silent).
-            self._write(self._safe())
+            self._write_safe()
         names, fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog,
                                                               sample.slot)
         self._state_pub.publish(joint_state(self, names, stamp=stamp, **fields))
@@ -190,14 +198,17 @@ class BridgeNode(Node):
             self.counters["late_commands"] += 1      # answers an older sample: too late
             return
         if not self._written:
-            self._write(values["effort"] if self.enabled else self._safe())
+            if self.enabled:
+                self._write(values["effort"])
+            else:
+                self._write_safe()
 
     def _on_enable(self, msg: Bool) -> None:
         self.enabled = bool(msg.data)
         if not self.status.error:
             self.status.message = self._output_state()
         if not self.enabled and not self._written and self._sample_time is not None:
-            self._write(self._safe())
+            self._write_safe()
 
     def destroy_node(self):
         self.backend.deactivate()

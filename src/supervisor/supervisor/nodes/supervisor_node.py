@@ -3,8 +3,10 @@
 Streams (default: ``joint_states``, ``motor_command`` at 1 ms, ``actuator_setpoint``,
 ``setpoint`` at 4 ms) each have a timeout (in lockstep judged against the newest stamp
 heard on any stream less ``reorder_tolerance``, with /clock as a backstop
-``clock_allowance`` later); their contents are checked for finite values
-and limits (joint range, motor torque, stiffness). A fault publishes ``enable = false``
+``clock_allowance`` later); their contents are checked by the ``device``'s limits
+(:mod:`..core.limits`: lengths, finite values, joint range, motor torque, stiffness,
+tension, slack elements and tendons). In lockstep, simulated time that jumps back, or
+forward by more than ``clock_jump_limit``, is a fault too. A fault publishes ``enable = false``
 at once (the bridge then writes zero torque on the next sample), is latched, and is
 reported on ``diagnostics``; ``supervisor/reset`` (std_msgs/Empty) clears it unless the
 condition persists. An ERROR on ``diagnostics`` from a node in ``fault_reporters`` (the
@@ -19,8 +21,13 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Empty
 
-from ubhand_description.core.dlr_joint import load_dlr_joint
+from rclpy.clock import JumpThreshold
+from rclpy.duration import Duration
 
+from ubhand_description.core.dlr_joint import load_dlr_joint
+from ubhand_description.core.ub_hand import load_hand
+
+from ..core.limits import DlrLimits, HandLimits, Message
 from ..core.watchdog import LockstepTolerance, Watchdog
 from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
                             node_options, run_node, setpoint_qos, stamp_seconds,
@@ -28,7 +35,17 @@ from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, 
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
 SCHEMA = {
+    "device": Field("str", default="dlr_joint", choices=("dlr_joint", "ub_hand"),
+                    doc="whose limits the streams are checked against"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
+    "slack_tension": Field("float", default=0.1, positive=True,
+                           doc="ub_hand: a taut tendon below this is slack [N]"),
+    "slack_time": Field("float", default=0.1, positive=True,
+                        doc="how long a tendon or element must stay slack to be a fault [s]"),
+    "angle_margin": Field("float", default=0.3, positive=True,
+                          doc="ub_hand: motor angle beyond the joints' range [rad]"),
+    "clock_jump_limit": Field("float", default=0.005, positive=True,
+                              doc="lockstep: largest forward step of simulated time [s]"),
     "streams": Field("str_list", default=["joint_states", "motor_command", "actuator_setpoint",
                                           "setpoint"], doc="JointState topics to watch"),
     "timeouts": Field("float_list", default=[0.0015, 0.0015, 0.0105, 0.0105], positive=True,
@@ -43,8 +60,8 @@ SCHEMA = {
                              doc="lockstep: how far /clock may run ahead of every stream's "
                                  "newest stamp before silence is judged at /clock [s]"),
     "effort_limit": Field("float", default=-1.0,
-                          doc="largest motor_command effort [N m or N]; negative = the DLR "
-                              "description's motor torque limit"),
+                          doc="largest motor_command effort [N m or N]; negative = the "
+                              "device's (DLR: its motor torque limit; hand: 70 N times R)"),
 }
 
 
@@ -56,9 +73,17 @@ class SupervisorNode(Node):
             raise ConfigError(f"node '{self.get_name()}' parameters: 'timeouts' has "
                               f"{len(c['timeouts'])} values for {len(c['streams'])} streams. "
                               f"Fix: give one timeout per stream.")
-        self.limits = load_dlr_joint(c["description_file"] or None).limits
-        self.effort_limit = (c["effort_limit"] if c["effort_limit"] > 0
-                             else self.limits.motor_torque_max)
+        if c["device"] == "ub_hand":
+            hand = load_hand(c["description_file"] or None)
+            limit = c["effort_limit"] if c["effort_limit"] > 0 else (
+                hand.actuation["tendon_force_max"] * hand.actuation["pulley_radius"])
+            self.limits = HandLimits(hand, limit, c["slack_tension"], c["slack_time"],
+                                     c["angle_margin"])
+        else:
+            description = load_dlr_joint(c["description_file"] or None)
+            limit = (c["effort_limit"] if c["effort_limit"] > 0
+                     else description.limits.motor_torque_max)
+            self.limits = DlrLimits(description, limit, c["slack_time"])
         self.watchdog = Watchdog(dict(zip(c["streams"], c["timeouts"])))
         lockstep = is_lockstep(self)
         self._allowance = (LockstepTolerance(c["reorder_tolerance"], c["clock_allowance"])
@@ -73,6 +98,12 @@ class SupervisorNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self._published_enable: bool | None = None
         self.last_reset_answer = ""
+        if lockstep:
+            # Kept: the clock calls back only while the handle lives.
+            self._jump_handle = self.get_clock().create_jump_callback(
+                JumpThreshold(min_forward=Duration(seconds=c["clock_jump_limit"]),
+                              min_backward=Duration(nanoseconds=-1), on_clock_change=False),
+                post_callback=self._on_clock_jump)
         self.create_timer(c["check_period"], self._check)
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_enable()
@@ -82,26 +113,18 @@ class SupervisorNode(Node):
 
     def _limit_violation(self, name: str, msg: JointState) -> str:
         """Why ``msg`` on stream ``name`` is unacceptable ('' when it is fine)."""
-        for field_name in ("position", "velocity", "effort"):
-            values = getattr(msg, field_name)
-            if values and len(values) != len(msg.name):
-                return f"'{field_name}' has {len(values)} values for {len(msg.name)} names"
-            if not all(math.isfinite(v) for v in values):
-                return f"non-finite {field_name} {list(values)}"
-        named = dict(zip(msg.name, msg.position)) if msg.position else {}
-        if name in ("joint_states", "setpoint") and "theta" in named and (
-                abs(named["theta"]) > self.limits.theta_max):
-            return f"theta = {named['theta']:.4f} rad beyond +-{self.limits.theta_max} rad"
-        if name == "setpoint" and "stiffness" in named and not (
-                0.0 <= named["stiffness"] <= self.limits.stiffness_max):
-            return (f"stiffness set-point {named['stiffness']:.2f} N m/rad outside "
-                    f"[0, {self.limits.stiffness_max}]")
-        if name == "motor_command":
-            limit = self.effort_limit * (1.0 + 1e-9)
-            for actuator, effort in zip(msg.name, msg.effort):
-                if abs(effort) > limit:
-                    return f"{actuator} command {effort:.4f} beyond +-{limit:.3f}"
-        return ""
+        return self.limits.violation(name, Message(tuple(msg.name), tuple(msg.position),
+                                                   tuple(msg.velocity), tuple(msg.effort)),
+                                     stamp_seconds(msg.header.stamp))
+
+    def _on_clock_jump(self, jump) -> None:
+        delta = jump.delta.nanoseconds * 1e-9
+        direction = "back" if delta < 0 else "forward"
+        # The jump is a condition of an instant: latch it, nothing persists to clear.
+        self.watchdog.signal("clock", False, f"simulated time jumped {direction} by "
+                                             f"{1e3 * abs(delta):.1f} ms", self._now())
+        self.watchdog.signal("clock", True, "", self._now())
+        self._publish_enable()
 
     def _on_stream(self, name: str, msg: JointState) -> None:
         # A stream is heard at its own stamp (the sample time it carries), not at the

@@ -33,7 +33,8 @@ State ``[x1 (T), x1' (T), x3 (T), x3' (T), F_f (T), q (J), q' (J)]``; input
 [N], its load cell), ``<tendon>_joint_tension`` (T_out [N]), and every joint's hinge angle
 ``<joint>`` [rad] (locked and coupled included).
 
-The right-hand side and its RK4 loop are compiled with numba; without numba (or with
+For fault injection a tendon can be broken (:func:`break_tendon`): it then carries no
+tension. The right-hand side and its RK4 loop are compiled with numba; without numba (or with
 ``NUMBA_DISABLE_JIT=1``) the same Python functions run and give the same numbers.
 """
 from __future__ import annotations
@@ -94,7 +95,7 @@ class HandPlantParams:
     description: HandDescription = field(repr=False)
     N: np.ndarray             # (T, J)
     C: np.ndarray             # (M, J)
-    routing: np.ndarray       # (5, T): r, d, theta0, h0, nu = mu * sheath angle
+    routing: np.ndarray       # (6, T): r, d, theta0, h0, nu = mu * sheath angle, intact
     joints: np.ndarray        # (7, J): I, K, D, stop stiffness, lower, upper, unused
     scalars: np.ndarray       # m1, b1, F_s, v0, k, m3, b3, sigma, friction floor, R
     chains: np.ndarray        # (F, 4, 4) DH rows
@@ -142,7 +143,8 @@ def hand_params(hand: HandDescription, contact: Contact | None = None) -> HandPl
     return HandPlantParams(
         description=hand, N=hand.tendon_weights, C=C,
         routing=np.vstack([routing["r"], routing["d"], routing["theta0"], routing["h0"],
-                           tendon["friction"] * routing["sheath_angle"]]),
+                           tendon["friction"] * routing["sheath_angle"],
+                           np.ones(len(hand.tendons))]),
         joints=joints,
         scalars=np.array([actuation["motor_mass"], actuation["motor_damping"],
                           actuation["motor_stall_force"], actuation["motor_no_load_speed"],
@@ -202,15 +204,16 @@ def _rhs(x, u, N, C, routing, joints, s, chains, bases, rows, contact):
     q, qd = x[5 * T:5 * T + J], x[5 * T + J:5 * T + 2 * J]
     m1, b1, stall, v0, k, m3, b3, sigma, floor, radius = (s[0], s[1], s[2], s[3], s[4], s[5],
                                                          s[6], s[7], s[8], s[9])
-    r, d, theta0, h0, nu = routing[0], routing[1], routing[2], routing[3], routing[4]
+    r, d, theta0, h0, nu, intact = (routing[0], routing[1], routing[2], routing[3],
+                                    routing[4], routing[5])
     phi = N @ q
     x2 = _displacement(phi, r, d, theta0, h0)
     rho = _moment_arm(phi, r, d, theta0)
     dx = np.empty_like(x)
     tau_joint = np.zeros(J)
     for t in range(T):
-        t_in = k * max(x1[t] - x3[t], 0.0)
-        t_out = k * max(x3[t] - x2[t], 0.0)
+        t_in = intact[t] * k * max(x1[t] - x3[t], 0.0)
+        t_out = intact[t] * k * max(x3[t] - x2[t], 0.0)
         command = u[t] / radius
         force = min(max(command, -stall * (1.0 + v1[t] / v0)), stall * (1.0 - v1[t] / v0))
         bound = max(nu[t] * (t_in + t_out) / 2.0, floor)
@@ -268,6 +271,11 @@ def advance(x: np.ndarray, u: np.ndarray, p: HandPlantParams, dt: float,
                     dt / steps, steps)
 
 
+def break_tendon(p: HandPlantParams, tendon: str) -> None:
+    """Fault injection: the tendon snaps (it carries no tension from now on)."""
+    p.routing[5, p.description.actuator_names.index(tendon)] = 0.0
+
+
 def rest_state(p: HandPlantParams) -> np.ndarray:
     """Every joint at 0, every tendon just taut (zero tension), at rest."""
     return np.zeros(p.size)
@@ -286,8 +294,9 @@ def output(x: np.ndarray, p: HandPlantParams) -> np.ndarray:
     k, radius = p.scalars[4], p.scalars[9]
     q = x[5 * T:5 * T + J]
     x2 = tendon_displacement(p.N @ q, *p.routing[:4])
-    t_in = k * np.maximum(x[:T] - x[2 * T:3 * T], 0.0)
-    t_out = k * np.maximum(x[2 * T:3 * T] - x2, 0.0)
+    intact = p.routing[5]
+    t_in = intact * k * np.maximum(x[:T] - x[2 * T:3 * T], 0.0)
+    t_out = intact * k * np.maximum(x[2 * T:3 * T] - x2, 0.0)
     return np.concatenate([x[:T] / radius, t_in, t_out, p.C @ q])
 
 

@@ -76,5 +76,5 @@ def _hand_plant(config: dict, substeps: int) -> tuple[PlantModel, np.ndarray]:
         step=lambda t, x, u, dt: hand.advance(x, u, params, dt, substeps or None),
         output=lambda x: hand.output(x, params), output_names=hand.output_names(params),
         actuator_names=description.actuator_names,
-        extra_inputs=np.zeros(3 * params.n_fingers))
+        extra_inputs=np.zeros(3 * params.n_fingers), params=params)
     return model, hand.rest_state(params)

@@ -8,6 +8,8 @@ With a multiplexer in the channel map (the UB Hand's two interfacing boards, 2.6
 write carries the output board's slot, whose actuators alone take the new values (the
 demultiplexer's sample-and-hold keeps the others), and the slot the input board is to
 address next; the ADC then reads that slot's sensors, and the board message ends with it.
+The output slot ``slots`` (one past the last) addresses every slot at once: the
+boards' common line that zeroes all outputs in one write, for the safe state.
 """
 from __future__ import annotations
 
@@ -36,6 +38,8 @@ class PlantModel:
         The actuators, in the order of the model's first inputs.
     extra_inputs : ndarray
         Inputs not driven by the board (a load force), appended after the actuators.
+    params : object
+        The model's parameters (for fault injection and inspection), or None.
     """
 
     step: Callable[[float, np.ndarray, np.ndarray, float], np.ndarray]
@@ -43,6 +47,7 @@ class PlantModel:
     output_names: Sequence[str]
     actuator_names: Sequence[str]
     extra_inputs: np.ndarray
+    params: object = None
 
 
 class VirtualBoard:
@@ -73,6 +78,7 @@ class VirtualBoard:
         self.applied = np.zeros(len(channel_map.actuators))
         # Sample tick at which each actuator last took a value (-1: never).
         self.latched_at = np.full(len(channel_map.actuators), -1, dtype=np.int64)
+        self.stuck: dict[str, float] = {}
 
     @property
     def time(self) -> float:
@@ -86,7 +92,8 @@ class VirtualBoard:
         self.codes = np.asarray(codes, dtype=np.int64)
         self.select = int(select)
         self.input_select = int(input_select)
-        mask = self.channel_map.slot_mask(self.select)
+        mask = (np.ones(len(self.applied), dtype=bool) if self.select == self.channel_map.slots
+                else self.channel_map.slot_mask(self.select))
         self.applied = np.where(mask, self.channel_map.decode_outputs(self.codes), self.applied)
         self.latched_at[mask] = self.tick
 
@@ -100,10 +107,16 @@ class VirtualBoard:
         """True (unquantized) outputs by name."""
         return dict(zip(self.model.output_names, self.model.output(self.x)))
 
+    def stick(self, signal: str, value: float) -> None:
+        """Fault injection: the sensor of ``signal`` reads ``value`` from now on."""
+        if signal not in self.model.output_names:
+            raise KeyError(f"no sensor {signal!r}; outputs: {list(self.model.output_names)}")
+        self.stuck[signal] = float(value)
+
     def read(self) -> np.ndarray:
         """Board input message: ADC codes (of the addressed slot's sensors), counter values
         and, with a multiplexer, that slot: shape (n_adc + n_counter [+ 1],)."""
-        adc, counters = self.channel_map.encode_inputs(self.outputs(), self.tick,
-                                                       self.input_select)
+        adc, counters = self.channel_map.encode_inputs({**self.outputs(), **self.stuck},
+                                                       self.tick, self.input_select)
         tail = [] if self.channel_map.multiplexer is None else [self.input_select]
         return np.concatenate([adc, counters, np.array(tail, dtype=np.int64)])

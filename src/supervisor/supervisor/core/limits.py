@@ -1,0 +1,200 @@
+"""The supervisor's signal checks, per device: what makes a message on a watched stream
+unacceptable. Pure functions of the message's fields (and, for slack, of what the same
+signal did before).
+
+Every device: each field either empty or one value per name, every value finite, every
+``motor_command`` effort within the actuators' limit.
+
+* DLR joint: theta within +-theta_max (``joint_states``, ``setpoint``), the stiffness
+  set-point within [0, S_max]; an elastic element that stays slack (compression <= 0,
+  eq. (5.3)-(5.4), the condition eq. (5.11) guards against) for ``slack_time`` after it
+  was engaged (carrying the least pretension, that of the safe state). On smooth
+  trajectories an engaged element never comes within 0.2 mm of slack (the demo), but a
+  0.1 rad filtered step at S = 60 N m/rad unloads one for a few milliseconds; one that
+  stays slack has broken.
+* UB Hand: every tendon tension (``joint_states`` effort) below the 70 N the actuators
+  can pull; a tendon that stays slack (tension below ``slack_tension``) for
+  ``slack_time`` while the kinematics task asks it for at least ten times that
+  (``actuator_setpoint`` effort): a position-controlled tendon at its pretension can
+  dip slack at will (0.5 N is 10 um of stretch), and a single-acting one does for some
+  40 ms when its finger opens fast (measured on the grasp sequences), but one that
+  should pull and stays slack has come off its pulley or broken; every motor angle within what the joint ranges and the largest
+  tension's stretch allow (eq. (2.1)), with a margin: a motor beyond it has lost its
+  tendon or its joint is beyond its range.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ubhand_description.core.dlr_joint import DlrJointDescription, compressions
+from ubhand_description.core.ub_hand import HandDescription, tendon_displacement
+
+FIELDS = ("position", "velocity", "effort")
+
+
+@dataclass(frozen=True)
+class Message:
+    """A JointState's content: names and the three value fields (each may be empty)."""
+
+    name: tuple[str, ...]
+    position: tuple[float, ...]
+    velocity: tuple[float, ...]
+    effort: tuple[float, ...]
+
+
+def basic_violation(msg: Message) -> str:
+    """Wrong lengths or non-finite values ('' when fine)."""
+    for field_name in FIELDS:
+        values = getattr(msg, field_name)
+        if values and len(values) != len(msg.name):
+            return f"'{field_name}' has {len(values)} values for {len(msg.name)} names"
+        if not all(math.isfinite(v) for v in values):
+            return f"non-finite {field_name} {list(values)}"
+    return ""
+
+
+def effort_violation(msg: Message, limit: float) -> str:
+    """A ``motor_command`` effort beyond +-limit ('' when fine)."""
+    bound = limit * (1.0 + 1e-9)
+    for actuator, effort in zip(msg.name, msg.effort):
+        if abs(effort) > bound:
+            return f"{actuator} command {effort:.4f} beyond +-{limit:.3f}"
+    return ""
+
+
+class _Engagement:
+    """Slack after engagement: a signal counts as slack only once it has been taut, and
+    is a fault when it has stayed slack for ``hold`` seconds."""
+
+    def __init__(self, hold: float):
+        self.hold = hold
+        self.engaged: set[str] = set()
+        self._since: dict[str, float] = {}
+
+    def check(self, name: str, value: float, taut: float, slack: float, now: float,
+              what: str) -> str:
+        if value >= taut:
+            self.engaged.add(name)
+        if value > slack or name not in self.engaged:
+            self._since.pop(name, None)
+            return ""
+        since = self._since.setdefault(name, now)
+        return f"{what} for {1e3 * (now - since):.0f} ms" if now - since >= self.hold else ""
+
+
+class DlrLimits:
+    """Checks of the DLR joint (module docstring)."""
+
+    def __init__(self, description: DlrJointDescription, effort_limit: float,
+                 slack_time: float):
+        self.description = description
+        self.effort_limit = effort_limit
+        p = description.params
+        pretension = description.limits.stiffness_threshold / (2.0 * p.gamma * p.r_j ** 2)
+        # Compression at which an element carries the least pretension.
+        self._engaged = math.log1p(pretension / p.k) / p.gamma
+        self._slack = _Engagement(slack_time)
+
+    def violation(self, stream: str, msg: Message, now: float) -> str:
+        """Why ``msg`` on ``stream``, stamped ``now`` [s], is unacceptable ('' if fine)."""
+        reason = basic_violation(msg)
+        if reason:
+            return reason
+        limits = self.description.limits
+        named = dict(zip(msg.name, msg.position)) if msg.position else {}
+        if stream in ("joint_states", "setpoint") and "theta" in named and (
+                abs(named["theta"]) > limits.theta_max):
+            return f"theta = {named['theta']:.4f} rad beyond +-{limits.theta_max} rad"
+        if stream == "setpoint" and "stiffness" in named and not (
+                0.0 <= named["stiffness"] <= limits.stiffness_max):
+            return (f"stiffness set-point {named['stiffness']:.2f} N m/rad outside "
+                    f"[0, {limits.stiffness_max}]")
+        if stream == "joint_states" and {"theta", "alpha", "beta"} <= named.keys():
+            eps = compressions(named["theta"], named["alpha"], named["beta"],
+                               self.description.params)
+            for element, value in zip(("alpha", "beta"), eps):
+                reason = self._slack.check(element, value, self._engaged, 0.0, now,
+                                           f"element {element} slack: compression "
+                                           f"{1e3 * value:.3f} mm (eq. (5.11))")
+                if reason:
+                    return reason
+        if stream == "motor_command":
+            return effort_violation(msg, self.effort_limit)
+        return ""
+
+
+class HandLimits:
+    """Checks of the UB Hand (module docstring).
+
+    Parameters
+    ----------
+    hand : HandDescription
+    effort_limit : float
+        Largest motor torque [N m].
+    slack_tension : float
+        Below this a taut tendon counts as slack [N].
+    slack_time : float
+        How long a tendon must stay slack to be a fault [s].
+    angle_margin : float
+        Motor angle allowed beyond the range the joints give [rad].
+    """
+
+    def __init__(self, hand: HandDescription, effort_limit: float, slack_tension: float,
+                 slack_time: float, angle_margin: float):
+        self.effort_limit = effort_limit
+        self.tension_limit = hand.actuation["tendon_force_max"]
+        self.slack_tension = slack_tension
+        radius = hand.actuation["pulley_radius"]
+        stretch = self.tension_limit / (hand.tendon["stiffness"] / 2.0)
+        joints = {j.name: j for j in hand.joints}
+        self.angle_range = {}
+        for t in hand.tendons:
+            low = sum(w * (joints[j].lower if w > 0 else joints[j].upper) for j, w in t.weights)
+            high = sum(w * (joints[j].upper if w > 0 else joints[j].lower) for j, w in t.weights)
+            h_low, h_high = (float(tendon_displacement(phi, t.r, t.d, t.theta0, t.h0))
+                             for phi in (low, high))
+            self.angle_range[t.name] = (h_low / radius - angle_margin,
+                                        (h_high + stretch) / radius + angle_margin)
+        self.slack_time = slack_time
+        self._commanded: dict[str, float] = {}
+        self._slack_since: dict[str, float] = {}
+
+    def violation(self, stream: str, msg: Message, now: float) -> str:
+        """Why ``msg`` on ``stream``, stamped ``now`` [s], is unacceptable ('' if fine)."""
+        reason = basic_violation(msg)
+        if reason:
+            return reason
+        if stream == "motor_command":
+            return effort_violation(msg, self.effort_limit)
+        if stream == "actuator_setpoint":
+            self._commanded.update(zip(msg.name, msg.effort))
+        if stream != "joint_states":
+            return ""
+        for index, name in enumerate(msg.name):
+            if name not in self.angle_range:
+                continue
+            if msg.effort:
+                tension = msg.effort[index]
+                if tension > self.tension_limit:
+                    return f"{name} tension {tension:.1f} N beyond {self.tension_limit:.0f} N"
+                reason = self._slack_check(name, tension, now)
+                if reason:
+                    return reason
+            if msg.position:
+                low, high = self.angle_range[name]
+                if not low <= msg.position[index] <= high:
+                    return (f"{name} motor angle {msg.position[index]:.3f} rad outside "
+                            f"[{low:.3f}, {high:.3f}] (its joint beyond range, or its tendon lost)")
+        return ""
+
+    def _slack_check(self, name: str, tension: float, now: float) -> str:
+        asked = self._commanded.get(name, 0.0)
+        if tension > self.slack_tension or asked < 10.0 * self.slack_tension:
+            self._slack_since.pop(name, None)
+            return ""
+        since = self._slack_since.setdefault(name, now)
+        if now - since < self.slack_time:
+            return ""
+        return (f"{name} slack: tension {tension:.3f} N for {1e3 * (now - since):.0f} ms "
+                f"while {asked:.1f} N is asked")

@@ -1,0 +1,200 @@
+"""Faults injected into the running graphs (in-process, lockstep): each reaches the
+device's safe state within 3 ms of the moment it is detectable, and latches.
+
+DLR joint: the safe state holds the least pretension (see test_supervisor_faults.py);
+UB Hand: zero torque on every motor. A fault whose detection needs a timeout (a
+publisher that dies) is detectable when the timeout runs out; the others at the first
+message that shows them.
+"""
+import math
+
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from conftest import ROOT
+from graph_helpers import PERIOD, record
+from supervisor.node_support import (joint_state, setpoint_qos, stamp_from_seconds,
+                                     stream_qos)
+from tendon_sim.core import hand as hand_plant
+from test_supervisor_faults import AT_REST, HOLD, first_safe_time, stays_safe
+
+HAND_CONFIG = ROOT / "config" / "ub_hand.yaml"
+HAND_HOLD = """
+initial: {index_proximal: 0.6, index_medial: 0.6, index_distal: 0.4}
+segments:
+  - duration: 5.0
+"""
+SAFE_WITHIN = 3e-3 + 1e-9
+ZERO = 1.3e-4          # [N m]: one DAC code on the hand's amplifier is 0.12 mN m
+
+
+def _injector(graph):
+    """A node in the graph's context that the graph destroys when it closes: a latched
+    message it sent must not outlive the test (graphs of one session share a domain)."""
+    node = Node("fault_injector", context=graph.context)
+    graph.executor.add_node(node)
+    graph.nodes["fault_injector"] = node
+    return node
+
+
+def _inject(graph, publisher, message):
+    """Publish a forged sensor message in the bridge's place: the bridge is held for
+    that sample (in lockstep, time waits), since a 1 ms stream keeps only its newest
+    message and the bridge's next one would replace the forged one unread."""
+    watchdog = graph.nodes["supervisor"].watchdog
+    subscribers = len(graph.nodes["supervisor"].get_subscriptions_info_by_topic(
+        publisher.topic_name))
+    assert graph.spin_until(lambda: publisher.get_subscription_count() >= subscribers, 5.0)
+    stream = watchdog.streams[publisher.topic_name.lstrip("/")]
+    graph.remove("daq_bridge")
+    for _ in range(20):                      # let the bridge's last message land first
+        graph.executor.spin_once(timeout_sec=0.005)
+    heard = stream.count
+    publisher.publish(message)
+    assert graph.spin_until(lambda: stream.count > heard, 2.0)
+    graph.executor.add_node(graph.nodes["daq_bridge"])
+
+
+@pytest.mark.parametrize("message, reason", [
+    (JointState(name=["theta", "stiffness"], position=[0.1], velocity=[0.0, 0.0]),
+     "'position' has 1 values"),
+    (JointState(name=["theta", "stiffness"], position=[0.1, 500.0], velocity=[0.0, 0.0]),
+     "stiffness set-point"),
+    (JointState(name=["theta", "stiffness"], position=[2.0, 100.0], velocity=[0.0, 0.0]),
+     "beyond"),
+])
+def test_a_malformed_or_out_of_range_setpoint_reaches_the_safe_state(make_graph, message,
+                                                                    reason):
+    graph = make_graph(HOLD, overrides=AT_REST)
+    record(graph, 0.3)
+    publisher = _injector(graph).create_publisher(JointState, "setpoint", setpoint_qos(True))
+    injected_at = graph.board.time
+    publisher.publish(message)
+    run = record(graph, 0.32)
+    fault = graph.nodes["supervisor"].watchdog.fault
+    assert fault is not None and fault.source == "setpoint" and reason in fault.reason
+    assert first_safe_time(run, injected_at) - injected_at <= SAFE_WITHIN
+    assert stays_safe(run)
+
+
+def test_a_publisher_that_dies_is_caught_by_its_timeout(make_graph):
+    graph = make_graph(HOLD, overrides=AT_REST)
+    record(graph, 0.3)
+    graph.remove("trajectory")
+    trajectory_last = graph.nodes["supervisor"].watchdog.streams["setpoint"].last
+    run = record(graph, 0.35)
+    watchdog = graph.nodes["supervisor"].watchdog
+    assert watchdog.fault is not None and watchdog.fault.source == "setpoint"
+    detectable = trajectory_last + watchdog.streams["setpoint"].timeout
+    assert first_safe_time(run, detectable) - detectable <= SAFE_WITHIN
+    assert stays_safe(run)
+
+
+def test_a_stuck_encoder_that_shows_a_slack_element_zeroes_both_motors(make_graph):
+    """beta's encoder sticks at 0 rad: the measured beta element has no compression
+    (eq. (5.3)-(5.4): eps_b = r_m beta - r_j theta < 0 at theta = 0.05 rad). After the
+    supervisor's slack_time the outputs go to the safe state, which for a slack element
+    is zero on both motors."""
+    graph = make_graph(HOLD, overrides=AT_REST)
+    record(graph, 0.3)
+    graph.board.stick("beta", 0.0)
+    stuck_at = graph.board.time
+    run = record(graph, 0.45)
+    supervisor = graph.nodes["supervisor"]
+    fault = supervisor.watchdog.fault
+    assert fault is not None and "element beta slack" in fault.reason
+    assert fault.time <= stuck_at + supervisor.config["slack_time"] + 2e-3
+    zero = [t - PERIOD for t, u in zip(run["t"], run["applied"])
+            if t - PERIOD >= fault.time - 1e-9 and np.all(np.abs(u) < 1.3e-4)]
+    assert zero and zero[0] - fault.time <= SAFE_WITHIN
+    assert np.all(np.abs(run["applied"][-5:]) < 1.3e-4)
+
+
+def test_simulated_time_that_jumps_back_reaches_the_safe_state(make_graph):
+    graph = make_graph(HOLD, overrides=AT_REST)
+    record(graph, 0.3)
+    clock = _injector(graph).create_publisher(Clock, "/clock", 10)
+    injected_at = graph.board.time
+    clock.publish(Clock(clock=stamp_from_seconds(0.1)))
+    run = record(graph, 0.32)
+    fault = graph.nodes["supervisor"].watchdog.fault
+    assert fault is not None and fault.source == "clock" and "back" in fault.reason
+    assert first_safe_time(run, injected_at) - injected_at <= SAFE_WITHIN
+
+
+def _hand_run(graph, until):
+    """Per step: time and the torques the hand plant applied over it."""
+    times, applied = [], []
+    board = graph.board
+    while board.time < until - 1e-9:
+        graph.run_until(board.time + PERIOD, wall_timeout=60.0)
+        times.append(board.time)
+        applied.append(board.applied.copy())
+    return np.array(times), np.array(applied)
+
+
+def _first_zero(times, applied, after):
+    for t, torque in zip(times, applied):
+        if t - PERIOD >= after - 1e-9 and np.all(np.abs(torque) < ZERO):
+            return t - PERIOD
+    return math.inf
+
+
+def test_a_hand_tendon_beyond_70_n_reaches_zero_torque(make_graph):
+    graph = make_graph(HAND_HOLD, config=HAND_CONFIG)
+    _hand_run(graph, 0.4)
+    assert graph.nodes["supervisor"].watchdog.enabled
+    publisher = _injector(graph).create_publisher(JointState, "joint_states",
+                                                  stream_qos(True))
+    injected_at = graph.board.time
+    _inject(graph, publisher, joint_state(graph.nodes["supervisor"], ["index_medial_tendon"],
+                                          position=[1.0], effort=[80.0],
+                                          stamp=stamp_from_seconds(injected_at)))
+    times, applied = _hand_run(graph, 0.42)
+    fault = graph.nodes["supervisor"].watchdog.fault
+    assert fault is not None and "80.0 N beyond 70 N" in fault.reason
+    assert _first_zero(times, applied, injected_at) - injected_at <= SAFE_WITHIN
+    assert np.all(np.abs(applied[-5:]) < ZERO)
+
+
+def test_a_broken_hand_tendon_is_caught_as_slack_and_zeroes_the_hand(make_graph):
+    """The plant's index medial tendon snaps while the kinematics task asks it to hold
+    the joint (about 7 N): its tension stays at 0, and after the supervisor's
+    slack_time (0.1 s) the whole hand goes to zero torque."""
+    graph = make_graph(HAND_HOLD, config=HAND_CONFIG)
+    _hand_run(graph, 0.5)
+    assert graph.nodes["supervisor"].watchdog.enabled
+    hand_plant.break_tendon(graph.board.model.params, "index_medial_tendon")
+    broken_at = graph.board.time
+    times, applied = _hand_run(graph, 0.65)
+    supervisor = graph.nodes["supervisor"]
+    fault = supervisor.watchdog.fault
+    assert fault is not None and "index_medial_tendon slack" in fault.reason
+    # Detectable once the tension has stayed below 0.1 N for slack_time.
+    detectable = broken_at + supervisor.config["slack_time"]
+    assert fault.time <= detectable + 4e-3 + 1e-9          # one 4 ms refresh of the sensor
+    assert _first_zero(times, applied, fault.time) - fault.time <= SAFE_WITHIN
+    assert np.all(np.abs(applied[-5:]) < ZERO)
+
+
+def test_a_bridge_that_stops_is_caught_by_the_streams_it_feeds(make_graph):
+    """The DAQ bridge (sensor messages and motor writes) stops: joint_states and, with
+    it, motor_command fall silent against the streams that go on (the set-points), and
+    the supervisor latches the fault. Nothing in the graph can then drive the DAC:
+    a real board needs its amplifiers' own watchdog for this case."""
+    graph = make_graph(HOLD, overrides={"plant": {"lockstep_timeout": 0.02,
+                                                  **AT_REST["plant"]}})
+    record(graph, 0.3)
+    graph.remove("daq_bridge")
+    stopped_at = graph.nodes["supervisor"].watchdog.streams["joint_states"].last
+    graph.spin_until(lambda: graph.nodes["supervisor"].watchdog.fault is not None, 10.0)
+    fault = graph.nodes["supervisor"].watchdog.fault
+    assert fault is not None and fault.source in ("joint_states", "motor_command")
+    # Seen when the next set-point (every 4 ms) shows that the graph went on, beyond the
+    # timeout and the one-step reorder tolerance.
+    supervisor = graph.nodes["supervisor"]
+    timeout = supervisor.watchdog.streams["joint_states"].timeout
+    assert fault.time - stopped_at <= timeout + supervisor.config["reorder_tolerance"] + 4e-3 + 1e-9
