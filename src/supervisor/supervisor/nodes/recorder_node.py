@@ -6,6 +6,15 @@ QoS as ``offered_qos_profiles``; messages stored as received (serialized CDR), l
 publish time = the node's clock at reception (simulated time in lockstep). A metadata
 record ``run`` holds the run's parameters file. Topics are discovered as they appear;
 the QoS of each subscription matches its publishers (reliable only when all are).
+
+What a crash can lose: messages are gathered into chunks of ``chunk_size`` bytes
+(uncompressed) and each finished chunk goes straight to the operating system (the file
+is flushed after every message, which costs nothing while a chunk fills), so after a
+SIGKILL the file reads, with a streaming reader, up to its
+last finished chunk: at most ``chunk_size`` bytes of messages are lost (at the hand
+graph's about 0.7 MB/s, 256 KiB is 0.4 s). SIGINT or SIGTERM finish the file (summary
+and index). A write that fails (a full disk) stops the recording, reports an ERROR on
+``diagnostics`` and leaves everything else running: a recorder never stops the control.
 """
 from __future__ import annotations
 
@@ -19,13 +28,16 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..core.msg_definitions import full_definition
-from ..node_support import ConfigError, Field, declare_validated, node_options, run_node
+from ..node_support import (ConfigError, Field, StatusReporter, declare_validated,
+                            node_options, run_node)
 
 SCHEMA = {
     "output": Field("str", default="", doc="MCAP file; '' = runs/run-<time>.mcap"),
     "topics": Field("str_list", default=[""], doc="topics to record; [''] = all"),
     "discovery_period": Field("float", default=0.25, positive=True, doc="wall [s]"),
     "metadata_file": Field("str", default="", doc="parameters file stored as metadata"),
+    "chunk_size": Field("int", default=262144, low=4096,
+                        doc="bytes of messages per chunk: the most a SIGKILL can lose"),
 }
 
 
@@ -57,7 +69,8 @@ class RecorderNode(Node):
             raise ConfigError(f"node 'recorder' parameters: metadata_file {metadata} not "
                               f"found. Fix: give the parameters file of the run.")
         self._stream = open(self.path, "wb")
-        self._writer = Writer(self._stream, compression=CompressionType.ZSTD)
+        self._writer = Writer(self._stream, chunk_size=c["chunk_size"],
+                              compression=CompressionType.ZSTD)
         self._writer.start(profile="ros2", library="tendon-robots recorder")
         if metadata is not None:
             self._writer.add_metadata("run", {"parameters_file": str(metadata),
@@ -67,6 +80,10 @@ class RecorderNode(Node):
         self.counts: dict[str, int] = {}
         self._recording_subscriptions = []
         self._closed = False
+        self.status = StatusReporter(self, "recorder", {"written": 0, "dropped": 0},
+                                     hardware_id=str(self.path), warn_prefixes=("dropped",),
+                                     clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.status.message = f"recording to {self.path}"
         self.discover()
         self.create_timer(c["discovery_period"], self.discover,
                           clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -102,18 +119,45 @@ class RecorderNode(Node):
 
     def _write(self, topic: str, data: bytes) -> None:
         if self._closed:
+            self.status.counters["dropped"] += 1
             return
         now = self.get_clock().now().nanoseconds
-        self._writer.add_message(self._channels[topic], log_time=now, data=data,
-                                 publish_time=now, sequence=self.counts[topic])
+        try:
+            self._writer.add_message(self._channels[topic], log_time=now, data=data,
+                                     publish_time=now, sequence=self.counts[topic])
+            # The writer writes only when it finishes a chunk: hand that to the
+            # operating system at once (a no-op while the chunk fills).
+            self._stream.flush()
+        except OSError as error:
+            self._fail(error)
+            return
         self.counts[topic] += 1
+        self.status.counters["written"] += 1
+
+    def _fail(self, error: OSError) -> None:
+        """A write failed (a full disk): stop recording, say so, keep the node alive."""
+        self._closed = True
+        self.status.counters["dropped"] += 1
+        self.status.error = True
+        self.status.message = (f"recording stopped: writing {self.path} failed: "
+                               f"{error.strerror or error}. The file holds what was written "
+                               f"before; free space and start a new recording.")
+        self.get_logger().error(self.status.message)
+        self.status.publish()
+        try:
+            self._stream.close()
+        except OSError:
+            pass
 
     def close(self) -> None:
         """Finish the file (summary and index); later messages are dropped."""
         if not self._closed:
             self._closed = True
-            self._writer.finish()
-            self._stream.close()
+            try:
+                self._writer.finish()
+                self._stream.close()
+            except OSError as error:
+                self._fail(error)
 
     def destroy_node(self):
         self.close()
