@@ -107,6 +107,8 @@ def read_joint_state(msg: JointState, names: Sequence[str], fields: Sequence[str
     reason : str
         Why it was refused ('' when accepted).
     """
+    if len(set(msg.name)) != len(msg.name):
+        return None, f"names {list(msg.name)} repeat"
     index = {name: i for i, name in enumerate(msg.name)}
     missing = [n for n in names if n not in index]
     if missing:

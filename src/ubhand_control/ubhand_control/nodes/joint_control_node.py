@@ -95,6 +95,7 @@ class JointControlNode(Node):
         elif limit <= 0:
             limit = load_dlr_joint(c["description_file"] or None).limits.motor_torque_max
         self.actuators = self.actuators or ["alpha", "beta"]
+        self.torque_limit = limit
         try:
             self.controller = self._build(c, limit)
         except ValueError as error:

@@ -91,6 +91,7 @@ class KinematicsNode(Node):
         self.status = StatusReporter(self, "kinematics", {"cycles": 0, "setpoints": 0,
                                                          "rejected_setpoints": 0, "raised": 0})
         self._setpoint = None
+        self._last_good = None
         self.create_timer(self.config["period"], self._cycle)
 
     def _on_setpoint(self, msg: JointState) -> None:
@@ -113,8 +114,20 @@ class KinematicsNode(Node):
             return
         (theta, stiffness), (theta_dot, stiffness_dot) = (self._setpoint["position"],
                                                           self._setpoint["velocity"])
-        result = inverse_model(theta, stiffness, self.params, self.threshold,
-                               self.config["load_torque"], theta_dot, stiffness_dot)
+        with np.errstate(over="ignore", invalid="ignore"):     # checked just below
+            result = inverse_model(theta, stiffness, self.params, self.threshold,
+                                   self.config["load_torque"], theta_dot, stiffness_dot)
+        values = (result.alpha, result.beta, result.alpha_dot, result.beta_dot,
+                  result.static_torque_alpha, result.static_torque_beta)
+        if not all(math.isfinite(v) for v in values):
+            # A finite set-point far outside the joint's range overflows the model:
+            # refuse it like a malformed one.
+            self.status.counters["rejected_setpoints"] += 1
+            self.status.message = (f"refused a set-point the inverse model cannot hold: "
+                                   f"theta {theta}, stiffness {stiffness}")
+            self._setpoint = self._last_good
+            return
+        self._last_good = self._setpoint
         self.status.counters["raised"] += int(result.raised)
         self._pub.publish(joint_state(
             self, ACTUATOR_NAMES["dlr_joint"], position=(result.alpha, result.beta),
