@@ -1,0 +1,41 @@
+"""Every command-line tool exits with status 2 and one message naming the file and the
+fix when it is given a bad file; nothing is run then."""
+import pytest
+
+from tendon_sim.gap.cli import main as sim2real
+from ubhand_control.demo import main as dlr_demo
+from ubhand_control.hand_demo import main as hand_demo
+from ubhand_description.core.ub_hand_urdf import main as ubhand_urdf
+
+
+def _bad_trajectory(tmp_path):
+    path = tmp_path / "bad_trajectory.yaml"
+    path.write_text("initial: {index_medial: 0.0}\nsegments:\n  - duration: -1.0\n")
+    return path
+
+
+def _bad_csv(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("t,u,q\n0.0,1.0,0.0\n0.001,x,0.1\n")
+    return path
+
+
+@pytest.mark.parametrize("command, argv, words", [
+    (dlr_demo, ["--config", "no/such/file.yaml"], ["no/such/file.yaml", "Fix"]),
+    (hand_demo, ["--config", "no/such/file.yaml"], ["no/such/file.yaml", "Fix"]),
+    (hand_demo, ["--trajectory", "{bad}"], ["bad_trajectory.yaml", "duration"]),
+    (sim2real, ["diagnose", "{csv}", "--holdout", "{csv}", "--model", "drive"],
+     ["bad.csv", "row"]),
+    (sim2real, ["diagnose", "missing.csv", "--holdout", "missing.csv", "--model", "drive"],
+     ["missing.csv"]),
+    (ubhand_urdf, ["--description", "no/such/hand.yaml"], ["no/such/hand.yaml", "Fix"]),
+])
+def test_a_bad_file_exits_2_with_a_message(command, argv, words, tmp_path, capsys,
+                                           monkeypatch):
+    monkeypatch.chdir(__import__("conftest").ROOT)
+    argv = [a.replace("{bad}", str(_bad_trajectory(tmp_path))).replace(
+        "{csv}", str(_bad_csv(tmp_path))) for a in argv]
+    assert command(argv) == 2
+    err = capsys.readouterr().err
+    for word in words:
+        assert word in err, err
