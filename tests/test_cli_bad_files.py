@@ -1,5 +1,7 @@
 """Every command-line tool exits with status 2 and one message naming the file and the
 fix when it is given a bad file; nothing is run then."""
+import os
+
 import pytest
 
 from tendon_sim.gap.cli import main as sim2real
@@ -33,6 +35,9 @@ def _bad_csv(tmp_path):
 def test_a_bad_file_exits_2_with_a_message(command, argv, words, tmp_path, capsys,
                                            monkeypatch):
     monkeypatch.chdir(__import__("conftest").ROOT)
+    # The demos isolate themselves in a demo domain: give the session's back afterwards.
+    for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
+        monkeypatch.setenv(name, os.environ[name])
     argv = [a.replace("{bad}", str(_bad_trajectory(tmp_path))).replace(
         "{csv}", str(_bad_csv(tmp_path))) for a in argv]
     assert command(argv) == 2
