@@ -22,14 +22,31 @@ def test_energy_is_conserved_without_input_and_friction():
     assert abs(x[1]) > 1.0                              # it fell and swung: a real test
 
 
-def test_the_printed_sign_of_eq_7_7_would_not_conserve_energy(monkeypatch):
+def _reference_f(t, x, u, p, coriolis_sign=1.0):
+    """Eq. (7.5) written with the module's M and h, solved by numpy (the compiled model
+    must be this), with h's sign flipped for the printed (7.7)."""
+    alpha, theta, alpha_dot, theta_dot = x
+    rhs = (np.array([p.K_v * u[0] - p.K_alpha * alpha_dot, p.m2 * p.l2 * p.g * np.sin(theta)])
+           - coriolis_sign * pm.coriolis(theta, alpha_dot, theta_dot, p)
+           - np.array([p.d_alpha * alpha_dot, p.d_theta * theta_dot]))
+    return np.r_[alpha_dot, theta_dot, np.linalg.solve(pm.mass_matrix(theta, p), rhs)]
+
+
+def test_the_compiled_model_is_eq_7_5_with_its_mass_matrix_and_coriolis_term():
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        x, u = rng.normal(size=4) * [1.0, 2.0, 5.0, 5.0], rng.normal(size=1)
+        assert np.allclose(pm.f(0.0, x, u, P), _reference_f(0.0, x, u, P), rtol=1e-12,
+                           atol=1e-12)
+
+
+def test_the_printed_sign_of_eq_7_7_would_not_conserve_energy():
     x0 = np.array([0.0, 0.3, 2.0, 0.0])
     e0 = pm.energy(x0, FREE)
-    original = pm.coriolis
-    monkeypatch.setattr(pm, "coriolis", lambda *a: -original(*a))
     x = x0
     for i in range(3000):
-        x = rk4(pm.f, i * 1e-3, x, np.zeros(1), FREE, 1e-3, 4)
+        x = rk4(lambda t, x, u, p: _reference_f(t, x, u, p, -1.0), i * 1e-3, x, np.zeros(1),
+                FREE, 1e-3, 4)
     assert abs(pm.energy(x, FREE) - e0) > 1e-3 * abs(e0)
 
 

@@ -19,14 +19,20 @@ element force is clipped at zero also while the damping term would make it negat
 (fast release). ``T_g = -m_j g l_c sin(theta)`` is gravity on the link with theta = 0
 hanging down (g = 0 by default: the link moves in a horizontal plane). Transmission
 inertia and Coulomb friction are neglected, as in the thesis.
+
+The right-hand side and its RK4 loop are compiled (:mod:`.jit`); :func:`f` and
+:func:`advance` take the parameter dataclass as every model does.
 """
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
 import numpy as np
 
 from ubhand_description.core.dlr_joint import DlrJointParams, compressions
+
+from .jit import njit
 
 STATES = ("theta", "theta_dot", "alpha", "alpha_dot", "beta", "beta_dot")
 INPUTS = ("tau_alpha", "tau_beta")
@@ -35,6 +41,14 @@ OUTPUTS = ("theta", "alpha", "beta")
 # exp() overflows near 709; a compression this far beyond the working range is already
 # a failed simulation, so the exponent is capped to keep the numbers finite.
 _MAX_EXPONENT = 60.0
+
+
+@njit(cache=True)
+def _element(eps, eps_dot, k, b, gamma):
+    if eps < 0.0:
+        return 0.0
+    e = math.exp(min(gamma * eps, _MAX_EXPONENT))
+    return max(0.0, k * (e - 1.0) + b * eps_dot * e)
 
 
 def element_force(eps: float, eps_dot: float, p: DlrJointParams) -> float:
@@ -47,27 +61,54 @@ def element_force(eps: float, eps_dot: float, p: DlrJointParams) -> float:
     eps_dot : float
         Compression rate [m/s].
     """
-    if eps < 0.0:
-        return 0.0
-    e = math.exp(min(p.gamma * eps, _MAX_EXPONENT))
-    return max(0.0, p.k * (e - 1.0) + p.b * eps_dot * e)
+    return _element(float(eps), float(eps_dot), p.k, p.b, p.gamma)
+
+
+@lru_cache(maxsize=32)
+def _packed(p: DlrJointParams) -> np.ndarray:
+    return np.array([p.J_j, p.b_j, p.r_j, p.m_j, p.l_c, p.g, p.J_m, p.b_m, p.r_m, p.k, p.b,
+                     p.gamma])
+
+
+@njit(cache=True)
+def _rhs(x, u, q):
+    J_j, b_j, r_j, m_j, l_c, g, J_m, b_m, r_m, k, b, gamma = (
+        q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11])
+    theta, dtheta, alpha, dalpha, beta, dbeta = x[0], x[1], x[2], x[3], x[4], x[5]
+    force_a = _element(r_m * alpha + r_j * theta, r_m * dalpha + r_j * dtheta, k, b, gamma)
+    force_b = _element(r_m * beta - r_j * theta, r_m * dbeta - r_j * dtheta, k, b, gamma)
+    gravity = -m_j * g * l_c * math.sin(theta)
+    dx = np.empty(6)
+    dx[0] = dtheta
+    dx[1] = (-b_j * dtheta - r_j * (force_a - force_b) + gravity) / J_j
+    dx[2] = dalpha
+    dx[3] = (u[0] - b_m * dalpha - r_m * force_a) / J_m
+    dx[4] = dbeta
+    dx[5] = (u[1] - b_m * dbeta - r_m * force_b) / J_m
+    return dx
+
+
+@njit(cache=True)
+def _rk4_run(x, u, q, h, steps):
+    for _ in range(steps):
+        k1 = _rhs(x, u, q)
+        k2 = _rhs(x + 0.5 * h * k1, u, q)
+        k3 = _rhs(x + 0.5 * h * k2, u, q)
+        k4 = _rhs(x + h * k3, u, q)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
 
 
 def f(t: float, x: np.ndarray, u: np.ndarray, p: DlrJointParams) -> np.ndarray:
     """Time derivative of the state, eq. (5.40)-(5.42); see the module docstring."""
-    theta, dtheta, alpha, dalpha, beta, dbeta = x
-    eps_a, eps_b = compressions(theta, alpha, beta, p)
-    force_a = element_force(eps_a, p.r_m * dalpha + p.r_j * dtheta, p)
-    force_b = element_force(eps_b, p.r_m * dbeta - p.r_j * dtheta, p)
-    gravity = -p.m_j * p.g * p.l_c * math.sin(theta)
-    return np.array([
-        dtheta,
-        (-p.b_j * dtheta - p.r_j * (force_a - force_b) + gravity) / p.J_j,
-        dalpha,
-        (u[0] - p.b_m * dalpha - p.r_m * force_a) / p.J_m,
-        dbeta,
-        (u[1] - p.b_m * dbeta - p.r_m * force_b) / p.J_m,
-    ])
+    return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p))
+
+
+def advance(x: np.ndarray, u: np.ndarray, p: DlrJointParams, dt: float,
+            substeps: int) -> np.ndarray:
+    """The state after ``dt`` [s] with ``u`` held, by ``substeps`` RK4 steps."""
+    return _rk4_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p),
+                    dt / substeps, substeps)
 
 
 def element_static_torques(theta: float, alpha: float, beta: float,

@@ -20,13 +20,19 @@ E = 1/2 q'^T M q' + m2 g l2 cos(theta) constant without input and friction. The 
 Sensors (7.14): the arm potentiometer gives alpha / P_s volts (P_s = 1.637 rad/V); the
 pendulum encoder counts theta E_r (E_r = 651.9 counts/rad, printed as "rad step^-1": a
 4096-count encoder, 4096 / 2 pi = 651.9).
+
+The right-hand side (M solved in closed form) and its RK4 loop are compiled
+(:mod:`.jit`); :func:`f` and :func:`advance` take the parameter dataclass.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+
+from .jit import njit
 
 STATES = ("alpha", "theta", "alpha_dot", "theta_dot")
 INPUTS = ("v",)
@@ -78,15 +84,55 @@ def coriolis(theta: float, alpha_dot: float, theta_dot: float, p: PendulumParams
                      -p.m2 * p.l2 ** 2 * s * c * alpha_dot ** 2])
 
 
+@lru_cache(maxsize=32)
+def _packed(p: PendulumParams) -> np.ndarray:
+    return np.array([p.I1, p.I2, p.m2, p.l1, p.l2, p.g, p.d_alpha, p.d_theta, p.K_v,
+                     p.K_alpha])
+
+
+@njit(cache=True)
+def _rhs(x, u, q):
+    I1, I2, m2, l1, l2, g, d_alpha, d_theta, K_v, K_alpha = (
+        q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9])
+    theta, alpha_dot, theta_dot = x[1], x[2], x[3]
+    s, c = math.sin(theta), math.cos(theta)
+    m11 = I1 + m2 * (l1 * l1 + l2 * l2 * s * s)
+    m12 = -m2 * l1 * l2 * c
+    r1 = (K_v * u[0] - K_alpha * alpha_dot
+          - (2.0 * m2 * l2 * l2 * s * c * alpha_dot * theta_dot + m2 * l1 * l2 * s * theta_dot ** 2)
+          - d_alpha * alpha_dot)
+    r2 = m2 * l2 * g * s + m2 * l2 * l2 * s * c * alpha_dot ** 2 - d_theta * theta_dot
+    det = m11 * I2 - m12 * m12
+    dx = np.empty(4)
+    dx[0] = alpha_dot
+    dx[1] = theta_dot
+    dx[2] = (I2 * r1 - m12 * r2) / det
+    dx[3] = (m11 * r2 - m12 * r1) / det
+    return dx
+
+
+@njit(cache=True)
+def _rk4_run(x, u, q, h, steps):
+    for _ in range(steps):
+        k1 = _rhs(x, u, q)
+        k2 = _rhs(x + 0.5 * h * k1, u, q)
+        k3 = _rhs(x + 0.5 * h * k2, u, q)
+        k4 = _rhs(x + h * k3, u, q)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
 def f(t: float, x: np.ndarray, u: np.ndarray, p: PendulumParams) -> np.ndarray:
-    """Time derivative of the state; see the module docstring."""
-    alpha, theta, alpha_dot, theta_dot = x
-    torque = p.K_v * u[0] - p.K_alpha * alpha_dot
-    rhs = (np.array([torque, p.m2 * p.l2 * p.g * math.sin(theta)])
-           - coriolis(theta, alpha_dot, theta_dot, p)
-           - np.array([p.d_alpha * alpha_dot, p.d_theta * theta_dot]))
-    accel = np.linalg.solve(mass_matrix(theta, p), rhs)
-    return np.array([alpha_dot, theta_dot, accel[0], accel[1]])
+    """Time derivative of the state; see the module docstring (M q'' = [tau, m2 l2 g sin
+    theta] - h - D q', with h the Christoffel term of :func:`coriolis`)."""
+    return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p))
+
+
+def advance(x: np.ndarray, u: np.ndarray, p: PendulumParams, dt: float,
+            substeps: int) -> np.ndarray:
+    """The state after ``dt`` [s] with ``u`` held, by ``substeps`` RK4 steps."""
+    return _rk4_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p),
+                    dt / substeps, substeps)
 
 
 def output(x: np.ndarray) -> np.ndarray:

@@ -19,7 +19,6 @@ from ubhand_description.core.ub_hand import load_hand
 from ubhand_description.core.validation import ConfigError
 
 from . import dlr_joint, hand, tendon_lumped, three_mass
-from .integrators import rk4
 from .virtual_board import PlantModel
 
 DEVICES = ("dlr_joint", "tendon_rig", "ub_hand")
@@ -30,8 +29,8 @@ RIG_OUTPUTS = ("x_act", "x_load", "t_in", "t_out")
 DEFAULT_SUBSTEPS = {"dlr_joint": 4, "three_mass": 8}
 
 
-def _rk4_step(f, params, substeps):
-    return lambda t, x, u, dt: rk4(f, t, x, u, params, dt, substeps)
+def _compiled_step(module, params, substeps):
+    return lambda t, x, u, dt: module.advance(x, u, params, dt, substeps)
 
 
 def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
@@ -41,14 +40,14 @@ def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
         return _hand_plant(config, substeps)
     if config["device"] == "dlr_joint":
         params = load_dlr_joint(config["description_file"] or None).params
-        model = PlantModel(step=_rk4_step(dlr_joint.f, params, substeps or DEFAULT_SUBSTEPS[
+        model = PlantModel(step=_compiled_step(dlr_joint, params, substeps or DEFAULT_SUBSTEPS[
             "dlr_joint"]), output=dlr_joint.output, output_names=dlr_joint.OUTPUTS,
             actuator_names=dlr_joint.ACTUATORS, extra_inputs=np.zeros(0))
         return model, dlr_joint.rest_state(*config["initial_positions"])
     load = np.array([config["load_force"]])
     if config["tendon_model"] == "three_mass":
         params = three_mass.ThreeMassParams()
-        model = PlantModel(step=_rk4_step(three_mass.f, params, substeps or DEFAULT_SUBSTEPS[
+        model = PlantModel(step=_compiled_step(three_mass, params, substeps or DEFAULT_SUBSTEPS[
             "three_mass"]), output=lambda x: three_mass.output(x, params),
             output_names=RIG_OUTPUTS, actuator_names=("x_act",), extra_inputs=load)
         return model, three_mass.equilibrium(config["initial_tension"], params)

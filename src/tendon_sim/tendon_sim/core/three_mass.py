@@ -30,13 +30,19 @@ Defaults: derived from Table 7.2 (n = 15 elements of k = 6e4 N/m in series: tota
 stiffness 3750 N/m, so the two half-springs are k = 7500 N/m; m3 = 15 x 1e-5 kg; sigma =
 15 x K_b so that the sum of the elements' bristles is kept) with gamma = pi/2 and the
 ASSUMED rig masses and dampings of :class:`ThreeMassParams`.
+
+The right-hand side and its RK4 loop are compiled (:mod:`.jit`); :func:`f` and
+:func:`advance` take the parameter dataclass.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+
+from .jit import njit
 
 STATES = ("x1", "v1", "x2", "v2", "x3", "v3", "F_f")
 INPUTS = ("f_act", "d")
@@ -92,21 +98,52 @@ def tensions(x: np.ndarray, p: ThreeMassParams) -> tuple[float, float]:
     return p.k * (x[0] - x[4]), p.k * (x[4] - x[2])
 
 
+@lru_cache(maxsize=32)
+def _packed(p: ThreeMassParams) -> np.ndarray:
+    return np.array([p.m1, p.m2, p.m3, p.b1, p.b2, p.b3, p.k, p.mu * p.gamma, p.sigma,
+                     p.k_env, p.friction_floor])
+
+
+@njit(cache=True)
+def _rhs(x, u, q):
+    m1, m2, m3, b1, b2, b3, k, nu, sigma, k_env, floor = (
+        q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10])
+    x1, v1, x2, v2, x3, v3, friction = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
+    t_in, t_out = k * (x1 - x3), k * (x3 - x2)
+    bound = max(nu * abs(t_in + t_out) / 2.0, floor)
+    friction = min(max(friction, -bound), bound)
+    dx = np.empty(7)
+    dx[0] = v1
+    dx[1] = (u[0] - b1 * v1 - t_in) / m1
+    dx[2] = v2
+    dx[3] = (t_out - b2 * v2 - k_env * x2 + u[1]) / m2
+    dx[4] = v3
+    dx[5] = (t_in - t_out - b3 * v3 - friction) / m3
+    dx[6] = sigma * (v3 - friction * abs(v3) / bound)
+    return dx
+
+
+@njit(cache=True)
+def _rk4_run(x, u, q, h, steps):
+    for _ in range(steps):
+        k1 = _rhs(x, u, q)
+        k2 = _rhs(x + 0.5 * h * k1, u, q)
+        k3 = _rhs(x + 0.5 * h * k2, u, q)
+        k4 = _rhs(x + h * k3, u, q)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
 def f(t: float, x: np.ndarray, u: np.ndarray, p: ThreeMassParams) -> np.ndarray:
     """Time derivative of the state; see the module docstring."""
-    x1, v1, x2, v2, x3, v3, friction = x
-    t_in, t_out = p.k * (x1 - x3), p.k * (x3 - x2)
-    bound = max(p.mu * p.gamma * abs(t_in + t_out) / 2.0, p.friction_floor)
-    friction = min(max(friction, -bound), bound)
-    return np.array([
-        v1,
-        (u[0] - p.b1 * v1 - t_in) / p.m1,
-        v2,
-        (t_out - p.b2 * v2 - p.k_env * x2 + u[1]) / p.m2,
-        v3,
-        (t_in - t_out - p.b3 * v3 - friction) / p.m3,
-        p.sigma * (v3 - friction * abs(v3) / bound),
-    ])
+    return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p))
+
+
+def advance(x: np.ndarray, u: np.ndarray, p: ThreeMassParams, dt: float,
+            substeps: int) -> np.ndarray:
+    """The state after ``dt`` [s] with ``u`` held, by ``substeps`` RK4 steps."""
+    return _rk4_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p),
+                    dt / substeps, substeps)
 
 
 def output(x: np.ndarray, p: ThreeMassParams) -> np.ndarray:

@@ -1,0 +1,150 @@
+"""The benchmark suite: one command, one JSON, the README's table.
+
+    .venv/bin/python bench/run.py [--quick] [--json bench/results.json]
+
+* cost of one simulated millisecond of each plant model (median, p99 over repeated 1 ms
+  steps): pendulum, DLR joint, three-mass tendon, lumped tendon at n = 15, 40, 160, the
+  whole hand (free air and with its pads on a bottle);
+* lockstep throughput: simulated seconds per wall second of the DLR and the hand graphs
+  in one process (EventsExecutor), with what their recorders wrote per wall second and
+  how many they dropped;
+* the bare-sleep floor of this machine: a 1 kHz loop that sleeps to absolute deadlines,
+  no ROS: lateness p50 / p99 / p99.9 and the share of periods late by more than 1 ms,
+  the reference the 1 kHz nodes' loops are to be measured against.
+
+Timing is noisy on a shared 2-core machine: compare ratios measured in the same run.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _cost(step, x, u, steps: int) -> dict:
+    x = step(x, u)                                   # compile / warm up
+    samples = np.empty(steps)
+    for i in range(steps):
+        start = time.perf_counter()
+        x = step(x, u)
+        samples[i] = time.perf_counter() - start
+    return {"median_us": 1e6 * float(np.median(samples)),
+            "p99_us": 1e6 * float(np.percentile(samples, 99))}
+
+
+def model_costs(steps: int) -> dict:
+    from tendon_sim.core import dlr_joint, hand, pendulum, tendon_lumped, three_mass
+    from tendon_sim.core.plants import DEFAULT_SUBSTEPS
+    from ubhand_description.core.dlr_joint import load_dlr_joint
+    from ubhand_description.core.ub_hand import load_hand
+
+    rows = {}
+    pp = pendulum.PendulumParams()
+    rows["pendulum (RK4, 2 steps)"] = _cost(
+        lambda x, u: pendulum.advance(x, u, pp, 1e-3, 2),
+        np.array([0.0, 0.1, 0.0, 0.0]), np.array([0.5]), steps)
+    dp = load_dlr_joint().params
+    rows["DLR joint (RK4, 4 steps)"] = _cost(
+        lambda x, u: dlr_joint.advance(x, u, dp, 1e-3, DEFAULT_SUBSTEPS["dlr_joint"]),
+        dlr_joint.rest_state(0.0, 0.2, 0.2), np.array([0.1, 0.1]), steps)
+    tp = three_mass.ThreeMassParams()
+    rows["three-mass tendon (RK4, 8 steps)"] = _cost(
+        lambda x, u: three_mass.advance(x, u, tp, 1e-3, DEFAULT_SUBSTEPS["three_mass"]),
+        three_mass.equilibrium(2.0, tp), np.array([5.0, 0.0]), steps)
+    for n in (15, 40, 160):
+        lp = tendon_lumped.LumpedTendonParams(n=n)
+        rows[f"lumped tendon n={n} ({lp.size} states)"] = _cost(
+            lambda x, u, lp=lp: tendon_lumped.advance(x, u, lp, 1e-3),
+            tendon_lumped.equilibrium(2.0, lp), np.array([5.0, 0.0]), steps)
+    description = load_hand()
+    bottle = hand.Contact(point=(0.132, 0.0, 0.047), axis=(0.0, 1.0, 0.0), radius=0.046)
+    for label, contact in (("hand, free air", None), ("hand, pads on a bottle", bottle)):
+        hp = hand.hand_params(description, contact)
+        u = np.zeros(hp.n_tendons + 3 * hp.n_fingers)
+        u[:hp.n_tendons] = 0.006 * 8.0
+        rows[f"{label} (16 tendons)"] = _cost(lambda x, u, hp=hp: hand.advance(x, u, hp, 1e-3),
+                                              hand.rest_state(hp), u, steps)
+    return rows
+
+
+def lockstep_throughput(seconds: float) -> dict:
+    import os
+
+    from supervisor.isolation import isolate
+    from ubhand_control.lockstep_graph import LockstepGraph
+
+    isolate()
+    os.chdir(ROOT)
+    rows = {}
+    for label, config in (("DLR joint graph", "config/dlr_joint.yaml"),
+                          ("UB Hand graph", "config/ub_hand.yaml")):
+        output = Path("runs") / f"bench-{label.split()[0].lower()}.mcap"
+        graph = LockstepGraph(config, overrides={"recorder": {"output": str(output)}})
+        try:
+            graph.run_until(0.2)                     # start-up, JIT caches
+            start_sim, start = graph.board.time, time.perf_counter()
+            written = graph.nodes["recorder"].status.counters["written"]
+            graph.run_until(start_sim + seconds)
+            wall = time.perf_counter() - start
+            status = graph.nodes["recorder"].status.counters
+            rows[label] = {"sim_s_per_wall_s": (graph.board.time - start_sim) / wall,
+                           "recorder_msgs_per_wall_s": (status["written"] - written) / wall,
+                           "recorder_dropped": status["dropped"]}
+        finally:
+            graph.close()
+        output.unlink(missing_ok=True)
+    return rows
+
+
+def sleep_floor(periods: int) -> dict:
+    period = 1e-3
+    lateness = np.empty(periods)
+    deadline = time.perf_counter() + period
+    for i in range(periods):
+        remaining = deadline - time.perf_counter()
+        if remaining > 0:
+            time.sleep(remaining)
+        lateness[i] = time.perf_counter() - deadline
+        deadline += period
+    return {"lateness_p50_us": 1e6 * float(np.percentile(lateness, 50)),
+            "lateness_p99_us": 1e6 * float(np.percentile(lateness, 99)),
+            "lateness_p999_us": 1e6 * float(np.percentile(lateness, 99.9)),
+            "late_over_1ms_share": float(np.mean(lateness > 1e-3))}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repetitions")
+    parser.add_argument("--json", default=None, help="write the results here")
+    args = parser.parse_args(argv)
+    command = " ".join(["bench/run.py"] + (argv if argv is not None else sys.argv[1:]))
+    steps, seconds, periods = (300, 1.0, 2000) if args.quick else (2000, 3.0, 10000)
+    results = {"command": command, "models": model_costs(steps),
+               "lockstep": lockstep_throughput(seconds), "sleep_floor": sleep_floor(periods)}
+    print(f"benchmarks ({command})")
+    print(f"\n{'cost of one simulated ms':40s} {'median us':>10s} {'p99 us':>8s}")
+    for name, row in results["models"].items():
+        print(f"{name:40s} {row['median_us']:10.1f} {row['p99_us']:8.1f}")
+    print(f"\n{'lockstep, one process':40s} {'sim s/wall s':>12s} {'rec msg/s':>10s} "
+          f"{'dropped':>8s}")
+    for name, row in results["lockstep"].items():
+        print(f"{name:40s} {row['sim_s_per_wall_s']:12.2f} "
+              f"{row['recorder_msgs_per_wall_s']:10.0f} {row['recorder_dropped']:8d}")
+    floor = results["sleep_floor"]
+    print(f"\nbare 1 kHz sleep loop, {periods} periods: lateness p50 "
+          f"{floor['lateness_p50_us']:.0f} us, p99 {floor['lateness_p99_us']:.0f} us, p99.9 "
+          f"{floor['lateness_p999_us']:.0f} us; late > 1 ms: "
+          f"{100 * floor['late_over_1ms_share']:.2f} %")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2), encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
