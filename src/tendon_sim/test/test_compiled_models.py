@@ -10,7 +10,7 @@ import pytest
 
 SCRIPT = """
 import json, numpy as np
-from tendon_sim.core import dlr_joint, pendulum, three_mass
+from tendon_sim.core import dlr_joint, pendulum, tendon_lumped, three_mass
 from ubhand_description.core.dlr_joint import load_dlr_joint
 cases = {
     "dlr_joint": (dlr_joint, load_dlr_joint().params, dlr_joint.rest_state(0.05, 0.3, 0.2),
@@ -18,6 +18,9 @@ cases = {
     "pendulum": (pendulum, pendulum.PendulumParams(), np.array([0.0, 0.3, 1.0, -2.0]), [2.0], 2),
     "three_mass": (three_mass, three_mass.ThreeMassParams(),
                    three_mass.equilibrium(2.0, three_mass.ThreeMassParams()), [6.0, 0.5], 8),
+    "lumped": (tendon_lumped, tendon_lumped.LumpedTendonParams(n=5),
+               tendon_lumped.equilibrium(4.0, tendon_lumped.LumpedTendonParams(n=5)),
+               [6.0, 0.5], None),
 }
 module, params, x, u, substeps = cases[NAME]
 for _ in range(20):
@@ -33,7 +36,7 @@ def _run(name: str, disable_jit: bool) -> np.ndarray:
     return np.array(json.loads(run.stdout))
 
 
-@pytest.mark.parametrize("name", ["dlr_joint", "pendulum", "three_mass"])
+@pytest.mark.parametrize("name", ["dlr_joint", "pendulum", "three_mass", "lumped"])
 def test_compiled_and_interpreted_models_agree(name):
     compiled, interpreted = _run(name, False), _run(name, True)
     assert np.all(np.isfinite(compiled)) and np.any(compiled != 0.0)

@@ -148,16 +148,6 @@ def test_karnopp_friction_lets_the_output_creep_at_rest_and_dahl_does_not():
     assert abs(results["dahl"]) < 0.01                  # Fig. 3.3(b): it holds
 
 
-def test_compiled_and_python_right_hand_sides_agree():
-    p = tl.LumpedTendonParams(n=5)
-    rng = np.random.default_rng(3)
-    x = tl.equilibrium(4.0, p) + 1e-5 * rng.standard_normal(p.size)
-    x[2 * (p.n + 2):] = 0.01 * rng.standard_normal(p.n)
-    u = np.array([3.0, 0.5])
-    python_rhs = getattr(tl._rhs, "py_func", tl._rhs)
-    assert np.allclose(tl.f(0.0, x, u, p), python_rhs(x, u, p.n, p.as_array()), rtol=1e-12)
-
-
 # -- three-mass model -----------------------------------------------------------------
 def test_three_mass_model_reproduces_the_lumped_characteristic():
     """Bound: the three-mass sliding balance gives (1 - nu/2)/(1 + nu/2) for exp(-nu)

@@ -102,40 +102,59 @@ class LumpedTendonParams:
 
 
 @njit(cache=True)
-def _rhs(x, u, n, q):
+def _rhs_into(x, u, n, q, dx):
+    """The right-hand side written into ``dx`` (the RK4 loop reuses its arrays: at 78
+    sub-steps a millisecond, allocating them cost more than the arithmetic)."""
     m, c, k, mu, gamma, K_b, k_env, m_act, m_load, b_act, b_load, k_v, floor, mode = q
     nodes = n + 2
-    pos = x[:nodes]
-    vel = x[nodes:2 * nodes]
-    fric = x[2 * nodes:]
-    dx = np.empty_like(x)
-    dx[:nodes] = vel
-    dx[nodes] = (u[0] - b_act * vel[0] - c * (vel[0] - vel[1]) - k * (pos[0] - pos[1])) / m_act
+    for i in range(nodes):
+        dx[i] = x[nodes + i]
+    v0, v1 = x[nodes], x[nodes + 1]
+    dx[nodes] = (u[0] - b_act * v0 - c * (v0 - v1) - k * (x[0] - x[1])) / m_act
     for i in range(1, n + 1):
-        bound = mu * gamma * k * abs(pos[i - 1] - pos[i + 1]) / (2.0 * n)
+        bound = mu * gamma * k * abs(x[i - 1] - x[i + 1]) / (2.0 * n)
         if bound < floor:
             bound = floor
+        vel = x[nodes + i]
         if mode == 1:
-            f_i = min(max(fric[i - 1], -bound), bound)
-            dx[2 * nodes + i - 1] = K_b * (vel[i] - f_i * abs(vel[i]) / bound)
+            f_i = min(max(x[2 * nodes + i - 1], -bound), bound)
+            dx[2 * nodes + i - 1] = K_b * (vel - f_i * abs(vel) / bound)
         else:
-            f_i = bound * math.tanh(k_v * vel[i]) if mode == 2 else 0.0
+            f_i = bound * math.tanh(k_v * vel) if mode == 2 else 0.0
             dx[2 * nodes + i - 1] = 0.0
-        dx[nodes + i] = (c * (vel[i + 1] - 2.0 * vel[i] + vel[i - 1])
-                         + k * (pos[i + 1] - 2.0 * pos[i] + pos[i - 1]) - f_i) / m
-    dx[2 * nodes - 1] = (c * (vel[n] - vel[n + 1]) + k * (pos[n] - pos[n + 1])
-                         - b_load * vel[n + 1] - k_env * pos[n + 1] + u[1]) / m_load
+        dx[nodes + i] = (c * (x[nodes + i + 1] - 2.0 * vel + x[nodes + i - 1])
+                         + k * (x[i + 1] - 2.0 * x[i] + x[i - 1]) - f_i) / m
+    vn, vl = x[nodes + n], x[2 * nodes - 1]
+    dx[2 * nodes - 1] = (c * (vn - vl) + k * (x[n] - x[n + 1]) - b_load * vl
+                         - k_env * x[n + 1] + u[1]) / m_load
+
+
+@njit(cache=True)
+def _rhs(x, u, n, q):
+    dx = np.empty_like(x)
+    _rhs_into(x, u, n, q, dx)
     return dx
 
 
 @njit(cache=True)
 def _rk4_run(x, u, n, q, h, steps):
+    x = x.copy()
+    size = x.shape[0]
+    k1, k2, k3, k4 = (np.empty(size), np.empty(size), np.empty(size), np.empty(size))
+    stage = np.empty(size)
     for _ in range(steps):
-        k1 = _rhs(x, u, n, q)
-        k2 = _rhs(x + 0.5 * h * k1, u, n, q)
-        k3 = _rhs(x + 0.5 * h * k2, u, n, q)
-        k4 = _rhs(x + h * k3, u, n, q)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        _rhs_into(x, u, n, q, k1)
+        for i in range(size):
+            stage[i] = x[i] + 0.5 * h * k1[i]
+        _rhs_into(stage, u, n, q, k2)
+        for i in range(size):
+            stage[i] = x[i] + 0.5 * h * k2[i]
+        _rhs_into(stage, u, n, q, k3)
+        for i in range(size):
+            stage[i] = x[i] + h * k3[i]
+        _rhs_into(stage, u, n, q, k4)
+        for i in range(size):
+            x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return x
 
 
