@@ -118,6 +118,10 @@ class SupervisorNode(Node):
                                      stamp_seconds(msg.header.stamp))
 
     def _on_clock_jump(self, jump) -> None:
+        if not self.watchdog.armed:
+            # Before arming the clock is still catching up with a graph that started
+            # first (a supervisor that joins late sees time leap to the present).
+            return
         delta = jump.delta.nanoseconds * 1e-9
         direction = "back" if delta < 0 else "forward"
         # The jump is a condition of an instant: latch it, nothing persists to clear.
