@@ -1,6 +1,8 @@
-"""Fixed-step integration of models ``f(t, x, u, p) -> dx``."""
+"""Integration of models ``f(t, x, u, p) -> dx``: fixed-step RK4, RK4 with step doubling
+inside a per-period budget (thesis 7.2, Fig. 7.2), and per-period execution statistics."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -44,3 +46,95 @@ def rk4(f: Model, t: float, x: np.ndarray, u: np.ndarray, p: object, dt: float,
         k4 = f(ti + h, x + h * k3, u, p)
         x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
     return x
+
+
+@dataclass(frozen=True)
+class StepReport:
+    """How one period was integrated by :func:`rk4_step_doubling`.
+
+    Attributes
+    ----------
+    substeps : int
+        RK4 steps of the solution returned.
+    error : float
+        Its error estimate, in units of the tolerance (<= 1: within it).
+    converged : bool
+        Whether the tolerance was met.
+    budget_spent : bool
+        Whether refining stopped because the period's budget ran out (Fig. 7.2).
+    """
+
+    substeps: int
+    error: float
+    converged: bool
+    budget_spent: bool
+
+
+def rk4_step_doubling(f: Model, t: float, x: np.ndarray, u: np.ndarray, p: object, dt: float,
+                      rtol: float = 1e-6, atol: float = 1e-9, substeps: int = 1,
+                      max_refinements: int = 10,
+                      budget_spent: Callable[[], bool] | None = None
+                      ) -> tuple[np.ndarray, StepReport]:
+    """One period ``dt`` by RK4 with step doubling (thesis 7.2, Fig. 7.2), within a budget.
+
+    The period is integrated with ``substeps`` and with twice as many RK4 steps; their
+    difference, divided by 15 (RK4 is fourth order: the finer solution's error is
+    about (fine - coarse) / (2^4 - 1)), is the error estimate, weighted per state by
+    ``atol + rtol |x|``. While it exceeds 1 the steps are halved again. Refining stops
+    when the estimate is within the tolerance, after ``max_refinements``, or as soon as
+    ``budget_spent()`` says the period's execution budget is used up (the caller's
+    clock: nothing here reads one); the finest solution so far is returned.
+
+    Returns
+    -------
+    x : ndarray, shape (n,)
+        State at ``t + dt``.
+    report : StepReport
+    """
+    coarse = rk4(f, t, x, u, p, dt, substeps)
+    error = float("inf")
+    for _ in range(max_refinements):
+        if budget_spent is not None and budget_spent():
+            return coarse, StepReport(substeps, error, False, True)
+        fine = rk4(f, t, x, u, p, dt, 2 * substeps)
+        scale = atol + rtol * np.abs(fine)
+        error = float(np.max(np.abs(fine - coarse) / 15.0 / scale))
+        coarse, substeps = fine, 2 * substeps
+        if error <= 1.0:
+            return fine, StepReport(substeps, error, True, False)
+    return coarse, StepReport(substeps, error, False, False)
+
+
+class ExecutionStats:
+    """Per-period execution times, as 7.4.3 reports them: mean, min, max, p99 [s].
+
+    The caller times each period (nothing here reads a clock) and :meth:`add`s it; the
+    last ``window`` periods are kept for the percentile.
+    """
+
+    def __init__(self, window: int = 10000):
+        self._samples = np.zeros(window)
+        self._count = 0
+        self._sum = 0.0
+        self._min = float("inf")
+        self._max = 0.0
+
+    def add(self, seconds: float) -> None:
+        self._samples[self._count % len(self._samples)] = seconds
+        self._count += 1
+        self._sum += seconds
+        self._min = min(self._min, seconds)
+        self._max = max(self._max, seconds)
+
+    @property
+    def count(self) -> int:
+        return self._count
+
+    def summary(self) -> dict[str, float]:
+        """``mean``, ``min``, ``max``, ``p99`` [s] over every period added (p99 over the
+        window); zeros before the first."""
+        if self._count == 0:
+            return {"mean": 0.0, "min": 0.0, "max": 0.0, "p99": 0.0}
+        kept = self._samples[:min(self._count, len(self._samples))]
+        return {"mean": self._sum / self._count, "min": self._min, "max": self._max,
+                "p99": float(np.percentile(kept, 99))}

@@ -4,6 +4,9 @@ Board topics: ``board/dac`` carries the DAC codes (then, with a multiplexer, the
 are for and the slot the input board addresses next), ``board/inputs`` the ADC codes,
 the counters (then the slot they were read from).
 
+The plant reports on ``diagnostics`` how long one period of its model takes (mean, p99,
+max over the periods so far), as the thesis's realtime simulator did (7.4.3).
+
 Lockstep mode: owns simulated time, publishes ``/clock`` and the board inputs, and steps
 one sample period per DAC write; if no write comes within ``lockstep_timeout`` (wall
 time) it steps with the held codes and counts it, so a stalled controller cannot stop
@@ -26,6 +29,7 @@ from supervisor.node_support import (ConfigError, Field, StatusReporter, declare
                                      joint_state, node_options, run_node, stamp_from_seconds,
                                      stream_qos)
 
+from ..core.integrators import ExecutionStats
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
 from ..core.virtual_board import VirtualBoard
 
@@ -73,8 +77,10 @@ class PlantNode(Node):
         self.create_subscription(Int32MultiArray, "board/dac", self._on_dac, qos)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         # Reported on the wall clock: in lockstep simulated time stops when the graph does.
+        self.execution = ExecutionStats()
         self.status = StatusReporter(self, "plant", {"writes": 0, "late_commands": 0,
-                                                     "rejected_writes": 0},
+                                                     "rejected_writes": 0, "step_mean_us": 0.0,
+                                                     "step_p99_us": 0.0, "step_max_us": 0.0},
                                      hardware_id=self.config["device"],
                                      warn_prefixes=("late", "rejected"), clock=self._wall)
         self._last_publish = -float("inf")
@@ -116,7 +122,14 @@ class PlantNode(Node):
         self._advance()
 
     def _advance(self) -> None:
+        start = time.perf_counter()
         self.board.step()
+        self.execution.add(time.perf_counter() - start)
+        if self.execution.count % 1000 == 0:
+            # The model's execution time per period, as 7.4.3 reports it.
+            summary = self.execution.summary()
+            for key in ("mean", "p99", "max"):
+                self.status.counters[f"step_{key}_us"] = round(1e6 * summary[key], 1)
         self._publish_sample()
 
     def _publish_sample(self) -> None:
