@@ -6,6 +6,9 @@
   or the lumped model (7.15)-(7.22); actuator ``x_act`` (force [N]), outputs ``x_act``,
   ``x_load`` [m] (potentiometers) and ``t_in``, ``t_out`` [N] (load cells); a constant
   ``load_force`` d on the load;
+* ``pendulum``: the rotary inverted pendulum of 7.4 (:mod:`.pendulum`), actuator ``v``
+  (motor voltage [V]), outputs ``alpha`` (arm, its potentiometer) and ``theta``
+  (pendulum from upright, its encoder) [rad];
 * ``ub_hand``: the UB Hand 3 (:mod:`.hand`): actuators are the 16 tendons' motors (torque
   [N m]), outputs every motor angle, tendon tension and hinge angle; optionally the
   fingertip pads press on a cylinder (``contact_cylinder``).
@@ -18,15 +21,15 @@ from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
 from ubhand_description.core.validation import ConfigError
 
-from . import dlr_joint, hand, tendon_lumped, three_mass
+from . import dlr_joint, hand, pendulum, tendon_lumped, three_mass
 from .virtual_board import PlantModel
 
-DEVICES = ("dlr_joint", "tendon_rig", "ub_hand")
+DEVICES = ("dlr_joint", "tendon_rig", "pendulum", "ub_hand")
 TENDON_MODELS = ("three_mass", "lumped")
 RIG_OUTPUTS = ("x_act", "x_load", "t_in", "t_out")
 # RK4 sub-steps per 1 ms: DLR fastest mode ~600 1/s (h lambda < 0.2); three-mass tendon
 # mode 1e4 rad/s (h lambda = 1.25); the lumped chain picks its own (stable_substeps).
-DEFAULT_SUBSTEPS = {"dlr_joint": 4, "three_mass": 8}
+DEFAULT_SUBSTEPS = {"dlr_joint": 4, "three_mass": 8, "pendulum": 2}
 
 
 def _compiled_step(module, params, substeps):
@@ -38,6 +41,13 @@ def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
     substeps = config["substeps"]
     if config["device"] == "ub_hand":
         return _hand_plant(config, substeps)
+    if config["device"] == "pendulum":
+        params = pendulum.PendulumParams()
+        model = PlantModel(step=_compiled_step(pendulum, params, substeps or DEFAULT_SUBSTEPS[
+            "pendulum"]), output=pendulum.output, output_names=pendulum.OUTPUTS,
+            actuator_names=pendulum.INPUTS, extra_inputs=np.zeros(0), params=params)
+        alpha, theta = config["initial_positions"][:2]
+        return model, np.array([alpha, theta, 0.0, 0.0])
     if config["device"] == "dlr_joint":
         params = load_dlr_joint(config["description_file"] or None).params
         model = PlantModel(step=_compiled_step(dlr_joint, params, substeps or DEFAULT_SUBSTEPS[

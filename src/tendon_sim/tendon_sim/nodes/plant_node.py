@@ -43,7 +43,8 @@ SCHEMA = {
     "lockstep_timeout": Field("float", default=0.5, positive=True,
                               doc="wall seconds to wait for a DAC write [s]"),
     "initial_positions": Field("float_list", default=[0.0, 0.0, 0.0], length=3,
-                               doc="dlr_joint: theta, alpha, beta at t = 0 [rad]"),
+                               doc="dlr_joint: theta, alpha, beta; pendulum: alpha, "
+                                   "theta (and one unused) at t = 0 [rad]"),
     "tendon_model": Field("str", default="three_mass", choices=TENDON_MODELS,
                           doc="tendon_rig: the transmission model"),
     "initial_tension": Field("float", default=2.0, positive=True,

@@ -17,6 +17,11 @@ Controllers:
   effort;
 * ``optimal_tension`` (tendon rig): observer + LQR of 3.6.2 on the rig's three-mass
   model; measures [x_act, x_load] positions and their efforts (T_in, T_out);
+* ``pendulum_balance`` (rotary pendulum, 7.4.3): the LQR of
+  :class:`..core.pendulum_control.BalanceController` on the upright linearization
+  (weights ``lqr_q``, ``lqr_r``), velocities from the state-variable filter; measures
+  ``alpha``, ``theta``; reference: the set-point's position = the arm angle; output: the
+  motor voltage ``v`` [V] within ``torque_limit`` (default 10 V);
 * ``hand`` (UB Hand 3): one controller per tendon motor, ``actuator_controllers`` naming
   ``pid`` (default), ``friction_compensation`` or ``optimal_tension`` for each
   (:mod:`..core.hand_control`); measures each motor's angle (position) and actuator
@@ -36,6 +41,7 @@ from supervisor.node_support import (ConfigError, Field, StatusReporter, declare
                                      is_lockstep, joint_state, node_options, read_joint_state,
                                      run_node, setpoint_qos, stamp_seconds, stream_qos)
 from tendon_sim.core import three_mass
+from tendon_sim.core.pendulum import PendulumParams, linearized_upright
 from tendon_sim.core.dlr_joint import element_static_torques
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
@@ -43,10 +49,12 @@ from ubhand_description.core.ub_hand import load_hand
 from ..core.actuator_pid import COMPENSATIONS, ActuatorPid, ActuatorReference, PidGains
 from ..core.hand_control import KINDS as HAND_KINDS
 from ..core.hand_control import TendonActuatorControl, TendonReference
+from ..core.pendulum_control import BalanceController, lqr_gain
 from ..core.tension_control import FrictionCompensator, OptimalTensionController
 
 
-CONTROLLERS = ("actuator_pid", "friction_compensation", "optimal_tension", "hand")
+CONTROLLERS = ("actuator_pid", "friction_compensation", "optimal_tension", "hand",
+               "pendulum_balance")
 SCHEMA = {
     "controller": Field("str", default="actuator_pid", choices=CONTROLLERS),
     "actuators": Field("str_list", default=[""],
@@ -56,6 +64,9 @@ SCHEMA = {
     "refresh_period": Field("float", default=0.001, positive=True,
                             doc="hand: interval between one motor's readings [s] (4 ms on "
                                 "the multiplexed board)"),
+    "lqr_q": Field("float_list", default=[5.0, 50.0, 0.1, 0.5], length=4, positive=True,
+                   doc="pendulum_balance: Q diagonal on [alpha, theta, alpha', theta']"),
+    "lqr_r": Field("float", default=1.0, positive=True, doc="pendulum_balance: R [1/V^2]"),
     "velocity_band": Field("float", default=0.002, positive=True,
                            doc="hand friction_compensation: v_th [m/s]"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
@@ -92,6 +103,8 @@ class JointControlNode(Node):
             if limit <= 0:          # the motor torque that pulls the largest tension
                 limit = (self.hand.actuation["tendon_force_max"]
                          * self.hand.actuation["pulley_radius"])
+        elif self.kind == "pendulum_balance" and limit <= 0:
+            limit = 10.0                     # the amplifier's +-10 V
         elif limit <= 0:
             limit = load_dlr_joint(c["description_file"] or None).limits.motor_torque_max
         self.actuators = self.actuators or ["alpha", "beta"]
@@ -105,6 +118,9 @@ class JointControlNode(Node):
             self._measured_names = ([c["joint"]] if self._feedforward else []) + self.actuators
             self._measured_fields = ("position",)
             self._params = load_dlr_joint(c["description_file"] or None).params
+        elif self.kind == "pendulum_balance":
+            self._measured_names = ["alpha", "theta"]
+            self._measured_fields = ("position",)
         elif self.kind != "hand":
             self._measured_names = [self.actuators[0], c["load_joint"]]
             self._measured_fields = ("position", "effort")
@@ -128,6 +144,12 @@ class JointControlNode(Node):
             return TendonActuatorControl(self.hand, self.actuators, kinds, gains,
                                          c["velocity_band"], c["control_weight"],
                                          c["refresh_period"])
+        if c["controller"] == "pendulum_balance":
+            if self.actuators != ["v"]:
+                raise ValueError(f"the pendulum has one actuator, v; got {self.actuators}")
+            A, B = linearized_upright(PendulumParams())
+            K = lqr_gain(A, B, np.diag(c["lqr_q"]), np.array([[c["lqr_r"]]]))
+            return BalanceController(K, voltage_limit=limit)
         if c["controller"] == "actuator_pid":
             gains = PidGains(c["kp"], c["ki"], c["kd"], c["derivative_time"], limit,
                              c["compensation"])
@@ -154,6 +176,9 @@ class JointControlNode(Node):
                                             values["effort"])
 
     def _command(self, values: dict, dt: float) -> np.ndarray:
+        if self.kind == "pendulum_balance":
+            return np.array([self.controller.update(values["position"],
+                                                    float(self._reference.position[0]), dt)])
         if self.kind == "actuator_pid":
             positions = values["position"]
             if not self._feedforward:

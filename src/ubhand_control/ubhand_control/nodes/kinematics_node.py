@@ -24,6 +24,10 @@ entry), through :mod:`ubhand_control.core.hand_kinematics`. ``mode``:
 ``actuator_setpoint`` then names every tendon: position = motor angle [rad], velocity
 [rad/s], effort = tendon tension [N] (static holding tension, or the impedance law's).
 
+``pendulum``: the arm angle the balance controller holds: ``setpoint`` name ``alpha``
+becomes ``actuator_setpoint`` name ``v`` with position = alpha_ref [rad], velocity = its
+rate.
+
 A malformed set-point is refused and counted, and the last good one is kept.
 """
 from __future__ import annotations
@@ -45,8 +49,9 @@ from ..core.filters import StateVariableFilter
 from ..core.hand_kinematics import HandKinematics
 
 
-SETPOINT_NAMES = {"dlr_joint": ("theta", "stiffness"), "tendon_rig": ("tension",)}
-ACTUATOR_NAMES = {"dlr_joint": ("alpha", "beta"), "tendon_rig": ("x_act",)}
+SETPOINT_NAMES = {"dlr_joint": ("theta", "stiffness"), "tendon_rig": ("tension",),
+                  "pendulum": ("alpha",)}
+ACTUATOR_NAMES = {"dlr_joint": ("alpha", "beta"), "tendon_rig": ("x_act",), "pendulum": ("v",)}
 HAND_MODES = ("joint", "fingertip", "impedance")
 AXES = ("x", "y", "z")
 
@@ -111,6 +116,11 @@ class KinematicsNode(Node):
         if self.config["device"] == "tendon_rig":
             self._pub.publish(joint_state(self, ACTUATOR_NAMES["tendon_rig"], position=[0.0],
                                           velocity=[0.0], effort=self._setpoint["position"]))
+            return
+        if self.config["device"] == "pendulum":
+            self._pub.publish(joint_state(self, ACTUATOR_NAMES["pendulum"],
+                                          position=self._setpoint["position"],
+                                          velocity=self._setpoint["velocity"], effort=[0.0]))
             return
         (theta, stiffness), (theta_dot, stiffness_dot) = (self._setpoint["position"],
                                                           self._setpoint["velocity"])
