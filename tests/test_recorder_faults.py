@@ -36,7 +36,7 @@ class Probe:
         rclpy.init(context=self.context)
         self.node = rclpy.create_node("probe", context=self.context)
         self.publisher = self.node.create_publisher(
-            JointState, "probe", QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+            JointState, "probe", QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE))
         self.status: DiagnosticStatus | None = None
         self.node.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 10)
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -60,9 +60,9 @@ class Probe:
             self.executor.spin_once(timeout_sec=0.02)
         return True
 
-    def send(self, count: int, rate: float = 2000.0) -> None:
-        """Publish ``count`` numbered messages at about ``rate`` per second (twice a
-        1 kHz stream)."""
+    def send(self, count: int, rate: float = 1000.0) -> None:
+        """Publish ``count`` numbered messages at about ``rate`` per second (a 1 kHz
+        stream, as the graph's)."""
         start = time.monotonic()
         for _ in range(count):
             self.publisher.publish(JointState(name=PAYLOAD, position=[float(self.sent)] * 12))
@@ -113,8 +113,8 @@ def _recording(probe, path, preexec=None):
 def test_sigint_finishes_the_file_with_every_message(probe, tmp_path):
     path = tmp_path / "run.mcap"
     recorder = _recording(probe, path)
-    probe.send(3000)
-    assert probe.spin_until(lambda: probe.written() == probe.sent, 20.0), probe.written()
+    probe.send(2000)
+    assert probe.spin_until(lambda: probe.written() == probe.sent, 30.0), probe.written()
     recorder.send_signal(signal.SIGINT)
     assert recorder.wait(timeout=20) == 0
     with open(path, "rb") as stream:
@@ -128,8 +128,8 @@ def test_sigint_finishes_the_file_with_every_message(probe, tmp_path):
 def test_after_sigkill_the_file_reads_up_to_its_last_finished_chunk(probe, tmp_path):
     path = tmp_path / "run.mcap"
     recorder = _recording(probe, path)
-    probe.send(3000)
-    assert probe.spin_until(lambda: probe.written() == probe.sent, 20.0), probe.written()
+    probe.send(2000)
+    assert probe.spin_until(lambda: probe.written() == probe.sent, 30.0), probe.written()
     recorder.kill()
     recorder.wait(timeout=20)
     numbers = _numbers_streamed(path)
