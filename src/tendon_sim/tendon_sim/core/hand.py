@@ -47,13 +47,7 @@ import numpy as np
 from ubhand_description.core.ub_hand import (HandDescription, chain_tip, moment_arm,
                                              tendon_displacement)
 
-try:
-    from numba import njit
-except ImportError:                                   # pragma: no cover - fallback path
-    def njit(*args, **kwargs):
-        if args and callable(args[0]):
-            return args[0]
-        return lambda function: function
+from .jit import njit
 
 # RK4 steps per 1 ms: the tendon mode sqrt(2 k / m3) = 2e4 rad/s at the defaults wants
 # h lambda < 2.8; 12 steps give h lambda = 1.7.

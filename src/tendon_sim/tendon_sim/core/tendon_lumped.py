@@ -45,13 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-try:
-    from numba import njit
-except ImportError:                                   # pragma: no cover - fallback path
-    def njit(*args, **kwargs):
-        if args and callable(args[0]):
-            return args[0]
-        return lambda function: function
+from .jit import njit
 
 FRICTION_MODES = {"none": 0, "dahl": 1, "karnopp": 2}
 INPUTS = ("f_act", "d")
