@@ -56,6 +56,7 @@ if [ "$runner" = venv ] && [ ! -x .venv/bin/plant ]; then
 fi
 
 pids=()
+names=()
 start() {  # start <package> <executable> [param:=value ...]  (node-qualified: a -p for the
            # node's own section beats the file's, a bare -p would lose to it)
   local pkg="$1" exe="$2"; shift 2
@@ -65,20 +66,25 @@ start() {  # start <package> <executable> [param:=value ...]  (node-qualified: a
   for assignment in "use_sim_time:=$sim_time" "$@"; do extra+=(-p "$node:$assignment"); done
   "${cmd[@]}" --ros-args --params-file "$config" "${extra[@]}" &
   pids+=($!)
+  names+=("$exe")
 }
 stop() {
   trap - INT TERM
   for pid in "${pids[@]}"; do kill -TERM "$pid" 2>/dev/null || true; done
-  # Each node stops within a second; one that does not is killed after 10 s (and said).
-  for _ in $(seq 100); do
+  # Each node stops within a second; one that does not is killed after 20 s (and said,
+  # with its Python stack: SIGUSR1 makes it print it).
+  for _ in $(seq 200); do
     alive=0
     for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive=1; done
     [ "$alive" = 0 ] && break
     sleep 0.1
   done
-  for pid in "${pids[@]}"; do
+  for i in "${!pids[@]}"; do
+    pid="${pids[$i]}"
     if kill -0 "$pid" 2>/dev/null; then
-      echo "warning: process $pid did not stop on SIGTERM; killed" >&2
+      echo "warning: process $pid (${names[$i]}) did not stop on SIGTERM; its stack:" >&2
+      kill -USR1 "$pid" 2>/dev/null && sleep 0.5
+      echo "warning: process $pid (${names[$i]}) killed" >&2
       kill -KILL "$pid" 2>/dev/null || true
     fi
     wait "$pid" 2>/dev/null || true

@@ -187,6 +187,7 @@ def run_node(node_class, args=None) -> None:
     waits, so no exception is thrown into the middle of a callback or of the executor,
     and the node is destroyed while the context still works.
     """
+    import faulthandler
     import signal
     import sys
 
@@ -195,6 +196,9 @@ def run_node(node_class, args=None) -> None:
     from rclpy.signals import SignalHandlerOptions
 
     stop = []
+    # A node that will not stop can be asked where it is: SIGUSR1 prints every thread's
+    # Python stack to stderr (scripts/dlr_graph.sh does so before it kills one).
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     # SIGINT too: a shell script's background jobs start with SIGINT ignored.
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
