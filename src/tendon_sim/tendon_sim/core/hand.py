@@ -192,59 +192,80 @@ def _fingertip_torques(q, qd, u_tip, C, chains, bases, rows, contact):
 
 
 @njit(cache=True)
-def _rhs(x, u, N, C, routing, joints, s, chains, bases, rows, contact):
+def _rhs_into(x, u, N, C, routing, joints, s, chains, bases, rows, contact, dx, tau):
+    """The right-hand side written into ``dx`` (``tau``: joint-torque work array): the
+    RK4 loop reuses its arrays, which at 12 sub-steps a millisecond costs less than
+    allocating them."""
     T, J = N.shape
-    x1, v1, x3, v3, ff = x[0:T], x[T:2 * T], x[2 * T:3 * T], x[3 * T:4 * T], x[4 * T:5 * T]
-    q, qd = x[5 * T:5 * T + J], x[5 * T + J:5 * T + 2 * J]
     m1, b1, stall, v0, k, m3, b3, sigma, floor, radius = (s[0], s[1], s[2], s[3], s[4], s[5],
                                                          s[6], s[7], s[8], s[9])
-    r, d, theta0, h0, nu, intact = (routing[0], routing[1], routing[2], routing[3],
-                                    routing[4], routing[5])
-    phi = N @ q
-    x2 = _displacement(phi, r, d, theta0, h0)
-    rho = _moment_arm(phi, r, d, theta0)
-    dx = np.empty_like(x)
-    tau_joint = np.zeros(J)
+    q0, qd0 = 5 * T, 5 * T + J
+    tau[:] = 0.0
     for t in range(T):
-        t_in = intact[t] * k * max(x1[t] - x3[t], 0.0)
-        t_out = intact[t] * k * max(x3[t] - x2[t], 0.0)
-        command = u[t] / radius
-        force = min(max(command, -stall * (1.0 + v1[t] / v0)), stall * (1.0 - v1[t] / v0))
-        bound = max(nu[t] * (t_in + t_out) / 2.0, floor)
-        friction = min(max(ff[t], -bound), bound)
-        dx[t] = v1[t]
-        dx[T + t] = (force - b1 * v1[t] - t_in) / m1
-        dx[2 * T + t] = v3[t]
-        dx[3 * T + t] = (t_in - t_out - b3 * v3[t] - friction) / m3
-        dx[4 * T + t] = sigma * (v3[t] - friction * abs(v3[t]) / bound)
+        phi = 0.0
         for j in range(J):
-            tau_joint[j] += N[t, j] * rho[t] * t_out
-    tip_forces = u[T:]
-    if contact[9] > 0.0 or np.any(tip_forces != 0.0):
-        tau_tip = _fingertip_torques(q, qd, tip_forces, C, chains, bases, rows, contact)
-    else:
-        tau_tip = np.zeros(J)
-    inertia, stiffness, damping, stop, lower, upper = (joints[0], joints[1], joints[2],
-                                                       joints[3], joints[4], joints[5])
+            phi += N[t, j] * x[q0 + j]
+        # Eq. (2.1) and its moment arm: the description's functions, on one tendon.
+        x2 = _displacement(phi, routing[0, t], routing[1, t], routing[2, t], routing[3, t])
+        rho = _moment_arm(phi, routing[0, t], routing[1, t], routing[2, t])
+        x1, v1, x3, v3, ff = x[t], x[T + t], x[2 * T + t], x[3 * T + t], x[4 * T + t]
+        t_in = routing[5, t] * k * max(x1 - x3, 0.0)
+        t_out = routing[5, t] * k * max(x3 - x2, 0.0)
+        command = u[t] / radius
+        force = min(max(command, -stall * (1.0 + v1 / v0)), stall * (1.0 - v1 / v0))
+        bound = max(routing[4, t] * (t_in + t_out) / 2.0, floor)
+        friction = min(max(ff, -bound), bound)
+        dx[t] = v1
+        dx[T + t] = (force - b1 * v1 - t_in) / m1
+        dx[2 * T + t] = v3
+        dx[3 * T + t] = (t_in - t_out - b3 * v3 - friction) / m3
+        dx[4 * T + t] = sigma * (v3 - friction * abs(v3) / bound)
+        for j in range(J):
+            tau[j] += N[t, j] * rho * t_out
+    pushed = contact[9] > 0.0
+    for i in range(T, u.shape[0]):
+        pushed = pushed or u[i] != 0.0
+    if pushed:
+        tau += _fingertip_torques(x[q0:q0 + J], x[qd0:qd0 + J], u[T:], C, chains, bases, rows,
+                                  contact)
     for j in range(J):
-        torque = tau_joint[j] + tau_tip[j] - stiffness[j] * q[j] - damping[j] * qd[j]
-        if q[j] < lower[j]:
-            torque += stop[j] * (lower[j] - q[j])
-        elif q[j] > upper[j]:
-            torque -= stop[j] * (q[j] - upper[j])
-        dx[5 * T + j] = qd[j]
-        dx[5 * T + J + j] = torque / inertia[j]
+        q, qd = x[q0 + j], x[qd0 + j]
+        torque = tau[j] - joints[1, j] * q - joints[2, j] * qd
+        if q < joints[4, j]:
+            torque += joints[3, j] * (joints[4, j] - q)
+        elif q > joints[5, j]:
+            torque -= joints[3, j] * (q - joints[5, j])
+        dx[q0 + j] = qd
+        dx[qd0 + j] = torque / joints[0, j]
+
+
+@njit(cache=True)
+def _rhs(x, u, N, C, routing, joints, s, chains, bases, rows, contact):
+    dx = np.empty_like(x)
+    _rhs_into(x, u, N, C, routing, joints, s, chains, bases, rows, contact, dx,
+              np.zeros(N.shape[1]))
     return dx
 
 
 @njit(cache=True)
 def _rk4_run(x, u, N, C, routing, joints, s, chains, bases, rows, contact, h, steps):
+    x = x.copy()
+    size = x.shape[0]
+    k1, k2, k3, k4 = np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+    stage, tau = np.empty(size), np.empty(N.shape[1])
     for _ in range(steps):
-        k1 = _rhs(x, u, N, C, routing, joints, s, chains, bases, rows, contact)
-        k2 = _rhs(x + 0.5 * h * k1, u, N, C, routing, joints, s, chains, bases, rows, contact)
-        k3 = _rhs(x + 0.5 * h * k2, u, N, C, routing, joints, s, chains, bases, rows, contact)
-        k4 = _rhs(x + h * k3, u, N, C, routing, joints, s, chains, bases, rows, contact)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        _rhs_into(x, u, N, C, routing, joints, s, chains, bases, rows, contact, k1, tau)
+        for i in range(size):
+            stage[i] = x[i] + 0.5 * h * k1[i]
+        _rhs_into(stage, u, N, C, routing, joints, s, chains, bases, rows, contact, k2, tau)
+        for i in range(size):
+            stage[i] = x[i] + 0.5 * h * k2[i]
+        _rhs_into(stage, u, N, C, routing, joints, s, chains, bases, rows, contact, k3, tau)
+        for i in range(size):
+            stage[i] = x[i] + h * k3[i]
+        _rhs_into(stage, u, N, C, routing, joints, s, chains, bases, rows, contact, k4, tau)
+        for i in range(size):
+            x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     return x
 
 
