@@ -6,6 +6,8 @@ written once.
 """
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -123,6 +125,45 @@ def read_joint_state(msg: JointState, names: Sequence[str], fields: Sequence[str
             return None, f"'{field_name}' holds a non-finite value {values.tolist()}"
         out[field_name] = values
     return out, ""
+
+
+@dataclass(frozen=True)
+class PartialState:
+    """What :func:`read_partial_joint_state` read: ``present`` (bool, one per requested
+    name), ``values`` (field -> array, one per requested name, 0 where absent) and the
+    names the message had that were not requested, in its order."""
+
+    present: np.ndarray
+    values: dict[str, np.ndarray]
+    unknown: list[str]
+
+
+def read_partial_joint_state(msg: JointState, names: Sequence[str], fields: Sequence[str],
+                             optional: Sequence[str] = ()) -> tuple[PartialState | None, str]:
+    """Read a JointState that may name only some of ``names`` (a multiplexed board's
+    cycle, a set-point for a few joints).
+
+    Refused (None and why): repeated names; a field of ``fields`` without one value per
+    name (an ``optional`` one may be empty: zeros then); any non-finite value in them.
+    """
+    if len(set(msg.name)) != len(msg.name):
+        return None, f"names {list(msg.name)} repeat"
+    data = {}
+    for field_name in fields:
+        values = list(getattr(msg, field_name))
+        if not values and field_name in optional:
+            values = [0.0] * len(msg.name)
+        if len(values) != len(msg.name):
+            return None, f"'{field_name}' has {len(values)} values for {len(msg.name)} names"
+        if not all(math.isfinite(v) for v in values):
+            return None, f"'{field_name}' holds a non-finite value"
+        data[field_name] = values
+    index = {name: i for i, name in enumerate(msg.name)}
+    present = np.array([n in index for n in names], dtype=bool)
+    out = {f: np.array([data[f][index[n]] if n in index else 0.0 for n in names])
+           for f in fields}
+    known = set(names)
+    return PartialState(present, out, [n for n in msg.name if n not in known]), ""
 
 
 def stamp_seconds(stamp) -> float:

@@ -20,6 +20,7 @@ are each optional, not both.
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -167,6 +168,15 @@ class ChannelMap:
         slots = {a.slot for a in self.analog if a.joint == joint}
         return slots.pop() if slots else None
 
+    @functools.cached_property
+    def _slot_joints(self) -> dict[int | None, list[str]]:
+        """Per multiplexer slot (None: no multiplexer), the joints its cycle refreshes;
+        worked out once, since the bridge needs it every sample."""
+        slot_of = {j: self.joint_slot(j) for j in self.joints}
+        keys = [None] + list(range(self.slots))
+        return {key: [j for j, s in slot_of.items() if key is None or s in (None, key)]
+                for key in keys}
+
     def encode_outputs(self, values: np.ndarray, slot: int = 0) -> np.ndarray:
         """DAC codes, shape (n_dac,), for actuator values in :attr:`actuator_names` order:
         the actuators of multiplexer ``slot`` on their channels.
@@ -228,18 +238,17 @@ class ChannelMap:
         (and those read every cycle) are returned: a value is published when it was
         measured, never held over from an older cycle.
         """
-        joints = [j for j in self.joints
-                  if slot is None or self.joint_slot(j) in (None, slot)]
+        joints = self._slot_joints[slot]
+        index = {name: i for i, name in enumerate(joints)}
         fields: dict[str, np.ndarray] = {}
         for encoder, value in zip(self.encoders, positions):
-            if encoder.name in joints:
-                fields.setdefault("position", np.zeros(len(joints)))[
-                    joints.index(encoder.name)] = value
+            if encoder.name in index:
+                fields.setdefault("position", np.zeros(len(joints)))[index[encoder.name]] = value
         for channel, value in zip(self.analog, analog):
-            if channel.joint in joints:
+            if channel.joint in index:
                 fields.setdefault(channel.field, np.zeros(len(joints)))[
-                    joints.index(channel.joint)] = value
-        return joints, fields
+                    index[channel.joint]] = value
+        return list(joints), fields
 
     def decode_analog(self, adc: np.ndarray) -> np.ndarray:
         """Physical values of the analog inputs, in map order, from ADC codes (each

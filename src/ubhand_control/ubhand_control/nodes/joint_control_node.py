@@ -39,7 +39,8 @@ from sensor_msgs.msg import JointState
 
 from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
                                      is_lockstep, joint_state, node_options, read_joint_state,
-                                     run_node, setpoint_qos, stamp_seconds, stream_qos)
+                                     read_partial_joint_state, run_node, setpoint_qos,
+                                     stamp_seconds, stream_qos)
 from tendon_sim.core import three_mass
 from tendon_sim.core.pendulum import PendulumParams, linearized_upright
 from tendon_sim.core.dlr_joint import element_static_torques
@@ -174,6 +175,9 @@ class JointControlNode(Node):
             return
         self._reference = ActuatorReference(values["position"], values["velocity"],
                                             values["effort"])
+        if self.kind == "hand":
+            self._tendon_references = [TendonReference(*v) for v in zip(
+                values["position"], values["velocity"], values["effort"])]
 
     def _command(self, values: dict, dt: float) -> np.ndarray:
         if self.kind == "pendulum_balance":
@@ -192,16 +196,9 @@ class JointControlNode(Node):
         return np.array([self.controller.update(measured, target, self.config["period"])])
 
     def _on_hand_measurement(self, msg: JointState) -> None:
-        index = {name: i for i, name in enumerate(msg.name)}
-        fresh = np.array([a in index for a in self.actuators])
-        rows = [index[a] for a in self.actuators if a in index]
-        reason = ""
-        if len(msg.position) != len(msg.name) or len(msg.effort) != len(msg.name):
-            reason = "position and effort need one value per name"
-        elif not fresh.any():
+        state, reason = read_partial_joint_state(msg, self.actuators, ("position", "effort"))
+        if state is not None and not state.present.any():
             reason = f"names {list(msg.name)} include none of the motors"
-        elif not np.all(np.isfinite([[msg.position[r], msg.effort[r]] for r in rows])):
-            reason = "non-finite motor angle or tension"
         self.status.counters["cycles"] += 1
         if reason:
             self.status.counters["rejected_measurements"] += 1
@@ -210,9 +207,7 @@ class JointControlNode(Node):
             self._fresh_times[:] = np.nan
         elif self._reference is not None:
             now = stamp_seconds(msg.header.stamp)
-            angles, tensions = np.zeros(len(fresh)), np.zeros(len(fresh))
-            angles[fresh] = [msg.position[r] for r in rows]
-            tensions[fresh] = [msg.effort[r] for r in rows]
+            fresh = state.present
             dt = now - self._fresh_times
             restart = fresh & ~((dt > 0.0) & (dt <= self.config["max_sample_gap"]))
             for i in np.flatnonzero(restart):
@@ -220,10 +215,8 @@ class JointControlNode(Node):
             self.status.counters["restarts"] += int(restart.sum())
             dt[restart] = self.config["refresh_period"]
             self._fresh_times[fresh] = now
-            references = [TendonReference(*values) for values in zip(
-                self._reference.position, self._reference.velocity,
-                self._reference.static_torque)]
-            self.controller.update(fresh, angles, tensions, references, dt)
+            self.controller.update(fresh, state.values["position"], state.values["effort"],
+                                   self._tendon_references, dt)
         self._pub.publish(joint_state(self, self.actuators, effort=self.controller.torques,
                                       stamp=msg.header.stamp))
 

@@ -40,7 +40,8 @@ from sensor_msgs.msg import JointState
 
 from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
                                      is_lockstep, joint_state, node_options, read_joint_state,
-                                     run_node, setpoint_qos, stream_qos)
+                                     read_partial_joint_state, run_node, setpoint_qos,
+                                     stream_qos)
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
 
@@ -179,33 +180,29 @@ class KinematicsNode(Node):
         self._targets: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._setpoint = None
         tip_names = [f"{f}_tip_{a}" for f in self.hands.finger_names for a in AXES]
-        self._accepted = set(self.hands.joint_names if c["mode"] == "joint" else tip_names)
+        self._accepted = self.hands.joint_names if c["mode"] == "joint" else tip_names
         self.create_timer(c["period"], self._hand_cycle)
 
     def _on_hand_setpoint(self, msg: JointState) -> None:
-        names = list(msg.name)
-        reason = ""
-        unknown = sorted(set(names) - self._accepted)
-        if unknown:
-            reason = f"unknown name(s) {unknown}"
-        elif len(msg.position) != len(names) or len(msg.velocity) not in (0, len(names)):
-            reason = "position (and velocity, when given) need one value per name"
-        elif not all(math.isfinite(v) for v in [*msg.position, *msg.velocity]):
-            reason = "non-finite value"
-        if reason:
+        state, reason = read_partial_joint_state(msg, self._accepted, ("position", "velocity"),
+                                                 optional=("velocity",))
+        if state is not None and state.unknown:
+            state, reason = None, f"unknown name(s) {sorted(state.unknown)}"
+        if state is None:
             self.status.counters["rejected_setpoints"] += 1
             self.status.message = f"refused a set-point: {reason}"
             return
-        velocity = list(msg.velocity) or [0.0] * len(names)
         self.status.counters["setpoints"] += 1
+        named = [(name, state.values["position"][i], state.values["velocity"][i])
+                 for i, name in enumerate(self._accepted) if state.present[i]]
         if self.config["mode"] == "joint":
             for hand, q, rate in zip(self.hands.hands, self._q, self._q_rate):
-                for name, value, speed in zip(names, msg.position, velocity):
+                for name, value, speed in named:
                     if name in hand.joint_names:
                         i = hand.joint_names.index(name)
                         q[i], rate[i] = value, speed
         else:
-            for name, value, speed in zip(names, msg.position, velocity):
+            for name, value, speed in named:
                 finger, axis = name[:-len("_tip_x")], AXES.index(name[-1])
                 p, v = self._targets.setdefault(finger, (np.full(3, np.nan), np.zeros(3)))
                 p[axis], v[axis] = value, speed
@@ -214,14 +211,14 @@ class KinematicsNode(Node):
     def _on_hand_measurement(self, msg: JointState) -> None:
         # A multiplexed board's cycle names only some motors: keep each motor's latest
         # reading, and estimate the joints once every motor of a hand has been read.
-        if len(msg.position) != len(msg.name) or len(msg.effort) != len(msg.name) or not (
-                np.all(np.isfinite(msg.position)) and np.all(np.isfinite(msg.effort))):
+        names = self.hands.actuator_names
+        state, reason = read_partial_joint_state(msg, names, ("position", "effort"))
+        if state is None:
             self.status.counters["rejected_measurements"] += 1
-            self.status.message = "refused a measurement: malformed or non-finite values"
+            self.status.message = f"refused a measurement: {reason}"
             return
-        for name, angle, tension in zip(msg.name, msg.position, msg.effort):
-            if name in self._readings:
-                self._readings[name] = (angle, tension)
+        for i in np.flatnonzero(state.present):
+            self._readings[names[i]] = (state.values["position"][i], state.values["effort"][i])
         for i, hand in enumerate(self.hands.hands):
             readings = [self._readings[a] for a in hand.actuator_names]
             if all(r is not None for r in readings):
