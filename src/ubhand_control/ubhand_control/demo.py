@@ -9,6 +9,7 @@ import argparse
 import datetime
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -16,13 +17,70 @@ import numpy as np
 from supervisor.isolation import isolate
 
 
-def _parse(argv):
-    parser = argparse.ArgumentParser(prog="dlr_demo", description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="config/dlr_joint.yaml",
+def demo_arguments(prog: str, description: str, config: str) -> argparse.ArgumentParser:
+    """The options every demo has: --config, --duration, --name."""
+    parser = argparse.ArgumentParser(prog=prog, description=description)
+    parser.add_argument("--config", default=config,
                         help="ros__parameters file of the graph (default: %(default)s)")
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds (default: the trajectory's length)")
     parser.add_argument("--name", default=None, help="recording name: runs/<name>.mcap")
+    return parser
+
+
+def checked_config(path: str) -> Path | None:
+    """The parameters file, or None after saying it is missing and how to fix that."""
+    config = Path(path)
+    if config.is_file():
+        return config
+    print(f"error: {config}: parameters file not found. Fix: run from the repository root "
+          f"or pass --config PATH.", file=sys.stderr)
+    return None
+
+
+def recording_path(name: str | None, prefix: str) -> Path:
+    """runs/<name>.mcap, named <prefix>-<date-time> by default."""
+    return Path("runs") / f"{name or prefix + '-' + datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}.mcap"
+
+
+@dataclass(frozen=True)
+class DemoRun:
+    """What a demo run leaves besides its recording."""
+
+    wall: float
+    fault: object
+    counts: dict
+    step_times: np.ndarray
+    late: int
+    missed: int
+
+    def report(self, output: Path, gaps: int) -> str:
+        """The summary's timing, supervisor and recording lines."""
+        fault = self.fault
+        return f"""  loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(self.step_times, 50):.2f} ms, p99 {1e3 * np.percentile(self.step_times, 99):.2f} ms; late commands {self.late}, missed commands {self.missed}
+  supervisor          {'outputs enabled, no fault' if fault is None else f'FAULT at {fault.time:.3f} s: {fault.source}: {fault.reason}'}
+  recording           {output} ({output.stat().st_size / 1e6:.1f} MB, {sum(self.counts.values())} messages on {len(self.counts)} topics, {gaps} gaps in joint_states)"""
+
+
+def run_graph(graph, duration: float) -> DemoRun:
+    """Run ``graph`` to ``duration`` simulated seconds, then close it (its recorder
+    finishes the file)."""
+    wall_start = time.perf_counter()
+    try:
+        graph.run_until(duration)
+    finally:
+        wall = time.perf_counter() - wall_start
+        run = DemoRun(wall=wall, fault=graph.nodes["supervisor"].watchdog.fault,
+                      counts=dict(graph.nodes["recorder"].counts),
+                      step_times=np.array(graph.step_wall_times),
+                      late=graph.plant.late_commands if "plant" in graph.nodes else 0,
+                      missed=graph.nodes["daq_bridge"].counters["missed_commands"])
+        graph.close()
+    return run
+
+
+def _parse(argv):
+    parser = demo_arguments("dlr_demo", __doc__.splitlines()[0], "config/dlr_joint.yaml")
     parser.add_argument("--board", choices=("sim", "comedi-stub"), default="sim",
                         help="sim: the plant node behind the sim backend; comedi-stub: the "
                              "comedi backend on a comedilib stand-in built here with cc, "
@@ -96,13 +154,10 @@ def main(argv=None) -> int:
 
     from .lockstep_graph import START_ORDER, LockstepGraph
 
-    config = Path(args.config)
-    if not config.is_file():
-        print(f"error: {config}: parameters file not found. Fix: run from the repository root "
-              f"or pass --config PATH.", file=sys.stderr)
+    config = checked_config(args.config)
+    if config is None:
         return 2
-    name = args.name or "dlr-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    output = Path("runs") / f"{name}.mcap"
+    output = recording_path(args.name, "dlr")
     try:
         import yaml
         traj_file = yaml.safe_load(config.read_text())["trajectory"]["ros__parameters"][
@@ -119,28 +174,14 @@ def main(argv=None) -> int:
         return 2
     print(f"DLR joint graph, lockstep, board {args.board}, ROS_DOMAIN_ID={domain} (localhost only): "
           f"{duration:.1f} s of simulated time ...", file=sys.stderr)
-    wall_start = time.perf_counter()
-    try:
-        graph.run_until(duration)
-    finally:
-        wall = time.perf_counter() - wall_start
-        bridge = graph.nodes["daq_bridge"]
-        watchdog = graph.nodes["supervisor"].watchdog
-        counts = dict(graph.nodes["recorder"].counts)
-        step_times = np.array(graph.step_wall_times)
-        late = graph.plant.late_commands if "plant" in graph.nodes else 0
-        missed = bridge.counters["missed_commands"]
-        graph.close()
+    run = run_graph(graph, duration)
     summary = tracking_summary(output, load_dlr_joint())
-    fault = watchdog.fault
     print(f"""
-DLR antagonistic joint, lockstep simulation ({args.board} board): {summary['duration']:.2f} s simulated in {wall:.1f} s wall ({summary['duration'] / wall:.2f}x realtime)
+DLR antagonistic joint, lockstep simulation ({args.board} board): {summary['duration']:.2f} s simulated in {run.wall:.1f} s wall ({summary['duration'] / run.wall:.2f}x realtime)
   position tracking   RMS {1e3 * summary['theta_rms']:.2f} mrad, max {1e3 * summary['theta_max']:.1f} mrad, final {1e3 * summary['theta_final']:.3f} mrad
   stiffness tracking  RMS {100 * summary['stiffness_rms']:.2f} %, final {100 * summary['stiffness_final']:.3f} % of the commanded stiffness
-  loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(step_times, 50):.2f} ms, p99 {1e3 * np.percentile(step_times, 99):.2f} ms; late commands {late}, missed commands {missed}
-  supervisor          {'outputs enabled, no fault' if fault is None else f'FAULT at {fault.time:.3f} s: {fault.source}: {fault.reason}'}
-  recording           {output} ({output.stat().st_size / 1e6:.1f} MB, {sum(counts.values())} messages on {len(counts)} topics, {summary['gaps']} gaps in joint_states)""")
-    return 0 if fault is None else 1
+{run.report(output, summary['gaps'])}""")
+    return 0 if run.fault is None else 1
 
 
 if __name__ == "__main__":

@@ -5,24 +5,18 @@ Run ``hand_demo`` (or ``make demo``) from the repository root.
 """
 from __future__ import annotations
 
-import argparse
-import datetime
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 from supervisor.isolation import isolate
 
+from .demo import checked_config, demo_arguments, recording_path, run_graph
+
 
 def _parse(argv):
-    parser = argparse.ArgumentParser(prog="hand_demo", description=__doc__.splitlines()[0])
-    parser.add_argument("--config", default="config/ub_hand.yaml",
-                        help="ros__parameters file of the graph (default: %(default)s)")
-    parser.add_argument("--duration", type=float, default=None,
-                        help="simulated seconds (default: the trajectory's length)")
-    parser.add_argument("--name", default=None, help="recording name: runs/<name>.mcap")
+    parser = demo_arguments("hand_demo", __doc__.splitlines()[0], "config/ub_hand.yaml")
     parser.add_argument("--mode", choices=("joint", "fingertip", "impedance"), default=None,
                         help="the kinematics task's set-point space (default: the config's)")
     parser.add_argument("--trajectory", default=None,
@@ -110,13 +104,10 @@ def main(argv=None) -> int:
     from .core.trajectory import load_trajectory
     from .lockstep_graph import LockstepGraph
 
-    config = Path(args.config)
-    if not config.is_file():
-        print(f"error: {config}: parameters file not found. Fix: run from the repository root "
-              f"or pass --config PATH.", file=sys.stderr)
+    config = checked_config(args.config)
+    if config is None:
         return 2
-    name = args.name or "hand-" + datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-    output = Path("runs") / f"{name}.mcap"
+    output = recording_path(args.name, "hand")
     try:
         params = yaml.safe_load(config.read_text())
         trajectory_file = (args.trajectory
@@ -135,27 +126,14 @@ def main(argv=None) -> int:
         return 2
     print(f"UB Hand 3 graph, lockstep, ROS_DOMAIN_ID={domain} (localhost only): "
           f"{duration:.1f} s of simulated time ...", file=sys.stderr)
-    wall_start = time.perf_counter()
-    try:
-        graph.run_until(duration)
-    finally:
-        wall = time.perf_counter() - wall_start
-        watchdog = graph.nodes["supervisor"].watchdog
-        counts = dict(graph.nodes["recorder"].counts)
-        step_times = np.array(graph.step_wall_times)
-        late, missed = graph.plant.late_commands, graph.nodes["daq_bridge"].counters[
-            "missed_commands"]
-        graph.close()
+    run = run_graph(graph, duration)
     s = hand_tracking_summary(output, description)
-    fault = watchdog.fault
     print(f"""
-UB Hand 3, lockstep simulation (sim board, 4-slot multiplexer): {s['duration']:.2f} s simulated in {wall:.1f} s wall ({s['duration'] / wall:.2f}x realtime)
+UB Hand 3, lockstep simulation (sim board, 4-slot multiplexer): {s['duration']:.2f} s simulated in {run.wall:.1f} s wall ({s['duration'] / run.wall:.2f}x realtime)
   {_tracking_line(s)}
   tendon tension      largest {s['tension_max']:.1f} N of the {description.actuation['tendon_force_max']:.0f} N the actuators can pull
-  loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(step_times, 50):.2f} ms, p99 {1e3 * np.percentile(step_times, 99):.2f} ms; late commands {late}, missed commands {missed}
-  supervisor          {'outputs enabled, no fault' if fault is None else f'FAULT at {fault.time:.3f} s: {fault.source}: {fault.reason}'}
-  recording           {output} ({output.stat().st_size / 1e6:.1f} MB, {sum(counts.values())} messages on {len(counts)} topics, {s['gaps']} gaps in joint_states)""")
-    return 0 if fault is None else 1
+{run.report(output, s['gaps'])}""")
+    return 0 if run.fault is None else 1
 
 
 if __name__ == "__main__":
