@@ -113,6 +113,39 @@ def test_a_stuck_encoder_that_shows_a_slack_element_zeroes_both_motors(make_grap
     assert np.all(np.abs(run["applied"][-5:]) < 1.3e-4)
 
 
+MOVE = """
+initial: {theta: 0.05, stiffness: 100.0}
+segments:
+  - duration: 0.3
+  - duration: 1.0
+    theta: {shape: min_jerk, to: 0.25}
+"""
+
+
+def test_an_encoder_stuck_at_a_plausible_value_is_caught_when_its_motor_is_asked_to_move(
+        make_graph):
+    """alpha's encoder sticks at the motor's true angle just as a move begins: nothing
+    is out of range, but the position controller's command swings (it sees no motion)
+    while the reading keeps one count. stuck_time (0.1 s) after the swing passed
+    stuck_effort (0.1 N m) the outputs go to the safe state."""
+    graph = make_graph(MOVE, overrides=AT_REST)
+    record(graph, 0.3)
+    supervisor = graph.nodes["supervisor"]
+    assert supervisor.watchdog.enabled
+    graph.board.stick("alpha", graph.board.outputs()["alpha"])
+    stuck_at = graph.board.time
+    run = record(graph, 0.6)
+    fault = supervisor.watchdog.fault
+    assert fault is not None and "alpha encoder stuck" in fault.reason
+    # The swing: alpha's torque (as commanded, until the fault) since the encoder stuck.
+    torque = run["applied"][:, 0]
+    swung = run["t"][np.argmax(np.abs(torque - torque[0]) > 0.1)] - PERIOD
+    assert stuck_at < swung < fault.time
+    assert fault.time - swung <= supervisor.config["stuck_time"] + 2e-3
+    assert first_safe_time(run, fault.time) - fault.time <= SAFE_WITHIN
+    assert stays_safe(run)
+
+
 def test_simulated_time_that_jumps_back_reaches_the_safe_state(make_graph):
     graph = make_graph(HOLD, overrides=AT_REST)
     record(graph, 0.3)

@@ -233,7 +233,7 @@ def run_node(node_class, args=None) -> None:
     import sys
 
     import rclpy
-    import rclpy.executors
+    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
     stop = []
@@ -247,7 +247,10 @@ def run_node(node_class, args=None) -> None:
     node = executor = None
     try:
         node = node_class()
-        executor = rclpy.executors.SingleThreadedExecutor()
+        # rclpy's C++ events executor: the Python SingleThreadedExecutor rebuilds its wait
+        # set on every wake, which kept the realtime DLR graph (separate processes, 2
+        # cores) at 376 of its 1000 samples a second; with this one, 848 (README).
+        executor = EventsExecutor()
         executor.add_node(node)
         # Bounded waits: the flag is seen within 0.1 s even when nothing arrives (a
         # node on simulated time whose /clock has stopped would otherwise wait forever).

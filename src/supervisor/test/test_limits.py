@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from supervisor.core.limits import DlrLimits, HandLimits, Message
+from supervisor.core.limits import DlrLimits, HandLimits, Message, StuckReadings
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand, tendon_displacement
 
@@ -16,7 +16,7 @@ def _dlr_states(theta, alpha, beta):
 
 
 def test_a_dlr_element_is_slack_only_when_it_stays_slack_after_it_was_engaged():
-    limits = DlrLimits(DLR, 1.0, slack_time=0.1)
+    limits = DlrLimits(DLR, 1.0, slack_time=0.1, stuck=StuckReadings(0.1, 0.1))
     assert limits.violation("joint_states", _dlr_states(0.05, 0.0, 0.0), 0.0) == ""  # never engaged
     assert limits.violation("joint_states", _dlr_states(0.0, 0.3, 0.3), 0.01) == ""   # engaged
     assert limits.violation("joint_states", _dlr_states(0.05, 0.3, 0.0), 0.02) == ""  # dips
@@ -34,11 +34,12 @@ def test_a_dlr_element_is_slack_only_when_it_stays_slack_after_it_was_engaged():
     ("motor_command", Message(("alpha", "beta"), (), (), (0.5, 1.5)), "beta command"),
 ])
 def test_dlr_messages_out_of_bounds_are_named(stream, msg, words):
-    assert words in DlrLimits(DLR, 1.0, 0.1).violation(stream, msg, 0.0)
+    assert words in DlrLimits(DLR, 1.0, 0.1, StuckReadings(0.1, 0.1)).violation(stream, msg, 0.0)
 
 
 def test_hand_tension_angle_and_slack_checks():
-    limits = HandLimits(HAND, 0.42, slack_tension=0.1, slack_time=0.1, angle_margin=0.3)
+    limits = HandLimits(HAND, 0.42, slack_tension=0.1, slack_time=0.1, angle_margin=0.3,
+                        stuck=StuckReadings(0.1, 0.042))
     name = "index_medial_tendon"
     tendon = [t for t in HAND.tendons if t.name == name][0]
     closed = float(tendon_displacement(math.pi / 2, tendon.r, tendon.d, tendon.theta0,
@@ -57,3 +58,52 @@ def test_hand_tension_angle_and_slack_checks():
     assert limits.violation("joint_states", slack, 0.01) == ""
     assert "slack" in limits.violation("joint_states", slack, 0.11)
     assert "beyond" in limits.violation("motor_command", Message((name,), (), (), (0.5,)), 0.0)
+
+
+def test_slack_is_judged_only_while_the_motors_are_driven():
+    """With the outputs off the safe state lets a tendon go slack: no fault then, and
+    the slack time counts from when the motors are driven again."""
+    limits = HandLimits(HAND, 0.42, slack_tension=0.1, slack_time=0.1, angle_margin=0.3,
+                        stuck=StuckReadings(0.1, 0.042))
+    name = "index_medial_tendon"
+    limits.violation("actuator_setpoint", Message((name,), (1.0,), (0.0,), (5.0,)), 0.0)
+    slack = Message((name,), (1.0,), (), (0.0,))
+    for t in (0.0, 0.1, 0.2, 0.3):
+        assert limits.violation("joint_states", slack, t, driving=False) == ""
+    assert limits.violation("joint_states", slack, 0.31) == ""
+    assert limits.violation("joint_states", slack, 0.40) == ""
+    assert "slack" in limits.violation("joint_states", slack, 0.411)
+
+
+def _alpha(value):
+    return Message(("theta", "alpha", "beta"), (0.0, value, 0.3), (), ())
+
+
+def test_a_stuck_motor_encoder_is_a_fault_only_while_its_command_swings():
+    limits = DlrLimits(DLR, 1.0, slack_time=0.1, stuck=StuckReadings(0.1, 0.1))
+    command = lambda tau, t: limits.violation(  # noqa: E731
+        "motor_command", Message(("alpha", "beta"), (), (), (tau, 0.1)), t)
+    # A motor at rest under a steady command may keep one count for ever.
+    for k in range(300):
+        command(0.1, 1e-3 * k)
+        assert limits.violation("joint_states", _alpha(0.3), 1e-3 * k) == ""
+    # Its command now swings by 0.2 N m (past the 0.1 N m span at 350 ms) and the
+    # reading does not move: stuck once it has kept its value 100 ms after that.
+    first = None
+    for k in range(300, 500):
+        command(0.1 + 0.2 * min(k - 300, 100) / 100, 1e-3 * k)
+        reason = limits.violation("joint_states", _alpha(0.3), 1e-3 * k)
+        if reason and first is None:
+            first = 1e-3 * k
+            assert "alpha encoder stuck at 0.30000 rad" in reason
+    assert 0.45 <= first <= 0.452
+
+
+def test_a_moving_encoder_under_a_swinging_command_is_fine():
+    limits = DlrLimits(DLR, 1.0, slack_time=0.1, stuck=StuckReadings(0.1, 0.1))
+    for k in range(400):
+        limits.violation("motor_command",
+                         Message(("alpha", "beta"), (), (), (0.5 * (k % 2), 0.1)), 1e-3 * k)
+        count = 2 * math.pi / 16384
+        reading = 0.3 + count * (k // 50)        # one count every 50 ms
+        assert limits.violation("joint_states", _alpha(reading), 1e-3 * k) == ""

@@ -1,5 +1,5 @@
 """Watchdog rules: arming, timeouts, signal faults, latching, refused resets."""
-from supervisor.core.watchdog import Watchdog
+from supervisor.core.watchdog import Lateness, Watchdog
 
 
 def test_arms_only_once_every_stream_was_heard():
@@ -59,4 +59,52 @@ def test_a_stream_stale_before_arming_delays_arming_without_latching():
     w.heard("a", 0.5)
     w.heard("b", 0.5)
     w.check(0.5)
+    assert w.enabled
+
+
+def _feed(w, stamps, latency):
+    for stamp in stamps:
+        w.heard("a", stamp, stamp + latency)
+        w.check(stamp + latency)
+
+
+def test_a_task_late_over_its_samples_for_count_periods_latches_a_fault():
+    """Realtime: each message arrives 1.5 ms after its 1 ms sample (a joint control
+    task that takes too long): late from the 10th one on, and a reset is refused
+    until messages come on time again."""
+    w = Watchdog({"a": 0.1}, {"a": 0.001}, Lateness(tolerance=0.001, count=10))
+    _feed(w, [1e-3 * k for k in range(20)], latency=1e-4)
+    assert w.enabled
+    _feed(w, [0.020 + 1e-3 * k for k in range(9)], latency=1.5e-3)
+    assert w.enabled                      # nine in a row: not yet
+    _feed(w, [0.029], latency=1.5e-3)
+    assert not w.enabled and "late: 10 messages in a row" in w.fault.reason
+    assert not w.reset(0.0315)[0]
+    _feed(w, [0.030], latency=1e-4)
+    assert w.reset(0.0302)[0]
+
+
+def test_a_task_that_runs_slow_but_under_its_timeout_is_late():
+    """Stamps 2.5 ms apart on a 1 ms stream: never silent for its 3 ms timeout, late
+    by 1.5 ms every period."""
+    w = Watchdog({"a": 0.003}, {"a": 0.001}, Lateness(tolerance=0.001, count=10))
+    _feed(w, [1e-3 * k for k in range(10)], latency=0.0)
+    _feed(w, [0.009 + 2.5e-3 * k for k in range(1, 11)], latency=0.0)
+    assert w.fault is not None and "late" in w.fault.reason
+
+
+def test_jitter_that_catches_up_is_not_late():
+    """A timer that fires 0.9 ms late, then on time (the gap after it is short): no
+    single period is more than the tolerance behind."""
+    w = Watchdog({"a": 0.003}, {"a": 0.001}, Lateness(tolerance=0.001, count=3))
+    stamps = [1e-3 * k + (0.9e-3 if k % 2 else 0.0) for k in range(40)]
+    _feed(w, stamps, latency=0.0)
+    assert w.enabled
+
+
+def test_lockstep_streams_are_never_late():
+    w = Watchdog({"a": 1.0}, {"a": 0.001})
+    for stamp in [1e-3 * k for k in range(20)]:
+        w.heard("a", stamp, stamp + 0.5)
+    w.check(0.02)
     assert w.enabled

@@ -21,6 +21,13 @@ Every device: each field either empty or one value per name, every value finite,
   should pull and stays slack has come off its pulley or broken; every motor angle within what the joint ranges and the largest
   tension's stretch allow (eq. (2.1)), with a margin: a motor beyond it has lost its
   tendon or its joint is beyond its range.
+* Both: a motor encoder stuck at a plausible value (:class:`StuckReadings`).
+
+Slack and stuck readings are judged only while the motors are driven (``driving``: the
+supervisor's outputs enabled). With the outputs off the safe state itself lets a hand
+tendon go slack and holds every motor still, so judging then would latch a fault before
+the outputs were ever enabled and refuse every reset; after a reset a condition that
+persists is seen again within its hold time.
 """
 from __future__ import annotations
 
@@ -63,6 +70,66 @@ def effort_violation(msg: Message, limit: float) -> str:
     return ""
 
 
+class StuckReadings:
+    """A motor encoder stuck at a plausible value: its reading has not changed by a
+    single count for ``hold`` seconds since its motor's command swung by more than
+    ``effort_span`` (``hold`` also gives the motor time to answer the swing).
+
+    Why that is a fault: a motor whose torque changes must move, unless the change is
+    balanced by the load it drives (an elastic element, a tendon) changing its force,
+    and that takes the motor moving too: on the DLR joint's stiffest element (300 N m/rad
+    at the joint, 13.6 N m/rad at the motor) one encoder count (2 pi / 16384) is 5 mN m,
+    20 times below the default span of 10 % of the 1 N m limit; on a hand tendon
+    (1e5 N/m, R = 6 mm) that span, 7 N, stretches it by 0.07-0.14 mm, a hundred codes of
+    its potentiometer. A reading that is
+    merely steady is not suspect: a motor held at rest under a steady command keeps one
+    count for as long as it likes. Readings are matched to commands by name (the motor
+    command for ``alpha`` is checked against the ``alpha`` reading).
+
+    Parameters
+    ----------
+    hold : float
+        How long a reading must stay unchanged [s].
+    effort_span : float
+        Command swing that must have moved the motor [N m].
+    """
+
+    def __init__(self, hold: float, effort_span: float):
+        self.hold = hold
+        self.effort_span = effort_span
+        self._reading: dict[str, float] = {}
+        self._command: dict[str, tuple[float, float]] = {}    # low, high since that reading
+        self._swung: dict[str, float] = {}                    # when the span was exceeded [s]
+
+    def command(self, name: str, effort: float, now: float) -> None:
+        """A command ``effort`` [N m] to motor ``name`` at ``now`` [s]."""
+        low, high = self._command.get(name, (effort, effort))
+        low, high = min(low, effort), max(high, effort)
+        self._command[name] = (low, high)
+        if high - low > self.effort_span:
+            self._swung.setdefault(name, now)
+
+    def reading(self, name: str, value: float, now: float) -> str:
+        """Check motor ``name``'s reading ``value`` at ``now`` [s] ('' when fine)."""
+        if self._reading.get(name) != value:
+            self._reading[name] = value
+            self._command.pop(name, None)
+            self._swung.pop(name, None)
+            return ""
+        swung = self._swung.get(name)
+        if swung is not None and now - swung >= self.hold:
+            low, high = self._command[name]
+            return (f"{name} encoder stuck at {value:.5f} rad for {1e3 * (now - swung):.0f} ms "
+                    f"since its command swung by {high - low:.3f} N m")
+        return ""
+
+    def clear(self) -> None:
+        """Forget everything (the motors are not driven)."""
+        self._reading.clear()
+        self._command.clear()
+        self._swung.clear()
+
+
 class _Engagement:
     """Slack after engagement: a signal counts as slack only once it has been taut, and
     is a fault when it has stayed slack for ``hold`` seconds."""
@@ -82,25 +149,34 @@ class _Engagement:
         since = self._since.setdefault(name, now)
         return f"{what} for {1e3 * (now - since):.0f} ms" if now - since >= self.hold else ""
 
+    def pause(self) -> None:
+        """Restart every slack timer (the motors are not driven)."""
+        self._since.clear()
+
 
 class DlrLimits:
     """Checks of the DLR joint (module docstring)."""
 
     def __init__(self, description: DlrJointDescription, effort_limit: float,
-                 slack_time: float):
+                 slack_time: float, stuck: StuckReadings):
         self.description = description
         self.effort_limit = effort_limit
+        self.stuck = stuck
         p = description.params
         pretension = description.limits.stiffness_threshold / (2.0 * p.gamma * p.r_j ** 2)
         # Compression at which an element carries the least pretension.
         self._engaged = math.log1p(pretension / p.k) / p.gamma
         self._slack = _Engagement(slack_time)
 
-    def violation(self, stream: str, msg: Message, now: float) -> str:
-        """Why ``msg`` on ``stream``, stamped ``now`` [s], is unacceptable ('' if fine)."""
+    def violation(self, stream: str, msg: Message, now: float, driving: bool = True) -> str:
+        """Why ``msg`` on ``stream``, stamped ``now`` [s], is unacceptable ('' if fine);
+        ``driving``: whether the motors are driven (module docstring)."""
         reason = basic_violation(msg)
         if reason:
             return reason
+        if not driving:
+            self._slack.pause()
+            self.stuck.clear()
         limits = self.description.limits
         named = dict(zip(msg.name, msg.position)) if msg.position else {}
         if stream in ("joint_states", "setpoint") and "theta" in named and (
@@ -110,16 +186,20 @@ class DlrLimits:
                 0.0 <= named["stiffness"] <= limits.stiffness_max):
             return (f"stiffness set-point {named['stiffness']:.2f} N m/rad outside "
                     f"[0, {limits.stiffness_max}]")
-        if stream == "joint_states" and {"theta", "alpha", "beta"} <= named.keys():
+        if stream == "joint_states" and driving and {"theta", "alpha", "beta"} <= named.keys():
             eps = compressions(named["theta"], named["alpha"], named["beta"],
                                self.description.params)
             for element, value in zip(("alpha", "beta"), eps):
-                reason = self._slack.check(element, value, self._engaged, 0.0, now,
-                                           f"element {element} slack: compression "
-                                           f"{1e3 * value:.3f} mm (eq. (5.11))")
+                reason = (self._slack.check(element, value, self._engaged, 0.0, now,
+                                            f"element {element} slack: compression "
+                                            f"{1e3 * value:.3f} mm (eq. (5.11))")
+                          or self.stuck.reading(element, named[element], now))
                 if reason:
                     return reason
         if stream == "motor_command":
+            if driving:
+                for motor, effort in zip(msg.name, msg.effort):
+                    self.stuck.command(motor, effort, now)
             return effort_violation(msg, self.effort_limit)
         return ""
 
@@ -138,11 +218,14 @@ class HandLimits:
         How long a tendon must stay slack to be a fault [s].
     angle_margin : float
         Motor angle allowed beyond the range the joints give [rad].
+    stuck : StuckReadings
+        The stuck-encoder check of the motors.
     """
 
     def __init__(self, hand: HandDescription, effort_limit: float, slack_tension: float,
-                 slack_time: float, angle_margin: float):
+                 slack_time: float, angle_margin: float, stuck: StuckReadings):
         self.effort_limit = effort_limit
+        self.stuck = stuck
         self.tension_limit = hand.actuation["tendon_force_max"]
         self.slack_tension = slack_tension
         radius = hand.actuation["pulley_radius"]
@@ -160,12 +243,19 @@ class HandLimits:
         self._commanded: dict[str, float] = {}
         self._slack_since: dict[str, float] = {}
 
-    def violation(self, stream: str, msg: Message, now: float) -> str:
-        """Why ``msg`` on ``stream``, stamped ``now`` [s], is unacceptable ('' if fine)."""
+    def violation(self, stream: str, msg: Message, now: float, driving: bool = True) -> str:
+        """Why ``msg`` on ``stream``, stamped ``now`` [s], is unacceptable ('' if fine);
+        ``driving``: whether the motors are driven (module docstring)."""
         reason = basic_violation(msg)
         if reason:
             return reason
+        if not driving:
+            self._slack_since.clear()
+            self.stuck.clear()
         if stream == "motor_command":
+            if driving:
+                for motor, effort in zip(msg.name, msg.effort):
+                    self.stuck.command(motor, effort, now)
             return effort_violation(msg, self.effort_limit)
         if stream == "actuator_setpoint":
             self._commanded.update(zip(msg.name, msg.effort))
@@ -178,7 +268,7 @@ class HandLimits:
                 tension = msg.effort[index]
                 if tension > self.tension_limit:
                     return f"{name} tension {tension:.1f} N beyond {self.tension_limit:.0f} N"
-                reason = self._slack_check(name, tension, now)
+                reason = self._slack_check(name, tension, now) if driving else ""
                 if reason:
                     return reason
             if msg.position:
@@ -186,6 +276,9 @@ class HandLimits:
                 if not low <= msg.position[index] <= high:
                     return (f"{name} motor angle {msg.position[index]:.3f} rad outside "
                             f"[{low:.3f}, {high:.3f}] (its joint beyond range, or its tendon lost)")
+                reason = self.stuck.reading(name, msg.position[index], now) if driving else ""
+                if reason:
+                    return reason
         return ""
 
     def _slack_check(self, name: str, tension: float, now: float) -> str:

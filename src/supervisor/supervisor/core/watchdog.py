@@ -10,6 +10,13 @@ the node feeds it arrivals and signal checks and publishes what it decides.
   lagging supervisor may take one stream's newest message after another's: a step, on
   2 cores and 7 processes). A task that stops falls behind the others' stamps; the clock
   backs the frontier up, ``clock`` seconds later (a graph whose every stream stopped).
+* In realtime (the caller gives a :class:`Lateness`), a stream is late when ``count``
+  messages in a row each arrived more than ``tolerance`` after their stamp (a task that
+  takes too long over its samples: its output carries the sample's stamp) or were
+  stamped more than ``tolerance`` after the previous one's stamp plus the stream's
+  period (a task that runs slow but never long enough silent for its timeout). One
+  message on time clears it. In lockstep every stamp is on the simulated grid and
+  nothing can be late.
 * A signal check that fails (non-finite value, value beyond its limit) is a fault.
 * Outputs are enabled once every stream has been heard and is fresh (start-up arming)
   and no fault is active; a fault disables them and stays latched until :meth:`reset`, which is
@@ -26,8 +33,11 @@ class Stream:
 
     name: str
     timeout: float
+    period: float = 0.0
     last: float | None = None
     count: int = 0
+    late_run: int = 0
+    worst_lateness: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -36,6 +46,14 @@ class LockstepTolerance:
 
     reorder: float
     clock: float
+
+
+@dataclass(frozen=True)
+class Lateness:
+    """When, in realtime, a stream counts as late (module docstring)."""
+
+    tolerance: float
+    count: int
 
 
 @dataclass(frozen=True)
@@ -55,16 +73,23 @@ class Watchdog:
     ----------
     timeouts : dict of str to float
         Stream name -> longest allowed silence [s].
+    periods : dict of str to float, optional
+        Stream name -> its nominal period [s] (judged only with a :class:`Lateness`).
+    lateness : Lateness, optional
+        Realtime: when a stream counts as late; None (lockstep): never.
     """
 
     timeouts: dict[str, float]
+    periods: dict[str, float] = field(default_factory=dict)
+    lateness: Lateness | None = None
     streams: dict[str, Stream] = field(init=False)
     fault: Fault | None = field(default=None, init=False)
     armed: bool = field(default=False, init=False)
     _signal_faults: dict[str, str] = field(default_factory=dict, init=False)
 
     def __post_init__(self):
-        self.streams = {name: Stream(name, timeout) for name, timeout in self.timeouts.items()}
+        self.streams = {name: Stream(name, timeout, self.periods.get(name, 0.0))
+                        for name, timeout in self.timeouts.items()}
 
     @property
     def frontier(self) -> float | None:
@@ -77,10 +102,18 @@ class Watchdog:
         """Whether the outputs may be driven."""
         return self.armed and self.fault is None
 
-    def heard(self, name: str, now: float) -> None:
-        """Record one message of stream ``name`` at ``now``."""
+    def heard(self, name: str, stamp: float, arrival: float | None = None) -> None:
+        """Record one message of stream ``name`` stamped ``stamp`` that arrived at
+        ``arrival`` [s] (judged for lateness when both that and a :class:`Lateness`
+        are given)."""
         stream = self.streams[name]
-        stream.last = now
+        if self.lateness is not None and arrival is not None:
+            lateness = arrival - stamp
+            if stream.last is not None and stream.period > 0.0:
+                lateness = max(lateness, stamp - stream.last - stream.period)
+            stream.worst_lateness = max(stream.worst_lateness, lateness)
+            stream.late_run = stream.late_run + 1 if lateness > self.lateness.tolerance else 0
+        stream.last = stamp
         stream.count += 1
 
     def signal(self, source: str, ok: bool, reason: str, now: float) -> None:
@@ -107,6 +140,10 @@ class Watchdog:
             if silence > stream.timeout:
                 conditions.append((stream.name, f"silent for {1e3 * silence:.1f} ms "
                                                 f"(limit {1e3 * stream.timeout:.1f} ms)"))
+            elif self.lateness is not None and stream.late_run >= self.lateness.count:
+                conditions.append((stream.name, f"late: {stream.late_run} messages in a row "
+                                                f"more than {1e3 * self.lateness.tolerance:.1f}"
+                                                f" ms behind their deadline"))
         return conditions
 
     def check(self, now: float, lockstep: LockstepTolerance | None = None) -> None:

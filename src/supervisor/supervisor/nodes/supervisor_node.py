@@ -5,8 +5,11 @@ Streams (default: ``joint_states``, ``motor_command`` at 1 ms, ``actuator_setpoi
 heard on any stream less ``reorder_tolerance``, with /clock as a backstop
 ``clock_allowance`` later); their contents are checked by the ``device``'s limits
 (:mod:`..core.limits`: lengths, finite values, joint range, motor torque, stiffness,
-tension, slack elements and tendons). In lockstep, simulated time that jumps back, or
-forward by more than ``clock_jump_limit``, is a fault too. A fault publishes ``enable = false``
+tension, slack elements and tendons, stuck encoders). In realtime a stream whose
+messages come ``late_count`` times in a row more than ``late_tolerance`` after their
+sample (arrival minus stamp) or after their period (stamp minus the previous stamp
+minus ``periods``) is late: a task that runs late. In lockstep, simulated time that
+jumps back, or forward by more than ``clock_jump_limit``, is a fault too. A fault publishes ``enable = false``
 at once (the bridge then writes zero torque on the next sample), is latched, and is
 reported on ``diagnostics``; ``supervisor/reset`` (std_msgs/Empty) clears it unless the
 condition persists. An ERROR on ``diagnostics`` from a node in ``fault_reporters`` (the
@@ -27,8 +30,8 @@ from rclpy.duration import Duration
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
 
-from ..core.limits import DlrLimits, HandLimits, Message
-from ..core.watchdog import LockstepTolerance, Watchdog
+from ..core.limits import DlrLimits, HandLimits, Message, StuckReadings
+from ..core.watchdog import Lateness, LockstepTolerance, Watchdog
 from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
                             node_options, run_node, setpoint_qos, stamp_seconds,
                             stream_qos)
@@ -50,6 +53,19 @@ SCHEMA = {
                                           "setpoint"], doc="JointState topics to watch"),
     "timeouts": Field("float_list", default=[0.0015, 0.0015, 0.0105, 0.0105], positive=True,
                       doc="longest silence per stream [s]"),
+    "periods": Field("float_list", default=[0.001, 0.001, 0.004, 0.004], positive=True,
+                     doc="nominal period per stream [s]"),
+    "late_tolerance": Field("float", default=0.001, positive=True,
+                            doc="realtime: how far behind its sample or its period a "
+                                "message may arrive [s]"),
+    "late_count": Field("int", default=10, positive=True,
+                        doc="realtime: late messages in a row that make a stream late"),
+    "stuck_time": Field("float", default=0.1, positive=True,
+                        doc="how long a motor encoder may keep one value while its "
+                            "command swings [s]"),
+    "stuck_effort": Field("float", default=-1.0,
+                          doc="command swing that must move a motor [N m]; negative = "
+                              "10 % of effort_limit"),
     "check_period": Field("float", default=0.001, positive=True, doc="[s]"),
     "fault_reporters": Field("str_list", default=["daq_bridge"],
                              doc="nodes whose ERROR on diagnostics disables the outputs"),
@@ -69,23 +85,32 @@ class SupervisorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("supervisor", **node_options(), **kwargs)
         self.config = c = declare_validated(self, SCHEMA)
-        if len(c["timeouts"]) != len(c["streams"]):
-            raise ConfigError(f"node '{self.get_name()}' parameters: 'timeouts' has "
-                              f"{len(c['timeouts'])} values for {len(c['streams'])} streams. "
-                              f"Fix: give one timeout per stream.")
+        for key in ("timeouts", "periods"):
+            if len(c[key]) != len(c["streams"]):
+                raise ConfigError(f"node '{self.get_name()}' parameters: '{key}' has "
+                                  f"{len(c[key])} values for {len(c['streams'])} streams. "
+                                  f"Fix: give one value per stream.")
         if c["device"] == "ub_hand":
             hand = load_hand(c["description_file"] or None)
             limit = c["effort_limit"] if c["effort_limit"] > 0 else (
                 hand.actuation["tendon_force_max"] * hand.actuation["pulley_radius"])
-            self.limits = HandLimits(hand, limit, c["slack_tension"], c["slack_time"],
-                                     c["angle_margin"])
         else:
             description = load_dlr_joint(c["description_file"] or None)
             limit = (c["effort_limit"] if c["effort_limit"] > 0
                      else description.limits.motor_torque_max)
-            self.limits = DlrLimits(description, limit, c["slack_time"])
-        self.watchdog = Watchdog(dict(zip(c["streams"], c["timeouts"])))
+        stuck = StuckReadings(c["stuck_time"], c["stuck_effort"] if c["stuck_effort"] > 0
+                              else 0.1 * limit)
+        if c["device"] == "ub_hand":
+            self.limits = HandLimits(hand, limit, c["slack_tension"], c["slack_time"],
+                                     c["angle_margin"], stuck)
+        else:
+            self.limits = DlrLimits(description, limit, c["slack_time"], stuck)
         lockstep = is_lockstep(self)
+        self.watchdog = Watchdog(dict(zip(c["streams"], c["timeouts"])),
+                                 dict(zip(c["streams"], c["periods"])),
+                                 None if lockstep else Lateness(c["late_tolerance"],
+                                                                c["late_count"]))
+        self._lockstep = lockstep
         self._allowance = (LockstepTolerance(c["reorder_tolerance"], c["clock_allowance"])
                            if lockstep else None)
         for name in c["streams"]:
@@ -115,7 +140,8 @@ class SupervisorNode(Node):
         """Why ``msg`` on stream ``name`` is unacceptable ('' when it is fine)."""
         return self.limits.violation(name, Message(tuple(msg.name), tuple(msg.position),
                                                    tuple(msg.velocity), tuple(msg.effort)),
-                                     stamp_seconds(msg.header.stamp))
+                                     stamp_seconds(msg.header.stamp),
+                                     driving=self.watchdog.enabled)
 
     def _on_clock_jump(self, jump) -> None:
         if not self.watchdog.armed:
@@ -134,12 +160,13 @@ class SupervisorNode(Node):
         # A stream is heard at its own stamp (the sample time it carries), not at the
         # moment this process got to it: a supervisor that starts late, or lags behind
         # /clock for a while, must not mistake its own delay for a silent task.
-        self.watchdog.heard(name, stamp_seconds(msg.header.stamp))
+        self.watchdog.heard(name, stamp_seconds(msg.header.stamp),
+                            None if self._lockstep else self._now())
         reason = self._limit_violation(name, msg)
         self.watchdog.signal(name, not reason, reason, self._now())
-        if self._allowance is not None:
-            # In lockstep a new stamp moves the frontier: judge the others at once.
-            self.watchdog.check(self._now(), self._allowance)
+        # At once, not at the next check: in lockstep a new stamp moves the frontier,
+        # in realtime this message may be the one that makes its stream late.
+        self.watchdog.check(self._now(), self._allowance)
         self._publish_enable()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:

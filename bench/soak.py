@@ -1,0 +1,218 @@
+"""Soak: a graph in realtime, one process per node, with its recorder, for minutes.
+
+    .venv/bin/python bench/soak.py [--config config/ub_hand.yaml] [--minutes 10]
+                                   [--json bench/soak.json]
+
+Starts the graph with ``scripts/dlr_graph.sh --mode realtime`` (its own ROS domain,
+localhost only), samples every node's resident memory every 10 s, stops the graph
+with SIGTERM (so the recorder finishes its file) and reads the recording:
+
+* memory: each process's resident set after the first minute and at the end, and its
+  growth rate over that span (least-squares slope) [MiB/min];
+* supervisor: every change of ``enable`` and the faults it reported;
+* timing of the 1 ms streams from their stamps: rate, gap p50 / p99 / p99.9 / max, the
+  share of gaps above 2 ms; sense-to-command latency (``motor_command`` stamp, which is
+  its sample's, to the time the recorder logged it) p50 / p99;
+* the recorder: ``joint_states`` the bridge says it published (its ``samples`` counter
+  on diagnostics, first to last report) against those written in the same span.
+
+A benchmark, not a test: the figures go to the README with the command that gave them.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+STREAMS = ("/board/inputs", "/joint_states", "/motor_command")
+
+
+def _children(pid: int) -> dict[int, str]:
+    """Direct children of ``pid``: pid -> executable name."""
+    found = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            if int(fields[1]) != pid:
+                continue
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+        except (OSError, IndexError, ValueError):
+            continue
+        found[int(entry.name)] = Path(argv[0].decode()).name
+    return found
+
+
+def _rss_mib(pid: int) -> float | None:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
+def run_graph(config: str, seconds: float, output: Path, sample_every: float = 10.0):
+    """Run the graph; return {executable: [(t, rss MiB), ...]}."""
+    command = ["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode", "realtime",
+               "--config", config, "--output", str(output)]
+    process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True)
+    memory: dict[str, list] = defaultdict(list)
+    start = time.monotonic()
+    try:
+        while time.monotonic() - start < seconds:
+            time.sleep(min(sample_every, max(0.0, seconds - (time.monotonic() - start))))
+            now = time.monotonic() - start
+            for pid, name in _children(process.pid).items():
+                rss = _rss_mib(pid)
+                if rss is not None and name not in ("sleep", "bash"):
+                    memory[f"{name}"].append((now, rss))
+            print(f"soak: {now:.0f} / {seconds:.0f} s", file=sys.stderr)
+    finally:
+        process.send_signal(signal.SIGTERM)
+        _, stderr = process.communicate(timeout=120)
+    if process.returncode not in (0, 130):
+        raise RuntimeError(f"the graph script failed ({process.returncode}): {stderr}")
+    return memory
+
+
+def memory_summary(memory: dict) -> dict:
+    rows = {}
+    for name, samples in memory.items():
+        t, rss = np.array(samples).T
+        span = t >= 60.0
+        if span.sum() < 2:
+            span = np.ones_like(t, dtype=bool)
+        slope = np.polyfit(t[span] / 60.0, rss[span], 1)[0] if span.sum() >= 2 else 0.0
+        rows[name] = {"rss_after_1_min_mib": float(rss[span][0]),
+                      "rss_end_mib": float(rss[-1]), "growth_mib_per_min": float(slope)}
+    return rows
+
+
+def read_recording(path: Path) -> dict:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    stamps, logged = defaultdict(list), defaultdict(list)
+    counts: dict[str, int] = defaultdict(int)
+    enable, faults, bridge_samples = [], [], []
+    with open(path, "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, message, msg in reader.iter_decoded_messages():
+            topic = channel.topic
+            counts[topic] += 1
+            log_time = message.log_time * 1e-9
+            if topic in STREAMS:
+                stamps[topic].append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+                logged[topic].append(log_time)
+            elif topic == "/enable":
+                enable.append((log_time, bool(msg.data)))
+            elif topic == "/diagnostics":
+                for status in msg.status:
+                    values = {kv.key: kv.value for kv in status.values}
+                    if status.name.startswith("supervisor") and status.level == 2:
+                        faults.append((log_time, status.message))
+                    if status.name.startswith("daq_bridge") and "samples" in values:
+                        bridge_samples.append((log_time, int(values["samples"])))
+    return {"stamps": {k: np.array(v) for k, v in stamps.items()},
+            "logged": {k: np.array(v) for k, v in logged.items()}, "counts": dict(counts),
+            "enable": enable, "faults": faults, "bridge_samples": bridge_samples}
+
+
+def timing_summary(recording: dict) -> dict:
+    rows = {}
+    for topic, stamps in recording["stamps"].items():
+        stamps = np.sort(stamps)
+        gaps = np.diff(stamps)
+        if gaps.size == 0:
+            continue
+        rows[topic] = {"rate_hz": float(gaps.size / (stamps[-1] - stamps[0])),
+                       "gap_p50_ms": 1e3 * float(np.percentile(gaps, 50)),
+                       "gap_p99_ms": 1e3 * float(np.percentile(gaps, 99)),
+                       "gap_p999_ms": 1e3 * float(np.percentile(gaps, 99.9)),
+                       "gap_max_ms": 1e3 * float(gaps.max()),
+                       "gaps_over_2ms_share": float(np.mean(gaps > 2e-3))}
+    if "/motor_command" in recording["stamps"]:
+        latency = recording["logged"]["/motor_command"] - recording["stamps"]["/motor_command"]
+        rows["sense_to_command_latency"] = {"p50_ms": 1e3 * float(np.percentile(latency, 50)),
+                                            "p99_ms": 1e3 * float(np.percentile(latency, 99))}
+    return rows
+
+
+def recorder_summary(recording: dict, path: Path) -> dict:
+    reports = recording["bridge_samples"]
+    row = {"file_mib": path.stat().st_size / 2 ** 20,
+           "messages_written": int(sum(recording["counts"].values()))}
+    if len(reports) >= 2:
+        (t0, n0), (t1, n1) = reports[0], reports[-1]
+        logged = recording["logged"].get("/joint_states", np.array([]))
+        written = int(np.sum((logged > t0) & (logged <= t1)))
+        row.update({"joint_states_published": n1 - n0, "joint_states_written": written,
+                    "joint_states_lost": (n1 - n0) - written,
+                    "written_per_s": float(sum(recording["counts"].values())
+                                           / (t1 - t0))})
+    return row
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="config/ub_hand.yaml")
+    parser.add_argument("--minutes", type=float, default=10.0)
+    parser.add_argument("--json", default=None, help="write the results here")
+    args = parser.parse_args(argv)
+    if not (ROOT / args.config).is_file():
+        print(f"error: {args.config}: parameters file not found (relative to {ROOT}). "
+              f"Fix: pass --config config/FILE.yaml.", file=sys.stderr)
+        return 2
+    if args.minutes <= 0:
+        print(f"error: --minutes {args.minutes}: must be positive.", file=sys.stderr)
+        return 2
+    command = " ".join(["bench/soak.py"] + (argv if argv is not None else sys.argv[1:]))
+    output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
+    os.makedirs(output.parent, exist_ok=True)
+    memory = run_graph(args.config, 60.0 * args.minutes, output)
+    recording = read_recording(output)
+    results = {"command": command, "config": args.config, "minutes": args.minutes,
+               "memory": memory_summary(memory), "timing": timing_summary(recording),
+               "recorder": recorder_summary(recording, output),
+               "enable": recording["enable"], "faults": recording["faults"][:5],
+               "fault_reports": len(recording["faults"])}
+    print(f"soak ({command})")
+    print(f"\n{'process':16s} {'RSS 1 min MiB':>14s} {'RSS end MiB':>12s} {'MiB/min':>8s}")
+    for name, row in results["memory"].items():
+        print(f"{name:16s} {row['rss_after_1_min_mib']:14.1f} {row['rss_end_mib']:12.1f} "
+              f"{row['growth_mib_per_min']:8.3f}")
+    print(f"\n{'stream':24s} {'rate Hz':>8s} {'gap p50':>8s} {'p99':>6s} {'p99.9':>6s} "
+          f"{'max ms':>7s} {'>2 ms':>7s}")
+    for name, row in results["timing"].items():
+        if "rate_hz" in row:
+            print(f"{name:24s} {row['rate_hz']:8.0f} {row['gap_p50_ms']:8.2f} "
+                  f"{row['gap_p99_ms']:6.2f} {row['gap_p999_ms']:6.2f} {row['gap_max_ms']:7.1f} "
+                  f"{100 * row['gaps_over_2ms_share']:6.2f}%")
+    latency = results["timing"].get("sense_to_command_latency")
+    if latency:
+        print(f"sense-to-command latency p50 {latency['p50_ms']:.2f} ms, "
+              f"p99 {latency['p99_ms']:.2f} ms")
+    print(f"\nrecorder: {results['recorder']}")
+    print(f"supervisor: enable {results['enable']}; {results['fault_reports']} fault "
+          f"reports; first: {results['faults'][:1]}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2), encoding="utf-8")
+    output.unlink()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

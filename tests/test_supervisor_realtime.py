@@ -1,0 +1,145 @@
+"""In realtime, a task that runs late for late_count periods disables the outputs.
+
+The supervisor runs on the wall clock (use_sim_time false) in its own Context; the test
+plays the DAQ bridge (``joint_states`` every sample, stamped when it is taken), the
+joint control task (``motor_command`` carrying the stamp of the sample it answers) and
+the 4 ms set-point tasks. A late joint control task is one that answers each sample
+5 ms after it was taken: it still answers every sample, so no stream falls silent.
+The assertions are on what the supervisor concludes, never on how fast the test ran.
+"""
+import collections
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Empty
+
+from supervisor.node_support import latched_qos, setpoint_qos, stream_qos
+from supervisor.nodes.supervisor_node import SupervisorNode
+from ubhand_control.core.dlr_inverse import inverse_model
+from ubhand_description.core.dlr_joint import load_dlr_joint
+
+DLR = load_dlr_joint()
+REST = inverse_model(0.05, 100.0, DLR.params, DLR.limits.stiffness_threshold)
+LATE_COUNT = 10
+# Twice the default: this harness sends each message and spins until the supervisor has
+# it, some 0.3 ms a message on this machine, and it must never look late itself.
+LATE_TOLERANCE = 0.002
+ANSWER_DELAY = 5           # samples: a task that answers each sample 5 ms late
+
+
+class Tasks:
+    """The supervisor and the streams it watches, in one fresh Context."""
+
+    def __init__(self):
+        self.context = Context()
+        rclpy.init(context=self.context)
+        # Timeouts far above any stall of this process: only lateness is judged here.
+        self.supervisor = SupervisorNode(context=self.context, parameter_overrides=[
+            Parameter("use_sim_time", value=False),
+            Parameter("timeouts", value=[0.5, 0.5, 0.5, 0.5]),
+            Parameter("late_tolerance", value=LATE_TOLERANCE),
+            Parameter("late_count", value=LATE_COUNT)])
+        self.node = Node("tasks", context=self.context)
+        self.publishers = {name: self.node.create_publisher(JointState, name, qos)
+                           for name, qos in (("joint_states", stream_qos(False)),
+                                             ("motor_command", stream_qos(False)),
+                                             ("setpoint", setpoint_qos(False)),
+                                             ("actuator_setpoint", setpoint_qos(False)))}
+        self.reset = self.node.create_publisher(Empty, "supervisor/reset", 10)
+        self.enable = []
+        self.node.create_subscription(Bool, "enable", lambda m: self.enable.append(m.data),
+                                      latched_qos())
+        self.executor = SingleThreadedExecutor(context=self.context)
+        for node in (self.supervisor, self.node):
+            self.executor.add_node(node)
+        self.samples = 0
+        self.pending = collections.deque()
+        self.next_sample = time.monotonic()
+        assert self.spin_until(lambda: all(p.get_subscription_count() for p in
+                                           self.publishers.values()), 10.0)
+
+    def spin_until(self, condition, timeout: float) -> bool:
+        end = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > end:
+                return False
+            self.executor.spin_once(timeout_sec=0.002)
+        return True
+
+    def _send(self, name, stamp, **fields):
+        stream = self.supervisor.watchdog.streams[name]
+        heard = stream.count
+        msg = JointState(name=list(fields.pop("names")), **fields)
+        msg.header.stamp = stamp
+        self.publishers[name].publish(msg)
+        assert self.spin_until(lambda: stream.count > heard, 2.0)
+
+    def sample(self, answer_delay: int = 0) -> None:
+        """One 1 ms sample: the bridge's reading, and the joint control task's answer
+        to the sample ``answer_delay`` samples ago (0: this one). Samples are paced at
+        1 ms, and follow at once when this process fell behind."""
+        self.next_sample = max(self.next_sample + 0.001, time.monotonic() - 0.001)
+        time.sleep(max(0.0, self.next_sample - time.monotonic()))
+        stamp = self.supervisor.get_clock().now().to_msg()
+        self._send("joint_states", stamp, names=("theta", "alpha", "beta"),
+                   position=[0.05, REST.alpha, REST.beta])
+        self.pending.append(stamp)
+        while len(self.pending) > answer_delay:
+            self._send("motor_command", self.pending.popleft(), names=("alpha", "beta"),
+                       effort=[0.1, 0.1])
+        if self.samples % 4 == 0:
+            self._send("setpoint", self.supervisor.get_clock().now().to_msg(),
+                       names=("theta", "stiffness"), position=[0.05, 100.0])
+            self._send("actuator_setpoint", self.supervisor.get_clock().now().to_msg(),
+                       names=("alpha", "beta"), position=[REST.alpha, REST.beta])
+        self.samples += 1
+
+    def close(self):
+        self.executor.shutdown()
+        self.supervisor.destroy_node()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def tasks():
+    graph = Tasks()
+    yield graph
+    graph.close()
+
+
+def test_a_joint_control_task_that_runs_late_disables_the_outputs(tasks):
+    watchdog = tasks.supervisor.watchdog
+    for _ in range(100):
+        tasks.sample()
+    assert watchdog.enabled and tasks.enable[-1] is True
+    # Each answer now comes five samples (5 ms) after the sample it answers.
+    late_from = tasks.samples
+    for _ in range(ANSWER_DELAY + LATE_COUNT + 5):
+        tasks.sample(answer_delay=ANSWER_DELAY)
+        if watchdog.fault is not None:
+            break
+    fault = watchdog.fault
+    assert fault is not None and fault.source == "motor_command"
+    assert f"late: {LATE_COUNT} messages in a row more than 2.0 ms" in fault.reason
+    # The 10th late answer is sent at sample late_from + 5 + 9: the fault is latched
+    # when the supervisor takes it, not one sample later.
+    assert tasks.samples == late_from + ANSWER_DELAY + LATE_COUNT
+    assert tasks.spin_until(lambda: tasks.enable[-1] is False, 2.0)
+    # Refused while the task is still late ...
+    tasks.sample(answer_delay=ANSWER_DELAY)
+    tasks.reset.publish(Empty())
+    assert tasks.spin_until(lambda: "refused" in tasks.supervisor.last_reset_answer, 2.0)
+    assert "motor_command: late" in tasks.supervisor.last_reset_answer
+    # ... accepted once it answers on time again.
+    for _ in range(5):
+        tasks.sample()
+    tasks.reset.publish(Empty())
+    assert tasks.spin_until(lambda: tasks.supervisor.last_reset_answer == "reset accepted", 2.0)
+    assert tasks.spin_until(lambda: tasks.enable[-1] is True, 2.0)
