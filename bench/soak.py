@@ -10,8 +10,9 @@ with SIGTERM (so the recorder finishes its file) and reads the recording:
 * memory: each process's resident set after the first minute and at the end, and its
   growth rate over that span (least-squares slope) [MiB/min];
 * supervisor: every change of ``enable`` and the faults it reported;
-* timing of the 1 ms streams from their stamps: rate, gap p50 / p99 / p99.9 / max, the
-  share of gaps above 2 ms; sense-to-command latency (``motor_command`` stamp, which is
+* timing of the 1 ms streams from their stamps (the plant's ``board/inputs``, which
+  carries none, from the times the recorder logged it): rate, gap p50 / p99 / p99.9 /
+  max, the share of gaps above 2 ms; sense-to-command latency (``motor_command`` stamp, which is
   its sample's, to the time the recorder logged it) p50 / p99;
 * the recorder: ``joint_states`` the bridge says it published (its ``samples`` counter
   on diagnostics, first to last report) against those written in the same span.
@@ -33,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-STREAMS = ("/board/inputs", "/joint_states", "/motor_command")
+STREAMS = ("/joint_states", "/motor_command")      # stamped with their sample's time
 
 
 def _children(pid: int) -> dict[int, str]:
@@ -49,7 +50,9 @@ def _children(pid: int) -> dict[int, str]:
             argv = (entry / "cmdline").read_bytes().split(b"\0")
         except (OSError, IndexError, ValueError):
             continue
-        found[int(entry.name)] = Path(argv[0].decode()).name
+        # A console script runs as "python .venv/bin/<exe> ...".
+        program = argv[1] if Path(argv[0].decode()).name.startswith("python") else argv[0]
+        found[int(entry.name)] = Path(program.decode()).name
     return found
 
 
@@ -117,6 +120,8 @@ def read_recording(path: Path) -> dict:
             if topic in STREAMS:
                 stamps[topic].append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
                 logged[topic].append(log_time)
+            elif topic == "/board/inputs":
+                stamps[topic].append(log_time)
             elif topic == "/enable":
                 enable.append((log_time, bool(msg.data)))
             elif topic == "/diagnostics":

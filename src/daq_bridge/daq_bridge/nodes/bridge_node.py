@@ -1,8 +1,9 @@
 """DAQ bridge node: the only node that talks to the board.
 
 Each board sample is published as ``joint_states`` (the channel map's joints; positions
-in rad or m, efforts in N m or N), stamped with the board's sample clock (``sim``) or
-the node's clock (``comedi``). The joint control task answers with ``motor_command``
+in rad or m, efforts in N m or N), stamped with the board's sample clock (``sim`` in
+lockstep, where that clock is the graph's simulated time) or the node's clock when it
+takes the sample (``comedi``, and ``sim`` in realtime). The joint control task answers with ``motor_command``
 carrying the same stamp; the bridge writes it to the DAC at once, exactly one write per
 sample. With a multiplexed board (the UB Hand's) each cycle serves one slot: its
 ``joint_states`` carries only the joints that cycle measured (a JointState names the
@@ -62,7 +63,8 @@ class BridgeNode(Node):
         super().__init__("daq_bridge", **node_options(), **kwargs)
         self.config = c = declare_validated(self, SCHEMA)
         channel_map = load_channel_map(c["channel_map"])
-        qos = stream_qos(is_lockstep(self))
+        self._lockstep = is_lockstep(self)
+        qos = stream_qos(self._lockstep)
         if c["backend"] == "sim":
             self._dac_pub = self.create_publisher(Int32MultiArray, "board/dac", qos)
             self.backend = SimBackend(channel_map, self._send_codes)
@@ -162,8 +164,11 @@ class BridgeNode(Node):
         if not self._written:
             self.counters["missed_commands"] += 1
         self.counters["samples"] += 1
-        stamp = (self.get_clock().now().to_msg() if sample.time is None
-                 else stamp_from_seconds(sample.time))
+        # The board's sample clock is the graph's time only in lockstep (the plant
+        # publishes it on /clock); in realtime it counts from the plant's start, and a
+        # stamp on it could not be compared with any other node's.
+        stamp = (stamp_from_seconds(sample.time) if self._lockstep and sample.time is not None
+                 else self.get_clock().now().to_msg())
         self._sample_time = stamp_seconds(stamp)
         self._written = False
         stale = (self._last_command_time is not None
