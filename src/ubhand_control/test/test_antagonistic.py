@@ -1,0 +1,80 @@
+"""Chapter 4: the decoupling matrix of arms with antagonistic joints, eq. (4.20)-(4.50)."""
+import numpy as np
+import pytest
+
+from tendon_sim.core.dlr_joint import stiffness as dlr_stiffness
+from tendon_sim.core.two_link import TwoLinkParams, mass_matrix
+from ubhand_control.core.antagonistic import (AntagonisticJoints, ExponentialElement,
+                                              QuadraticElement)
+from ubhand_description.core.dlr_joint import load_dlr_joint
+
+DLR = load_dlr_joint().params
+EXPONENTIAL = AntagonisticJoints(ExponentialElement(DLR.k, DLR.gamma), DLR.r_m, DLR.r_j)
+QUADRATIC = AntagonisticJoints(QuadraticElement(k2=2.0e5, k1=500.0), DLR.r_m, DLR.r_j)
+ARM = TwoLinkParams()
+RNG = np.random.default_rng(4)
+
+
+def _random_state(joints, low=0.0, high=3e-3):
+    """(theta, alpha, beta) for two joints with both compressions in [low, high] [m]."""
+    theta = RNG.uniform(-1.0, 1.0, 2)
+    eps_a, eps_b = RNG.uniform(low, high, (2, 2))
+    return (theta, (eps_a - joints.r_j * theta) / joints.r_m,
+            (eps_b + joints.r_j * theta) / joints.r_m)
+
+
+@pytest.mark.parametrize("joints", [EXPONENTIAL, QUADRATIC])
+def test_the_coupling_jacobian_is_the_derivative_of_torque_and_stiffness(joints):
+    theta, alpha, beta = _random_state(joints)
+    g = joints.coupling_jacobian(theta, alpha, beta)
+    h = 1e-7
+    for column, (da, db) in enumerate([(e, 0 * e) for e in np.eye(2)] + [(0 * e, e) for e in np.eye(2)]):
+        plus = (np.concatenate([joints.joint_torque(theta, alpha + h * da, beta + h * db),
+                                joints.stiffness(theta, alpha + h * da, beta + h * db)]))
+        minus = (np.concatenate([joints.joint_torque(theta, alpha - h * da, beta - h * db),
+                                 joints.stiffness(theta, alpha - h * da, beta - h * db)]))
+        assert np.allclose(g[:, column], (plus - minus) / (2 * h), rtol=1e-5, atol=1e-6)
+
+
+def test_the_exponential_elements_give_the_dlr_joint_stiffness():
+    theta, alpha, beta = _random_state(EXPONENTIAL)
+    for i in range(2):
+        assert EXPONENTIAL.stiffness(theta, alpha, beta)[i] == pytest.approx(
+            dlr_stiffness(theta[i], alpha[i], beta[i], DLR))
+
+
+def test_the_exponential_decoupling_matrix_is_never_singular():
+    """det Q = det B_d * prod_i 2 k^2 gamma^3 r_j^3 r_m^2 exp(gamma (eps_a + eps_b)): its
+    logarithm matches that, and no state makes it zero, down to slack elements."""
+    e, r_j, r_m = EXPONENTIAL.element, EXPONENTIAL.r_j, EXPONENTIAL.r_m
+    for low, high in ((0.0, 3e-3), (3e-3, 8e-3), (-5e-3, 0.0)):       # slack too
+        theta, alpha, beta = _random_state(EXPONENTIAL, low, high)
+        eps_a, eps_b = EXPONENTIAL.compressions(theta, alpha, beta)
+        block = np.linalg.det(EXPONENTIAL.coupling_jacobian(theta, alpha, beta))
+        expected = np.prod(2 * e.k ** 2 * e.gamma ** 3 * r_j ** 3 * r_m ** 2
+                           * np.exp(e.gamma * (eps_a + eps_b)))
+        assert block == pytest.approx(expected, rel=1e-9)
+        q = EXPONENTIAL.decoupling_matrix(theta, alpha, beta, mass_matrix(theta, ARM), DLR.J_m)
+        assert np.linalg.matrix_rank(q) == 4
+
+
+def test_the_quadratic_decoupling_matrix_is_singular_exactly_where_4_44_says():
+    e, r_m = QUADRATIC.element, QUADRATIC.r_m
+    theta, alpha, beta = _random_state(QUADRATIC)
+    assert abs(np.linalg.det(QUADRATIC.coupling_jacobian(theta, alpha, beta))) > 0
+    # alpha_1 + beta_1 = -k_1 / (k_2 r_m): joint 1's stiffness is zero, Q is singular.
+    singular_beta = beta.copy()
+    singular_beta[0] = -e.k1 / (e.k2 * r_m) - alpha[0]
+    assert QUADRATIC.stiffness(theta, alpha, singular_beta)[0] == pytest.approx(0.0, abs=1e-9)
+    q = QUADRATIC.decoupling_matrix(theta, alpha, singular_beta, mass_matrix(theta, ARM),
+                                    DLR.J_m)
+    assert np.linalg.matrix_rank(q) == 3
+    # Linear elements (k_2 = 0): always singular, whatever the state.
+    linear = AntagonisticJoints(QuadraticElement(k2=0.0, k1=500.0), r_m, QUADRATIC.r_j)
+    assert np.linalg.matrix_rank(linear.coupling_jacobian(theta, alpha, beta)) == 2
+    # Purely quadratic (k_1 = 0): one element at zero compression is not enough, both are.
+    pure = AntagonisticJoints(QuadraticElement(k2=2.0e5, k1=0.0), r_m, QUADRATIC.r_j)
+    one = (theta, -QUADRATIC.r_j * theta / r_m, beta)               # eps_a = 0 only
+    assert np.linalg.matrix_rank(pure.coupling_jacobian(*one)) == 4
+    both = (theta, -QUADRATIC.r_j * theta / r_m, QUADRATIC.r_j * theta / r_m)
+    assert np.linalg.matrix_rank(pure.coupling_jacobian(*both)) == 2
