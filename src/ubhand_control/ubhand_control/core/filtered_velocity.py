@@ -30,6 +30,8 @@ from scipy.optimize import minimize
 
 from tendon_sim.core.two_link import TwoLinkParams, coriolis, gravity, mass_matrix
 
+from .filters import StateVariableFilter
+
 
 def _eig(matrix: np.ndarray) -> tuple[float, float]:
     values = np.linalg.eigvalsh(np.asarray(matrix, dtype=float))
@@ -133,33 +135,27 @@ class FilteredFeedbackLinearization:
     p : TwoLinkParams
         The model the controller cancels (the plant's, or a wrong one).
 
-    The filter is discretized exactly for the previous sample's position held over the
-    sample period: with a = exp(-d dt), ``xi <- a xi - d (1 - a) q_previous``. It starts
-    at rest (zeta = 0) on the first sample after :meth:`reset`.
+    The velocity estimate is the state-variable filter of :mod:`.filters` (6.6)-(6.9),
+    one per joint, at rest on the first sample after :meth:`reset`.
     """
 
     def __init__(self, k_p, k_v, d, p: TwoLinkParams):
         self.k_p, self.k_v, self.d = (np.asarray(v, dtype=float) for v in (k_p, k_v, d))
         self.p = p
+        self._filters = [StateVariableFilter(float(bandwidth), 1) for bandwidth in self.d]
         self.reset()
 
     def reset(self) -> None:
-        self._xi = None
-        self._q = None
-        self.zeta = np.zeros(2)
+        for velocity_filter in self._filters:
+            velocity_filter.reset()
+        self.zeta = np.zeros(len(self._filters))
 
     def update(self, measured: np.ndarray, reference: tuple, dt: float) -> np.ndarray:
         """Joint torques [N m], shape (2,), for measured joint angles [rad] and the
         reference (q_d, q_d', q_d''), each shape (2,)."""
         q = np.asarray(measured, dtype=float)
         q_d, dq_d, ddq_d = (np.asarray(r, dtype=float) for r in reference)
-        if self._xi is None:
-            self._xi = -self.d * q
-        else:
-            decay = np.exp(-self.d * dt)
-            self._xi = decay * self._xi - self.d * (1.0 - decay) * self._q
-        self._q = q
-        self.zeta = self._xi + self.d * q
+        self.zeta = np.array([f.update(q[i:i + 1], dt)[0] for i, f in enumerate(self._filters)])
         u = ddq_d + self.k_p * (q_d - q) + self.k_v * (dq_d - self.zeta)
         return (mass_matrix(q, self.p) @ u + coriolis(q, self.zeta, self.p) @ self.zeta
                 + gravity(q, self.p))
