@@ -14,9 +14,15 @@ Three laws, all ending in a linear, decoupled error dynamics whose poles are all
 
 * ``static`` (5.85)-(5.97): theta has relative degree 3 and S degree 1 (b > 0 carries u
   into theta''' and S'), so ``u = Q^-1 (v - [L_f^3 theta, L_f S])`` with Q of (5.83) and
-  ``theta''' = v_theta``, ``S' = v_S``. The two remaining states are the zero dynamics
-  (5.79), alpha' and beta' decaying at (b_m + r_m^2 b e)/J_m. Q is proportional to b:
-  the law is ill-conditioned as b -> 0.
+  ``theta''' = v_theta``, ``S' = v_S``. Q is proportional to b: the law is
+  ill-conditioned as b -> 0. The two remaining states are the zero dynamics, and the
+  printed (5.79) is not it: it drops the input, which on the zero-dynamics manifold is
+  not zero. There theta' = theta'' = 0 forces F_a = F_b, and S = gamma r_j^2 (F_a + F_b
+  + 2 k) constant fixes both forces at F*; each element then obeys
+  ``k (e^(gamma eps) - 1) + b eps' e^(gamma eps) = F*``, which linearized is
+  ``eps' = -(k gamma / b) (eps - eps*)``: two poles at -k gamma / b (-179 1/s for Table
+  5.3), the element's own relaxation, whatever the motors' friction b_m (tested on the
+  closed loop's Jacobian). As b -> 0 they run off to infinity, the same singularity.
 * ``dynamic`` (5.98)-(5.111): u becomes the controller's state and u' its output, so that
   theta'''' = v_theta and S'' = v_S (relative degrees 4 and 2, no zero dynamics left in
   the plant). Derived here from the extended system [x, u], so every term quadratic in u
