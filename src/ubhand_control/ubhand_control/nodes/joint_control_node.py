@@ -22,6 +22,15 @@ Controllers:
   (weights ``lqr_q``, ``lqr_r``), velocities from the state-variable filter; measures
   ``alpha``, ``theta``; reference: the set-point's position = the arm angle; output: the
   motor voltage ``v`` [V] within ``torque_limit`` (default 10 V);
+* ``dlr_linearization`` (DLR joint, 5.5): feedback linearization of position and
+  stiffness together, ``law`` ``static`` (5.85)-(5.97), ``dynamic`` (5.98)-(5.115) or
+  ``elastic`` (b -> 0, (5.112)), :mod:`..core.dlr_linearization`; measures ``theta``,
+  ``alpha``, ``beta`` (velocities from the state-variable filter, ``velocity_bandwidth``);
+  reference: the joint set-point ``setpoint`` (theta, stiffness), not the actuator
+  set-point, shaped by :class:`..core.filters.ReferenceFilter` (``reference_bandwidth``;
+  orders 6 and 4: every derivative the laws use is continuous, and the 4 ms
+  staircase's ripple in the 4th derivative stays well below a 1 Hz motion's) and the
+  stiffness floored at the slack-free minimum of eq. (5.31);
 * ``hand`` (UB Hand 3): one controller per tendon motor, ``actuator_controllers`` naming
   ``pid`` (default), ``friction_compensation`` or ``optimal_tension`` for each
   (:mod:`..core.hand_control`); measures each motor's angle (position) and actuator
@@ -48,6 +57,9 @@ from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
 
 from ..core.actuator_pid import COMPENSATIONS, ActuatorPid, ActuatorReference, PidGains
+from ..core.dlr_inverse import minimum_stiffness
+from ..core.dlr_linearization import LAWS, DlrFeedbackLinearization, LinearizationReference
+from ..core.filters import ReferenceFilter
 from ..core.hand_control import KINDS as HAND_KINDS
 from ..core.hand_control import TendonActuatorControl, TendonReference
 from ..core.pendulum_control import BalanceController, lqr_gain
@@ -55,7 +67,7 @@ from ..core.tension_control import FrictionCompensator, OptimalTensionController
 
 
 CONTROLLERS = ("actuator_pid", "friction_compensation", "optimal_tension", "hand",
-               "pendulum_balance")
+               "pendulum_balance", "dlr_linearization")
 SCHEMA = {
     "controller": Field("str", default="actuator_pid", choices=CONTROLLERS),
     "actuators": Field("str_list", default=[""],
@@ -70,6 +82,18 @@ SCHEMA = {
     "lqr_r": Field("float", default=1.0, positive=True, doc="pendulum_balance: R [1/V^2]"),
     "velocity_band": Field("float", default=0.002, positive=True,
                            doc="hand friction_compensation: v_th [m/s]"),
+    "law": Field("str", default="static", choices=LAWS,
+                 doc="dlr_linearization: static (5.85), dynamic (5.107) or elastic (5.112)"),
+    "position_bandwidth": Field("float", default=30.0, positive=True,
+                                doc="dlr_linearization: every pole of theta's error [rad/s]"),
+    "stiffness_bandwidth": Field("float", default=30.0, positive=True,
+                                 doc="dlr_linearization: every pole of S's error [rad/s]"),
+    "velocity_bandwidth": Field("float", default=200.0, positive=True,
+                                doc="dlr_linearization: d of the velocity filters [rad/s]"),
+    "reference_bandwidth": Field("float", default=40.0, positive=True,
+                                 doc="dlr_linearization: w of the set-point filters [rad/s]"),
+    "stiffness_threshold": Field("float", default=5.0, positive=True,
+                                 doc="dlr_linearization: S_T of eq. (5.31) [N m/rad]"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
     "kp": Field("float", default=20.0, positive=True, doc="K_p [N m/rad]"),
     "ki": Field("float", default=0.0, low=0.0, doc="K_i [N m/(rad s)]"),
@@ -122,6 +146,15 @@ class JointControlNode(Node):
         elif self.kind == "pendulum_balance":
             self._measured_names = ["alpha", "theta"]
             self._measured_fields = ("position",)
+        elif self.kind == "dlr_linearization":
+            self._measured_names = [c["joint"]] + self.actuators
+            self._measured_fields = ("position",)
+            params = load_dlr_joint(c["description_file"] or None).params
+            self._stiffness_floor = minimum_stiffness(params, c["stiffness_threshold"])
+            # Orders 6 and 4: the 4 ms set-points arrive as a staircase, and each order
+            # above a derivative's own attenuates what the steps put into it.
+            self._shapers = (ReferenceFilter(6, c["reference_bandwidth"]),
+                             ReferenceFilter(4, c["reference_bandwidth"]))
         elif self.kind != "hand":
             self._measured_names = [self.actuators[0], c["load_joint"]]
             self._measured_fields = ("position", "effort")
@@ -129,8 +162,12 @@ class JointControlNode(Node):
         self._pub = self.create_publisher(JointState, "motor_command", stream_qos(lockstep))
         self.create_subscription(JointState, "joint_states", self._on_measurement,
                                  stream_qos(lockstep))
-        self.create_subscription(JointState, "actuator_setpoint", self._on_setpoint,
-                                 setpoint_qos(lockstep))
+        if self.kind == "dlr_linearization":
+            self.create_subscription(JointState, "setpoint", self._on_joint_setpoint,
+                                     setpoint_qos(lockstep))
+        else:
+            self.create_subscription(JointState, "actuator_setpoint", self._on_setpoint,
+                                     setpoint_qos(lockstep))
         self.status = StatusReporter(self, "joint control", {
             "cycles": 0, "rejected_measurements": 0, "rejected_setpoints": 0, "restarts": 0})
         self._reference: ActuatorReference | None = None
@@ -151,6 +188,14 @@ class JointControlNode(Node):
             A, B = linearized_upright(PendulumParams())
             K = lqr_gain(A, B, np.diag(c["lqr_q"]), np.array([[c["lqr_r"]]]))
             return BalanceController(K, voltage_limit=limit)
+        if c["controller"] == "dlr_linearization":
+            if self.actuators != ["alpha", "beta"]:
+                raise ValueError(f"the DLR joint's motors are alpha and beta; got "
+                                 f"{self.actuators}")
+            return DlrFeedbackLinearization(
+                load_dlr_joint(c["description_file"] or None).params, c["law"],
+                c["position_bandwidth"], c["stiffness_bandwidth"], c["velocity_bandwidth"],
+                limit)
         if c["controller"] == "actuator_pid":
             gains = PidGains(c["kp"], c["ki"], c["kd"], c["derivative_time"], limit,
                              c["compensation"])
@@ -179,7 +224,22 @@ class JointControlNode(Node):
             self._tendon_references = [TendonReference(*v) for v in zip(
                 values["position"], values["velocity"], values["effort"])]
 
+    def _on_joint_setpoint(self, msg: JointState) -> None:
+        values, reason = read_joint_state(msg, [self.config["joint"], "stiffness"],
+                                          ("position",))
+        if values is None:
+            self.status.counters["rejected_setpoints"] += 1
+            self.status.message = f"refused a joint set-point: {reason}"
+            return
+        self._reference = values["position"]
+
     def _command(self, values: dict, dt: float) -> np.ndarray:
+        if self.kind == "dlr_linearization":
+            theta_d, stiffness_d = self._reference
+            reference = LinearizationReference(
+                tuple(self._shapers[0].update(theta_d, dt)[:5]),
+                tuple(self._shapers[1].update(max(stiffness_d, self._stiffness_floor), dt)[:3]))
+            return self.controller.update(values["position"], reference, dt)
         if self.kind == "pendulum_balance":
             return np.array([self.controller.update(values["position"],
                                                     float(self._reference.position[0]), dt)])
@@ -235,6 +295,9 @@ class JointControlNode(Node):
             dt = None if self._last_time is None else now - self._last_time
             if dt is None or not 0.0 < dt <= self.config["max_sample_gap"]:
                 self.controller.reset()
+                if self.kind == "dlr_linearization":
+                    for shaper in self._shapers:
+                        shaper.reset()
                 self.status.counters["restarts"] += 1
                 dt = self.config["period"]
             command = self._command(values, dt)
