@@ -50,3 +50,33 @@ def test_steady_stiffness_error_only_without_compensation(make_graph, compensati
         assert abs(stiffness / expected - 1) < 0.01         # and the one (5.35) predicts
     else:
         assert abs(stiffness / 200.0 - 1) < 0.01
+
+
+def _description_with(tmp_path, **changes):
+    """The packaged DLR description with some mechanics changed, as a file of its own."""
+    import yaml
+
+    from ubhand_description.core.dlr_joint import default_data_file
+
+    data = yaml.safe_load(default_data_file().read_text())
+    data["mechanics"].update(changes)
+    path = tmp_path / "dlr_joint.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def test_non_backdrivable_actuators_need_no_compensation(make_graph, tmp_path):
+    """5.4.1: behind a self-locking gear (backdrive 0, eq. (5.24)-(5.25)) the element's
+    torque never reaches the motor, so the plain PD of (5.26)-(5.31) brings each motor to
+    its set-point and the stiffness to S_d: the error of (5.35) is the backdrivable
+    actuator's. Without the elements' damping on the motor (b r_m^2 e^(gamma eps), some
+    0.03 N m s/rad) the 20 N m/rad servo limit-cycles at 1 kHz: this motor's loop is
+    tuned for itself, K_p = 10 N m/rad, K_d = 0.03 N m s/rad (390 rad/s, damping 0.67)."""
+    description = _description_with(tmp_path, backdrive=0.0)
+    graph = make_graph(HOLD, overrides={"plant": {"description_file": description},
+                                        "joint_control": {"compensation": "none", "kp": 10.0,
+                                                          "kd": 0.03}})
+    run = record(graph, 2.0)
+    stiffness = np.mean(run["stiffness"][run["t"] > 1.7])
+    assert abs(stiffness / 200.0 - 1) < 0.01
+    assert abs(np.mean(run["x"][run["t"] > 1.7, 0]) - 0.05) < 0.25e-3

@@ -45,3 +45,22 @@ def test_rates_are_the_derivative_of_the_positions():
     earlier = inverse_model(theta - h * theta_dot, S - h * S_dot, P, 5.0)
     assert math.isclose(sp.alpha_dot, (later.alpha - earlier.alpha) / (2 * h), rel_tol=1e-6)
     assert math.isclose(sp.beta_dot, (later.beta - earlier.beta) / (2 * h), rel_tol=1e-6)
+
+
+def test_the_load_on_a_joint_at_rest_is_read_from_its_positions():
+    """(5.32): hang the link in gravity behind self-locking gears (the motors cannot
+    move, backdrive 0) and let it settle: the elements' torque read from theta, alpha,
+    beta balances gravity, m_j g l_c sin(theta)."""
+    from tendon_sim.core import dlr_joint as plant
+    from ubhand_control.core.dlr_inverse import load_torque_estimate, inverse_model
+
+    p = load_dlr_joint().params.replace(g=9.81, backdrive=0.0)
+    rest = inverse_model(0.8, 60.0, p, 5.0)
+    x = plant.rest_state(0.8, rest.alpha, rest.beta)
+    for _ in range(3000):
+        x = plant.advance(x, [0.0, 0.0], p, 1e-3, 4)
+    theta, alpha, beta = x[0], x[2], x[4]
+    assert abs(x[1]) < 1e-6 and (alpha, beta) == (rest.alpha, rest.beta)
+    gravity = p.m_j * p.g * p.l_c * math.sin(theta)
+    assert theta < 0.8 - 1e-3            # gravity moved it, by about T / S = 5 mrad
+    assert load_torque_estimate(theta, alpha, beta, p) == pytest.approx(-gravity, rel=1e-6)

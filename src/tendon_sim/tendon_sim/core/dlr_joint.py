@@ -9,9 +9,11 @@ Equations, with the compressions of eq. (5.3)-(5.4)::
     F(eps, eps') = max(0, k (exp(gamma eps) - 1) + b eps' exp(gamma eps))  for eps >= 0
                  = 0                                                       for eps < 0
     J_j theta'' = -b_j theta' - r_j (F_a - F_b) + T_g(theta)
-    J_m alpha'' = tau_alpha - b_m alpha' - r_m F_a
-    J_m beta''  = tau_beta  - b_m beta'  - r_m F_b
+    J_m alpha'' = tau_alpha - b_m alpha' - c r_m F_a
+    J_m beta''  = tau_beta  - b_m beta'  - c r_m F_b
 
+with c = ``backdrive``: 1 for the direct drives of the DLR test bed, eq. (5.41)-(5.42);
+0 for non-backdrivable actuators, whose gear takes the element's torque, eq. (5.24)-(5.25).
 This is eq. (5.40)-(5.42): r_j (F_a - F_b) is the elastic torque phi of eq. (5.7) plus the
 Hunt-Crossley damping term r_j b (eps_a' e^(gamma eps_a) - eps_b' e^(gamma eps_b)).
 Assumptions: the elements are unilateral (eq. (5.2)); a tendon cannot push, so the total
@@ -67,13 +69,13 @@ def element_force(eps: float, eps_dot: float, p: DlrJointParams) -> float:
 @lru_cache(maxsize=32)
 def _packed(p: DlrJointParams) -> np.ndarray:
     return np.array([p.J_j, p.b_j, p.r_j, p.m_j, p.l_c, p.g, p.J_m, p.b_m, p.r_m, p.k, p.b,
-                     p.gamma])
+                     p.gamma, p.backdrive])
 
 
 @njit(cache=True)
 def _rhs(x, u, q):
-    J_j, b_j, r_j, m_j, l_c, g, J_m, b_m, r_m, k, b, gamma = (
-        q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11])
+    J_j, b_j, r_j, m_j, l_c, g, J_m, b_m, r_m, k, b, gamma, backdrive = (
+        q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11], q[12])
     theta, dtheta, alpha, dalpha, beta, dbeta = x[0], x[1], x[2], x[3], x[4], x[5]
     force_a = _element(r_m * alpha + r_j * theta, r_m * dalpha + r_j * dtheta, k, b, gamma)
     force_b = _element(r_m * beta - r_j * theta, r_m * dbeta - r_j * dtheta, k, b, gamma)
@@ -82,9 +84,9 @@ def _rhs(x, u, q):
     dx[0] = dtheta
     dx[1] = (-b_j * dtheta - r_j * (force_a - force_b) + gravity) / J_j
     dx[2] = dalpha
-    dx[3] = (u[0] - b_m * dalpha - r_m * force_a) / J_m
+    dx[3] = (u[0] - b_m * dalpha - backdrive * r_m * force_a) / J_m
     dx[4] = dbeta
-    dx[5] = (u[1] - b_m * dbeta - r_m * force_b) / J_m
+    dx[5] = (u[1] - b_m * dbeta - backdrive * r_m * force_b) / J_m
     return dx
 
 

@@ -92,3 +92,12 @@ def inverse_model(theta_d: float, stiffness_d: float, p: DlrJointParams, thresho
         stiffness=s_d2,
         raised=raised,
     )
+
+
+def load_torque_estimate(theta: float, alpha: float, beta: float, p: DlrJointParams) -> float:
+    """The external torque on the joint at rest, eq. (5.32): the elements' torque
+    ``r_j k (exp(gamma eps_a) - exp(gamma eps_b))`` [N m] (each element only while
+    compressed), from the joint and motor positions [rad]."""
+    eps_a, eps_b = p.r_m * alpha + p.r_j * theta, p.r_m * beta - p.r_j * theta
+    return p.r_j * p.k * (math.expm1(p.gamma * max(eps_a, 0.0))
+                          - math.expm1(p.gamma * max(eps_b, 0.0)))

@@ -62,8 +62,8 @@ def _model(p: DlrJointParams, b: float):
     force_b = p.k * (e_b - 1) + b * deps_b * e_b
     gravity = -p.m_j * p.g * p.l_c * sp.sin(theta)
     f = sp.Matrix([dtheta, (-p.b_j * dtheta - p.r_j * (force_a - force_b) + gravity) / p.J_j,
-                   dalpha, (-p.b_m * dalpha - p.r_m * force_a) / p.J_m,
-                   dbeta, (-p.b_m * dbeta - p.r_m * force_b) / p.J_m])
+                   dalpha, (-p.b_m * dalpha - p.backdrive * p.r_m * force_a) / p.J_m,
+                   dbeta, (-p.b_m * dbeta - p.backdrive * p.r_m * force_b) / p.J_m])
     g = sp.Matrix([[0, 0], [0, 0], [0, 0], [1 / p.J_m, 0], [0, 0], [0, 1 / p.J_m]])
     stiffness = p.gamma * p.r_j ** 2 * (p.k * (e_a + e_b) + b * (deps_a * e_a + deps_b * e_b))
     return sp.Matrix(x), sp.Matrix(u), f, g, stiffness
@@ -109,7 +109,7 @@ def _compiled(p: DlrJointParams, law: str):
     q = sp.Matrix([[sp.diff(d3, u[0]), sp.diff(d3, u[1])],
                    [sp.diff(ds, u[0]), sp.diff(ds, u[1])]])
     # Torques that keep both motors unaccelerated: the controller's state starts there.
-    holding = sp.Matrix([p.b_m * x[3], p.b_m * x[5]]) - (f[[3, 5], 0] * p.J_m)
+    holding = -(f[[3, 5], 0] * p.J_m)
     outputs = (ddtheta, d3, stiffness, ds, a, q)
     return sp.lambdify([x, u], outputs, "numpy"), sp.lambdify([x], holding, "numpy")
 

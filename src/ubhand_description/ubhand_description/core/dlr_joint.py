@@ -32,6 +32,10 @@ class DlrJointParams:
     J_m, b_m, r_m, K_m : float
         Motor inertia [kg m^2], motor viscous friction [N m s/rad], motor pulley radius [m],
         torque constant [N m/A].
+    backdrive : float
+        Share of the element's torque that reaches the motor: 1 for the direct drives
+        of the DLR test bed (5.4.2, eq. (5.33)-(5.34)), 0 for a self-locking gear that
+        takes it (5.4.1, eq. (5.24)-(5.25)).
     k, b, gamma : float
         Elastic element of eq. (5.2): F = k (exp(gamma eps) - 1) + b eps' exp(gamma eps)
         for eps >= 0; k [N], b [N s/m], gamma [1/m].
@@ -48,6 +52,7 @@ class DlrJointParams:
     r_m: float
     K_m: float
     g: float
+    backdrive: float
     k: float
     b: float
     gamma: float
@@ -105,6 +110,8 @@ MECHANICS_SCHEMA = {
     "r_m": Field(**_POS, doc="motor pulley radius [m]"),
     "K_m": Field(**_POS, doc="motor torque constant [N m/A]"),
     "g": Field(**_NONNEG, doc="gravity [m/s^2]"),
+    "backdrive": Field("float", low=0.0, high=1.0,
+                       doc="share of the element torque the motor feels (1: backdrivable)"),
 }
 ELASTIC_SCHEMA = {
     "k": Field(**_POS, doc="element stiffness coefficient [N]"),

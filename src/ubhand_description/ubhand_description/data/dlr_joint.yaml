@@ -14,6 +14,7 @@ mechanics:                 # Table 5.1
   r_m: 0.00755             # motor pulley radius [m]
   K_m: 0.106               # motor torque constant [N m/A]
   g: 0.0                   # gravity on the link [m/s^2]; 0: the link moves in a horizontal plane
+  backdrive: 1.0           # share of the element torque the motor feels: 1 direct drive (the DLR test bed), 0 a self-locking gear (5.4.1)
 elastic:                   # Table 5.3, online identification
   k: 14.732                # stiffness coefficient [N]
   b: 99.710                # damping coefficient [N s/m]
