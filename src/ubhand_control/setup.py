@@ -24,6 +24,7 @@ setup(
             'glove = ubhand_control.nodes.glove_node:main',
             'dlr_demo = ubhand_control.demo:main',
             'hand_demo = ubhand_control.hand_demo:main',
+            'dlr_identify = ubhand_control.identify:main',
         ],
     },
 )
