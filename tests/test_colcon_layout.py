@@ -17,7 +17,7 @@ EXECUTABLES = {
     "supervisor": {"supervisor", "recorder"},
     "daq_bridge": {"daq_bridge"},
     "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_demo",
-                       "hand_demo"},
+                       "hand_demo", "dlr_identify"},
     "tendon_sim": {"plant", "sim2real"},
     "ubhand_description": {"ubhand_urdf"},
 }

@@ -78,3 +78,54 @@ def test_the_quadratic_decoupling_matrix_is_singular_exactly_where_4_44_says():
     assert np.linalg.matrix_rank(pure.coupling_jacobian(*one)) == 4
     both = (theta, -QUADRATIC.r_j * theta / r_m, QUADRATIC.r_j * theta / r_m)
     assert np.linalg.matrix_rank(pure.coupling_jacobian(*both)) == 2
+
+
+def _sine(amplitude, frequency, t, offset=0.0):
+    """A sine and its first four derivatives."""
+    w = 2 * np.pi * frequency
+    return [offset + amplitude * np.sin(w * t)] + [amplitude * w ** i * np.sin(w * t + i * np.pi / 2)
+                                                   for i in range(1, 5)]
+
+
+def test_the_two_link_arm_tracks_position_and_stiffness_without_interaction():
+    """4.6: joint 1 on a 0.3 rad, 0.5 Hz sine and joint 2 on a 0.2 rad, 1 Hz sine while
+    joint 1's stiffness swings 150 +- 40 N m/rad at 1 Hz (or is held at 150) and joint 2's
+    is held at 150 N m/rad. Continuous-time simulation with the state known, as the
+    thesis's: both positions and both stiffnesses track, and neither the stiffness swing
+    moves the positions nor the motions move the held stiffness."""
+    from scipy.integrate import solve_ivp
+
+    from tendon_sim.core import antagonistic_arm as arm
+    from ubhand_control.core.antagonistic import ArmLinearization
+
+    p = arm.AntagonisticArmParams()
+    controller = ArmLinearization(p, 20.0, 20.0)
+    slope = 150.0 / (2 * p.k * p.gamma * p.r_j ** 2)       # e^(gamma eps) at S = 150
+    x0 = np.zeros(12)
+    x0[4:6] = x0[8:10] = np.log(slope) / p.gamma / p.r_m
+    times = np.linspace(0.0, 2.0, 201)
+
+    def simulate(swing):
+        def references(t):
+            theta_d = np.array([_sine(0.3, 0.5, t), _sine(0.2, 1.0, t)]).T
+            stiffness_d = np.array([_sine(swing, 1.0, t, 150.0)[:3], [150.0, 0.0, 0.0]]).T
+            return theta_d, stiffness_d
+
+        def closed_loop(t, x):
+            return arm.f(t, x, controller.update(x, *references(t)), p)
+
+        run = solve_ivp(closed_loop, (0.0, 2.0), x0, t_eval=times, max_step=2e-3,
+                        rtol=1e-8, atol=1e-10)
+        theta_error = np.array([x[0:2] - references(t)[0][0] for t, x in zip(run.t, run.y.T)])
+        stiffness = np.array([arm.joint_stiffness(x, p) for x in run.y.T])
+        return theta_error, stiffness
+
+    swinging, stiffness = simulate(40.0)
+    held, stiffness_held = simulate(0.0)
+    late = times >= 1.0                 # the start-up transient (four poles at -20) gone
+    assert np.max(np.abs(swinging[late])) < 1e-4          # of 0.3 and 0.2 rad
+    expected_1 = 150.0 + 40.0 * np.sin(2 * np.pi * times)
+    assert np.max(np.abs(stiffness[late, 0] - expected_1[late])) < 0.05
+    assert np.max(np.abs(stiffness[late, 1] - 150.0)) < 0.05
+    assert np.max(np.abs(swinging - held)[late]) < 1e-5
+    assert np.max(np.abs(stiffness_held[late, 1] - stiffness[late, 1])) < 1e-3

@@ -41,26 +41,34 @@ class TwoLinkParams:
     g: float = 0.0          # [m/s^2]
 
 
-def mass_matrix(q: np.ndarray, p: TwoLinkParams) -> np.ndarray:
-    """M(q), shape (2, 2) [kg m^2], for joint angles ``q`` shape (2,) [rad]."""
-    c2 = np.cos(q[1])
+def dynamics_terms(q, x, p: TwoLinkParams, cos=np.cos, sin=np.sin):
+    """M(q), C(q, x) and g(q) as nested lists of plain arithmetic on ``q``, ``x`` (so that
+    the same formulas serve numpy here and sympy in the controllers that cancel them)."""
+    c2 = cos(q[1])
     m22 = p.I2 + p.m2 * p.ac2 ** 2
     m12 = m22 + p.m2 * p.a1 * p.ac2 * c2
     m11 = p.I1 + p.m1 * p.ac1 ** 2 + m22 + p.m2 * (p.a1 ** 2 + 2.0 * p.a1 * p.ac2 * c2)
-    return np.array([[m11, m12], [m12, m22]])
+    h = p.m2 * p.a1 * p.ac2 * sin(q[1])
+    c12 = cos(q[0] + q[1])
+    return ([[m11, m12], [m12, m22]],
+            [[-h * x[1], -h * (x[0] + x[1])], [h * x[0], 0.0 * x[0]]],
+            [p.g * ((p.m1 * p.ac1 + p.m2 * p.a1) * cos(q[0]) + p.m2 * p.ac2 * c12),
+             p.g * p.m2 * p.ac2 * c12])
+
+
+def mass_matrix(q: np.ndarray, p: TwoLinkParams) -> np.ndarray:
+    """M(q), shape (2, 2) [kg m^2], for joint angles ``q`` shape (2,) [rad]."""
+    return np.array(dynamics_terms(q, (0.0, 0.0), p)[0], dtype=float)
 
 
 def coriolis(q: np.ndarray, x: np.ndarray, p: TwoLinkParams) -> np.ndarray:
     """C(q, x), shape (2, 2) [kg m^2/s], for ``x`` a joint velocity, shape (2,) [rad/s]."""
-    h = p.m2 * p.a1 * p.ac2 * np.sin(q[1])
-    return np.array([[-h * x[1], -h * (x[0] + x[1])], [h * x[0], 0.0]])
+    return np.array(dynamics_terms(q, x, p)[1], dtype=float)
 
 
 def gravity(q: np.ndarray, p: TwoLinkParams) -> np.ndarray:
     """g(q), shape (2,) [N m]."""
-    c12 = np.cos(q[0] + q[1])
-    return p.g * np.array([(p.m1 * p.ac1 + p.m2 * p.a1) * np.cos(q[0]) + p.m2 * p.ac2 * c12,
-                           p.m2 * p.ac2 * c12])
+    return np.array(dynamics_terms(q, (0.0, 0.0), p)[2], dtype=float)
 
 
 def f(t: float, x: np.ndarray, u: np.ndarray, p: TwoLinkParams) -> np.ndarray:

@@ -119,3 +119,77 @@ class AntagonisticJoints:
         b_d[:n, :n] = -np.linalg.inv(mass_matrix) / motor_inertia
         b_d[n:, n:] = np.eye(n) / motor_inertia
         return b_d @ self.coupling_jacobian(theta, alpha, beta)
+
+
+class ArmLinearization:
+    """Full static feedback linearization of the two-link antagonistic arm, eq.
+    (4.22)-(4.34), derived by sympy from the plant's own model
+    (:mod:`tendon_sim.core.antagonistic_arm`).
+
+    Each theta_i has relative degree 4 and each S_i degree 2 (4 + 4 + 2 + 2 = 12, the
+    state's size: no zero dynamics), so ``u = Q^-1 (v - [L_f^4 theta; L_f^2 S])`` with
+    Q of (4.20), and per joint ``theta'''' = v_theta``, ``S'' = v_S`` (4.27). The outer
+    loop (4.28)-(4.29) puts every error pole at ``-position_bandwidth`` or
+    ``-stiffness_bandwidth`` (binomial gains). The state is taken as known.
+    """
+
+    def __init__(self, p, position_bandwidth: float, stiffness_bandwidth: float):
+        from .dlr_linearization import binomial_gains
+
+        self.p = p
+        self._functions = _arm_functions(p)
+        self.k_theta = binomial_gains(4, position_bandwidth)
+        self.k_stiffness = binomial_gains(2, stiffness_bandwidth)
+
+    def update(self, x: np.ndarray, theta_d: np.ndarray, stiffness_d: np.ndarray) -> np.ndarray:
+        """Motor torques [tau_alpha (2), tau_beta (2)] [N m] for the state ``x`` (12,),
+        theta_d shape (5, 2) (the set-point and its first four derivatives per joint) and
+        stiffness_d shape (3, 2) (S_d, S_d', S_d'')."""
+        chain, stiffness, a, q = self._functions(np.asarray(x, dtype=float))
+        chain = np.asarray(chain, dtype=float).reshape(4, 2)
+        stiffness = np.asarray(stiffness, dtype=float).reshape(2, 2)
+        theta_d, stiffness_d = np.asarray(theta_d), np.asarray(stiffness_d)
+        v = np.concatenate([theta_d[4] + self.k_theta @ (theta_d[:4] - chain),
+                            stiffness_d[2] + self.k_stiffness @ (stiffness_d[:2] - stiffness)])
+        return np.linalg.solve(np.asarray(q, dtype=float), v - np.ravel(a))
+
+
+def _arm_functions(p):
+    """numpy function of x: (theta chain (4, 2), S chain (2, 2), a (4,), Q (4, 4))."""
+    return _arm_functions_cached(p)
+
+
+from functools import lru_cache  # noqa: E402
+
+
+@lru_cache(maxsize=4)
+def _arm_functions_cached(p):
+    import sympy as sp
+
+    from tendon_sim.core.antagonistic_arm import rhs_terms
+
+    x = sp.Matrix(sp.symbols("x0:12", real=True))
+    u = sp.Matrix(sp.symbols("u0:4", real=True))
+
+    def solve(m, r):
+        det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
+        return [(m[1][1] * r[0] - m[0][1] * r[1]) / det, (-m[1][0] * r[0] + m[0][0] * r[1]) / det]
+
+    rhs = sp.Matrix(rhs_terms(list(x), list(u), p, cos=sp.cos, sin=sp.sin, exp=sp.exp,
+                              solve=solve))
+    f0 = rhs.subs({ui: 0 for ui in u})
+    g = rhs.jacobian(u)
+    theta, alpha, beta = x[0:2, 0], x[4:6, 0], x[8:10, 0]
+    stiffness = [p.k * p.gamma * p.r_j ** 2 * (sp.exp(p.gamma * (p.r_m * alpha[i] + p.r_j * theta[i]))
+                                               + sp.exp(p.gamma * (p.r_m * beta[i] - p.r_j * theta[i])))
+                 for i in range(2)]
+    lie = lambda e: (sp.Matrix([e]).jacobian(x) * f0)[0, 0]  # noqa: E731
+    d2 = [f0[2 + i] for i in range(2)]
+    d3 = [lie(e) for e in d2]
+    ds = [lie(e) for e in stiffness]
+    top = d3 + ds
+    a = sp.Matrix([lie(e) for e in top])
+    q = sp.Matrix.vstack(*[sp.Matrix([e]).jacobian(x) * g for e in top])
+    chain = [theta[0], theta[1], x[2], x[3], d2[0], d2[1], d3[0], d3[1]]
+    stiffness_chain = [stiffness[0], stiffness[1], ds[0], ds[1]]
+    return sp.lambdify([x], (chain, stiffness_chain, a, q), "numpy", cse=True)
