@@ -15,7 +15,8 @@ from tendon_sim.core import dlr_joint as plant
 from ubhand_control.core.identification import (ElementEstimate, OnlineIdentification,
                                                  RecursiveLeastSquares,
                                                  adaptive_window_derivative, compression,
-                                                 element_load, identify_offline)
+                                                 element_load, identify_offline,
+                                                 motor_side_load)
 from ubhand_control.identify import main as identify_main
 from ubhand_description.core.dlr_joint import default_data_file, load_dlr_joint
 
@@ -24,19 +25,28 @@ DT = 1e-3
 ENCODER_ZERO = 0.123            # [rad]: where alpha's encoder happened to start
 
 
-def _pull_up(seconds):
-    """True theta, alpha per sample: the beta element backed off (slack throughout),
-    alpha's motor on a PD servo (K_p 20 N m/rad, K_d 0.03 N m s/rad) at 1 kHz."""
+DAC_CODE = 1.3e-4               # [N m]: the torque command's resolution
+COUNT = 2 * math.pi / 16384     # [rad]: one count of the 14-bit encoders
+
+
+def _pull_up(seconds, with_torque=False):
+    """True theta, alpha per sample (and alpha's commanded torque over the period that
+    ends at it): the beta element backed off (slack throughout), alpha's motor on a PD
+    servo (K_p 20 N m/rad, K_d 0.03 N m s/rad) at 1 kHz."""
     x = plant.rest_state(0.0, 0.0, -6.0)
-    times, states = [], []
+    times, states, torques = [], [], []
     for k in range(int(round(seconds / DT))):
         t = k * DT
         alpha_d = 1.9 * (1 - math.cos(2 * math.pi * 0.2 * t)) + 0.01 * math.sin(
             2 * math.pi * 8 * t) + 0.05
         torque = np.clip([20.0 * (alpha_d - x[2]) - 0.03 * x[3], 0.0], -1.0, 1.0)
+        torque = np.round(torque / DAC_CODE) * DAC_CODE
         x = plant.advance(x, torque, P, DT, 4)
         times.append(t + DT)
         states.append(x.copy())
+        torques.append(torque[0])
+    if with_torque:
+        return np.array(times), np.array(states), np.array(torques)
     return np.array(times), np.array(states)
 
 
@@ -66,6 +76,20 @@ def test_offline_identification_recovers_the_element_within_table_5_2():
     assert estimate.gamma == pytest.approx(P.gamma, rel=0.01)
     # eps_0 absorbs the encoder's zero: gamma r_m zero.
     assert estimate.eps_0 == pytest.approx(estimate.gamma * P.r_m * ENCODER_ZERO, abs=0.02)
+
+
+def test_from_14_bit_encoders_the_motor_side_load_meets_table_5_2():
+    """Quantized encoders (alpha's zero unknown) and the commanded torque: the force
+    read at the motor, r_m F = tau - b_m alpha' - J_m alpha'', gives k and b within 10 %
+    and gamma within 1 %."""
+    t, x, torque = _pull_up(10.0, with_torque=True)
+    theta = np.round(x[:, 0] / COUNT) * COUNT
+    alpha = np.round(x[:, 2] / COUNT) * COUNT + ENCODER_ZERO
+    force = motor_side_load(t, alpha, torque, P, COUNT)
+    estimate = identify_offline(t, theta, alpha, P, COUNT, force=force)
+    assert estimate.k == pytest.approx(P.k, rel=0.10)
+    assert estimate.b == pytest.approx(P.b, rel=0.10)
+    assert estimate.gamma == pytest.approx(P.gamma, rel=0.01)
 
 
 def test_recursive_least_squares_converges_and_forgets():
@@ -107,16 +131,26 @@ def _description(tmp_path, g):
     return str(path)
 
 
-def _recording(tmp_path, seconds=10.0):
-    """joint_states of a simulated pull-up run, in the recorder's layout."""
-    t, x = _pull_up(seconds)
+def _recording(tmp_path, seconds=10.0, quantize=False):
+    """joint_states and motor_command of a simulated pull-up run, in the recorder's
+    layout (each command carries the stamp of the sample it answers)."""
+    t, x, torque = _pull_up(seconds, with_torque=True)
+    if quantize:
+        x = x.copy()
+        x[:, [0, 2, 4]] = np.round(x[:, [0, 2, 4]] / COUNT) * COUNT
     path = tmp_path / "pull_up.mcap"
     with open(path, "wb") as stream:
         writer = Writer(stream)
         schema = writer.register_msgdef("sensor_msgs/msg/JointState",
                                         full_definition("sensor_msgs/msg/JointState"))
-        for time, state in zip(t, x):
+        for index, (time, state) in enumerate(zip(t, x)):
             ns = int(round(time * 1e9))
+            if index + 1 < len(t):
+                writer.write_message("/motor_command", schema, {
+                    "header": {"stamp": {"sec": ns // 10 ** 9, "nanosec": ns % 10 ** 9},
+                               "frame_id": ""},
+                    "name": ["alpha", "beta"], "position": [], "velocity": [],
+                    "effort": [torque[index + 1], 0.0]}, log_time=ns)
             writer.write_message("/joint_states", schema, {
                 "header": {"stamp": {"sec": ns // 10 ** 9, "nanosec": ns % 10 ** 9},
                            "frame_id": ""},
@@ -137,6 +171,17 @@ def test_a_recorded_pull_up_run_gives_the_element(tmp_path, capsys):
     assert estimate["k"] == pytest.approx(P.k, rel=0.10)
     assert estimate["b"] == pytest.approx(P.b, rel=0.10)
     assert "gamma = " in capsys.readouterr().out
+
+
+def test_with_the_motor_torques_a_quantized_recording_meets_table_5_2(tmp_path, capsys):
+    recording = _recording(tmp_path, quantize=True)
+    out = tmp_path / "estimate.json"
+    assert identify_main([str(recording), "--load", "motor", "--description",
+                          _description(tmp_path, 9.81), "--json", str(out)]) == 0
+    estimate = json.loads(out.read_text())
+    assert estimate["gamma"] == pytest.approx(P.gamma, rel=0.01)
+    assert estimate["k"] == pytest.approx(P.k, rel=0.10)
+    assert estimate["b"] == pytest.approx(P.b, rel=0.10)
 
 
 @pytest.mark.parametrize("case, words", [("no gravity", "g is 0"),

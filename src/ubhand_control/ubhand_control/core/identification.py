@@ -109,10 +109,33 @@ def _linear_fit(force, eps, eps_rate, gamma, eps_0):
     return k, b, columns @ [k, b] - force
 
 
+def motor_side_load(t: np.ndarray, alpha: np.ndarray, torque: np.ndarray,
+                    p: DlrJointParams, noise: float, acceleration_window: int = 21
+                    ) -> np.ndarray:
+    """The force the alpha element carries, read at its motor [N], shape (m,)::
+
+        r_m F = tau - b_m alpha' - J_m alpha''
+
+    with ``torque`` the commanded motor torque of each sample period [N m] (held over
+    the period that ends at the sample; the law holds at the sample with the mean of
+    the two periods it joins). The motor's inertia is 170 times the link's smaller (J_m
+    r_j / (J_j r_m)), so the same encoder noise costs the force far less than through
+    the link's acceleration: 0.05 N RMS against 0.3 N on the pull-up runs of the tests.
+    """
+    dt = float(np.median(np.diff(t)))
+    torque = np.asarray(torque, dtype=float)
+    mean = torque.copy()
+    mean[:-1] = 0.5 * (torque[:-1] + torque[1:])
+    rate = adaptive_window_derivative(alpha, dt, noise)
+    acceleration = savgol_filter(alpha, acceleration_window, 3, deriv=2, delta=dt)
+    return (mean - p.b_m * rate - p.J_m * acceleration) / p.r_m
+
+
 def identify_offline(t: np.ndarray, theta: np.ndarray, alpha: np.ndarray,
                      p: DlrJointParams, noise: float,
                      gamma_range: tuple[float, float] = (200.0, 5000.0),
-                     loaded: float = 0.5, acceleration_window: int = 41) -> ElementEstimate:
+                     loaded: float = 0.5, acceleration_window: int = 41,
+                     force: np.ndarray | None = None) -> ElementEstimate:
     """gamma, k, b, eps_0 of the alpha element from a pull-up run (5.6.1).
 
     Parameters
@@ -123,8 +146,8 @@ def identify_offline(t: np.ndarray, theta: np.ndarray, alpha: np.ndarray,
         The link's J_j, b_j, m_j, l_c, g and the pulleys r_j, r_m (the element's fields
         are not used).
     noise : float
-        Bound of the joint encoder's noise [rad] for the adaptive window (one count for
-        a clean encoder).
+        Bound of the encoders' noise [rad] for the adaptive window (one count for a
+        clean encoder).
     gamma_range : (float, float)
         Where gamma is searched [1/m].
     loaded : float
@@ -133,8 +156,13 @@ def identify_offline(t: np.ndarray, theta: np.ndarray, alpha: np.ndarray,
     acceleration_window : int
         Savitzky-Golay window for theta'' [samples, odd]: long enough to average the
         encoder's counts, short against the run's fastest motion.
+    force : ndarray, shape (m,), optional
+        The element's force if known otherwise (:func:`motor_side_load`); default: from
+        the link's balance (:func:`element_load`).
     """
-    force, _, _ = element_load(t, theta, p, noise, acceleration_window)
+    if force is None:
+        force, _, _ = element_load(t, theta, p, noise, acceleration_window)
+    force = np.asarray(force, dtype=float)
     eps = compression(theta, alpha, p)
     dt = float(np.median(np.diff(t)))
     eps_rate = adaptive_window_derivative(eps, dt, p.r_m * noise + p.r_j * noise)
@@ -157,8 +185,6 @@ def identify_offline(t: np.ndarray, theta: np.ndarray, alpha: np.ndarray,
                         bounds=([gamma_range[0], -np.inf], [gamma_range[1], np.inf]))
     gamma, eps_0 = fit.x
     k, b, r = _linear_fit(force, eps, eps_rate, gamma, eps_0)
-    # The model is k e^(-eps_0) e^(gamma eps) - k + ...: eps_0 and the encoder zero are
-    # one unknown; report eps_0 as identified.
     return ElementEstimate(float(k), float(b), float(gamma), float(eps_0),
                            float(np.sqrt(np.mean(r ** 2))))
 
