@@ -15,7 +15,13 @@ with SIGTERM (so the recorder finishes its file) and reads the recording:
   max, the share of gaps above 2 ms; sense-to-command latency (``motor_command`` stamp, which is
   its sample's, to the time the recorder logged it) p50 / p99;
 * the recorder: ``joint_states`` the bridge says it published (its ``samples`` counter
-  on diagnostics, first to last report) against those written in the same span.
+  on diagnostics, first to last report) against those written in the same span;
+* each 1 kHz node's own timing (its last report on diagnostics, over its last 1000
+  cycles): the plant's step against its deadline, the joint control task's computation,
+  the DAQ bridge's sense to actuate (a sample's reading to its command's DAC write):
+  latency p50 / p99 / p99.9, |period error| p99, share of cycles past 1 ms; beside the
+  bare-sleep floor this process measures meanwhile (a 1 kHz loop sleeping to absolute
+  deadlines, no ROS: lateness p50 / p99 / p99.9, share late by more than 1 ms).
 
 A benchmark, not a test: the figures go to the README with the command that gave them.
 """
@@ -66,17 +72,35 @@ def _rss_mib(pid: int) -> float | None:
     return None
 
 
+def _sleep_loop(seconds: float) -> np.ndarray:
+    """Lateness of a 1 kHz loop sleeping to absolute deadlines for ``seconds`` [s]."""
+    period = 1e-3
+    lateness = np.empty(int(seconds / period))
+    deadline = time.perf_counter() + period
+    for i in range(lateness.size):
+        remaining = deadline - time.perf_counter()
+        if remaining > 0:
+            time.sleep(remaining)
+        lateness[i] = time.perf_counter() - deadline
+        deadline += period
+    return lateness
+
+
 def run_graph(config: str, seconds: float, output: Path, sample_every: float = 10.0):
-    """Run the graph; return {executable: [(t, rss MiB), ...]}."""
+    """Run the graph; return {executable: [(t, rss MiB), ...]} and the bare-sleep
+    lateness measured meanwhile [s]."""
     command = ["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode", "realtime",
                "--config", config, "--output", str(output)]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE, text=True)
     memory: dict[str, list] = defaultdict(list)
+    floor = []
     start = time.monotonic()
     try:
+        time.sleep(5.0)                         # the graph starting up
         while time.monotonic() - start < seconds:
-            time.sleep(min(sample_every, max(0.0, seconds - (time.monotonic() - start))))
+            floor.append(_sleep_loop(min(sample_every,
+                                         max(0.01, seconds - (time.monotonic() - start)))))
             now = time.monotonic() - start
             for pid, name in _children(process.pid).items():
                 rss = _rss_mib(pid)
@@ -88,7 +112,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
         _, stderr = process.communicate(timeout=120)
     if process.returncode not in (0, 130):
         raise RuntimeError(f"the graph script failed ({process.returncode}): {stderr}")
-    return memory
+    return memory, np.concatenate(floor)
 
 
 def memory_summary(memory: dict) -> dict:
@@ -111,6 +135,7 @@ def read_recording(path: Path) -> dict:
     stamps, logged = defaultdict(list), defaultdict(list)
     counts: dict[str, int] = defaultdict(int)
     enable, faults, bridge_samples = [], [], []
+    node_timing: dict[str, dict] = {}
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, message, msg in reader.iter_decoded_messages():
@@ -131,9 +156,16 @@ def read_recording(path: Path) -> dict:
                         faults.append((log_time, status.message))
                     if status.name.startswith("daq_bridge") and "samples" in values:
                         bridge_samples.append((log_time, int(values["samples"])))
+                    if "late_share" in values:
+                        node_timing[status.name.split(":")[0]] = {
+                            k: float(values[k]) for k in ("latency_p50_us", "latency_p99_us",
+                                                          "latency_p999_us",
+                                                          "period_error_p99_us",
+                                                          "late_share")}
     return {"stamps": {k: np.array(v) for k, v in stamps.items()},
             "logged": {k: np.array(v) for k, v in logged.items()}, "counts": dict(counts),
-            "enable": enable, "faults": faults, "bridge_samples": bridge_samples}
+            "enable": enable, "faults": faults, "bridge_samples": bridge_samples,
+            "node_timing": node_timing}
 
 
 def timing_summary(recording: dict) -> dict:
@@ -187,13 +219,19 @@ def main(argv=None) -> int:
     command = " ".join(["bench/soak.py"] + (argv if argv is not None else sys.argv[1:]))
     output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
     os.makedirs(output.parent, exist_ok=True)
-    memory = run_graph(args.config, 60.0 * args.minutes, output)
+    memory, floor = run_graph(args.config, 60.0 * args.minutes, output)
     recording = read_recording(output)
     results = {"command": command, "config": args.config, "minutes": args.minutes,
                "memory": memory_summary(memory), "timing": timing_summary(recording),
                "recorder": recorder_summary(recording, output),
                "enable": recording["enable"], "faults": recording["faults"][:5],
-               "fault_reports": len(recording["faults"])}
+               "fault_reports": len(recording["faults"]),
+               "node_timing": recording["node_timing"],
+               "sleep_floor": {"lateness_p50_us": 1e6 * float(np.percentile(floor, 50)),
+                               "lateness_p99_us": 1e6 * float(np.percentile(floor, 99)),
+                               "lateness_p999_us": 1e6 * float(np.percentile(floor, 99.9)),
+                               "late_over_1ms_share": float(np.mean(floor > 1e-3)),
+                               "periods": int(floor.size)}}
     print(f"soak ({command})")
     print(f"\n{'process':16s} {'RSS 1 min MiB':>14s} {'RSS end MiB':>12s} {'MiB/min':>8s}")
     for name, row in results["memory"].items():
@@ -210,6 +248,16 @@ def main(argv=None) -> int:
     if latency:
         print(f"sense-to-command latency p50 {latency['p50_ms']:.2f} ms, "
               f"p99 {latency['p99_ms']:.2f} ms")
+    print(f"\n{'1 kHz node (own report)':24s} {'p50 us':>8s} {'p99 us':>8s} {'p99.9 us':>9s} "
+          f"{'|period err| p99':>17s} {'> 1 ms':>7s}")
+    for name, row in results["node_timing"].items():
+        print(f"{name:24s} {row['latency_p50_us']:8.0f} {row['latency_p99_us']:8.0f} "
+              f"{row['latency_p999_us']:9.0f} {row['period_error_p99_us']:17.0f} "
+              f"{100 * row['late_share']:6.2f}%")
+    floor = results["sleep_floor"]
+    print(f"{'bare sleep (same run)':24s} {floor['lateness_p50_us']:8.0f} "
+          f"{floor['lateness_p99_us']:8.0f} {floor['lateness_p999_us']:9.0f} {'':>17s} "
+          f"{100 * floor['late_over_1ms_share']:6.2f}%")
     print(f"\nrecorder: {results['recorder']}")
     print(f"supervisor: enable {results['enable']}; {results['fault_reports']} fault "
           f"reports; first: {results['faults'][:1]}")

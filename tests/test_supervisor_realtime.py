@@ -143,3 +143,36 @@ def test_a_joint_control_task_that_runs_late_disables_the_outputs(tasks):
     tasks.reset.publish(Empty())
     assert tasks.spin_until(lambda: tasks.supervisor.last_reset_answer == "reset accepted", 2.0)
     assert tasks.spin_until(lambda: tasks.enable[-1] is True, 2.0)
+
+
+def _timing_report(share):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    status = DiagnosticStatus(level=DiagnosticStatus.OK, name="daq_bridge: bridge",
+                              values=[KeyValue(key="late_share", value=str(share))])
+    return DiagnosticArray(status=[status])
+
+
+def test_a_bridge_that_reports_late_cycles_disables_the_outputs(tasks):
+    """The bridge's own timing (a sample's reading to its command's DAC write, over its
+    last 1000 cycles): above late_share_limit (5 %) the outputs go off; reset once a
+    report is back under it."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    reports = tasks.node.create_publisher(DiagnosticArray, "diagnostics", 10)
+    for _ in range(50):
+        tasks.sample()
+    assert tasks.supervisor.watchdog.enabled
+    reports.publish(_timing_report(0.04))
+    for _ in range(20):
+        tasks.sample()
+    assert tasks.supervisor.watchdog.enabled
+    reports.publish(_timing_report(0.12))
+    assert tasks.spin_until(lambda: tasks.supervisor.watchdog.fault is not None, 2.0)
+    fault = tasks.supervisor.watchdog.fault
+    assert fault.source == "daq_bridge timing" and "12.0 % of its last cycles" in fault.reason
+    reports.publish(_timing_report(0.01))
+    for _ in range(5):
+        tasks.sample()
+    tasks.reset.publish(Empty())
+    assert tasks.spin_until(lambda: tasks.supervisor.last_reset_answer == "reset accepted", 2.0)

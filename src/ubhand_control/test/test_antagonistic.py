@@ -28,7 +28,8 @@ def test_the_coupling_jacobian_is_the_derivative_of_torque_and_stiffness(joints)
     theta, alpha, beta = _random_state(joints)
     g = joints.coupling_jacobian(theta, alpha, beta)
     h = 1e-7
-    for column, (da, db) in enumerate([(e, 0 * e) for e in np.eye(2)] + [(0 * e, e) for e in np.eye(2)]):
+    steps = [(e, 0 * e) for e in np.eye(2)] + [(0 * e, e) for e in np.eye(2)]
+    for column, (da, db) in enumerate(steps):
         plus = (np.concatenate([joints.joint_torque(theta, alpha + h * da, beta + h * db),
                                 joints.stiffness(theta, alpha + h * da, beta + h * db)]))
         minus = (np.concatenate([joints.joint_torque(theta, alpha - h * da, beta - h * db),
@@ -83,8 +84,8 @@ def test_the_quadratic_decoupling_matrix_is_singular_exactly_where_4_44_says():
 def _sine(amplitude, frequency, t, offset=0.0):
     """A sine and its first four derivatives."""
     w = 2 * np.pi * frequency
-    return [offset + amplitude * np.sin(w * t)] + [amplitude * w ** i * np.sin(w * t + i * np.pi / 2)
-                                                   for i in range(1, 5)]
+    return [offset + amplitude * np.sin(w * t)] + [
+        amplitude * w ** i * np.sin(w * t + i * np.pi / 2) for i in range(1, 5)]
 
 
 def test_the_two_link_arm_tracks_position_and_stiffness_without_interaction():

@@ -11,8 +11,9 @@ inertia, friction, gravity and pulleys come from the description (``--descriptio
 packaged default, whose g = 0 must then be set to the joint's own). ``--load motor``
 reads it at the motor from the commanded torques (``motor_command``'s alpha effort,
 each answering the sample of its stamp and applied until the next): far less
-sensitive to the encoders' counts (:func:`..core.identification.motor_side_load`). Prints gamma, k, b, eps_0 and
-the fit's residual; exit code 2 with the reason on a bad file.
+sensitive to the encoders' counts (:func:`..core.identification.motor_side_load`).
+Prints gamma, k, b, eps_0 and the fit's residual; exit code 2 with the reason on a bad
+file.
 """
 from __future__ import annotations
 

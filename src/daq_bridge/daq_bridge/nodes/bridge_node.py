@@ -3,8 +3,9 @@
 Each board sample is published as ``joint_states`` (the channel map's joints; positions
 in rad or m, efforts in N m or N), stamped with the board's sample clock (``sim`` in
 lockstep, where that clock is the graph's simulated time) or the node's clock when it
-takes the sample (``comedi``, and ``sim`` in realtime). The joint control task answers with ``motor_command``
-carrying the same stamp; the bridge writes it to the DAC at once, exactly one write per
+takes the sample (``comedi``, and ``sim`` in realtime). The joint control task answers
+with ``motor_command`` carrying the same stamp; the bridge writes it to the DAC at once,
+exactly one write per
 sample. With a multiplexed board (the UB Hand's) each cycle serves one slot: its
 ``joint_states`` carries only the joints that cycle measured (a JointState names the
 joints it has), and the command is written to that slot's actuators.
@@ -24,11 +25,14 @@ error zeroes the outputs, is counted, and is reported at once as an ERROR on
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Int32MultiArray
 
+from supervisor.core.timing import LoopTiming
 from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
                                      is_lockstep, joint_state, latched_qos, node_options,
                                      read_joint_state, run_node, stamp_from_seconds,
@@ -96,8 +100,12 @@ class BridgeNode(Node):
         self.enabled = not c["require_enable"]
         self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_commands": 0,
                          "rejected_commands": 0, "late_commands": 0, "board_errors": 0}
+        # Sense to actuate: a sample's reading to the DAC write of its command, on the
+        # wall clock; late beyond one sample period.
+        self.timing = LoopTiming(channel_map.period)
+        self._read_wall = 0.0
         self.status = StatusReporter(self, "bridge", self.counters,
-                                     hardware_id=channel_map.board.name)
+                                     hardware_id=channel_map.board.name, timing=self.timing)
         self.status.message = self._output_state()
         self._sample_time: float | None = None
         self._written = True
@@ -170,6 +178,7 @@ class BridgeNode(Node):
         stamp = (stamp_from_seconds(sample.time) if self._lockstep and sample.time is not None
                  else self.get_clock().now().to_msg())
         self._sample_time = stamp_seconds(stamp)
+        self._read_wall = time.monotonic()
         self._written = False
         stale = (self._last_command_time is not None
                  and self._sample_time - self._last_command_time > self.config["command_timeout"])
@@ -207,6 +216,7 @@ class BridgeNode(Node):
                 self._write(values["effort"])
             else:
                 self._write_safe()
+            self.timing.cycle(time.monotonic(), self._read_wall)
 
     def _on_enable(self, msg: Bool) -> None:
         self.enabled = bool(msg.data)

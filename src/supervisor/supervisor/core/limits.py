@@ -81,10 +81,10 @@ class StuckReadings:
     at the joint, 13.6 N m/rad at the motor) one encoder count (2 pi / 16384) is 5 mN m,
     20 times below the default span of 10 % of the 1 N m limit; on a hand tendon
     (1e5 N/m, R = 6 mm) that span, 7 N, stretches it by 0.07-0.14 mm, a hundred codes of
-    its potentiometer. A reading that is
-    merely steady is not suspect: a motor held at rest under a steady command keeps one
-    count for as long as it likes. Readings are matched to commands by name (the motor
-    command for ``alpha`` is checked against the ``alpha`` reading).
+    its potentiometer. A reading that is merely steady is not suspect: a motor held at
+    rest under a steady command keeps one count for as long as it likes. Readings are
+    matched to commands by name (the motor command for ``alpha`` is checked against the
+    ``alpha`` reading).
 
     Parameters
     ----------

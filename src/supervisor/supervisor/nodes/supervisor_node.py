@@ -9,11 +9,13 @@ tension, slack elements and tendons, stuck encoders). In realtime a stream whose
 messages come ``late_count`` times in a row more than ``late_tolerance`` after their
 sample (arrival minus stamp) or after their period (stamp minus the previous stamp
 minus ``periods``) is late: a task that runs late. In lockstep, simulated time that
-jumps back, or forward by more than ``clock_jump_limit``, is a fault too. A fault publishes ``enable = false``
-at once (the bridge then writes zero torque on the next sample), is latched, and is
+jumps back, or forward by more than ``clock_jump_limit``, is a fault too. A fault
+publishes ``enable = false`` at once (the bridge then writes zero torque on the next sample), is latched, and is
 reported on ``diagnostics``; ``supervisor/reset`` (std_msgs/Empty) clears it unless the
 condition persists. An ERROR on ``diagnostics`` from a node in ``fault_reporters`` (the
-DAQ bridge's board errors) is a fault too.
+DAQ bridge's board errors) is a fault too, and in realtime so is a report from a node in
+``timing_reporters`` (the DAQ bridge: a sample's reading to its command's DAC write)
+whose ``late_share`` exceeds ``late_share_limit``.
 """
 from __future__ import annotations
 
@@ -69,6 +71,12 @@ SCHEMA = {
     "check_period": Field("float", default=0.001, positive=True, doc="[s]"),
     "fault_reporters": Field("str_list", default=["daq_bridge"],
                              doc="nodes whose ERROR on diagnostics disables the outputs"),
+    "timing_reporters": Field("str_list", default=["daq_bridge"],
+                              doc="realtime: nodes whose reported late_share (cycles past "
+                                  "their deadline, of the last 1000) is checked"),
+    "late_share_limit": Field("float", default=0.05, low=0.0, high=1.0,
+                              doc="realtime: the largest late_share a timing reporter may "
+                                  "report"),
     "reorder_tolerance": Field("float", default=0.001, low=0.0,
                                doc="lockstep: how far one stream's newest message may trail "
                                    "another's in this process [s]"),
@@ -177,7 +185,20 @@ class SupervisorNode(Node):
             if reporter in self.config["fault_reporters"]:
                 failed = status.level == DiagnosticStatus.ERROR
                 self.watchdog.signal(reporter, not failed, status.message, self._now())
+            if not self._lockstep and reporter in self.config["timing_reporters"]:
+                self._check_timing(reporter, status)
         self._publish_enable()
+
+    def _check_timing(self, reporter: str, status: DiagnosticStatus) -> None:
+        values = {kv.key: kv.value for kv in status.values}
+        try:
+            share = float(values["late_share"])
+        except (KeyError, ValueError):
+            return              # a report without timing (or not a number): nothing to judge
+        limit = self.config["late_share_limit"]
+        self.watchdog.signal(f"{reporter} timing", share <= limit,
+                             f"{100 * share:.1f} % of its last cycles past their deadline "
+                             f"(limit {100 * limit:.1f} %)", self._now())
 
     def _check(self) -> None:
         self.watchdog.check(self._now(), self._allowance)

@@ -88,8 +88,13 @@ def step(t: float, x: np.ndarray, u: np.ndarray, dt: float, p: AntagonisticArmPa
     return x
 
 
+def stiffness(theta, alpha, beta, p: AntagonisticArmParams, exp=np.exp):
+    """S of one joint, eq. (4.49) [N m/rad], engaged elements (``exp`` as in
+    :func:`element_force`; arrays broadcast)."""
+    return p.k * p.gamma * p.r_j ** 2 * (exp(p.gamma * (p.r_m * alpha + p.r_j * theta))
+                                         + exp(p.gamma * (p.r_m * beta - p.r_j * theta)))
+
+
 def joint_stiffness(x: np.ndarray, p: AntagonisticArmParams) -> np.ndarray:
-    """S_i of eq. (4.49), shape (2,) [N m/rad] (engaged elements)."""
-    theta, alpha, beta = x[0:2], x[4:6], x[8:10]
-    return p.k * p.gamma * p.r_j ** 2 * (np.exp(p.gamma * (p.r_m * alpha + p.r_j * theta))
-                                         + np.exp(p.gamma * (p.r_m * beta - p.r_j * theta)))
+    """S_i of eq. (4.49) for both joints, shape (2,) [N m/rad]."""
+    return stiffness(x[0:2], x[4:6], x[8:10], p)

@@ -25,6 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
+from supervisor.core.timing import LoopTiming
 from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
                                      joint_state, node_options, run_node, stamp_from_seconds,
                                      stream_qos)
@@ -79,11 +80,15 @@ class PlantNode(Node):
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         # Reported on the wall clock: in lockstep simulated time stops when the graph does.
         self.execution = ExecutionStats()
+        # Realtime: each step's completion against its 1 ms deadline (latency, late share).
+        self.timing = None if self.lockstep else LoopTiming(self.board.channel_map.period)
+        self._deadline: float | None = None
         self.status = StatusReporter(self, "plant", {"writes": 0, "late_commands": 0,
                                                      "rejected_writes": 0, "step_mean_us": 0.0,
                                                      "step_p99_us": 0.0, "step_max_us": 0.0},
                                      hardware_id=self.config["device"],
-                                     warn_prefixes=("late", "rejected"), clock=self._wall)
+                                     warn_prefixes=("late", "rejected"), clock=self._wall,
+                                     timing=self.timing)
         self._last_publish = -float("inf")
         board = self.board.channel_map.board
         self._layout_adc = MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc)
@@ -124,6 +129,12 @@ class PlantNode(Node):
 
     def _advance(self) -> None:
         start = time.perf_counter()
+        if self._clock_pub is None:
+            # Realtime: the step against its deadline on the 1 ms grid; a step more than
+            # a period behind starts a new grid (and counts late).
+            deadline = self._deadline if self._deadline is not None else start
+            self._deadline = (deadline if start - deadline <= self.board.channel_map.period
+                              else start) + self.board.channel_map.period
         self.board.step()
         self.execution.add(time.perf_counter() - start)
         if self.execution.count % 1000 == 0:
@@ -132,6 +143,9 @@ class PlantNode(Node):
             for key in ("mean", "p99", "max"):
                 self.status.counters[f"step_{key}_us"] = round(1e6 * summary[key], 1)
         self._publish_sample()
+        if self._clock_pub is None:
+            self.timing.cycle(time.perf_counter(),
+                              self._deadline - self.board.channel_map.period)
 
     def _publish_sample(self) -> None:
         if self._clock_pub is not None:

@@ -29,6 +29,7 @@ Its determinant is ``r_j^3 r_m^2 (F'(eps_a) F''(eps_b) + F'(eps_b) F''(eps_a))``
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -154,35 +155,28 @@ class ArmLinearization:
         return np.linalg.solve(np.asarray(q, dtype=float), v - np.ravel(a))
 
 
+@lru_cache(maxsize=4)
 def _arm_functions(p):
     """numpy function of x: (theta chain (4, 2), S chain (2, 2), a (4,), Q (4, 4))."""
-    return _arm_functions_cached(p)
-
-
-from functools import lru_cache  # noqa: E402
-
-
-@lru_cache(maxsize=4)
-def _arm_functions_cached(p):
     import sympy as sp
 
     from tendon_sim.core.antagonistic_arm import rhs_terms
+    from tendon_sim.core.antagonistic_arm import stiffness as joint_stiffness
 
     x = sp.Matrix(sp.symbols("x0:12", real=True))
     u = sp.Matrix(sp.symbols("u0:4", real=True))
 
     def solve(m, r):
         det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
-        return [(m[1][1] * r[0] - m[0][1] * r[1]) / det, (-m[1][0] * r[0] + m[0][0] * r[1]) / det]
+        return [(m[1][1] * r[0] - m[0][1] * r[1]) / det,
+                (-m[1][0] * r[0] + m[0][0] * r[1]) / det]
 
     rhs = sp.Matrix(rhs_terms(list(x), list(u), p, cos=sp.cos, sin=sp.sin, exp=sp.exp,
                               solve=solve))
     f0 = rhs.subs({ui: 0 for ui in u})
     g = rhs.jacobian(u)
     theta, alpha, beta = x[0:2, 0], x[4:6, 0], x[8:10, 0]
-    stiffness = [p.k * p.gamma * p.r_j ** 2 * (sp.exp(p.gamma * (p.r_m * alpha[i] + p.r_j * theta[i]))
-                                               + sp.exp(p.gamma * (p.r_m * beta[i] - p.r_j * theta[i])))
-                 for i in range(2)]
+    stiffness = [joint_stiffness(theta[i], alpha[i], beta[i], p, exp=sp.exp) for i in range(2)]
     lie = lambda e: (sp.Matrix([e]).jacobian(x) * f0)[0, 0]  # noqa: E731
     d2 = [f0[2 + i] for i in range(2)]
     d3 = [lie(e) for e in d2]

@@ -42,10 +42,13 @@ Controllers:
 """
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
+from supervisor.core.timing import LoopTiming
 from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
                                      is_lockstep, joint_state, node_options, read_joint_state,
                                      read_partial_joint_state, run_node, setpoint_qos,
@@ -168,8 +171,11 @@ class JointControlNode(Node):
         else:
             self.create_subscription(JointState, "actuator_setpoint", self._on_setpoint,
                                      setpoint_qos(lockstep))
+        # Each cycle's computation, from the measurement taken in to its command sent.
+        self.timing = LoopTiming(c["period"])
         self.status = StatusReporter(self, "joint control", {
-            "cycles": 0, "rejected_measurements": 0, "rejected_setpoints": 0, "restarts": 0})
+            "cycles": 0, "rejected_measurements": 0, "rejected_setpoints": 0, "restarts": 0},
+            timing=self.timing)
         self._reference: ActuatorReference | None = None
         self._last_time: float | None = None
         self._fresh_times = np.full(len(self.actuators), np.nan)   # hand: per motor
@@ -281,6 +287,11 @@ class JointControlNode(Node):
                                       stamp=msg.header.stamp))
 
     def _on_measurement(self, msg: JointState) -> None:
+        taken = time.monotonic()
+        self._answer(msg)
+        self.timing.cycle(time.monotonic(), taken)
+
+    def _answer(self, msg: JointState) -> None:
         if self.kind == "hand":
             self._on_hand_measurement(msg)
             return

@@ -1,0 +1,61 @@
+"""Timing statistics of a periodic task (thesis 7.4.3 reports them the same way).
+
+A :class:`LoopTiming` keeps the last ``window`` cycles of a task with nominal period T:
+each cycle's period (the interval since the previous cycle) and its latency (how long
+after the moment it serves it completed: a sample's reading to the command written for
+it, or a timer's deadline to the step done). A cycle is late when its latency exceeds
+``deadline`` (default: one period, the next sample). Times are seconds on one
+monotonic clock; the caller reads it, this module reads none.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+
+class LoopTiming:
+    """Rolling timing statistics; see the module docstring.
+
+    Parameters
+    ----------
+    period : float
+        Nominal period T [s].
+    window : int
+        Cycles kept.
+    deadline : float, optional
+        Latency beyond which a cycle is late [s]; default T.
+    """
+
+    def __init__(self, period: float, window: int = 1000, deadline: float | None = None):
+        self.period = period
+        self.deadline = period if deadline is None else deadline
+        self._latency: deque[float] = deque(maxlen=window)
+        self._period_error: deque[float] = deque(maxlen=window)
+        self._previous: float | None = None
+        self.cycles = 0
+        self.late = 0
+
+    def cycle(self, now: float, served: float) -> None:
+        """One cycle completed at ``now`` for the moment ``served`` [s]."""
+        if self._previous is not None:
+            self._period_error.append(now - self._previous - self.period)
+        self._previous = now
+        latency = now - served
+        self._latency.append(latency)
+        self.cycles += 1
+        self.late += latency > self.deadline
+
+    def summary(self) -> dict[str, float]:
+        """Over the window: latency p50 / p99 / p99.9 and |period error| p99 [us], and
+        the share of late cycles."""
+        if not self._latency:
+            return {"latency_p50_us": 0.0, "latency_p99_us": 0.0, "latency_p999_us": 0.0,
+                    "period_error_p99_us": 0.0, "late_share": 0.0}
+        latency = np.fromiter(self._latency, float)
+        errors = np.abs(np.fromiter(self._period_error, float)) if self._period_error else [0.0]
+        p50, p99, p999 = np.percentile(latency, [50, 99, 99.9])
+        return {"latency_p50_us": 1e6 * p50, "latency_p99_us": 1e6 * p99,
+                "latency_p999_us": 1e6 * p999,
+                "period_error_p99_us": 1e6 * float(np.percentile(errors, 99)),
+                "late_share": float(np.mean(latency > self.deadline))}

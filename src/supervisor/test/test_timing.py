@@ -1,0 +1,31 @@
+"""Loop timing statistics, on hand-made cycle times."""
+import numpy as np
+import pytest
+
+from supervisor.core.timing import LoopTiming
+
+
+def test_latency_period_error_and_late_share():
+    timing = LoopTiming(period=0.001, window=100)
+    # 100 cycles 1 ms apart, each done 0.2 ms after its moment; every 10th 1.5 ms after.
+    for k in range(100):
+        served = 1e-3 * k
+        latency = 1.5e-3 if k % 10 == 9 else 0.2e-3
+        timing.cycle(served + latency, served)
+    summary = timing.summary()
+    assert summary["latency_p50_us"] == pytest.approx(200.0)
+    assert summary["late_share"] == pytest.approx(0.10)
+    # A late cycle stretches its period by 1.3 ms and shortens the next by as much.
+    assert summary["period_error_p99_us"] == pytest.approx(1300.0, rel=0.01)
+    assert timing.cycles == 100 and timing.late == 10
+
+
+def test_the_window_forgets_old_cycles():
+    timing = LoopTiming(period=0.001, window=10)
+    for k in range(10):
+        timing.cycle(1e-3 * k + 5e-3, 1e-3 * k)            # all late
+    for k in range(10, 20):
+        timing.cycle(1e-3 * k + 1e-4, 1e-3 * k)            # all on time
+    assert timing.summary()["late_share"] == 0.0
+    assert timing.late == 10                               # the total is kept
+    assert np.isfinite(list(timing.summary().values())).all()
