@@ -21,6 +21,7 @@ import numpy as np
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
+from .integrators import rk4
 from .two_link import TwoLinkParams, dynamics_terms
 
 
@@ -77,15 +78,7 @@ def _unilateral_exp(z):
 def step(t: float, x: np.ndarray, u: np.ndarray, dt: float, p: AntagonisticArmParams,
          substeps: int = 8) -> np.ndarray:
     """Advance ``dt`` [s] with the torques held (RK4)."""
-    h = dt / substeps
-    for _ in range(substeps):
-        k1 = f(t, x, u, p)
-        k2 = f(t, x + 0.5 * h * k1, u, p)
-        k3 = f(t, x + 0.5 * h * k2, u, p)
-        k4 = f(t, x + h * k3, u, p)
-        x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        t += h
-    return x
+    return rk4(f, t, x, u, p, dt, substeps)
 
 
 def stiffness(theta, alpha, beta, p: AntagonisticArmParams, exp=np.exp):

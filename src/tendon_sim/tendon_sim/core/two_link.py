@@ -25,6 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .integrators import rk4
+
 
 @dataclass(frozen=True)
 class TwoLinkParams:
@@ -89,12 +91,4 @@ def energy(x: np.ndarray, p: TwoLinkParams) -> float:
 def step(t: float, x: np.ndarray, u: np.ndarray, dt: float, p: TwoLinkParams,
          substeps: int = 4) -> np.ndarray:
     """Advance ``dt`` [s] with the torques held (RK4, ``substeps`` steps)."""
-    h = dt / substeps
-    for _ in range(substeps):
-        k1 = f(t, x, u, p)
-        k2 = f(t, x + 0.5 * h * k1, u, p)
-        k3 = f(t, x + 0.5 * h * k2, u, p)
-        k4 = f(t, x + h * k3, u, p)
-        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        t += h
-    return x
+    return rk4(f, t, x, u, p, dt, substeps)
