@@ -11,7 +11,6 @@ the laws estimate the velocities from them.
 import math
 
 import numpy as np
-import pytest
 
 from graph_helpers import PARAMS as P
 from graph_helpers import record
@@ -22,11 +21,10 @@ AT_REST = {"plant": {"initial_positions": [0.0, REST.alpha, REST.beta]}}
 W, HOLD = 40.0, 4e-3
 COUNT = 2 * math.pi / 16384
 # Bounds: the static law within five counts of the expected position and the stiffness
-# swing moving it by under three counts RMS; the dynamic law differentiates once more
-# (theta''' from the model, through the elements' damping terms, from filtered
-# velocities) and is held to 40 and 10 counts.
-BOUNDS = {"static": (5 * COUNT, 3 * COUNT, 3.0), "dynamic": (40 * COUNT, 10 * COUNT, 4.0)}
-VELOCITY_BANDWIDTH = {"static": 200.0, "dynamic": 300.0}
+# swing moving it by under three counts RMS. (The dynamic law is not run here: from
+# 14-bit encoders it is marginal, see the README; its tracking and decoupling are
+# tested with the state known in src/ubhand_control/test/test_dlr_linearization.py.)
+POSITION_BOUND, COUPLING_BOUND, STIFFNESS_BOUND = 5 * COUNT, 3 * COUNT, 3.0
 
 
 def _trajectory(stiffness_shape: str) -> str:
@@ -44,16 +42,15 @@ def _through_the_filter(t, amplitude, omega, order):
     return amplitude * gain * np.sin(omega * (t - HOLD) - lag)
 
 
-@pytest.mark.parametrize("law", ["static", "dynamic"])
-def test_position_tracks_unaffected_by_the_stiffness(make_graph, law):
+def test_the_static_law_tracks_position_unaffected_by_the_stiffness(make_graph):
     runs = {}
     for name, shape in (("swinging", "stiffness: {shape: sine, amplitude: 40.0, frequency: 1.0}"),
                         ("constant", "")):
         graph = make_graph(_trajectory(shape), overrides={
-            **AT_REST, "joint_control": {"controller": "dlr_linearization", "law": law,
-                                         "velocity_bandwidth": VELOCITY_BANDWIDTH[law]}})
+            **AT_REST, "joint_control": {"controller": "dlr_linearization", "law": "static"}})
         runs[name] = record(graph, 4.0)
-    position_bound, coupling_bound, stiffness_bound = BOUNDS[law]
+    position_bound, coupling_bound, stiffness_bound = (POSITION_BOUND, COUPLING_BOUND,
+                                                       STIFFNESS_BOUND)
     t = runs["swinging"]["t"]
     late = t > 1.5                          # the start-up transient gone
     theta = runs["swinging"]["x"][:, 0]
