@@ -193,3 +193,28 @@ def test_bad_input_is_refused_by_name(tmp_path, capsys, case, words):
                  else _recording(tmp_path, 0.1 if case == "too short" else 1.0))
     assert identify_main([str(recording), "--description", description]) == 2
     assert words in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("start", [(0.8, 1.2, 0.9, +0.3), (1.2, 0.8, 1.1, -0.3)])
+def test_the_recursive_gauss_newton_finds_the_element_from_a_wrong_start(start):
+    """From 14-bit data, the force read at the motor, every parameter started wrong (k, b
+    20 % off, gamma 10 %, eps_0 as after a new encoder zero): after 30 s k and b are
+    within Table 5.2's 10 %, gamma within 2 % (twice its 1 %)."""
+    from ubhand_control.core.identification import RecursiveElementEstimator
+
+    t, x, torque = _pull_up(30.0, with_torque=True)
+    theta = np.round(x[:, 0] / COUNT) * COUNT
+    alpha = np.round(x[:, 2] / COUNT) * COUNT + ENCODER_ZERO
+    force = motor_side_load(t, alpha, torque, P, COUNT)
+    eps = compression(theta, alpha, P)
+    rate = adaptive_window_derivative(eps, DT, (P.r_m + P.r_j) * COUNT)
+    eps_0 = P.gamma * P.r_m * ENCODER_ZERO
+    k, b, gamma, offset = start
+    online = RecursiveElementEstimator(ElementEstimate(k * P.k, b * P.b, gamma * P.gamma,
+                                                       eps_0 + offset, 0.0))
+    for i in range(60, len(t) - 60):
+        online.update(t[i], force[i], eps[i], rate[i])
+    final = online.estimate
+    assert final.k == pytest.approx(P.k, rel=0.10)
+    assert final.b == pytest.approx(P.b, rel=0.10)
+    assert final.gamma == pytest.approx(P.gamma, rel=0.02)

@@ -27,6 +27,8 @@ encoder data at 1 kHz its error is what limits the force, 0.3 N RMS with 41 samp
   k, b, eps_0, solved by variable projection: for given (gamma, eps_0) the force is
   linear in (k, b), which are found by linear least squares, so the search runs over
   two parameters only and starts from a coarse grid of gamma (no start value needed).
+* :class:`RecursiveElementEstimator`: the four parameters at once by recursive
+  Gauss-Newton, which finds them from a wrong start where the thesis's two stages do not.
 * :class:`OnlineIdentification` (5.6.2): the two recursive least-squares estimators of
   eq. (5.118)-(5.130) with a forgetting factor, each using the other's newest estimates,
   enabled after a settling time. The printed (5.119) has the damping term's sign
@@ -204,6 +206,52 @@ class RecursiveLeastSquares:
         gain = ru / (self.rho + u @ ru)
         self.estimate = self.estimate + gain * (y - u @ self.estimate)
         self.covariance = (self.covariance - np.outer(gain, u) @ self.covariance) / self.rho
+        return self.estimate
+
+
+class RecursiveElementEstimator:
+    """All four parameters at once: a recursive Gauss-Newton (prediction-error) estimator
+    with forgetting factor ``rho``, on the model of (5.116)-(5.117).
+
+    Each sample linearizes F = k (e^z - 1) + b eps' e^z, z = gamma eps - eps_0, about
+    the current estimate (the regressor is its gradient in [k, b, gamma, eps_0], scaled
+    by ``scale``) and makes one recursive least-squares step on the prediction error.
+    Unlike the two stages of :class:`OnlineIdentification` it carries the covariance
+    between k and gamma, the direction along which the two stages, each making up for
+    the other's error, settle 10-30 % away (README). Samples are used once ``start``
+    seconds have passed and while the element carries more than ``loaded`` [N]; the
+    model is evaluated as if engaged (z < 0 too), so an eps_0 far off is pulled back
+    rather than skipped.
+    """
+
+    def __init__(self, initial: ElementEstimate, rho: float = 0.9995, start: float = 1.0,
+                 loaded: float = 0.5, covariance: float = 1e-2,
+                 scale: tuple[float, float, float, float] = (10.0, 100.0, 1000.0, 1.0)):
+        self.z = np.array([initial.k, initial.b, initial.gamma, initial.eps_0], dtype=float)
+        self.scale = np.asarray(scale, dtype=float)
+        self.covariance = covariance * np.eye(4)
+        self.rho = rho
+        self.start = start
+        self.loaded = loaded
+
+    @property
+    def estimate(self) -> ElementEstimate:
+        k, b, gamma, eps_0 = self.z
+        return ElementEstimate(float(k), float(b), float(gamma), float(eps_0), float("nan"))
+
+    def update(self, t: float, force: float, eps: float, eps_rate: float) -> ElementEstimate:
+        """Take one sample (as :meth:`OnlineIdentification.update`)."""
+        if t < self.start or force <= self.loaded:
+            return self.estimate
+        k, b, gamma, eps_0 = self.z
+        e = np.exp(min(gamma * eps - eps_0, 50.0))
+        predicted = k * (e - 1.0) + b * eps_rate * e
+        slope = (k + b * eps_rate) * e
+        gradient = np.array([e - 1.0, eps_rate * e, slope * eps, -slope]) * self.scale
+        pg = self.covariance @ gradient
+        gain = pg / (self.rho + gradient @ pg)
+        self.z = self.z + self.scale * gain * (force - predicted)
+        self.covariance = (self.covariance - np.outer(gain, gradient) @ self.covariance) / self.rho
         return self.estimate
 
 
