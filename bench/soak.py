@@ -86,11 +86,14 @@ def _sleep_loop(seconds: float) -> np.ndarray:
     return lateness
 
 
-def run_graph(config: str, seconds: float, output: Path, sample_every: float = 10.0):
+def run_graph(config: str, seconds: float, output: Path, sample_every: float = 10.0,
+              fifo: int | None = None):
     """Run the graph; return {executable: [(t, rss MiB), ...]} and the bare-sleep
     lateness measured meanwhile [s]."""
     command = ["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode", "realtime",
                "--config", config, "--output", str(output)]
+    if fifo is not None:
+        command += ["--fifo", str(fifo)]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE, text=True)
     memory: dict[str, list] = defaultdict(list)
@@ -208,6 +211,8 @@ def main(argv=None) -> int:
     parser.add_argument("--config", default="config/ub_hand.yaml")
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--json", default=None, help="write the results here")
+    parser.add_argument("--fifo", type=int, default=None,
+                        help="SCHED_FIFO priority of the 1 kHz nodes (scripts/dlr_graph.sh --fifo)")
     args = parser.parse_args(argv)
     if not (ROOT / args.config).is_file():
         print(f"error: {args.config}: parameters file not found (relative to {ROOT}). "
@@ -219,9 +224,10 @@ def main(argv=None) -> int:
     command = " ".join(["bench/soak.py"] + (argv if argv is not None else sys.argv[1:]))
     output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
     os.makedirs(output.parent, exist_ok=True)
-    memory, floor = run_graph(args.config, 60.0 * args.minutes, output)
+    memory, floor = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo)
     recording = read_recording(output)
     results = {"command": command, "config": args.config, "minutes": args.minutes,
+               "fifo": args.fifo,
                "memory": memory_summary(memory), "timing": timing_summary(recording),
                "recorder": recorder_summary(recording, output),
                "enable": recording["enable"], "faults": recording["faults"][:5],

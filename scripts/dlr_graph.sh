@@ -4,7 +4,7 @@
 # each node handles like Ctrl-C, then wait), so the recorder closes its MCAP file.
 #
 #   scripts/dlr_graph.sh [--mode lockstep|realtime] [--duration SECONDS] [--ros2-run]
-#                        [--output runs/NAME.mcap] [--config config/FILE.yaml]
+#                        [--output runs/NAME.mcap] [--config config/FILE.yaml] [--fifo PRIO]
 #
 # --config picks the graph's parameters file (default config/dlr_joint.yaml; the
 # tendon-sheath rig: config/tendon_rig.yaml).
@@ -13,6 +13,9 @@
 #
 # lockstep: the plant owns /clock and steps once per command (use_sim_time everywhere).
 # realtime: the plant steps on a 1 ms wall-clock timer (use_sim_time false).
+# --fifo PRIO runs the 1 kHz nodes (plant, daq_bridge, joint_control) under SCHED_FIFO at
+# PRIO and the supervisor at PRIO + 10 (chrt; refused where the system does not permit
+# it). The other nodes, the recorder among them, keep the normal scheduler.
 # --ros2-run starts each node with `ros2 run <pkg> <exe>` from a sourced colcon
 # workspace instead of the executables in .venv/bin.
 # Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain id of
@@ -25,6 +28,7 @@ config=config/dlr_joint.yaml
 duration=""
 runner=venv
 comedi_device=""
+fifo=""
 output="runs/dlr-$(date +%Y%m%d-%H%M%S)-multiprocess.mcap"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -33,12 +37,18 @@ while [ $# -gt 0 ]; do
     --ros2-run) runner=ros2; shift ;;
     --output) output="$2"; shift 2 ;;
     --config) config="$2"; shift 2 ;;
+    --fifo) fifo="$2"; shift 2 ;;
     --comedi) if [ $# -gt 1 ] && [ "${2#--}" = "$2" ]; then comedi_device="$2"; shift 2;
               else comedi_device=/dev/comedi0; shift; fi; mode=realtime ;;
-    -h|--help) sed -n '2,22p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
     *) echo "error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
+if [ -n "$fifo" ]; then
+  case "$fifo" in ''|*[!0-9]*) echo "error: --fifo needs a priority 1-89, got '$fifo'" >&2; exit 2 ;; esac
+  [ "$fifo" -ge 1 ] && [ "$fifo" -le 89 ] || { echo "error: --fifo needs a priority 1-89, got '$fifo'" >&2; exit 2; }
+  chrt -f "$fifo" true 2>/dev/null || { echo "error: --fifo $fifo: SCHED_FIFO is not permitted here (chrt failed). Fix: run without --fifo, or grant CAP_SYS_NICE / an rtprio limit." >&2; exit 2; }
+fi
 case "$mode" in
   lockstep) sim_time=true; plant_mode=lockstep ;;
   realtime) sim_time=false; plant_mode=realtime ;;
@@ -62,9 +72,15 @@ start() {  # start <package> <executable> [param:=value ...]  (node-qualified: a
   local pkg="$1" exe="$2"; shift 2
   local cmd
   if [ "$runner" = ros2 ]; then cmd=(ros2 run "$pkg" "$exe"); else cmd=(".venv/bin/$exe"); fi
-  local node="$exe" extra=() assignment
+  local node="$exe" extra=() assignment prefix=()
   for assignment in "use_sim_time:=$sim_time" "$@"; do extra+=(-p "$node:$assignment"); done
-  "${cmd[@]}" --ros-args --params-file "$config" "${extra[@]}" &
+  if [ -n "$fifo" ]; then
+    case "$exe" in
+      plant|daq_bridge|joint_control) prefix=(chrt -f "$fifo") ;;
+      supervisor) prefix=(chrt -f "$(( fifo + 10 ))") ;;
+    esac
+  fi
+  "${prefix[@]}" "${cmd[@]}" --ros-args --params-file "$config" "${extra[@]}" &
   pids+=($!)
   names+=("$exe")
 }
