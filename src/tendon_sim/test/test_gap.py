@@ -123,3 +123,31 @@ def test_params_file_with_an_unknown_parameter_is_refused(tmp_path, capsys):
     assert cli.main(["diagnose", str(good), "--holdout", str(good), "--model", "drive",
                      "--params", str(params), "--out", str(tmp_path / "o")]) == 2
     assert "unknown key" in capsys.readouterr().err
+
+
+def test_a_measured_rate_starts_the_replay_where_quantized_positions_cannot(tmp_path):
+    """The nominal plant's own run, its angle quantized to 2.9 mrad (a 2160-count
+    encoder): from the table's q_dot the replay follows the measurement to within the
+    quantization; from the derivative of the steps it starts each segment with the wrong
+    speed and strays further."""
+    from tendon_sim.gap.diagnose import normalised_residual, replay
+
+    run = simulate(plant(), 10.0, seed=5, every=1)
+    count = 2 * math.pi / 2160
+    q = run.signals["q"]
+    q_dot = np.gradient(q, run.dt)                     # the plant's own rate, smooth
+    rows = ["t,u,q,q_dot"] + [f"{t},{u},{round(a / count) * count},{v}"
+                              for t, u, a, v in zip(run.t, run.signals["u"], q, q_dot)]
+    table = tmp_path / "run.csv"
+    table.write_text("\n".join(rows))
+    with_rate = load_csv(table, ["u", "q"], optional=["q_dot"])
+    without = load_csv(table, ["u", "q"])
+    assert "q_dot" in with_rate.signals and "q_dot" not in without.signals
+
+    def rms(exp):
+        r = normalised_residual(NOMINAL, exp, replay(NOMINAL, exp, 0.5))
+        return float(np.sqrt(np.mean(r ** 2)))
+
+    quantization = count / math.sqrt(12) / np.std(q)   # the floor, normalised
+    assert rms(with_rate) < 3 * quantization
+    assert rms(without) > 2 * rms(with_rate)

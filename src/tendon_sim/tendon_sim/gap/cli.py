@@ -70,8 +70,9 @@ def main(argv=None) -> int:
         model = model.with_params(_params(args.params, model.name), f"--params {args.params}")
         columns = _columns(args.columns)
         names = [*model.inputs, *model.outputs]
-        train = load_csv(args.train, names, columns)
-        holdout = load_csv(args.holdout, names, columns)
+        rates = [f"{name}_dot" for name in model.outputs]
+        train = load_csv(args.train, names, columns, optional=rates)
+        holdout = load_csv(args.holdout, names, columns, optional=rates)
     except (ConfigError, DataError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

@@ -34,8 +34,12 @@ class Experiment:
 
 
 def load_csv(path: str | Path, names: Sequence[str],
-             columns: Mapping[str, str] | None = None) -> Experiment:
+             columns: Mapping[str, str] | None = None,
+             optional: Sequence[str] = ()) -> Experiment:
     """Read ``names`` (and ``t``) from a CSV table; resample to its median step.
+
+    ``optional`` names are read too when the table has them (after ``columns``), and
+    left out otherwise: an output's measured rate, ``<output>_dot``, is one.
 
     Raises
     ------
@@ -53,6 +57,8 @@ def load_csv(path: str | Path, names: Sequence[str],
         if not header:
             raise DataError(f"{path}: empty file. Fix: the first row names the columns.")
         header = [h.strip() for h in header]
+        present = [name for name in optional if columns.get(name, name) in header]
+        names = [*names, *present]
         wanted = ["t", *names]
         index = {}
         for name in wanted:

@@ -2,7 +2,8 @@
 unmodelled effect closes the gap, and how much of it on data the effect was not fitted on.
 
 Replay is short-horizon multiple shooting: the state is re-initialised from the measured
-outputs (and their rates) every ``horizon`` seconds and the recorded inputs drive the
+outputs (and their rates: the table's ``<output>_dot`` where it has one, else the
+outputs' derivative) every ``horizon`` seconds and the recorded inputs drive the
 model in between, so a plant that integrates its input cannot drift away. Residuals are
 normalised per output by the measured output's standard deviation.
 
@@ -61,7 +62,11 @@ def replay(model: GapModel, exp: Experiment, horizon: float, effect: Effect | No
         return dx
 
     y = _stack(exp, model.outputs)
-    y_dot = np.gradient(y, exp.dt, axis=0)
+    # A measured rate (the table's <output>_dot) starts each segment better than the
+    # derivative of quantized positions.
+    y_dot = np.stack([exp.signals[f"{name}_dot"] if f"{name}_dot" in exp.signals
+                      else np.gradient(y[:, i], exp.dt) for i, name in enumerate(model.outputs)],
+                     axis=1)
     m = len(exp.t)
     steps = max(1, int(round(horizon / exp.dt)))
     starts = np.arange(0, m - 1, steps)
