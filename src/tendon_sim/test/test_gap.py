@@ -151,3 +151,19 @@ def test_a_measured_rate_starts_the_replay_where_quantized_positions_cannot(tmp_
     quantization = count / math.sqrt(12) / np.std(q)   # the floor, normalised
     assert rms(with_rate) < 3 * quantization
     assert rms(without) > 2 * rms(with_rate)
+
+
+def test_a_fit_that_ends_on_its_bound_is_flagged_and_never_the_verdict():
+    """The real input gain is 0.3 of the nominal, below the 0.5 that parameter_mismatch
+    may scale it to: that fit ends on its bound, is listed with at_bound, and the
+    verdict is some other candidate or none."""
+    accel = plant(u_map=lambda u: 0.3 * u)
+    result = diagnose(NOMINAL, simulate(accel, 20.0, seed=6), simulate(accel, 20.0, seed=7))
+    gain = [c for c in result["candidates"]
+            if c["effect"] == "parameter_mismatch" and c["location"] == "k_u"][0]
+    assert gain["at_bound"] == ["factor"] and gain["params"]["factor"] == pytest.approx(0.5)
+    assert (result["verdict"]["effect"], result["verdict"]["location"]) != (
+        "parameter_mismatch", "k_u")
+    assert all(not c["at_bound"] for c in result["candidates"]
+               if (c["effect"], c["location"]) == (result["verdict"]["effect"],
+                                                   result["verdict"]["location"]))

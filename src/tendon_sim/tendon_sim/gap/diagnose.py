@@ -11,7 +11,8 @@ For each candidate of the effect library, its parameters are fitted (bounded non
 least squares, scipy) on TRAIN; it is then replayed on HOLDOUT, and candidates are ranked
 by ``holdout_gap_closed = 1 - RMS(residual with the effect) / RMS(nominal residual)``.
 The verdict names the best one when it closes at least ``MIN_GAP_CLOSED`` of the holdout
-gap, else ``none``.
+gap, else ``none``; a candidate whose fit ended on a bound of a parameter's range is
+listed with ``at_bound`` naming it and is never the verdict.
 """
 from __future__ import annotations
 
@@ -105,6 +106,15 @@ class Candidate:
     params: dict
     train_gap_closed: float
     holdout_gap_closed: float
+    at_bound: tuple[str, ...] = ()
+
+
+def _at_bound(effect: Effect, theta: np.ndarray) -> tuple[str, ...]:
+    """Parameters the fit left on a bound of their range (within 0.1 % of it)."""
+    lower, upper = np.array(effect.lower), np.array(effect.upper)
+    slack = 1e-3 * np.maximum(upper - lower, 1e-300)
+    edge = (np.asarray(theta) - lower < slack) | (upper - np.asarray(theta) < slack)
+    return tuple(name for name, on in zip(effect.param_names, edge) if on)
 
 
 def fit(model: GapModel, exp: Experiment, effect: Effect, horizon: float) -> np.ndarray:
@@ -160,9 +170,12 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
                                                             theta))
         candidates.append(Candidate(effect, dict(zip(effect.param_names, map(float, theta))),
                                     1.0 - _rms(r_train) / rms_train,
-                                    1.0 - _rms(r_hold) / rms_holdout))
+                                    1.0 - _rms(r_hold) / rms_holdout, _at_bound(effect, theta)))
     candidates.sort(key=lambda c: c.holdout_gap_closed, reverse=True)
-    best = candidates[0] if candidates else None
+    # A fit that ends on the edge of its range has not found the effect's size: listed,
+    # flagged, never the verdict.
+    eligible = [c for c in candidates if not c.at_bound]
+    best = eligible[0] if eligible else None
     found = best is not None and best.holdout_gap_closed >= MIN_GAP_CLOSED
     channel_energy = np.nansum(nominal_holdout ** 2, axis=0)
     blocks = {"force": "load", "input": "actuator", "parameter": "model"}
@@ -182,7 +195,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
         },
         "candidates": [{"effect": c.effect.name, "location": c.effect.location,
                         "params": c.params, "train_gap_closed": c.train_gap_closed,
-                        "holdout_gap_closed": c.holdout_gap_closed} for c in candidates],
+                        "holdout_gap_closed": c.holdout_gap_closed,
+                        "at_bound": list(c.at_bound)} for c in candidates],
         "verdict": ({"effect": best.effect.name, "location": best.effect.location,
                      "gap_closed": best.holdout_gap_closed} if found else
                     {"effect": "none", "location": "", "gap_closed": 0.0}),
