@@ -32,6 +32,7 @@ persists is seen again within its hold time.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 from ubhand_description.core.dlr_joint import DlrJointDescription, compressions
@@ -154,19 +155,15 @@ class _Engagement:
         self._since.clear()
 
 
-class DlrLimits:
-    """Checks of the DLR joint (module docstring)."""
+class _MotorLimits(ABC):
+    """What every device checks alike: lengths and finite values, each motor command
+    within the limit, the commands' record for the stuck-encoder check; the device's own
+    checks are :meth:`_device_violation`, and :meth:`_pause` restarts the timers of the
+    checks judged only while the motors are driven (module docstring)."""
 
-    def __init__(self, description: DlrJointDescription, effort_limit: float,
-                 slack_time: float, stuck: StuckReadings):
-        self.description = description
+    def __init__(self, effort_limit: float, stuck: StuckReadings):
         self.effort_limit = effort_limit
         self.stuck = stuck
-        p = description.params
-        pretension = description.limits.stiffness_threshold / (2.0 * p.gamma * p.r_j ** 2)
-        # Compression at which an element carries the least pretension.
-        self._engaged = math.log1p(pretension / p.k) / p.gamma
-        self._slack = _Engagement(slack_time)
 
     def violation(self, stream: str, msg: Message, now: float, driving: bool = True) -> str:
         """Why ``msg`` on ``stream``, stamped ``now`` [s], is unacceptable ('' if fine);
@@ -175,8 +172,41 @@ class DlrLimits:
         if reason:
             return reason
         if not driving:
-            self._slack.pause()
+            self._pause()
             self.stuck.clear()
+        if stream == "motor_command":
+            if driving:
+                for motor, effort in zip(msg.name, msg.effort):
+                    self.stuck.command(motor, effort, now)
+            return effort_violation(msg, self.effort_limit)
+        return self._device_violation(stream, msg, now, driving)
+
+    @abstractmethod
+    def _pause(self) -> None:
+        """Restart the slack timers."""
+
+    @abstractmethod
+    def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
+        """The device's own checks of a message that is not a motor command."""
+
+
+class DlrLimits(_MotorLimits):
+    """Checks of the DLR joint (module docstring)."""
+
+    def __init__(self, description: DlrJointDescription, effort_limit: float,
+                 slack_time: float, stuck: StuckReadings):
+        super().__init__(effort_limit, stuck)
+        self.description = description
+        p = description.params
+        pretension = description.limits.stiffness_threshold / (2.0 * p.gamma * p.r_j ** 2)
+        # Compression at which an element carries the least pretension.
+        self._engaged = math.log1p(pretension / p.k) / p.gamma
+        self._slack = _Engagement(slack_time)
+
+    def _pause(self) -> None:
+        self._slack.pause()
+
+    def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
         limits = self.description.limits
         named = dict(zip(msg.name, msg.position)) if msg.position else {}
         if stream in ("joint_states", "setpoint") and "theta" in named and (
@@ -196,15 +226,10 @@ class DlrLimits:
                           or self.stuck.reading(element, named[element], now))
                 if reason:
                     return reason
-        if stream == "motor_command":
-            if driving:
-                for motor, effort in zip(msg.name, msg.effort):
-                    self.stuck.command(motor, effort, now)
-            return effort_violation(msg, self.effort_limit)
         return ""
 
 
-class HandLimits:
+class HandLimits(_MotorLimits):
     """Checks of the UB Hand (module docstring).
 
     Parameters
@@ -224,8 +249,7 @@ class HandLimits:
 
     def __init__(self, hand: HandDescription, effort_limit: float, slack_tension: float,
                  slack_time: float, angle_margin: float, stuck: StuckReadings):
-        self.effort_limit = effort_limit
-        self.stuck = stuck
+        super().__init__(effort_limit, stuck)
         self.tension_limit = hand.actuation["tendon_force_max"]
         self.slack_tension = slack_tension
         radius = hand.actuation["pulley_radius"]
@@ -243,20 +267,10 @@ class HandLimits:
         self._commanded: dict[str, float] = {}
         self._slack_since: dict[str, float] = {}
 
-    def violation(self, stream: str, msg: Message, now: float, driving: bool = True) -> str:
-        """Why ``msg`` on ``stream``, stamped ``now`` [s], is unacceptable ('' if fine);
-        ``driving``: whether the motors are driven (module docstring)."""
-        reason = basic_violation(msg)
-        if reason:
-            return reason
-        if not driving:
-            self._slack_since.clear()
-            self.stuck.clear()
-        if stream == "motor_command":
-            if driving:
-                for motor, effort in zip(msg.name, msg.effort):
-                    self.stuck.command(motor, effort, now)
-            return effort_violation(msg, self.effort_limit)
+    def _pause(self) -> None:
+        self._slack_since.clear()
+
+    def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
         if stream == "actuator_setpoint":
             self._commanded.update(zip(msg.name, msg.effort))
         if stream != "joint_states":
