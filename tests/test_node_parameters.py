@@ -98,3 +98,9 @@ def test_a_node_started_from_the_command_line_exits_2_with_one_line(tmp_path):
     assert result.returncode == 2
     assert "'kp' = -3.0 is out of range" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_a_supervisor_stream_that_is_not_a_topic_name_is_refused(context):
+    """Found by the property test: empty stream names reached create_subscription."""
+    with pytest.raises(ConfigError, match="'streams' entry '' is not a topic name"):
+        start(SupervisorNode, context, streams=["", "", "", ""])

@@ -22,7 +22,9 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
+from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Empty
 
@@ -93,6 +95,14 @@ class SupervisorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("supervisor", **node_options(), **kwargs)
         self.config = c = declare_validated(self, SCHEMA)
+        for name in c["streams"]:
+            try:
+                validate_topic_name(name)
+            except InvalidTopicNameException as error:
+                why = str(error).splitlines()[0].rstrip(":")
+                raise ConfigError(f"node '{self.get_name()}' parameters: 'streams' entry "
+                                  f"{name!r} is not a topic name ({why}). Fix: give relative "
+                                  f"topic names such as joint_states.") from None
         for key in ("timeouts", "periods"):
             if len(c[key]) != len(c["streams"]):
                 raise ConfigError(f"node '{self.get_name()}' parameters: '{key}' has "
