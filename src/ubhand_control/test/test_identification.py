@@ -110,7 +110,7 @@ def test_online_identification_holds_the_true_element():
     estimators (5.118)-(5.130) stay there on a clean run: each one's error does not
     feed the other's."""
     t, x = _pull_up(6.0)
-    force, _, _ = element_load(t, x[:, 0], P, 1e-9, acceleration_window=5)
+    force = element_load(t, x[:, 0], P, 1e-9, acceleration_window=5)
     eps = compression(x[:, 0], x[:, 2], P)
     rate = adaptive_window_derivative(eps, DT, 1e-12)
     online = OnlineIdentification(ElementEstimate(P.k, P.b, P.gamma, 0.0, 0.0))

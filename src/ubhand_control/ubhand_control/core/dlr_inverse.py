@@ -18,7 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ubhand_description.core.dlr_joint import DlrJointParams
+from tendon_sim.core.dlr_joint import element_force
+from ubhand_description.core.dlr_joint import DlrJointParams, compressions
 
 
 @dataclass(frozen=True)
@@ -98,6 +99,5 @@ def load_torque_estimate(theta: float, alpha: float, beta: float, p: DlrJointPar
     """The external torque on the joint at rest, eq. (5.32): the elements' torque
     ``r_j k (exp(gamma eps_a) - exp(gamma eps_b))`` [N m] (each element only while
     compressed), from the joint and motor positions [rad]."""
-    eps_a, eps_b = p.r_m * alpha + p.r_j * theta, p.r_m * beta - p.r_j * theta
-    return p.r_j * p.k * (math.expm1(p.gamma * max(eps_a, 0.0))
-                          - math.expm1(p.gamma * max(eps_b, 0.0)))
+    eps_a, eps_b = compressions(theta, alpha, beta, p)
+    return p.r_j * (element_force(eps_a, 0.0, p) - element_force(eps_b, 0.0, p))

@@ -42,7 +42,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from scipy.signal import savgol_filter
 
-from ubhand_description.core.dlr_joint import DlrJointParams
+from ubhand_description.core.dlr_joint import DlrJointParams, compressions
 
 
 def adaptive_window_derivative(y: np.ndarray, dt: float, noise: float,
@@ -87,19 +87,19 @@ class ElementEstimate:
 
 
 def element_load(t: np.ndarray, theta: np.ndarray, p: DlrJointParams, noise: float,
-                 acceleration_window: int = 41) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 acceleration_window: int = 41) -> np.ndarray:
     """The force the pulling element carries [N] (module docstring), with theta' from
-    the adaptive window and theta'' from a Savitzky-Golay filter; shapes (m,)."""
+    the adaptive window and theta'' from a Savitzky-Golay filter; shape (m,)."""
     dt = float(np.median(np.diff(t)))
     rate = adaptive_window_derivative(theta, dt, noise)
     acceleration = savgol_filter(theta, acceleration_window, 3, deriv=2, delta=dt)
     torque = -(p.J_j * acceleration + p.b_j * rate + p.m_j * p.g * p.l_c * np.sin(theta))
-    return torque / p.r_j, rate, acceleration
+    return torque / p.r_j
 
 
 def compression(theta: np.ndarray, alpha: np.ndarray, p: DlrJointParams) -> np.ndarray:
     """eps of the alpha element from the encoders, up to its unknown offset [m]."""
-    return p.r_m * np.asarray(alpha) + p.r_j * np.asarray(theta)
+    return compressions(np.asarray(theta), np.asarray(alpha), 0.0, p)[0]
 
 
 def _linear_fit(force, eps, eps_rate, gamma, eps_0):
@@ -163,7 +163,7 @@ def identify_offline(t: np.ndarray, theta: np.ndarray, alpha: np.ndarray,
         the link's balance (:func:`element_load`).
     """
     if force is None:
-        force, _, _ = element_load(t, theta, p, noise, acceleration_window)
+        force = element_load(t, theta, p, noise, acceleration_window)
     force = np.asarray(force, dtype=float)
     eps = compression(theta, alpha, p)
     dt = float(np.median(np.diff(t)))
@@ -227,31 +227,30 @@ class RecursiveElementEstimator:
     def __init__(self, initial: ElementEstimate, rho: float = 0.9995, start: float = 1.0,
                  loaded: float = 0.5, covariance: float = 1e-2,
                  scale: tuple[float, float, float, float] = (10.0, 100.0, 1000.0, 1.0)):
-        self.z = np.array([initial.k, initial.b, initial.gamma, initial.eps_0], dtype=float)
         self.scale = np.asarray(scale, dtype=float)
-        self.covariance = covariance * np.eye(4)
-        self.rho = rho
+        # The step is eq. (5.128)-(5.130) on the scaled parameters with the gradient as
+        # regressor: y = residual + gradient . estimate makes y - u^T Gamma the residual.
+        self._rls = RecursiveLeastSquares(
+            np.array([initial.k, initial.b, initial.gamma, initial.eps_0]) / self.scale,
+            covariance, rho)
         self.start = start
         self.loaded = loaded
 
     @property
     def estimate(self) -> ElementEstimate:
-        k, b, gamma, eps_0 = self.z
+        k, b, gamma, eps_0 = self._rls.estimate * self.scale
         return ElementEstimate(float(k), float(b), float(gamma), float(eps_0), float("nan"))
 
     def update(self, t: float, force: float, eps: float, eps_rate: float) -> ElementEstimate:
         """Take one sample (as :meth:`OnlineIdentification.update`)."""
         if t < self.start or force <= self.loaded:
             return self.estimate
-        k, b, gamma, eps_0 = self.z
+        k, b, gamma, eps_0 = self._rls.estimate * self.scale
         e = np.exp(min(gamma * eps - eps_0, 50.0))
         predicted = k * (e - 1.0) + b * eps_rate * e
         slope = (k + b * eps_rate) * e
         gradient = np.array([e - 1.0, eps_rate * e, slope * eps, -slope]) * self.scale
-        pg = self.covariance @ gradient
-        gain = pg / (self.rho + gradient @ pg)
-        self.z = self.z + self.scale * gain * (force - predicted)
-        self.covariance = (self.covariance - np.outer(gain, gradient) @ self.covariance) / self.rho
+        self._rls.update(force - predicted + gradient @ self._rls.estimate, gradient)
         return self.estimate
 
 
