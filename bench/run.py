@@ -102,7 +102,8 @@ def lockstep_throughput(seconds: float) -> dict:
     return rows
 
 
-def sleep_floor(periods: int) -> dict:
+def sleep_lateness(periods: int) -> np.ndarray:
+    """Lateness [s] of each period of a 1 kHz loop sleeping to absolute deadlines, no ROS."""
     period = 1e-3
     lateness = np.empty(periods)
     deadline = time.perf_counter() + period
@@ -112,10 +113,19 @@ def sleep_floor(periods: int) -> dict:
             time.sleep(remaining)
         lateness[i] = time.perf_counter() - deadline
         deadline += period
+    return lateness
+
+
+def lateness_summary(lateness: np.ndarray) -> dict:
+    """p50 / p99 / p99.9 [us] and the share of periods late by more than 1 ms."""
     return {"lateness_p50_us": 1e6 * float(np.percentile(lateness, 50)),
             "lateness_p99_us": 1e6 * float(np.percentile(lateness, 99)),
             "lateness_p999_us": 1e6 * float(np.percentile(lateness, 99.9)),
             "late_over_1ms_share": float(np.mean(lateness > 1e-3))}
+
+
+def sleep_floor(periods: int) -> dict:
+    return lateness_summary(sleep_lateness(periods))
 
 
 def main(argv=None) -> int:

@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
+from run import lateness_summary, sleep_lateness      # bench/run.py, beside this file
+
 ROOT = Path(__file__).resolve().parents[1]
 STREAMS = ("/joint_states", "/motor_command")      # stamped with their sample's time
 
@@ -72,20 +74,6 @@ def _rss_mib(pid: int) -> float | None:
     return None
 
 
-def _sleep_loop(seconds: float) -> np.ndarray:
-    """Lateness of a 1 kHz loop sleeping to absolute deadlines for ``seconds`` [s]."""
-    period = 1e-3
-    lateness = np.empty(int(seconds / period))
-    deadline = time.perf_counter() + period
-    for i in range(lateness.size):
-        remaining = deadline - time.perf_counter()
-        if remaining > 0:
-            time.sleep(remaining)
-        lateness[i] = time.perf_counter() - deadline
-        deadline += period
-    return lateness
-
-
 def run_graph(config: str, seconds: float, output: Path, sample_every: float = 10.0,
               fifo: int | None = None):
     """Run the graph; return {executable: [(t, rss MiB), ...]} and the bare-sleep
@@ -102,8 +90,8 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     try:
         time.sleep(5.0)                         # the graph starting up
         while time.monotonic() - start < seconds:
-            floor.append(_sleep_loop(min(sample_every,
-                                         max(0.01, seconds - (time.monotonic() - start)))))
+            left = max(0.01, seconds - (time.monotonic() - start))
+            floor.append(sleep_lateness(int(1e3 * min(sample_every, left))))
             now = time.monotonic() - start
             for pid, name in _children(process.pid).items():
                 rss = _rss_mib(pid)
@@ -233,11 +221,7 @@ def main(argv=None) -> int:
                "enable": recording["enable"], "faults": recording["faults"][:5],
                "fault_reports": len(recording["faults"]),
                "node_timing": recording["node_timing"],
-               "sleep_floor": {"lateness_p50_us": 1e6 * float(np.percentile(floor, 50)),
-                               "lateness_p99_us": 1e6 * float(np.percentile(floor, 99)),
-                               "lateness_p999_us": 1e6 * float(np.percentile(floor, 99.9)),
-                               "late_over_1ms_share": float(np.mean(floor > 1e-3)),
-                               "periods": int(floor.size)}}
+               "sleep_floor": {**lateness_summary(floor), "periods": int(floor.size)}}
     print(f"soak ({command})")
     print(f"\n{'process':16s} {'RSS 1 min MiB':>14s} {'RSS end MiB':>12s} {'MiB/min':>8s}")
     for name, row in results["memory"].items():
