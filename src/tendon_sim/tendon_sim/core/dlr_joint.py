@@ -73,7 +73,7 @@ def _packed(p: DlrJointParams) -> np.ndarray:
 
 
 @njit(cache=True)
-def _rhs(x, u, q):
+def _rhs_forced(x, u, tau, q):
     J_j, b_j, r_j, m_j, l_c, g, J_m, b_m, r_m, k, b, gamma, backdrive = (
         q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11], q[12])
     theta, dtheta, alpha, dalpha, beta, dbeta = x[0], x[1], x[2], x[3], x[4], x[5]
@@ -82,13 +82,34 @@ def _rhs(x, u, q):
     gravity = -m_j * g * l_c * math.sin(theta)
     dx = np.empty(6)
     dx[0] = dtheta
-    dx[1] = (-b_j * dtheta - r_j * (force_a - force_b) + gravity) / J_j
+    dx[1] = (-b_j * dtheta - r_j * (force_a - force_b) + gravity + tau[0]) / J_j
     dx[2] = dalpha
-    dx[3] = (u[0] - b_m * dalpha - backdrive * r_m * force_a) / J_m
+    dx[3] = (u[0] - b_m * dalpha - backdrive * r_m * force_a + tau[1]) / J_m
     dx[4] = dbeta
-    dx[5] = (u[1] - b_m * dbeta - backdrive * r_m * force_b) / J_m
+    dx[5] = (u[1] - b_m * dbeta - backdrive * r_m * force_b + tau[2]) / J_m
     return dx
 
+
+_NO_FORCE = np.zeros(3)
+
+
+@njit(cache=True)
+def _rhs(x, u, q):
+    return _rhs_forced(x, u, _NO_FORCE, q)
+
+
+@njit(cache=True)
+def _outputs(x, q):
+    return np.array([x[0], x[2], x[4]])
+
+
+
+@njit(cache=True)
+def _rhs_rows(x, u, q):
+    dx = np.empty_like(x)
+    for row in range(x.shape[0]):
+        dx[row] = _rhs(x[row], u[row], q)
+    return dx
 
 @njit(cache=True)
 def _rk4_run(x, u, q, h, steps):
@@ -106,11 +127,49 @@ def f(t: float, x: np.ndarray, u: np.ndarray, p: DlrJointParams) -> np.ndarray:
     return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p))
 
 
+def f_rows(t: float, x: np.ndarray, u: np.ndarray, p) -> np.ndarray:
+    """:func:`f` for a batch of states and inputs, x (B, n) and u (B, m) -> (B, n)."""
+    return _rhs_rows(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
+                     _packed(p))
+
+
 def advance(x: np.ndarray, u: np.ndarray, p: DlrJointParams, dt: float,
             substeps: int) -> np.ndarray:
     """The state after ``dt`` [s] with ``u`` held, by ``substeps`` RK4 steps."""
     return _rk4_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p),
                     dt / substeps, substeps)
+
+
+# [rad/s]: the link's Coulomb friction changes sign over this speed (far below the
+# demo's link speeds, smooth enough for RK4 at a 0.25 ms sub-step).
+LINK_FRICTION_SMOOTHING = 0.01
+
+
+@njit(cache=True)
+def _rk4_run_link_friction(x, u, q, h, steps, friction):
+    tau = np.zeros(3)
+    for _ in range(steps):
+        tau[0] = -friction * math.tanh(x[1] / LINK_FRICTION_SMOOTHING)
+        k1 = _rhs_forced(x, u, tau, q)
+        x2 = x + 0.5 * h * k1
+        tau[0] = -friction * math.tanh(x2[1] / LINK_FRICTION_SMOOTHING)
+        k2 = _rhs_forced(x2, u, tau, q)
+        x3 = x + 0.5 * h * k2
+        tau[0] = -friction * math.tanh(x3[1] / LINK_FRICTION_SMOOTHING)
+        k3 = _rhs_forced(x3, u, tau, q)
+        x4 = x + h * k3
+        tau[0] = -friction * math.tanh(x4[1] / LINK_FRICTION_SMOOTHING)
+        k4 = _rhs_forced(x4, u, tau, q)
+        x = x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    return x
+
+
+def advance_with_link_friction(x: np.ndarray, u: np.ndarray, p: DlrJointParams, dt: float,
+                               substeps: int, friction: float) -> np.ndarray:
+    """:func:`advance` with a Coulomb friction torque of ``friction`` [N m] on the link,
+    an effect the thesis's model neglects (the plant's "reality" profile)."""
+    return _rk4_run_link_friction(np.asarray(x, dtype=float), np.asarray(u, dtype=float),
+                                  _packed(p), dt / substeps, substeps, float(friction))
 
 
 def element_static_torques(theta: float, alpha: float, beta: float,

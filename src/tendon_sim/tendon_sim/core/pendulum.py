@@ -91,7 +91,7 @@ def _packed(p: PendulumParams) -> np.ndarray:
 
 
 @njit(cache=True)
-def _rhs(x, u, q):
+def _rhs_forced(x, u, tau, q):
     I1, I2, m2, l1, l2, g, d_alpha, d_theta, K_v, K_alpha = (
         q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9])
     theta, alpha_dot, theta_dot = x[1], x[2], x[3]
@@ -100,8 +100,8 @@ def _rhs(x, u, q):
     m12 = -m2 * l1 * l2 * c
     r1 = (K_v * u[0] - K_alpha * alpha_dot
           - (2.0 * m2 * l2 * l2 * s * c * alpha_dot * theta_dot + m2 * l1 * l2 * s * theta_dot ** 2)
-          - d_alpha * alpha_dot)
-    r2 = m2 * l2 * g * s + m2 * l2 * l2 * s * c * alpha_dot ** 2 - d_theta * theta_dot
+          - d_alpha * alpha_dot + tau[0])
+    r2 = m2 * l2 * g * s + m2 * l2 * l2 * s * c * alpha_dot ** 2 - d_theta * theta_dot + tau[1]
     det = m11 * I2 - m12 * m12
     dx = np.empty(4)
     dx[0] = alpha_dot
@@ -110,6 +110,27 @@ def _rhs(x, u, q):
     dx[3] = (m11 * r2 - m12 * r1) / det
     return dx
 
+
+_NO_FORCE = np.zeros(2)
+
+
+@njit(cache=True)
+def _rhs(x, u, q):
+    return _rhs_forced(x, u, _NO_FORCE, q)
+
+
+@njit(cache=True)
+def _outputs(x, q):
+    return np.array([x[0], x[1]])
+
+
+
+@njit(cache=True)
+def _rhs_rows(x, u, q):
+    dx = np.empty_like(x)
+    for row in range(x.shape[0]):
+        dx[row] = _rhs(x[row], u[row], q)
+    return dx
 
 @njit(cache=True)
 def _rk4_run(x, u, q, h, steps):
@@ -126,6 +147,12 @@ def f(t: float, x: np.ndarray, u: np.ndarray, p: PendulumParams) -> np.ndarray:
     """Time derivative of the state; see the module docstring (M q'' = [tau, m2 l2 g sin
     theta] - h - D q', with h the Christoffel term of :func:`coriolis`)."""
     return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p))
+
+
+def f_rows(t: float, x: np.ndarray, u: np.ndarray, p) -> np.ndarray:
+    """:func:`f` for a batch of states and inputs, x (B, n) and u (B, m) -> (B, n)."""
+    return _rhs_rows(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
+                     _packed(p))
 
 
 def advance(x: np.ndarray, u: np.ndarray, p: PendulumParams, dt: float,

@@ -39,6 +39,9 @@ def _compiled_step(module, params, substeps):
 def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
     """The model and its initial state for the plant node's validated parameters."""
     substeps = config["substeps"]
+    if config["reality"] and config["device"] != "dlr_joint":
+        raise ConfigError(f"plant parameter 'reality' = {config['reality']!r}: only the "
+                          f"dlr_joint plant has a reality profile; leave it ''.")
     if config["device"] == "ub_hand":
         return _hand_plant(config, substeps)
     if config["device"] == "pendulum":
@@ -50,8 +53,18 @@ def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
         return model, np.array([alpha, theta, 0.0, 0.0])
     if config["device"] == "dlr_joint":
         params = load_dlr_joint(config["description_file"] or None).params
-        model = PlantModel(step=_compiled_step(dlr_joint, params, substeps or DEFAULT_SUBSTEPS[
-            "dlr_joint"]), output=dlr_joint.output, output_names=dlr_joint.OUTPUTS,
+        steps = substeps or DEFAULT_SUBSTEPS["dlr_joint"]
+        step = _compiled_step(dlr_joint, params, steps)
+        if config["reality"] == "link_friction":
+            friction = config["reality_friction"]
+
+            def step(t, x, u, dt):
+                return dlr_joint.advance_with_link_friction(x, u, params, dt, steps, friction)
+        elif config["reality"]:
+            raise ConfigError(f"plant parameter 'reality' = {config['reality']!r}: the "
+                              f"dlr_joint plant knows '' (the model as it is) and "
+                              f"'link_friction'.")
+        model = PlantModel(step=step, output=dlr_joint.output, output_names=dlr_joint.OUTPUTS,
             actuator_names=dlr_joint.ACTUATORS, extra_inputs=np.zeros(0))
         return model, dlr_joint.rest_state(*config["initial_positions"])
     load = np.array([config["load_force"]])

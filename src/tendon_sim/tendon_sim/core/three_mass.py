@@ -72,6 +72,15 @@ class ThreeMassParams:
         Environment spring on the load [N/m] (Table 7.2).
     friction_floor : float
         Smallest Coulomb bound [N], for a slack tendon.
+    c_t : float
+        Damping of the tendon's elasticity [N s/m] (0: the thesis's purely elastic tendon).
+    unilateral, slack : float
+        With ``unilateral`` 1 the tendon cannot push and is slack until stretched by
+        ``slack`` [m]: T = max(0, k (stretch - slack) + c_t stretch'); 0 (the thesis's
+        linear model) lets it carry compression.
+    sheath_compliance : float
+        Compliance of the sheath in series with the tendon [m/N]: each half-spring's
+        stiffness becomes k / (1 + k sheath_compliance).
     """
 
     m1: float = 0.1
@@ -86,6 +95,10 @@ class ThreeMassParams:
     sigma: float = 1.5e4
     k_env: float = 100.0
     friction_floor: float = 1e-6
+    c_t: float = 0.0
+    unilateral: float = 0.0
+    slack: float = 0.0
+    sheath_compliance: float = 0.0
 
     @property
     def nu(self) -> float:
@@ -93,35 +106,71 @@ class ThreeMassParams:
         return self.mu * self.gamma
 
 
+@njit(cache=True)
+def _tension(stretch, rate, k, c_t, unilateral, slack):
+    if unilateral > 0.0:
+        if stretch <= slack:
+            return 0.0
+        return max(0.0, k * (stretch - slack) + c_t * rate)
+    return k * stretch + c_t * rate
+
+
 def tensions(x: np.ndarray, p: ThreeMassParams) -> tuple[float, float]:
     """(T_in, T_out) [N] of state ``x``."""
-    return p.k * (x[0] - x[4]), p.k * (x[4] - x[2])
+    k = p.k / (1.0 + p.k * p.sheath_compliance)
+    return (_tension(x[0] - x[4], x[1] - x[5], k, p.c_t, p.unilateral, p.slack),
+            _tension(x[4] - x[2], x[5] - x[3], k, p.c_t, p.unilateral, p.slack))
 
 
 @lru_cache(maxsize=32)
 def _packed(p: ThreeMassParams) -> np.ndarray:
-    return np.array([p.m1, p.m2, p.m3, p.b1, p.b2, p.b3, p.k, p.mu * p.gamma, p.sigma,
-                     p.k_env, p.friction_floor])
+    return np.array([p.m1, p.m2, p.m3, p.b1, p.b2, p.b3, p.k / (1.0 + p.k * p.sheath_compliance),
+                     p.mu * p.gamma, p.sigma, p.k_env, p.friction_floor, p.c_t, p.unilateral,
+                     p.slack])
 
 
 @njit(cache=True)
-def _rhs(x, u, q):
-    m1, m2, m3, b1, b2, b3, k, nu, sigma, k_env, floor = (
-        q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10])
+def _rhs_forced(x, u, tau, q):
+    m1, m2, m3, b1, b2, b3, k, nu, sigma, k_env, floor, c_t, unilateral, slack = (
+        q[0], q[1], q[2], q[3], q[4], q[5], q[6], q[7], q[8], q[9], q[10], q[11], q[12], q[13])
     x1, v1, x2, v2, x3, v3, friction = x[0], x[1], x[2], x[3], x[4], x[5], x[6]
-    t_in, t_out = k * (x1 - x3), k * (x3 - x2)
+    t_in = _tension(x1 - x3, v1 - v3, k, c_t, unilateral, slack)
+    t_out = _tension(x3 - x2, v3 - v2, k, c_t, unilateral, slack)
     bound = max(nu * abs(t_in + t_out) / 2.0, floor)
     friction = min(max(friction, -bound), bound)
     dx = np.empty(7)
     dx[0] = v1
-    dx[1] = (u[0] - b1 * v1 - t_in) / m1
+    dx[1] = (u[0] - b1 * v1 - t_in + tau[0]) / m1
     dx[2] = v2
-    dx[3] = (t_out - b2 * v2 - k_env * x2 + u[1]) / m2
+    dx[3] = (t_out - b2 * v2 - k_env * x2 + u[1] + tau[1]) / m2
     dx[4] = v3
     dx[5] = (t_in - t_out - b3 * v3 - friction) / m3
     dx[6] = sigma * (v3 - friction * abs(v3) / bound)
     return dx
 
+
+_NO_FORCE = np.zeros(2)
+
+
+@njit(cache=True)
+def _rhs(x, u, q):
+    return _rhs_forced(x, u, _NO_FORCE, q)
+
+
+@njit(cache=True)
+def _outputs(x, q):
+    k, c_t, unilateral, slack = q[6], q[11], q[12], q[13]
+    return np.array([x[0], x[2], _tension(x[0] - x[4], x[1] - x[5], k, c_t, unilateral, slack),
+                     _tension(x[4] - x[2], x[5] - x[3], k, c_t, unilateral, slack)])
+
+
+
+@njit(cache=True)
+def _rhs_rows(x, u, q):
+    dx = np.empty_like(x)
+    for row in range(x.shape[0]):
+        dx[row] = _rhs(x[row], u[row], q)
+    return dx
 
 @njit(cache=True)
 def _rk4_run(x, u, q, h, steps):
@@ -137,6 +186,12 @@ def _rk4_run(x, u, q, h, steps):
 def f(t: float, x: np.ndarray, u: np.ndarray, p: ThreeMassParams) -> np.ndarray:
     """Time derivative of the state; see the module docstring."""
     return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p))
+
+
+def f_rows(t: float, x: np.ndarray, u: np.ndarray, p) -> np.ndarray:
+    """:func:`f` for a batch of states and inputs, x (B, n) and u (B, m) -> (B, n)."""
+    return _rhs_rows(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
+                     _packed(p))
 
 
 def advance(x: np.ndarray, u: np.ndarray, p: ThreeMassParams, dt: float,

@@ -1,9 +1,11 @@
-"""``sim2real diagnose TRAIN --holdout TEST --model NAME [--params FILE] [--out DIR]``.
+"""``sim2real diagnose TRAIN --holdout TEST --model NAME [--params FILE] [--out DIR]`` and
+``sim2real benchmark --cases N --seed S [--models ...]``.
 
-TRAIN and TEST are CSV experiment tables (see :mod:`tendon_sim.gap.data`). Writes
-``DIR/diagnosis.json`` and prints a short verdict; progress goes to stderr. A bad file or
-option exits with status 2 and one message naming the file, row or column and the fix;
-nothing is written then.
+TRAIN and TEST are CSV experiment tables (:func:`tendon_sim.gap.data.load_csv`) or MCAP
+recordings of the project's recorder (:func:`tendon_sim.gap.data.load_mcap`). Diagnose
+writes ``DIR/diagnosis.json``, ``DIR/report.html`` and the plots as PNG, and prints a
+short verdict; progress goes to stderr. A bad file or option exits with status 2 and one
+message naming the file, row or column and the fix; nothing is written then.
 """
 from __future__ import annotations
 
@@ -16,9 +18,12 @@ import yaml
 
 from ubhand_description.core.validation import ConfigError
 
-from .data import DataError, load_csv
+from .benchmark import SCENARIOS, benchmark
+from .data import DataError, load_csv, load_mcap
 from .diagnose import diagnose
 from .models import resolve_model
+from .replay import METHODS, pid_from_mapping
+from .report import write_report
 
 
 def _columns(text: str) -> dict:
@@ -27,18 +32,24 @@ def _columns(text: str) -> dict:
         name, sep, column = item.partition("=")
         if not sep or not name or not column:
             raise ConfigError(f"--columns {text!r}: expected name=column pairs separated by "
-                              f"commas, e.g. q=position,u=torque,t=time.")
+                              f"commas, e.g. q=position,u=torque,t=time (CSV) or "
+                              f"q=/joint_states.position.theta (MCAP).")
         mapping[name.strip()] = column.strip()
     return mapping
 
 
-def _params(path: str | None, model_name: str) -> dict:
+def _params(path: str | None, model_name: str) -> tuple[dict, dict | None]:
     if path is None:
-        return {}
+        return {}, None
     source = Path(path)
     if not source.is_file():
         raise ConfigError(f"--params {path}: file not found.")
-    data = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
+    try:
+        data = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
+    except yaml.YAMLError as error:
+        raise ConfigError(f"--params {path}: not YAML ({error}).") from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"--params {path}: expected a mapping {{model, params, controller}}.")
     unknown = sorted(set(data) - {"model", "params", "controller"})
     if unknown:
         raise ConfigError(f"--params {path}: unknown key(s) {unknown}; allowed: model, params, "
@@ -46,10 +57,92 @@ def _params(path: str | None, model_name: str) -> dict:
     if data.get("model", model_name) != model_name:
         raise ConfigError(f"--params {path}: written for model {data['model']!r}, not "
                           f"{model_name!r}.")
-    if data.get("controller"):
-        raise ConfigError(f"--params {path}: closed-loop replay ('controller') is not "
-                          f"available yet; remove it to diagnose in multiple-shooting replay.")
-    return dict(data.get("params") or {})
+    return dict(data.get("params") or {}), data.get("controller") or None
+
+
+def _load(path: str, model, columns: dict, extra: list[str]):
+    names = [*model.inputs, *model.outputs, *extra]
+    rates = [f"{name}_dot" for name in model.outputs]
+    if path.endswith(".mcap"):
+        sources = {**getattr(model, "recording", {}), **columns}
+        return load_mcap(path, names, sources, optional=[r for r in rates if r in sources])
+    return load_csv(path, names, columns, optional=rates)
+
+
+def _diagnose(args) -> int:
+    try:
+        model = resolve_model(args.model)
+        overrides, controller_map = _params(args.params, model.name)
+        model = model.with_params(overrides, f"--params {args.params}")
+        controller = (pid_from_mapping(controller_map, model, f"--params {args.params}")
+                      if controller_map else None)
+        columns = _columns(args.columns)
+        extra = [controller.reference] if controller and controller.reference not in (
+            *model.inputs, *model.outputs) else []
+        train = _load(args.train, model, columns, extra)
+        holdout = _load(args.holdout, model, columns, extra)
+        if args.replay == "closed_loop" and controller is None:
+            raise ConfigError("--replay closed_loop needs a controller in --params.")
+    except (ConfigError, DataError) as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    series = {}
+    result = diagnose(model, train, holdout, args.horizon,
+                      progress=lambda message: print(message, file=sys.stderr),
+                      method=args.replay, controller=controller, series=series)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "diagnosis.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    written = write_report(result, series, out)
+    print(summary(result))
+    print(f"written: {out / 'diagnosis.json'}, " + ", ".join(str(p) for p in written))
+    return 0
+
+
+def summary(result: dict) -> str:
+    """The short verdict the command prints."""
+    verdict = result["verdict"]
+    nominal = ", ".join(f"{k} {v:.3f}" for k, v in result["nominal"]["holdout_nrmse"].items())
+    lines = [f"nominal holdout NRMSE: {nominal} (replay: {result['replay']['method']})"]
+    if verdict["effect"] == "none":
+        lines.append("verdict: none (no candidate earns its parameters on the holdout)")
+    else:
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in verdict["params"].items())
+        lines.append(f"verdict: {verdict['effect']} at {verdict['location']} ({params}), "
+                     f"closes {100 * verdict['gap_closed']:.0f} % of the holdout gap; "
+                     f"block: {result['localization']['block']}")
+    return "\n".join(lines)
+
+
+def _benchmark(args) -> int:
+    unknown = sorted(set(args.models) - set(SCENARIOS))
+    if unknown or args.cases < 1:
+        print(f"error: --models {unknown} unknown (known: {sorted(SCENARIOS)}) or --cases "
+              f"{args.cases} < 1.", file=sys.stderr)
+        return 2
+    command = (f"sim2real benchmark --cases {args.cases} --seed {args.seed} --models "
+               f"{' '.join(args.models)}")
+    result = benchmark(args.cases, args.seed, tuple(args.models), args.jobs,
+                       progress=lambda message: print(message, file=sys.stderr))
+    result["command"] = command
+    s = result["summary"]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "benchmark.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    labels = list(s["confusion"])
+    width = max(len(label) for label in labels) + 1
+    print(f"$ {command}")
+    print("confusion (rows: truth, columns: verdict)")
+    print(" " * width + " ".join(f"{label[:6]:>6}" for label in labels))
+    for truth in labels:
+        print(f"{truth:<{width}}" + " ".join(f"{s['confusion'][truth][v]:>6}" for v in labels))
+    error = s["median_param_error"]
+    print(f"cases {s['cases']}: top-1 accuracy {100 * s['top1_accuracy']:.1f} %, false alarms "
+          f"on none {100 * s['false_alarm_rate']:.1f} % of {s['none_cases']}, mean holdout gap "
+          f"closed on single effects {s['mean_holdout_gap_closed']:.3f}, median parameter "
+          f"error of the named effect {'-' if error is None else f'{100 * error:.1f} %'}")
+    print(f"written: {out / 'benchmark.json'}")
+    return 0
 
 
 def main(argv=None) -> int:
@@ -59,38 +152,22 @@ def main(argv=None) -> int:
     run.add_argument("train")
     run.add_argument("--holdout", required=True)
     run.add_argument("--model", required=True)
-    run.add_argument("--params", default=None, help="YAML {model, params: {...}}")
+    run.add_argument("--params", default=None, help="YAML {model, params: {...}, controller}")
     run.add_argument("--out", default="diagnosis", help="output folder (default: %(default)s)")
-    run.add_argument("--columns", default="", help="name=column pairs for the tables' headers")
+    run.add_argument("--columns", default="",
+                     help="name=column pairs for CSV headers, name=/topic.field.joint for MCAP")
     run.add_argument("--horizon", type=float, default=0.5,
                      help="multiple-shooting horizon [s] (default: %(default)s)")
+    run.add_argument("--replay", default="auto", choices=("auto", *METHODS),
+                     help="replay method (default: %(default)s: chosen from the data)")
+    bench = commands.add_parser("benchmark", help="blind benchmark on simulated cases")
+    bench.add_argument("--cases", type=int, default=40)
+    bench.add_argument("--seed", type=int, default=1)
+    bench.add_argument("--models", nargs="+", default=["drive", "pendulum"])
+    bench.add_argument("--jobs", type=int, default=2, help="processes (default: %(default)s)")
+    bench.add_argument("--out", default="benchmark", help="output folder (default: %(default)s)")
     args = parser.parse_args(argv)
-    try:
-        model = resolve_model(args.model)
-        model = model.with_params(_params(args.params, model.name), f"--params {args.params}")
-        columns = _columns(args.columns)
-        names = [*model.inputs, *model.outputs]
-        rates = [f"{name}_dot" for name in model.outputs]
-        train = load_csv(args.train, names, columns, optional=rates)
-        holdout = load_csv(args.holdout, names, columns, optional=rates)
-    except (ConfigError, DataError) as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    result = diagnose(model, train, holdout, args.horizon,
-                      progress=lambda message: print(message, file=sys.stderr))
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "diagnosis.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
-    verdict = result["verdict"]
-    nominal = ", ".join(f"{k} {v:.3f}" for k, v in result["nominal"]["holdout_nrmse"].items())
-    print(f"nominal holdout NRMSE: {nominal}")
-    if verdict["effect"] == "none":
-        print("verdict: none (no candidate closes enough of the holdout gap)")
-    else:
-        print(f"verdict: {verdict['effect']} at {verdict['location']}, closes "
-              f"{100 * verdict['gap_closed']:.0f} % of the holdout gap")
-    print(f"written: {out / 'diagnosis.json'}")
-    return 0
+    return _diagnose(args) if args.command == "diagnose" else _benchmark(args)
 
 
 if __name__ == "__main__":

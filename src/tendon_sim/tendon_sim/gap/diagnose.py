@@ -1,21 +1,31 @@
 """Sim-to-real gap diagnosis: where a recording departs from its nominal model, which
 unmodelled effect closes the gap, and how much of it on data the effect was not fitted on.
 
-Replay is short-horizon multiple shooting: the state is re-initialised from the measured
-outputs (and their rates: the table's ``<output>_dot`` where it has one, else the
-outputs' derivative) every ``horizon`` seconds and the recorded inputs drive the
-model in between, so a plant that integrates its input cannot drift away. Residuals are
-normalised per output by the measured output's standard deviation.
+The replay (:mod:`.replay`) is closed-loop when a controller is declared, open-loop when
+the nominal model replayed open-loop misses no output of the training data by more than
+``OPEN_LOOP_RATIO`` times what it misses it by in multiple shooting (the plant neither
+integrates its input nor amplifies a small error in its initial state), multiple
+shooting otherwise. Residuals are normalised per output by
+the measured output's standard deviation.
 
-For each candidate of the effect library, its parameters are fitted (bounded nonlinear
-least squares, scipy) on TRAIN; it is then replayed on HOLDOUT, and candidates are ranked
-by ``holdout_gap_closed = 1 - RMS(residual with the effect) / RMS(nominal residual)``.
-The verdict names the best one when it closes at least ``MIN_GAP_CLOSED`` of the holdout
-gap, else ``none``; a candidate whose fit ended on a bound of a parameter's range is
-listed with ``at_bound`` naming it and is never the verdict.
+For each candidate of the effect library, its parameters are fitted on TRAIN: a coarse
+grid over each parameter's range (logarithmic for those spanning decades) picks a start
+for bounded nonlinear least squares (scipy), so a friction law or a delay is not caught
+in the local minimum next to zero. It is then replayed on HOLDOUT, and candidates are
+ranked by ``holdout_gap_closed = 1 - RMS(residual with the effect) / RMS(nominal
+residual)``. The verdict names the best one when it closes at least ``MIN_GAP_CLOSED``
+of the holdout gap (an effect that only fits TRAIN's noise closes none of HOLDOUT's) and
+the nominal replay misses the holdout by at least ``MIN_NOMINAL_GAP`` (normalised RMS), the
+one with fewer parameters when two come within ``PARSIMONY`` of each other (Coulomb
+friction and the Stribeck curve that degenerates to it), else ``none``. A candidate
+whose fit ended on a bound of a parameter's range is flagged ``at_bound`` and is never
+the verdict: its size was not found; nor is one whose size is ``negligible`` (a 0.1 %
+inertia mismatch that absorbs an integration error).
 """
 from __future__ import annotations
 
+import dataclasses
+import itertools
 from dataclasses import dataclass
 from typing import Callable
 
@@ -25,79 +35,83 @@ from scipy.optimize import least_squares
 from .data import Experiment
 from .effects import Effect, library
 from .models import GapModel
+from .replay import RATE_WINDOW, PidSpec, measured_rates, replay, stack
 
 MIN_GAP_CLOSED = 0.1
-REGIMES = ("velocity_reversal", "low_speed", "high_load", "steady_motion")
+MIN_NOMINAL_GAP = 0.005   # a nominal replay within 0.5 % of the signals leaves nothing to explain
+PARSIMONY = 0.03          # relative: within 3 % of the best's gap closed is a tie
+OPEN_LOOP_RATIO = 1.5
+SMOOTHINGS = (0.01, RATE_WINDOW, 0.04, 0.08)   # [s]
+GRID_POINTS = 5           # per decade-scaled parameter of a multi-parameter effect
+LINEAR_GRID = (0.1, 0.3)  # per other parameter, as shares of its range
+SCAN_POINTS = 15          # per pass of a one-parameter effect's scan
+FIT_SEGMENTS = 16         # multiple-shooting segments a fit replays
+REGIMES = ("velocity_reversal", "low_speed", "high_load", "slack", "input_saturation",
+           "steady_motion")
 
 
-def _stack(exp: Experiment, names) -> np.ndarray:
-    return np.stack([exp.signals[n] for n in names], axis=1)
+@dataclass(frozen=True)
+class ReplaySetup:
+    method: str
+    horizon: float
+    controller: PidSpec | None = None
+    smoothing: float = RATE_WINDOW
+    segments: tuple | None = None
 
+    def run(self, model, exp, effect=None, theta=None):
+        return replay(model, exp, self.method, self.horizon, effect, theta, self.controller,
+                      smoothing=self.smoothing,
+                      segments=None if self.segments is None else np.array(self.segments))
 
-def replay(model: GapModel, exp: Experiment, horizon: float, effect: Effect | None = None,
-           theta=None) -> np.ndarray:
-    """Outputs simulated by multiple shooting, shape (m, n_outputs).
-
-    Each segment starts at the measured outputs (its first sample equals the measurement).
-    """
-    params = model.params
-    u = _stack(exp, model.inputs)
-    if effect is not None and effect.kind == "input":
-        column = model.inputs.index(effect.location)
-        u = u.copy()
-        u[:, column] = effect.apply(theta, u[:, column], exp.t)
-    if effect is not None and effect.kind == "parameter":
-        params = effect.apply(theta, params)
-    force = None
-    if effect is not None and effect.kind == "force":
-        joint = model.joints[effect.location]
-        inertia = getattr(params, joint.inertia)
-
-        def force(x, u_now):
-            return effect.apply(theta, x[:, joint.position], x[:, joint.velocity], u_now) / inertia
-
-    def f(x, u_now):
-        dx = model.f(0.0, x, u_now, params)
-        if force is not None:
-            dx[:, joint.velocity] += force(x, u_now)
-        return dx
-
-    y = _stack(exp, model.outputs)
-    # A measured rate (the table's <output>_dot) starts each segment better than the
-    # derivative of quantized positions.
-    y_dot = np.stack([exp.signals[f"{name}_dot"] if f"{name}_dot" in exp.signals
-                      else np.gradient(y[:, i], exp.dt) for i, name in enumerate(model.outputs)],
-                     axis=1)
-    m = len(exp.t)
-    steps = max(1, int(round(horizon / exp.dt)))
-    starts = np.arange(0, m - 1, steps)
-    x = model.initial_state(y[starts], y_dot[starts], params)
-    simulated = y.copy()
-    h = exp.dt
-    for j in range(steps):
-        index = starts + j
-        live = index + 1 < m
-        if not live.any():
-            break
-        u_now = u[np.minimum(index, m - 1)]
-        k1 = f(x, u_now)
-        k2 = f(x + 0.5 * h * k1, u_now)
-        k3 = f(x + 0.5 * h * k2, u_now)
-        k4 = f(x + h * k3, u_now)
-        x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-        simulated[index[live] + 1] = model.output(x, params)[live]
-    return simulated
+    def for_fitting(self, exp) -> "ReplaySetup":
+        """The setup a fit replays: in multiple shooting at most ``FIT_SEGMENTS``
+        segments spread over the record, so a fit costs the same on a 60 s recording as
+        on an 8 s one (the candidate is then scored on every segment)."""
+        if self.method != "multiple_shooting":
+            return self
+        count = int(np.ceil((len(exp.t) - 1) / max(1, round(self.horizon / exp.dt))))
+        if count <= FIT_SEGMENTS:
+            return self
+        chosen = np.unique(np.linspace(0, count - 1, FIT_SEGMENTS).round().astype(int))
+        return dataclasses.replace(self, segments=tuple(int(i) for i in chosen))
 
 
 def normalised_residual(model: GapModel, exp: Experiment, simulated: np.ndarray) -> np.ndarray:
     """(simulated - measured) / std(measured), per output, shape (m, n_outputs)."""
-    y = _stack(exp, model.outputs)
+    y = stack(exp, model.outputs)
     return (simulated - y) / np.maximum(y.std(axis=0), 1e-12)
 
 
 def _rms(r: np.ndarray) -> float:
     finite = r[np.isfinite(r)]
+    if finite.size < r.size:
+        return float("inf")
     return float(np.sqrt(np.mean(finite ** 2))) if finite.size else float("inf")
+
+
+def _rms_per_output(r: np.ndarray) -> np.ndarray:
+    return np.array([_rms(r[:, i]) for i in range(r.shape[1])])
+
+
+def choose_replay(model: GapModel, train: Experiment, method: str, horizon: float,
+                  controller: PidSpec | None) -> ReplaySetup:
+    """The replay ``method`` names, or for ``auto`` the one the module docstring says."""
+    if method != "auto":
+        return ReplaySetup(method, horizon, controller)
+    if controller is not None:
+        return ReplaySetup("closed_loop", horizon, controller)
+    # The smoothing of the state each segment starts from: the shortest that keeps the
+    # sensors' noise and quantization out of the starting rates, as the nominal replay
+    # of TRAIN tells.
+    shootings = [ReplaySetup("multiple_shooting", horizon, smoothing=s) for s in SMOOTHINGS]
+    scores = [_rms_per_output(normalised_residual(model, train, s.run(model, train)))
+              for s in shootings]
+    best = int(np.argmin([np.sum(score) for score in scores]))
+    shooting, shooting_rms = shootings[best], scores[best]
+    open_loop = ReplaySetup("open_loop", horizon, smoothing=shooting.smoothing)
+    open_rms = _rms_per_output(normalised_residual(model, train, open_loop.run(model, train)))
+    drifts = np.any(~(open_rms <= OPEN_LOOP_RATIO * shooting_rms + 1e-9))
+    return shooting if drifts else open_loop
 
 
 @dataclass(frozen=True)
@@ -107,6 +121,7 @@ class Candidate:
     train_gap_closed: float
     holdout_gap_closed: float
     at_bound: tuple[str, ...] = ()
+    negligible: bool = False
 
 
 def _at_bound(effect: Effect, theta: np.ndarray) -> tuple[str, ...]:
@@ -117,68 +132,259 @@ def _at_bound(effect: Effect, theta: np.ndarray) -> tuple[str, ...]:
     return tuple(name for name, on in zip(effect.param_names, edge) if on)
 
 
-def fit(model: GapModel, exp: Experiment, effect: Effect, horizon: float) -> np.ndarray:
-    """The effect's parameters that best replay ``exp`` (bounded least squares)."""
-    lower, upper = np.array(effect.lower), np.array(effect.upper)
-    span = upper - lower
+class _Scaling:
+    """Each parameter mapped to [0, 1] over its range, logarithmically where flagged."""
+
+    def __init__(self, effect: Effect):
+        self.lower, self.upper = np.array(effect.lower), np.array(effect.upper)
+        flags = effect.log_scale or (False,) * len(self.lower)
+        self.log = np.array(flags) & (self.lower > 0)
+
+    def theta(self, z):
+        z = np.asarray(z, dtype=float)
+        linear = self.lower + z * (self.upper - self.lower)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            logarithmic = self.lower * (self.upper / self.lower) ** z
+        return np.where(self.log, logarithmic, linear)
+
+    def z(self, theta):
+        theta = np.clip(np.asarray(theta, dtype=float), self.lower, self.upper)
+        span = np.where(self.upper > self.lower, self.upper - self.lower, 1.0)
+        linear = (theta - self.lower) / span
+        with np.errstate(divide="ignore", invalid="ignore"):
+            logarithmic = np.log(theta / self.lower) / np.log(self.upper / self.lower)
+        return np.where(self.log, logarithmic, linear)
+
+
+def _cost(residual, z) -> float:
+    return float(np.sum(residual(np.asarray(z, dtype=float)) ** 2))
+
+
+def fit(model: GapModel, exp: Experiment, effect: Effect, setup: ReplaySetup) -> np.ndarray:
+    """The effect's parameters that best replay ``exp``: grid start, then bounded least
+    squares on the normalised residual."""
+    scaling = _Scaling(effect)
+    setup = setup.for_fitting(exp)
 
     def residual(z):
-        r = normalised_residual(model, exp, replay(model, exp, horizon, effect, lower + z * span))
+        r = normalised_residual(model, exp, setup.run(model, exp, effect, scaling.theta(z)))
         return np.nan_to_num(r.ravel(), nan=1e3, posinf=1e3, neginf=-1e3)
 
-    start = (np.clip(effect.initial, lower, upper) - lower) / np.where(span > 0, span, 1.0)
-    result = least_squares(residual, start, bounds=(0.0, 1.0), x_scale=1.0, max_nfev=60)
-    return lower + result.x * span
+    initial = scaling.z(effect.initial)
+    if len(initial) == 1:
+        # A coarse scan, then a fine one around its best point: a quantizer's step or a
+        # play's width has a narrow minimum with flat ground around it.
+        coarse = np.linspace(0.0, 1.0, SCAN_POINTS)
+        centres = [(coarse[int(np.argmin([_cost(residual, [z]) for z in coarse]))], coarse[1])]
+        if effect.estimate is not None:
+            # The data's own estimate is close: a tenth of the coarse spacing around it.
+            centres.append((float(scaling.z(effect.estimate(exp.signals[effect.location]))[0]),
+                            0.1 * coarse[1]))
+        fine = np.concatenate([np.linspace(max(0.0, c - w), min(1.0, c + w), SCAN_POINTS)
+                               for c, w in centres])
+        start = np.array([fine[int(np.argmin([_cost(residual, [z]) for z in fine]))]])
+        if effect.kind == "sensor":
+            return scaling.theta(start)
+        result = least_squares(residual, start, bounds=(0.0, 1.0), diff_step=1e-3,
+                               max_nfev=10)
+        return scaling.theta(result.x if _cost(residual, result.x) < _cost(residual, start)
+                             else start)
+    # A grid over every parameter (decades for those scaled so, the lower part of the
+    # range for the others: an effect's size is mostly a fraction of the largest force)
+    # picks where least squares starts.
+    axes = [np.linspace(0.1, 0.9, GRID_POINTS) if flag else LINEAR_GRID
+            for flag in scaling.log]
+    starts = [np.array(z) for z in itertools.product(*axes)] + [initial]
+    costs = [_cost(residual, z) for z in starts]
+    start = starts[int(np.argmin(costs))]
+    result = least_squares(residual, np.clip(start, 0.0, 1.0), bounds=(0.0, 1.0),
+                           diff_step=1e-3, max_nfev=25)
+    return scaling.theta(result.x)
+
+
+def joint_rates(model: GapModel, exp: Experiment) -> dict:
+    """The largest rate of each joint [rad/s or m/s], from the measured outputs."""
+    y = stack(exp, model.outputs)
+    x = model.initial_state(y, measured_rates(model, exp), model.params)
+    return {name: float(np.abs(x[:, j.velocity]).max()) for name, j in model.joints.items()}
 
 
 def regimes(model: GapModel, exp: Experiment, residual: np.ndarray) -> list[dict]:
-    """Time share and residual share of each operating regime (first output's motion)."""
-    y = exp.signals[model.outputs[0]]
-    rate = np.gradient(y, exp.dt)
-    load = np.abs(_stack(exp, model.inputs)).max(axis=1)
-    window = max(1, int(round(0.02 / exp.dt)))
-    sign = np.sign(rate)
-    reversal = np.zeros(len(y), dtype=bool)
-    flips = np.nonzero(np.diff(sign) != 0)[0]
-    for i in flips:
-        reversal[max(0, i - window):i + window + 1] = True
-    low = (np.abs(rate) < 0.05 * np.abs(rate).max()) & ~reversal
-    high = (load > 0.8 * load.max()) & ~reversal & ~low
-    steady = ~(reversal | low | high)
+    """Time share and residual share of each operating regime.
+
+    Motion is the first output's; load the inputs' magnitude; slack the model's
+    ``slack_signal`` (least tension or compression) where it has one.
+    """
     energy = np.nansum(residual ** 2, axis=1)
     total = max(energy.sum(), 1e-300)
     return [{"name": name, "time_share": float(mask.mean()),
              "residual_share": float(energy[mask].sum() / total)}
-            for name, mask in zip(REGIMES, (reversal, low, high, steady))]
+            for name, mask in regime_masks(model, exp).items()]
+
+
+def regime_masks(model: GapModel, exp: Experiment) -> dict:
+    """Each sample's regime (see :func:`regimes`) as boolean masks, shape (m,) each."""
+    rate = measured_rates(model, exp)[:, 0]
+    u = np.abs(stack(exp, model.inputs))
+    load = (u / np.maximum(u.max(axis=0), 1e-300)).max(axis=1)
+    window = max(1, int(round(0.02 / exp.dt)))
+    moving = np.abs(rate) > 0.05 * np.abs(rate).max()
+    reversal = np.zeros(len(rate), dtype=bool)
+    signs = np.sign(rate)
+    for i in np.nonzero(np.diff(signs) != 0)[0]:
+        reversal[max(0, i - window):i + window + 1] = True
+    reversal &= np.convolve(moving, np.ones(2 * window + 1), "same") > 0
+    low = ~moving & ~reversal
+    saturated = (load > 0.98) & ~reversal & ~low
+    slack = np.zeros_like(low)
+    slack_signal = getattr(model, "slack_signal", None)
+    if slack_signal is not None:
+        tension = slack_signal(stack(exp, model.outputs), model.params)
+        slack = (tension < 0.05 * np.abs(tension).max()) & ~reversal & ~low & ~saturated
+    high = (load > 0.8) & ~(reversal | low | saturated | slack)
+    steady = ~(reversal | low | high | slack | saturated)
+    return dict(zip(REGIMES, (reversal, low, high, slack, saturated, steady)))
+
+
+def residual_tests(model: GapModel, exp: Experiment, residual: np.ndarray) -> dict:
+    """Whiteness of each output's residual (share of autocorrelations at lags 1-20
+    outside the 95 % band of white noise) and the lag of the largest residual-input
+    cross-correlation within 0.1 s (a peak away from zero points to a delay)."""
+    n = len(residual)
+    band = 1.96 / np.sqrt(n)
+    max_lag = max(1, min(n // 4, int(round(0.1 / exp.dt))))
+    u = stack(exp, model.inputs)
+    out = {}
+    for i, name in enumerate(model.outputs):
+        r = residual[:, i] - residual[:, i].mean()
+        denominator = max(float(r @ r), 1e-300)
+        autocorrelation = np.array([r[:-k] @ r[k:] / denominator for k in range(1, 21)])
+        best = {"input": None, "lag": 0.0, "correlation": 0.0}
+        for j, input_name in enumerate(model.inputs):
+            v = np.gradient(u[:, j])
+            v = v - v.mean()
+            scale = max(float(np.sqrt((r @ r) * (v @ v))), 1e-300)
+            correlation = np.array([r[k:] @ v[:n - k] / scale for k in range(max_lag)])
+            k = int(np.argmax(np.abs(correlation)))
+            if abs(correlation[k]) > abs(best["correlation"]):
+                best = {"input": input_name, "lag": k * exp.dt,
+                        "correlation": float(correlation[k])}
+        out[name] = {"autocorrelation_outside_band": float(np.mean(np.abs(autocorrelation)
+                                                                   > band)),
+                     "white": bool(np.mean(np.abs(autocorrelation) > band) <= 0.1),
+                     "input_cross_correlation": best}
+    return out
+
+
+def chain_block(model: GapModel, residual: np.ndarray) -> str:
+    """The block of the chain where the sensors start to disagree with the model: going
+    from the actuator to the load, the first output whose normalised residual reaches
+    half of the largest one's (the ones after it inherit the error)."""
+    chain = getattr(model, "chain", None) or {name: "load" for name in model.outputs}
+    rms = np.sqrt(np.nanmean(residual ** 2, axis=0))
+    order = ("actuator", "transmission", "load")
+    for block in order:
+        for i, name in enumerate(model.outputs):
+            if chain.get(name) == block and rms[i] >= 0.5 * rms.max():
+                return block
+    return "load"
+
+
+def _pick(candidates: list[Candidate], nominal_nrmse: float) -> Candidate | None:
+    if nominal_nrmse < MIN_NOMINAL_GAP:
+        return None
+    eligible = [c for c in candidates if not c.at_bound and not c.negligible
+                and np.isfinite(c.holdout_gap_closed)]
+    if not eligible or eligible[0].holdout_gap_closed < MIN_GAP_CLOSED:
+        return None
+    best = eligible[0]
+    ties = [c for c in eligible
+            if c.holdout_gap_closed >= best.holdout_gap_closed * (1.0 - PARSIMONY)]
+    return min(ties, key=lambda c: (len(c.effect.param_names), -c.holdout_gap_closed))
+
+
+_WORK = None
+
+
+def _candidate(index: int) -> Candidate:
+    """Fit effect ``index`` of the diagnosis in ``_WORK`` on TRAIN and score it."""
+    return _scored(index, *_fitted(index))
+
+
+def _scored(index, params, train_gap, holdout_gap, at_bound, negligible) -> Candidate:
+    return Candidate(_WORK[4][index], params, train_gap, holdout_gap, at_bound, negligible)
+
+
+def _fitted(index: int) -> tuple:
+    """What a worker sends back (plain values: effects hold closures)."""
+    model, train, holdout, setup, effects, rms_train, rms_holdout = _WORK
+    effect = effects[index]
+    with np.errstate(all="ignore"):
+        theta = fit(model, train, effect, setup)
+        r_train = normalised_residual(model, train, setup.run(model, train, effect, theta))
+        r_hold = normalised_residual(model, holdout, setup.run(model, holdout, effect, theta))
+    return (dict(zip(effect.param_names, map(float, theta))),
+            1.0 - _rms(r_train) / rms_train, 1.0 - _rms(r_hold) / rms_holdout,
+            _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)))
 
 
 def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: float = 0.5,
-             progress: Callable[[str], None] = lambda message: None) -> dict:
-    """The diagnosis as the ``diagnosis.json`` mapping (see the issue's fixed keys)."""
-    nominal_train = normalised_residual(model, train, replay(model, train, horizon))
-    nominal_holdout = normalised_residual(model, holdout, replay(model, holdout, horizon))
+             progress: Callable[[str], None] = lambda message: None, method: str = "auto",
+             controller: PidSpec | None = None, effects: list[Effect] | None = None,
+             series: dict | None = None, jobs: int = 1) -> dict:
+    """The diagnosis as the ``diagnosis.json`` mapping (see the issue's fixed keys).
+
+    ``series``, when given, is filled with what the report plots: the holdout's time,
+    measured outputs and inputs, the nominal and the verdict's replays, and the regimes.
+    ``jobs`` > 1 fits the candidates in that many forked processes.
+    """
+    setup = choose_replay(model, train, method, horizon, controller)
+    progress(f"replay: {setup.method}" + (f", horizon {setup.horizon} s"
+                                          if setup.method == "multiple_shooting" else ""))
+    nominal_train = normalised_residual(model, train, setup.run(model, train))
+    nominal_holdout = normalised_residual(model, holdout, setup.run(model, holdout))
     rms_train, rms_holdout = _rms(nominal_train), _rms(nominal_holdout)
-    scale = float(np.abs(_stack(train, model.inputs)).max() * getattr(model.params, "k_u", 1.0))
-    rate = float(np.abs(np.gradient(train.signals[model.outputs[0]], train.dt)).max())
+    progress(f"state smoothing {setup.smoothing * 1e3:.0f} ms; nominal NRMSE train "
+             f"{rms_train:.4f}, holdout {rms_holdout:.4f}")
+    gain = np.broadcast_to(np.asarray(model.input_gain(model.params), dtype=float),
+                           (len(model.inputs),))
+    peaks = np.abs(stack(train, model.inputs)).max(axis=0)
+    scale = float((peaks * gain).max())
+    spans = np.ptp(stack(train, model.outputs), axis=0)
+    if effects is None:
+        effects = library(model, max(scale, 1e-9), joint_rates(model, train), spans,
+                          train.dt / model.substeps, peaks)
+    global _WORK
+    _WORK = (model, train, holdout, setup, effects, rms_train, rms_holdout)
     candidates = []
-    effects = library(model, max(scale, 1e-9), rate)
-    for i, effect in enumerate(effects, start=1):
-        progress(f"[{i}/{len(effects)}] fitting {effect.name} at {effect.location}")
-        theta = fit(model, train, effect, horizon)
-        r_train = normalised_residual(model, train, replay(model, train, horizon, effect, theta))
-        r_hold = normalised_residual(model, holdout, replay(model, holdout, horizon, effect,
-                                                            theta))
-        candidates.append(Candidate(effect, dict(zip(effect.param_names, map(float, theta))),
-                                    1.0 - _rms(r_train) / rms_train,
-                                    1.0 - _rms(r_hold) / rms_holdout, _at_bound(effect, theta)))
-    candidates.sort(key=lambda c: c.holdout_gap_closed, reverse=True)
-    # A fit that ends on the edge of its range has not found the effect's size: listed,
-    # flagged, never the verdict.
-    eligible = [c for c in candidates if not c.at_bound]
-    best = eligible[0] if eligible else None
-    found = best is not None and best.holdout_gap_closed >= MIN_GAP_CLOSED
+    if jobs > 1 and len(effects) > 1:
+        import multiprocessing
+
+        # Forked workers inherit _WORK (effects hold closures, which do not pickle).
+        with multiprocessing.get_context("fork").Pool(jobs) as pool:
+            for i, fitted in enumerate(pool.imap(_fitted, range(len(effects)))):
+                progress(f"[{i + 1}/{len(effects)}] fitted {effects[i].name} at "
+                         f"{effects[i].location}")
+                candidates.append(_scored(i, *fitted))
+    else:
+        for i in range(len(effects)):
+            progress(f"[{i + 1}/{len(effects)}] fitting {effects[i].name} at "
+                     f"{effects[i].location}")
+            candidates.append(_candidate(i))
+    _WORK = None
+    candidates.sort(key=lambda c: c.holdout_gap_closed if np.isfinite(c.holdout_gap_closed)
+                    else -np.inf, reverse=True)
+    best = _pick(candidates, rms_holdout)
+    if series is not None:
+        series.update(
+            t=holdout.t, outputs=model.outputs, inputs=model.inputs,
+            measured=stack(holdout, model.outputs), input_values=stack(holdout, model.inputs),
+            nominal=setup.run(model, holdout),
+            best=(setup.run(model, holdout, best.effect, np.array(list(best.params.values())))
+                  if best is not None else None),
+            regimes=regime_masks(model, holdout),
+            rates=measured_rates(model, holdout, setup.smoothing))
     channel_energy = np.nansum(nominal_holdout ** 2, axis=0)
-    blocks = {"force": "load", "input": "actuator", "parameter": "model"}
     return {
         "model": model.name,
         "nominal": {"holdout_nrmse": {name: _rms(nominal_holdout[:, i])
@@ -191,14 +397,20 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
                                 for name, e in zip(model.outputs, channel_energy)),
                                key=lambda c: c["share"], reverse=True),
             "regimes": regimes(model, holdout, nominal_holdout),
-            "block": blocks[best.effect.kind] if found else "none",
+            "block": best.effect.block if best is not None else chain_block(
+                model, nominal_holdout),
+            "chain_block": chain_block(model, nominal_holdout),
+            "residual_tests": residual_tests(model, holdout, nominal_holdout),
         },
         "candidates": [{"effect": c.effect.name, "location": c.effect.location,
                         "params": c.params, "train_gap_closed": c.train_gap_closed,
                         "holdout_gap_closed": c.holdout_gap_closed,
-                        "at_bound": list(c.at_bound)} for c in candidates],
+                        "at_bound": list(c.at_bound), "negligible": c.negligible}
+                       for c in candidates],
         "verdict": ({"effect": best.effect.name, "location": best.effect.location,
-                     "gap_closed": best.holdout_gap_closed} if found else
+                     "gap_closed": best.holdout_gap_closed, "params": best.params}
+                    if best is not None else
                     {"effect": "none", "location": "", "gap_closed": 0.0}),
-        "replay": {"method": "multiple_shooting", "horizon": horizon},
+        "replay": {"method": setup.method, "horizon": setup.horizon,
+                   "smoothing": setup.smoothing},
     }

@@ -2,14 +2,24 @@
 
 Kinds:
 
-* ``force``: a generalized force at a joint of the model (friction, offset), added to
-  the joint's acceleration divided by its inertia;
+* ``force``: a generalized force at a joint of the model (friction, offset), turned
+  into accelerations by the model's inverse mass. A force may carry a memory updated
+  from the joint's displacement after each step (Dahl's friction state: its law is
+  rate-independent, ``dF/dq = sigma (1 - sgn(q') F / F_c)``, and is advanced by its
+  exact solution over the step's displacement, so a stiff bristle cannot destabilise
+  the integrator);
 * ``input``: a transformation of an input signal before the model sees it (saturation,
   delay);
-* ``parameter``: one nominal parameter scaled (``parameter_mismatch:<name>``).
+* ``sensor``: a transformation of a simulated output before it is compared with the
+  measurement (quantization; backlash, the play between a joint and its sensor, which
+  carries the sensor's position as memory);
+* ``parameter``: a change of the nominal parameters (``parameter_mismatch`` of one named
+  parameter, an elastic damping the nominal leaves at zero, a structural variant the
+  model declares).
 
-Each effect has named parameters with bounds and a starting value; ``scale`` (an input's
-largest magnitude, in force units at the joint) sizes the bounds to the experiment.
+Each effect has named parameters with bounds and a starting value; the bounds are sized
+to the experiment (the largest generalized force the inputs produce, the largest rate,
+the span of each output).
 """
 from __future__ import annotations
 
@@ -19,8 +29,15 @@ from typing import Callable
 
 import numpy as np
 
-# Friction laws need sign(q') without a discontinuity for the integrator: tanh(q'/V_S).
-V_S = 0.01    # [rad/s] (or m/s); far below the speeds that matter, far above noise
+# Friction laws need sign(q') without a discontinuity for the integrator: tanh(q'/v),
+# v this share of the experiment's largest rate (far below the speeds that matter), and
+# at least F h / J, which keeps the law's slope F / v within what RK4 at step h
+# integrates on an inertia J (h F / (J v) <= 1): a sharper sign only chatters.
+SIGN_SMOOTHING = 2e-3
+EFFECT_NAMES = ("coulomb_friction", "stiction", "dahl_friction", "viscous_friction",
+                "backlash", "saturation", "time_delay", "quantization", "offset",
+                "parameter_mismatch", "elastic_damping", "sheath_compliance", "cable_slack")
+BLOCKS = {"force": "load", "input": "actuator", "sensor": "sensor", "parameter": "model"}
 
 
 @dataclass(frozen=True)
@@ -29,13 +46,29 @@ class Effect:
 
     Attributes
     ----------
-    kind : {"force", "input", "parameter"}
+    kind : {"force", "input", "sensor", "parameter"}
     location : str
-        Joint, input name, or parameter name.
+        Joint, input, output or parameter name.
     apply : callable
-        force: ``(theta, q, q_dot, u) -> tau`` (arrays over a batch);
+        force: ``(theta, q, q_dot, memory) -> tau`` over a batch (B,);
         input: ``(theta, u, t) -> u`` (one input's whole series);
+        sensor: ``(theta, y, memory) -> (y, memory)`` for one output over a batch;
         parameter: ``(theta, params) -> params``.
+    memory : callable, optional
+        force or sensor: ``(theta, q, q_dot) -> memory`` at a segment's start, (B,).
+    advance : callable, optional
+        force: ``(theta, memory, dq) -> memory`` after a step that moved the joint by dq.
+    log_scale : tuple of bool
+        Parameters searched on a logarithmic grid (their range spans decades).
+    estimate : callable, optional
+        ``(y) -> theta``: a start read off the measured output itself (a quantizer's
+        step from the lattice its readings sit on), for a sensor effect.
+    negligible : callable, optional
+        ``(theta) -> bool``: the fitted size is too small to matter physically (1 % of
+        the experiment's largest force, 2 % of a parameter), so the candidate cannot be
+        the verdict however much of a tiny gap it closes.
+    constants : tuple of float
+        Fixed numbers of the law the compiled replay needs (the sign smoothing).
     """
 
     name: str
@@ -46,65 +79,187 @@ class Effect:
     upper: tuple[float, ...]
     initial: tuple[float, ...]
     apply: Callable
+    memory: Callable | None = None
+    advance: Callable | None = None
+    log_scale: tuple[bool, ...] = ()
+    constants: tuple[float, ...] = ()
+    estimate: Callable | None = None
+    negligible: Callable | None = None
+
+    @property
+    def block(self) -> str:
+        """The block of the chain it belongs to: actuator, load, sensor or model."""
+        if self.name in ("elastic_damping", "sheath_compliance", "cable_slack"):
+            return "transmission"
+        return BLOCKS[self.kind]
 
 
-def _coulomb(theta, q, qd, u):
-    return -theta[0] * np.tanh(qd / V_S)
+def _smooth_sign(rate, v):
+    return np.tanh(rate / v)
 
 
-def _viscous(theta, q, qd, u):
-    return -theta[0] * qd
-
-
-def _stiction(theta, q, qd, u):
-    f_c, f_s, v_s = theta
-    return -(f_c + (f_s - f_c) * np.exp(-(qd / v_s) ** 2)) * np.tanh(qd / V_S)
-
-
-def _offset(theta, q, qd, u):
-    return np.full_like(qd, theta[0])
-
-
-def _saturation(theta, u, t):
-    return np.clip(u, -theta[0], theta[0])
-
-
-def _delay(theta, u, t):
-    return np.interp(t - theta[0], t, u, left=u[0])
-
-
-def library(model, scale: float, rate_scale: float) -> list[Effect]:
+def library(model, scale: float, rates, spans, dt: float, input_peaks=None) -> list[Effect]:
     """Every candidate for ``model``.
 
     Parameters
     ----------
     scale : float
         Largest generalized force the inputs produce [N m or N]: bounds forces.
-    rate_scale : float
-        Largest measured rate [rad/s or m/s]: bounds viscous coefficients.
+    rates : mapping of str to float
+        Largest rate of each joint [rad/s or m/s]: bounds viscous coefficients, sets the
+        friction laws' sign smoothing.
+    spans : sequence of float
+        Range of each output over the experiment: bounds sensor effects.
+    dt : float
+        Integration step of the replay [s]: bounds the friction laws' stiffness.
+    input_peaks : sequence of float, optional
+        Largest magnitude of each input, in its own unit: bounds saturation limits
+        (default: ``scale``, for inputs that are forces).
     """
     effects = []
-    viscous_max = 2.0 * scale / max(rate_scale, 1e-6)
-    for joint in model.joints:
+    for name, joint in model.joints.items():
+        inertia = float(getattr(model.params, joint.inertia))
+        effects += _friction(name, scale, max(float(rates[name]), 1e-9), dt / inertia)
+    peaks = list(input_peaks) if input_peaks is not None else [scale] * len(model.inputs)
+    for name, peak in zip(model.inputs, peaks):
+        peak = max(float(peak), 1e-12)
         effects += [
-            Effect("coulomb_friction", "force", joint, ("F_c",), (0.0,), (scale,),
-                   (0.1 * scale,), _coulomb),
-            Effect("stiction", "force", joint, ("F_c", "F_s", "v_s"), (0.0, 0.0, 1e-3),
-                   (scale, 2 * scale, 1.0), (0.1 * scale, 0.2 * scale, 0.05), _stiction),
-            Effect("viscous_friction", "force", joint, ("c",), (0.0,), (viscous_max,),
-                   (0.1 * viscous_max,), _viscous),
-            Effect("offset", "force", joint, ("tau_0",), (-scale,), (scale,), (0.0,), _offset),
+            Effect("saturation", "input", name, ("limit",), (0.01 * peak,), (peak,),
+                   (0.5 * peak,), lambda theta, u, t: np.clip(u, -theta[0], theta[0]),
+                   negligible=lambda theta, peak=peak: theta[0] > 0.99 * peak),
+            Effect("time_delay", "input", name, ("delay",), (0.0,), (0.1,), (0.01,),
+                   lambda theta, u, t: np.interp(t - theta[0], t, u, left=u[0]),
+                   negligible=lambda theta: theta[0] < 0.5 * dt),
         ]
-    for name in model.inputs:
+    for name, span in zip(model.outputs, spans):
+        span = max(float(span), 1e-12)
         effects += [
-            Effect("saturation", "input", name, ("limit",), (0.01 * scale,), (scale,),
-                   (0.5 * scale,), _saturation),
-            Effect("time_delay", "input", name, ("delay",), (0.0,), (0.1,), (0.01,), _delay),
+            Effect("quantization", "sensor", name, ("step",), (1e-5 * span,), (0.05 * span,),
+                   (1e-3 * span,), lambda theta, y, memory: (
+                       theta[0] * np.floor(y / theta[0] + 0.5), memory),
+                   memory=lambda theta, y, y_dot: y, log_scale=(True,),
+                   estimate=lambda y, lo=1e-5 * span, hi=0.05 * span: (lattice_step(y, lo, hi),)),
+            Effect("backlash", "sensor", name, ("width",), (1e-5 * span,), (0.1 * span,),
+                   (1e-2 * span,), _play, memory=lambda theta, y, y_dot: y,
+                   log_scale=(True,)),
         ]
-    for field in dataclasses.fields(model.params):
-        if getattr(model.params, field.name) != 0.0:
-            effects.append(Effect(
-                "parameter_mismatch", "parameter", field.name, ("factor",), (0.5,), (2.0,),
-                (1.0,), lambda theta, p, name=field.name: dataclasses.replace(
-                    p, **{name: getattr(p, name) * theta[0]})))
+    names = getattr(model, "mismatch", None) or [f.name for f in dataclasses.fields(model.params)]
+    dampings = {getattr(joint, "damping", None) for joint in model.joints.values()}
+    for name in names:
+        value = getattr(model.params, name)
+        if not isinstance(value, float) or value == 0.0 or name in dampings:
+            continue
+        effects.append(Effect(
+            "parameter_mismatch", "parameter", name, ("factor",), (0.5,), (2.0,), (1.0,),
+            lambda theta, p, name=name: dataclasses.replace(
+                p, **{name: getattr(p, name) * theta[0]}),
+            negligible=lambda theta: abs(theta[0] - 1.0) < 0.02))
+    effects += _structural(model)
+    return effects
+
+
+def _friction(joint: str, scale: float, rate_scale: float, step_per_inertia: float
+              ) -> list[Effect]:
+    """The friction laws and a constant offset force at one joint; ``step_per_inertia``
+    is h / J [s / (kg m^2)]."""
+    v = SIGN_SMOOTHING * rate_scale
+    # A viscous coefficient c beyond J / h would make RK4's step unstable.
+    viscous_max = min(2.0 * scale / rate_scale, 1.0 / step_per_inertia)
+
+    def coulomb(theta, q, qd, memory):
+        return -theta[0] * _smooth_sign(qd, max(v, theta[0] * step_per_inertia))
+
+    def stiction(theta, q, qd, memory):
+        f_c, f_s, v_s = theta
+        width = max(v, max(f_c, f_s) * step_per_inertia)
+        return -(f_c + (f_s - f_c) * np.exp(-(qd / v_s) ** 2)) * _smooth_sign(qd, width)
+
+    def viscous(theta, q, qd, memory):
+        return -theta[0] * qd
+
+    def offset(theta, q, qd, memory):
+        return np.full_like(qd, theta[0])
+
+    def dahl(theta, q, qd, memory):
+        return -memory
+
+    def dahl_start(theta, q, qd):
+        return theta[0] * _smooth_sign(qd, max(v, theta[0] * step_per_inertia))
+
+    def dahl_advance(theta, memory, dq):
+        f_c, presliding = theta
+        direction = np.sign(dq)
+        return direction * f_c + (memory - direction * f_c) * np.exp(-np.abs(dq) / presliding)
+
+    small = 0.01 * scale
+
+    return [
+        Effect("coulomb_friction", "force", joint, ("F_c",), (0.0,), (scale,), (0.1 * scale,),
+               coulomb, constants=(v, step_per_inertia),
+               negligible=lambda theta: theta[0] < small),
+        Effect("stiction", "force", joint, ("F_c", "F_s", "v_s"),
+               (0.0, 0.0, 1e-3 * rate_scale), (scale, 2 * scale, 0.5 * rate_scale),
+               (0.1 * scale, 0.2 * scale, 0.05 * rate_scale), stiction,
+               log_scale=(False, False, True), constants=(v, step_per_inertia),
+               negligible=lambda theta: max(theta[0], theta[1]) < small),
+        Effect("dahl_friction", "force", joint, ("F_c", "z_0"), (0.0, 1e-6), (scale, 0.1),
+               (0.1 * scale, 1e-3), dahl, memory=dahl_start, advance=dahl_advance,
+               log_scale=(False, True), constants=(v, step_per_inertia),
+               negligible=lambda theta: theta[0] < small),
+        Effect("viscous_friction", "force", joint, ("c",), (0.0,), (viscous_max,),
+               (0.1 * viscous_max,), viscous,
+               negligible=lambda theta: theta[0] * rate_scale < small),
+        Effect("offset", "force", joint, ("tau_0",), (-scale,), (scale,), (0.0,), offset,
+               negligible=lambda theta: abs(theta[0]) < small),
+    ]
+
+
+def lattice_step(y: np.ndarray, lower: float, upper: float, strength: float = 0.5) -> float:
+    """The coarsest step in [lower, upper] whose lattice the readings ``y`` sit on.
+
+    For each candidate step the readings' phases on its lattice are averaged as unit
+    vectors: readings on the lattice give a mean of length 1, readings spread over it 0.
+    Every sub-multiple of a quantizer's step scores as high as the step, so the answer is
+    the peak of the largest step scoring at least ``strength`` of the best.
+    """
+    values, counts = np.unique(np.round(np.asarray(y, dtype=float), 12), return_counts=True)
+    weights = counts / counts.sum()
+    steps = np.geomspace(lower, upper, 4000)
+    phases = np.exp(2j * np.pi * values[None, :] / steps[:, None])
+    score = np.abs(phases @ weights)
+    i = int(np.nonzero(score >= strength * score.max())[0][-1])
+    while i > 0 and score[i - 1] >= score[i]:
+        i -= 1
+    return float(steps[i])
+
+
+def _play(theta, y, memory):
+    """The sensor's reading through a play of ``width``: it follows the joint only when
+    the joint pushes it from one side of the gap."""
+    half = 0.5 * theta[0]
+    reading = np.clip(memory, y - half, y + half)
+    return reading, reading
+
+
+def _structural(model) -> list[Effect]:
+    """Elastic damping where the nominal has none, and the model's declared variants."""
+    effects = []
+    for name in getattr(model, "elastic", ()):
+        if getattr(model.params, name) != 0.0:
+            continue
+        # A damping whose time constant with the element's stiffness reaches 10 ms.
+        stiffness = getattr(model.params, "k", 1.0)
+        upper = 1e-2 * stiffness
+        effects.append(Effect(
+            "elastic_damping", "parameter", name, (name,), (0.0,), (upper,), (0.1 * upper,),
+            lambda theta, p, name=name: dataclasses.replace(p, **{name: float(theta[0])})))
+    for effect_name, (location, spec) in getattr(model, "variants", {}).items():
+        fixed = spec.get("set", {})
+        names = tuple(k for k in spec if k != "set")
+        effects.append(Effect(
+            effect_name, "parameter", location, names,
+            tuple(spec[k][0] for k in names), tuple(spec[k][1] for k in names),
+            tuple(spec[k][2] for k in names),
+            lambda theta, p, names=names, fixed=fixed: dataclasses.replace(
+                p, **fixed, **{k: float(value) for k, value in zip(names, theta)})))
     return effects

@@ -57,6 +57,11 @@ SCHEMA = {
     "pad_stiffness": Field("float", default=2000.0, positive=True,
                            doc="ub_hand: fingertip pad stiffness [N/m]"),
     "pad_damping": Field("float", default=5.0, low=0.0, doc="ub_hand: pad damping [N s/m]"),
+    "reality": Field("str", default="", choices=("", "link_friction"),
+                     doc="an effect the nominal model lacks, for the sim-to-real diagnosis: "
+                         "'link_friction' (dlr_joint) adds Coulomb friction on the link"),
+    "reality_friction": Field("float", default=0.03, low=0.0,
+                              doc="the link's Coulomb friction of 'link_friction' [N m]"),
 }
 
 

@@ -1,0 +1,212 @@
+"""Blind benchmark of the diagnosis: ``sim2real benchmark --cases N --seed S``.
+
+Each case draws a model, one effect of its library (or none) with random parameters of a
+size that matters, and makes a TRAIN and a TEST run from the nominal model plus that
+effect: open-loop runs from rest driven by smooth random inputs (TEST's knots are spaced
+differently from TRAIN's, so the trajectories differ), sampled at 1 kHz, with sensor
+noise and the board's quantization on every output. Only the two runs and the nominal
+parameters reach :func:`.diagnose.diagnose`; the case's truth is compared with its verdict
+afterwards.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .data import Experiment
+from .diagnose import diagnose, joint_rates
+from .effects import library
+from .models import MODELS, GapModel
+from .replay import replay
+
+SAMPLE_STEP = 1e-3        # [s]
+DURATION = 6.0            # [s] per run
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A model set up for the benchmark: its nominal parameters, the input amplitude,
+    where it rests, and its sensors (noise standard deviation and board step per output)."""
+
+    model: GapModel
+    amplitude: tuple[float, ...]
+    rest: tuple[float, ...]
+    noise: tuple[float, ...]
+    board_step: tuple[float, ...]
+    bias: tuple[float, ...] = ()
+
+
+SCENARIOS = {
+    # A pendulum on a motor shaft (the DFKI rig's sizes): encoder of 4096 counts per turn.
+    "drive": Scenario(
+        MODELS["drive"].with_params({"J": 0.0626, "k_u": 1.0, "F_v": 0.047, "m_g": 1.0},
+                                    "benchmark"),
+        amplitude=(1.2,), rest=(0.0,), noise=(2e-4,), board_step=(2 * math.pi / 4096,)),
+    # The Quanser pendulum of chapter 7, hanging (theta = pi), arm potentiometer on a
+    # 16-bit ADC (P_s = 1.637 rad/V over +-10 V) and a 4096-count pendulum encoder.
+    "pendulum": Scenario(
+        MODELS["pendulum"], amplitude=(4.0,), rest=(0.0, math.pi), noise=(3e-4, 2e-4),
+        board_step=(1.637 * 20 / 65536, 2 * math.pi / 4096)),
+}
+
+
+def _input(rng, amplitude, spacing, n, bias=0.0):
+    knots = rng.uniform(-amplitude, amplitude, size=int(n * SAMPLE_STEP / spacing) + 3)
+    position = np.arange(n) * SAMPLE_STEP / spacing
+    return bias + np.interp(position, np.arange(len(knots)), knots)
+
+
+def _template(scenario: Scenario, rng, spacing) -> Experiment:
+    model = scenario.model
+    n = int(round(DURATION / SAMPLE_STEP))
+    t = np.arange(n) * SAMPLE_STEP
+    signals = {name: _input(rng, a, spacing, n, scenario.bias[i] if scenario.bias else 0.0)
+               for i, (name, a) in enumerate(zip(model.inputs, scenario.amplitude))}
+    signals.update({name: np.full(n, r) for name, r in zip(model.outputs, scenario.rest)})
+    return Experiment("benchmark", t, signals)
+
+
+def _measured(scenario: Scenario, template: Experiment, effect, theta, rng) -> Experiment:
+    model = scenario.model
+    truth = replay(model, template, "open_loop", effect=effect, theta=theta)
+    signals = dict(template.signals)
+    for i, name in enumerate(model.outputs):
+        noisy = truth[:, i] + rng.normal(0.0, scenario.noise[i], len(truth))
+        signals[name] = scenario.board_step[i] * np.floor(noisy / scenario.board_step[i] + 0.5)
+    return Experiment("benchmark", template.t, signals)
+
+
+def _true_parameters(effect, rng, scale, u_max, spans) -> np.ndarray:
+    """A size of the effect that a user would want found (not lost in the noise)."""
+    name = effect.name
+    if name == "coulomb_friction":
+        return np.array([rng.uniform(0.05, 0.25) * scale])
+    if name == "stiction":
+        f_c = rng.uniform(0.05, 0.2) * scale
+        return np.array([f_c, f_c * rng.uniform(1.8, 3.0),
+                         effect.upper[2] * rng.uniform(0.1, 0.3)])
+    if name == "dahl_friction":
+        return np.array([rng.uniform(0.1, 0.25) * scale, rng.uniform(0.01, 0.05)])
+    if name == "viscous_friction":
+        return np.array([effect.upper[0] * rng.uniform(0.05, 0.15)])
+    if name == "offset":
+        return np.array([rng.choice([-1, 1]) * rng.uniform(0.05, 0.2) * scale])
+    if name == "saturation":
+        return np.array([rng.uniform(0.4, 0.7) * u_max])
+    if name == "time_delay":
+        return np.array([rng.uniform(0.005, 0.04)])
+    if name == "parameter_mismatch":
+        return np.array([rng.choice([rng.uniform(0.6, 0.8), rng.uniform(1.25, 1.6)])])
+    if name == "quantization":
+        return np.array([rng.uniform(0.01, 0.03) * spans[effect.location]])
+    if name == "backlash":
+        return np.array([rng.uniform(0.01, 0.04) * spans[effect.location]])
+    lower, upper = np.array(effect.lower), np.array(effect.upper)
+    return lower + rng.uniform(0.3, 0.7, size=len(lower)) * (upper - lower)
+
+
+def run_case(model_name: str, seed: int) -> dict:
+    """One blind case: its truth, the verdict, and the diagnosis's gap closed."""
+    rng = np.random.default_rng(seed)
+    scenario = SCENARIOS[model_name]
+    model = scenario.model
+    train_template = _template(scenario, rng, spacing=0.2)
+    test_template = _template(scenario, rng, spacing=0.3)
+    nominal = replay(model, train_template, "open_loop")
+    spans = dict(zip(model.outputs, np.ptp(nominal, axis=0)))
+    rates = joint_rates(model, Experiment("nominal", train_template.t, {
+        **train_template.signals, **dict(zip(model.outputs, nominal.T))}))
+    u_max = float(max(np.abs(train_template.signals[n]).max() for n in model.inputs))
+    gain = float(np.max(model.input_gain(model.params)))
+    peaks = [float(np.abs(train_template.signals[n]).max()) for n in model.inputs]
+    effects = library(model, u_max * gain, rates, list(spans.values()),
+                      SAMPLE_STEP / model.substeps, peaks)
+    names = sorted({e.name for e in effects}) + ["none"]
+    drawn = names[int(rng.integers(len(names)))]
+    effect, theta = None, None
+    if drawn != "none":
+        choices = [e for e in effects if e.name == drawn]
+        effect = choices[int(rng.integers(len(choices)))]
+    for _ in range(20):
+        # A drawn size can make the plant leave its range (an arm spun up without
+        # friction): draw it again.
+        if effect is not None:
+            theta = _true_parameters(effect, rng, u_max * gain, u_max, spans)
+        train = _measured(scenario, train_template, effect, theta, rng)
+        test = _measured(scenario, test_template, effect, theta, rng)
+        if all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < 1e3
+               for e in (train, test) for n in model.outputs):
+            break
+    result = diagnose(model, train, test)
+    verdict = result["verdict"]
+    truth = {"effect": drawn, "location": effect.location if effect else "",
+             "params": dict(zip(effect.param_names, map(float, theta))) if effect else {}}
+    correct = verdict["effect"] == drawn and (effect is None
+                                              or verdict["location"] == effect.location)
+    error = None
+    if correct and effect is not None:
+        error = float(np.mean([abs(verdict["params"][k] / v - 1.0)
+                               for k, v in truth["params"].items() if v != 0.0]))
+    return {"seed": seed, "model": model_name, "truth": truth,
+            "verdict": {k: verdict[k] for k in ("effect", "location", "gap_closed")},
+            "correct": bool(correct), "param_error": error,
+            "gap_closed": float(verdict["gap_closed"]) if verdict["effect"] == drawn else 0.0}
+
+
+def summarize(cases: list[dict]) -> dict:
+    """Confusion matrix, top-1 accuracy, false alarms on ``none``, gap closed, error."""
+    labels = sorted({c["truth"]["effect"] for c in cases} | {c["verdict"]["effect"]
+                                                             for c in cases})
+    confusion = {a: {b: 0 for b in labels} for a in labels}
+    for c in cases:
+        confusion[c["truth"]["effect"]][c["verdict"]["effect"]] += 1
+    effect_cases = [c for c in cases if c["truth"]["effect"] != "none"]
+    none_cases = [c for c in cases if c["truth"]["effect"] == "none"]
+    errors = [c["param_error"] for c in effect_cases if c["param_error"] is not None]
+    return {
+        "cases": len(cases),
+        "top1_accuracy": float(np.mean([c["correct"] for c in cases])) if cases else 0.0,
+        "false_alarm_rate": (float(np.mean([c["verdict"]["effect"] != "none"
+                                            for c in none_cases])) if none_cases else 0.0),
+        "none_cases": len(none_cases),
+        "mean_holdout_gap_closed": (float(np.mean([c["verdict"]["gap_closed"]
+                                                   if c["correct"] else 0.0
+                                                   for c in effect_cases]))
+                                    if effect_cases else 0.0),
+        "median_param_error": float(np.median(errors)) if errors else None,
+        "confusion": confusion,
+    }
+
+
+def benchmark(cases: int, seed: int, models=("drive", "pendulum"), jobs: int = 1,
+              progress=lambda message: None) -> dict:
+    """Run ``cases`` blind cases (models in turn), ``jobs`` processes at a time."""
+    plan = [(models[i % len(models)], seed * 100003 + i) for i in range(cases)]
+    results = []
+    if jobs > 1:
+        import multiprocessing
+
+        with multiprocessing.get_context("fork").Pool(jobs) as pool:
+            for i, result in enumerate(pool.imap(_run_planned, plan), start=1):
+                results.append(result)
+                progress(_line(i, cases, result))
+    else:
+        for i, item in enumerate(plan, start=1):
+            results.append(_run_planned(item))
+            progress(_line(i, cases, results[-1]))
+    return {"summary": summarize(results), "cases": results,
+            "seed": seed, "models": list(models)}
+
+
+def _run_planned(item):
+    return run_case(*item)
+
+
+def _line(i, n, result):
+    mark = "ok " if result["correct"] else "MISS"
+    truth, verdict = result["truth"], result["verdict"]
+    return (f"[{i}/{n}] {mark} {result['model']}: {truth['effect']} {truth['location']} -> "
+            f"{verdict['effect']} {verdict['location']} ({verdict['gap_closed']:.2f})")
+

@@ -1,0 +1,298 @@
+"""Replaying an experiment through a model, with or without one unmodelled effect.
+
+Three ways, all batched over segments (x shape (B, n)) and integrated by RK4 with the
+input held over each sample step, split into the model's ``substeps`` (the plant node's):
+
+* ``open_loop``: one segment, started at the first sample's measured state, driven by
+  the recorded inputs. Honest when the plant does not integrate its input.
+* ``multiple_shooting``: the state is re-initialised from the measured outputs (and
+  their rates, both smoothed over ``smoothing`` seconds) every ``horizon`` seconds, so a plant that integrates its input cannot
+  drift away; the recorded inputs drive it in between.
+* ``closed_loop``: one segment; the declared controller (:class:`PidSpec`) computes the
+  input it names from a recorded reference and the simulated measurement, as the real
+  loop did; other inputs come from the recording.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from ubhand_description.core.validation import ConfigError, Field, validate
+
+from . import compiled
+from .data import Experiment
+from .effects import Effect
+from .models import GapModel
+
+METHODS = ("open_loop", "multiple_shooting", "closed_loop")
+RATE_WINDOW = 0.02    # [s]: default Savitzky-Golay window of the state that starts a segment
+
+
+@dataclass(frozen=True)
+class PidSpec:
+    """``controller: {type: pid, reference, measured, output, kp, ki, kd, derivative,
+    u_min, u_max}``: u = kp e + ki integral(e) + kd d/dt(e or -measured), clipped to
+    [u_min, u_max] with the integral frozen while clipped (conditional integration)."""
+
+    reference: str
+    measured: str
+    output: str
+    kp: float
+    ki: float = 0.0
+    kd: float = 0.0
+    derivative: str = "measurement"
+    u_min: float = -math.inf
+    u_max: float = math.inf
+
+
+PID_SCHEMA = {
+    "type": Field("str", choices=("pid",)),
+    "reference": Field("str"), "measured": Field("str"), "output": Field("str"),
+    "kp": Field("float"), "ki": Field("float", default=0.0), "kd": Field("float", default=0.0),
+    "derivative": Field("str", default="measurement", choices=("measurement", "error")),
+    "u_min": Field("float", default=-math.inf), "u_max": Field("float", default=math.inf),
+}
+
+
+def pid_from_mapping(values, model: GapModel, source: str) -> PidSpec:
+    """Validate a ``controller`` mapping against the model's signal names."""
+    config = validate(source, values, PID_SCHEMA)
+    config.pop("type")
+    if config["measured"] not in model.outputs:
+        raise ConfigError(f"{source}: controller.measured {config['measured']!r} is not an "
+                          f"output of model {model.name} {list(model.outputs)}.")
+    if config["output"] not in model.inputs:
+        raise ConfigError(f"{source}: controller.output {config['output']!r} is not an "
+                          f"input of model {model.name} {list(model.inputs)}.")
+    if config["u_min"] >= config["u_max"]:
+        raise ConfigError(f"{source}: controller.u_min must be below u_max.")
+    return PidSpec(**config)
+
+
+def stack(exp: Experiment, names) -> np.ndarray:
+    """Named signals as columns, shape (m, len(names))."""
+    return np.stack([exp.signals[n] for n in names], axis=1)
+
+
+def _window(exp: Experiment, smoothing: float) -> int:
+    window = max(5, int(round(smoothing / exp.dt)) | 1)
+    if window > len(exp.t):
+        window = len(exp.t) - (1 - len(exp.t) % 2)
+    return window
+
+
+def measured_rates(model: GapModel, exp: Experiment, smoothing: float = RATE_WINDOW
+                   ) -> np.ndarray:
+    """Each output's rate: the table's ``<output>_dot`` where it has one, else a
+    Savitzky-Golay derivative over ``smoothing`` seconds (a plain difference of quantized
+    positions is mostly noise), shape (m, n_outputs)."""
+    window = _window(exp, smoothing)
+    rates = []
+    for name in model.outputs:
+        if f"{name}_dot" in exp.signals:
+            rates.append(exp.signals[f"{name}_dot"])
+        else:
+            rates.append(savgol_filter(exp.signals[name], window, 2, deriv=1, delta=exp.dt))
+    return np.stack(rates, axis=1)
+
+
+def smoothed_outputs(model: GapModel, exp: Experiment, smoothing: float = RATE_WINDOW
+                     ) -> np.ndarray:
+    """The outputs through the same Savitzky-Golay filter, shape (m, n_outputs): a state
+    started there is off by a fraction of a quantizer's step, not by up to half of it."""
+    return savgol_filter(stack(exp, model.outputs), _window(exp, smoothing), 2, axis=0)
+
+
+def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
+           horizon: float = 0.5, effect: Effect | None = None, theta=None,
+           controller: PidSpec | None = None, engine: str = "compiled",
+           smoothing: float = RATE_WINDOW, segments=None) -> np.ndarray:
+    """Outputs simulated by ``method``, shape (m, n_outputs); each segment's first sample
+    equals the measurement. ``segments`` (indices into the multiple-shooting segments)
+    replays only those; the others' samples stay the measurement. ``engine`` "compiled" runs a built-in model's compiled loop
+    (:mod:`.compiled`), "python" the loop below, which any model of the protocol can use."""
+    params = model.params
+    t = exp.t
+    m, h = len(t), exp.dt
+    u = stack(exp, model.inputs).copy()
+    if effect is not None and effect.kind == "parameter":
+        params = effect.apply(theta, params)
+    input_column = model.inputs.index(effect.location) if (
+        effect is not None and effect.kind == "input") else None
+    in_the_loop = controller is not None and input_column == model.inputs.index(
+        controller.output)
+    if input_column is not None and not in_the_loop:
+        u[:, input_column] = effect.apply(theta, u[:, input_column], t)
+    y = stack(exp, model.outputs)
+    y_dot = measured_rates(model, exp, smoothing)
+    if method == "multiple_shooting":
+        steps = max(1, int(round(horizon / h)))
+    else:
+        steps = m - 1
+    starts = np.arange(0, m - 1, steps)
+    if segments is not None and method == "multiple_shooting":
+        starts = starts[segments]
+    x = model.initial_state(smoothed_outputs(model, exp, smoothing)[starts], y_dot[starts],
+                            params)
+    if getattr(model, "compiled", None) is not None and engine == "compiled":
+        return _run_compiled(model, params, u, y, x, starts, steps, h, effect, theta,
+                             controller, exp, in_the_loop)
+    force = _force(model, effect, theta, params, x)
+    sensor_column = model.outputs.index(effect.location) if (
+        effect is not None and effect.kind == "sensor") else None
+    sensor_memory = (effect.memory(theta, y[starts, sensor_column], None)
+                     if sensor_column is not None else None)
+    loop = _Pid(controller, model, exp, starts) if controller is not None else None
+    history = _InputHistory(effect, theta, t) if in_the_loop else None
+
+    def f(x, u_now):
+        dx = model.f(0.0, x, u_now, params)
+        if force is not None:
+            force.add(dx, x)
+        return dx
+
+    simulated = y.copy()
+    reading = y[starts].copy()
+    dt = h / model.substeps
+    for j in range(steps):
+        index = starts + j
+        live = index + 1 < m
+        if not live.any():
+            break
+        u_now = u[np.minimum(index, m - 1)].copy()
+        if loop is not None:
+            command = loop.command(index, reading)
+            column = model.inputs.index(controller.output)
+            u_now[:, column] = history.applied(index, command) if history else command
+        for _ in range(model.substeps):
+            k1 = f(x, u_now)
+            k2 = f(x + 0.5 * dt * k1, u_now)
+            k3 = f(x + 0.5 * dt * k2, u_now)
+            k4 = f(x + dt * k3, u_now)
+            x_next = x + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            if force is not None:
+                force.moved(x, x_next)
+            x = x_next
+        out = np.array(model.output(x, params), dtype=float)
+        if sensor_column is not None:
+            out[:, sensor_column], sensor_memory = effect.apply(theta, out[:, sensor_column],
+                                                                sensor_memory)
+        reading = out
+        simulated[index[live] + 1] = out[live]
+    return simulated
+
+
+class _Force:
+    """A generalized force at one joint, turned into accelerations of every joint."""
+
+    def __init__(self, model, effect, theta, params, x):
+        self.model, self.effect, self.theta, self.params = model, effect, theta, params
+        self.names = list(model.joints)
+        self.joint = model.joints[effect.location]
+        self.column = self.names.index(effect.location)
+        self.velocities = [model.joints[n].velocity for n in self.names]
+        q, qd = x[:, self.joint.position], x[:, self.joint.velocity]
+        self.memory = effect.memory(theta, q, qd) if effect.memory is not None else None
+
+    def add(self, dx, x):
+        tau = self.effect.apply(self.theta, x[:, self.joint.position],
+                                x[:, self.joint.velocity], self.memory)
+        if self.model.inverse_mass is None:
+            dx[:, self.joint.velocity] += tau / getattr(self.params, self.joint.inertia)
+        else:
+            gains = self.model.inverse_mass(x, self.params)[:, :, self.column]
+            dx[:, self.velocities] += gains * tau[:, None]
+
+    def moved(self, x, x_next):
+        if self.effect.advance is not None:
+            position = self.joint.position
+            self.memory = self.effect.advance(self.theta, self.memory,
+                                              x_next[:, position] - x[:, position])
+
+
+def _force(model, effect, theta, params, x):
+    if effect is None or effect.kind != "force":
+        return None
+    return _Force(model, effect, theta, params, x)
+
+
+class _Pid:
+    """The declared PID, batched over segments, reading the simulated measurement."""
+
+    def __init__(self, spec: PidSpec, model: GapModel, exp: Experiment, starts):
+        self.spec, self.h = spec, exp.dt
+        self.reference = exp.signals[spec.reference]
+        self.column = model.outputs.index(spec.measured)
+        self.integral = np.zeros(len(starts))
+        self.previous = None
+
+    def command(self, index, reading):
+        s = self.spec
+        measured = reading[:, self.column]
+        error = self.reference[index] - measured
+        signal = -measured if s.derivative == "measurement" else error
+        rate = (np.zeros_like(error) if self.previous is None
+                else (signal - self.previous) / self.h)
+        self.previous = signal
+        unclipped = s.kp * error + s.ki * (self.integral + error * self.h) + s.kd * rate
+        command = np.clip(unclipped, s.u_min, s.u_max)
+        self.integral = np.where(command == unclipped, self.integral + error * self.h,
+                                 self.integral)
+        return command
+
+
+class _InputHistory:
+    """An input effect on the controller's output, applied causally: the effect sees the
+    recent history of commands (a delay reaches at most 0.1 s back)."""
+
+    def __init__(self, effect, theta, t):
+        self.effect, self.theta, self.t = effect, theta, t
+        self.commands = np.zeros(len(t))
+        self.reach = int(math.ceil(0.1 / (t[1] - t[0]))) + 2
+
+    def applied(self, index, command):
+        i = int(index[0])
+        self.commands[i] = command[0]
+        first = max(0, i - self.reach)
+        window = self.effect.apply(self.theta, self.commands[first:i + 1], self.t[first:i + 1])
+        return np.full_like(command, window[-1])
+
+
+_EMPTY = np.zeros(0)
+
+
+def _run_compiled(model, params, u, y, x0, starts, steps, h, effect, theta, controller, exp,
+                  in_the_loop):
+    code = model.compiled
+    if code.pad_inputs:
+        u = np.concatenate([u, np.zeros((len(u), code.pad_inputs))], axis=1)
+    theta = np.asarray(theta if theta is not None else _EMPTY, dtype=float)
+    kind = effect.kind if effect is not None else None
+    force_code = compiled.FORCE_CODES[effect.name] if kind == "force" else 0
+    joint = model.joints[effect.location] if kind == "force" else None
+    sensor_code = compiled.SENSOR_CODES[effect.name] if kind == "sensor" else 0
+    input_code = compiled.INPUT_CODES[effect.name] if in_the_loop else 0
+    if controller is not None:
+        s = controller
+        pid = np.array([s.kp, s.ki, s.kd, 1.0 if s.derivative == "measurement" else 0.0,
+                        s.u_min, s.u_max])
+        reference = np.asarray(exp.signals[s.reference], dtype=float)
+        pid_input, pid_measured = model.inputs.index(s.output), model.outputs.index(s.measured)
+    else:
+        pid, reference, pid_input, pid_measured = _EMPTY, _EMPTY, 0, 0
+    return compiled.run(
+        code.rhs, code.outputs, np.ascontiguousarray(x0, dtype=float),
+        np.ascontiguousarray(u, dtype=float), starts.astype(np.int64), int(steps), float(h),
+        int(model.substeps),
+        code.pack(params), len(model.joints), force_code,
+        list(model.joints).index(effect.location) if joint else 0,
+        joint.position if joint else 0, joint.velocity if joint else 0,
+        theta if force_code else _EMPTY,
+        np.array(effect.constants if force_code and effect.constants else (1.0, 0.0)),
+        sensor_code, model.outputs.index(effect.location) if sensor_code else 0,
+        theta if sensor_code else _EMPTY, np.ascontiguousarray(y[starts], dtype=float),
+        np.array(y, dtype=float), pid, reference, pid_input, pid_measured, input_code,
+        theta if input_code else _EMPTY)
