@@ -1,4 +1,5 @@
 """The sim-to-real diagnosis on clean simulated data and on bad tables."""
+import dataclasses
 import json
 import math
 
@@ -13,28 +14,58 @@ from tendon_sim.gap.models import DRIVE
 NOMINAL = DRIVE.with_params({"J": 0.0626, "k_u": 1.0, "F_v": 0.047, "m_g": 1.0}, "test")
 
 
-def simulate(true_accel, seconds, seed, dt=1e-3, every=5):
-    """A pendulum run driven by a smooth random torque, integrated at 1 ms (RK4) and
-    sampled every 5 ms; ``true_accel(q, qd, u)`` is the real plant's acceleration."""
+def simulate(true_accel, seconds, seed, dt=1e-3, every=5, delay=0.0, sensor=None,
+             friction_state=None, amplitude=1.2):
+    """A pendulum run driven by a random torque, integrated at 1 ms (RK4) and sampled
+    every 5 ms; the torque is a command held between samples (a DAC at the sample rate);
+    ``true_accel(q, qd, u)`` is the real plant's acceleration.
+
+    ``delay`` [s]: the plant sees the recorded torque that late. ``sensor(q)`` maps the
+    true angle series to the reading. ``friction_state = (F_c, sigma)`` adds Dahl's
+    friction F, F' = sigma (q' - |q'| F / F_c), as a third state acting as -F.
+    ``amplitude`` [N m] of the torque: above m_g = 1 N m the pendulum goes over the top.
+    """
     rng = np.random.default_rng(seed)
     n = round(seconds / dt)
-    knots = rng.uniform(-1.2, 1.2, size=n // 200 + 2)
-    u = np.interp(np.arange(n), np.arange(len(knots)) * 200, knots)
-    x = np.zeros(2)
+    knots = rng.uniform(-amplitude, amplitude, size=n // 200 + 2)
+    u = np.repeat(np.interp(np.arange(0, n, every), np.arange(len(knots)) * 200, knots),
+                  every)[:n]
+    applied = np.interp(np.arange(n) * dt - delay, np.arange(n) * dt, u, left=u[0])
+    x = np.zeros(3)
     q = np.empty(n)
+    f_c, sigma = friction_state or (1.0, 0.0)
+    p = NOMINAL.params
 
     def f(x, ui):
-        return np.array([x[1], true_accel(x[0], x[1], ui)])
+        dahl = x[2] if friction_state else 0.0
+        return np.array([x[1], true_accel(x[0], x[1], ui) - dahl / p.J,
+                         sigma * (x[1] - abs(x[1]) * x[2] / f_c)])
 
     for i in range(n):
         q[i] = x[0]
-        k1 = f(x, u[i])
-        k2 = f(x + 0.5 * dt * k1, u[i])
-        k3 = f(x + 0.5 * dt * k2, u[i])
-        k4 = f(x + dt * k3, u[i])
+        k1 = f(x, applied[i])
+        k2 = f(x + 0.5 * dt * k1, applied[i])
+        k3 = f(x + 0.5 * dt * k2, applied[i])
+        k4 = f(x + dt * k3, applied[i])
         x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     t = np.arange(n)[::every] * dt
-    return Experiment("simulated", t - t[0], {"u": u[::every], "q": q[::every]})
+    reading = q[::every] if sensor is None else sensor(q[::every])
+    return Experiment("simulated", t - t[0], {"u": u[::every], "q": reading})
+
+
+def quantized(step):
+    return lambda q: step * np.floor(q / step + 0.5)
+
+
+def through_play(width):
+    """A sensor behind a play of ``width``: it moves only when the joint pushes it."""
+    def reading(q):
+        out, position = np.empty_like(q), q[0]
+        for i, value in enumerate(q):
+            position = min(max(position, value - width / 2), value + width / 2)
+            out[i] = position
+        return out
+    return reading
 
 
 def plant(extra=lambda q, qd, u: 0.0, u_map=lambda u: u, p=NOMINAL.params):
@@ -47,19 +78,41 @@ CASES = {
     "offset": (plant(lambda q, qd, u: 0.08), {"tau_0": 0.08}),
     "viscous_friction": (plant(lambda q, qd, u: -0.1 * qd), {"c": 0.1}),
     "saturation": (plant(u_map=lambda u: max(-0.7, min(0.7, u))), {"limit": 0.7}),
+    "parameter_mismatch": (plant(p=dataclasses.replace(NOMINAL.params, J=1.3 * 0.0626)),
+                           {"factor": 1.3}),
+}
+# Effects that need the simulation itself changed, not only the acceleration.
+RUNS = {
+    # Stribeck: 0.3 N m breakaway falling to 0.12 N m of sliding over ~0.3 rad/s, sampled
+    # at 1 kHz (at 5 ms, RK4's stability would smooth the law's sign over 0.03 rad/s).
+    "stiction": (dict(every=1, accel=plant(lambda q, qd, u: -(
+        0.12 + 0.18 * math.exp(-(qd / 0.3) ** 2)) * math.tanh(qd / 0.01))),
+        {"F_c": 0.12, "F_s": 0.3, "v_s": 0.3}),
+    "time_delay": (dict(delay=0.02), {"delay": 0.02}),
+    # Swinging below the top, so the model replays the run closely enough for a
+    # quantized replay to land on the same steps as the reading.
+    "quantization": (dict(sensor=quantized(0.05), amplitude=0.6), {"step": 0.05}),
+    "backlash": (dict(sensor=through_play(0.08)), {"width": 0.08}),
+    # 0.15 N m of sliding friction reached over a presliding angle of 0.02 rad.
+    "dahl_friction": (dict(friction_state=(0.15, 0.15 / 0.02)), {"F_c": 0.15, "z_0": 0.02}),
 }
 
 
-@pytest.mark.parametrize("effect", list(CASES))
+@pytest.mark.parametrize("effect", list(CASES) + list(RUNS))
 def test_a_single_effect_is_named_and_its_parameters_recovered(effect):
-    accel, truth = CASES[effect]
-    result = diagnose(NOMINAL, simulate(accel, 20.0, seed=1), simulate(accel, 20.0, seed=2))
+    if effect in CASES:
+        accel, truth = CASES[effect]
+        options = {}
+    else:
+        options, truth = dict(RUNS[effect][0]), RUNS[effect][1]
+        accel = options.pop("accel", plant())
+    result = diagnose(NOMINAL, simulate(accel, 20.0, seed=1, **options),
+                      simulate(accel, 20.0, seed=2, **options))
     verdict = result["verdict"]
     assert verdict["effect"] == effect, result["candidates"][:3]
     assert verdict["gap_closed"] > 0.7
-    best = result["candidates"][0]
     for name, value in truth.items():
-        assert abs(best["params"][name] / value - 1) < 0.10, (name, best["params"])
+        assert abs(verdict["params"][name] / value - 1) < 0.10, (name, verdict["params"])
 
 
 def test_no_effect_gives_none():
@@ -145,7 +198,7 @@ def test_a_measured_rate_starts_the_replay_where_quantized_positions_cannot(tmp_
     assert "q_dot" in with_rate.signals and "q_dot" not in without.signals
 
     def rms(exp):
-        r = normalised_residual(NOMINAL, exp, replay(NOMINAL, exp, 0.5))
+        r = normalised_residual(NOMINAL, exp, replay(NOMINAL, exp, "multiple_shooting", 0.5))
         return float(np.sqrt(np.mean(r ** 2)))
 
     quantization = count / math.sqrt(12) / np.std(q)   # the floor, normalised

@@ -1,6 +1,10 @@
 """The DLR joint demo: the whole graph in lockstep through a position and stiffness
 trajectory, recorded to MCAP, then summarised from the recording itself.
 
+The plant runs a "reality" profile (Coulomb friction on the link, which the thesis's
+model neglects), and the demo ends with the sim-to-real diagnosis of its own recording
+against the nominal model: fitted on the first half, checked on the second.
+
 Run ``dlr_demo`` (or ``make demo``) from the repository root.
 """
 from __future__ import annotations
@@ -85,7 +89,38 @@ def _parse(argv):
                         help="sim: the plant node behind the sim backend; comedi-stub: the "
                              "comedi backend on a comedilib stand-in built here with cc, "
                              "whose board is the same simulated plant (default: %(default)s)")
+    parser.add_argument("--reality-friction", type=float, default=REALITY_FRICTION,
+                        help="Coulomb friction on the link of the plant's reality profile "
+                             "[N m]; 0 runs the nominal model (default: %(default)s)")
     return parser.parse_args(argv)
+
+
+REALITY_FRICTION = 0.03   # [N m]: a tenth of the link's peak torque in the demo's moves
+SETTLE = 0.5              # [s]: the start-up (outputs enabled, pretension reached) is not data
+
+
+def reality_check(recording: Path, split: float | None = None) -> tuple[dict, Path]:
+    """The sim-to-real diagnosis of a DLR recording against the nominal dlr_joint model:
+    fitted on [SETTLE, split), checked on [split, end]; written beside the recording."""
+    from tendon_sim.gap.data import load_mcap
+    from tendon_sim.gap.diagnose import diagnose
+    from tendon_sim.gap.models import DLR_JOINT
+    from tendon_sim.gap.report import write_report
+
+    model = DLR_JOINT
+    run = load_mcap(recording, [*model.outputs, *model.inputs], model.recording)
+    split = split if split is not None else 0.5 * (SETTLE + run.t[-1])
+    series = {}
+    result = diagnose(model, run.window(SETTLE, split), run.window(split, run.t[-1] + 1.0),
+                      series=series, jobs=2)
+    result["windows"] = {"train": [SETTLE, split], "holdout": [split, float(run.t[-1])]}
+    out = recording.with_name(recording.stem + "-diagnosis")
+    out.mkdir(parents=True, exist_ok=True)
+    import json
+
+    (out / "diagnosis.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    write_report(result, series, out)
+    return result, out
 
 
 def _comedi_stub_setup(config: Path):
@@ -164,6 +199,10 @@ def main(argv=None) -> int:
             "trajectory_file"]
         duration = args.duration or load_trajectory(traj_file).duration
         overrides = {"recorder": {"output": str(output)}}
+        reality = args.board == "sim" and args.reality_friction > 0.0
+        if reality:
+            overrides["plant"] = {"reality": "link_friction",
+                                  "reality_friction": args.reality_friction}
         options = {}
         if args.board == "comedi-stub":
             stand_in, board, overrides["daq_bridge"] = _comedi_stub_setup(config)
@@ -181,6 +220,21 @@ DLR antagonistic joint, lockstep simulation ({args.board} board): {summary['dura
   position tracking   RMS {1e3 * summary['theta_rms']:.2f} mrad, max {1e3 * summary['theta_max']:.1f} mrad, final {1e3 * summary['theta_final']:.3f} mrad
   stiffness tracking  RMS {100 * summary['stiffness_rms']:.2f} %, final {100 * summary['stiffness_final']:.3f} % of the commanded stiffness
 {run.report(output, summary['gaps'])}""")
+    if run.fault is None:
+        print("sim-to-real diagnosis of the recording against the nominal model ...",
+              file=sys.stderr)
+        diagnosis, folder = reality_check(output)
+        verdict = diagnosis["verdict"]
+        train, holdout = diagnosis["windows"]["train"], diagnosis["windows"]["holdout"]
+        found = ("none" if verdict["effect"] == "none" else
+                 f"{verdict['effect']} at the {verdict['location']} ("
+                 + ", ".join(f"{k} = {v:.4f}" for k, v in verdict["params"].items())
+                 + f"), closes {100 * verdict['gap_closed']:.0f} % of the holdout gap")
+        profile = (f"Coulomb friction {args.reality_friction:.3f} N m on the link"
+                   if reality else "none (the nominal model)")
+        print(f"""  reality profile     {profile}
+  diagnosis           fitted on {train[0]:.2f}-{train[1]:.2f} s, checked on {holdout[0]:.2f}-{holdout[1]:.2f} s: {found}
+  report              {folder / 'report.html'}""")
     return 0 if run.fault is None else 1
 
 

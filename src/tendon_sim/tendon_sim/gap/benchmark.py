@@ -1,7 +1,7 @@
 """Blind benchmark of the diagnosis: ``sim2real benchmark --cases N --seed S``.
 
-Each case draws a model, one effect of its library (or none) with random parameters of a
-size that matters, and makes a TRAIN and a TEST run from the nominal model plus that
+Each case draws a model, one effect of its library (or, in a quarter of the cases, none)
+with random parameters of a size that matters, and makes a TRAIN and a TEST run from the nominal model plus that
 effect: open-loop runs from rest driven by smooth random inputs (TEST's knots are spaced
 differently from TRAIN's, so the trajectories differ), sampled at 1 kHz, with sensor
 noise and the board's quantization on every output. Only the two runs and the nominal
@@ -23,6 +23,7 @@ from .replay import replay
 
 SAMPLE_STEP = 1e-3        # [s]
 DURATION = 6.0            # [s] per run
+NONE_SHARE = 0.25         # of the cases have no effect: enough to measure false alarms
 
 
 @dataclass(frozen=True)
@@ -123,8 +124,8 @@ def run_case(model_name: str, seed: int) -> dict:
     peaks = [float(np.abs(train_template.signals[n]).max()) for n in model.inputs]
     effects = library(model, u_max * gain, rates, list(spans.values()),
                       SAMPLE_STEP / model.substeps, peaks)
-    names = sorted({e.name for e in effects}) + ["none"]
-    drawn = names[int(rng.integers(len(names)))]
+    names = sorted({e.name for e in effects})
+    drawn = "none" if rng.random() < NONE_SHARE else names[int(rng.integers(len(names)))]
     effect, theta = None, None
     if drawn != "none":
         choices = [e for e in effects if e.name == drawn]

@@ -41,6 +41,30 @@ def _force(code, theta, qd, memory, constants):
 
 
 @njit(cache=True)
+def _dahl(force, dq, theta):
+    """Dahl's friction state after a travel dq: the exact solution of
+    dF/dq = (sgn(dq) F_c - F) / z_0."""
+    if dq == 0.0:
+        return force
+    target = theta[0] if dq > 0.0 else -theta[0]
+    return target + (force - target) * math.exp(-abs(dq) / theta[1])
+
+
+@njit(cache=True)
+def dahl_history(positions, f_c, presliding):
+    """Dahl's friction state along a measured position series, from rest at its start,
+    shape (m,): what a segment that starts mid-record starts from."""
+    theta = np.array([f_c, presliding])
+    out = np.empty(positions.shape[0])
+    force = 0.0
+    out[0] = 0.0
+    for i in range(1, positions.shape[0]):
+        force = _dahl(force, positions[i] - positions[i - 1], theta)
+        out[i] = force
+    return out
+
+
+@njit(cache=True)
 def _stage(rhs, x, u, q, tau, code, joint, velocity, theta, memory, v):
     if code > 0:
         tau[joint] = _force(code, theta, x[velocity], memory, v)
@@ -63,20 +87,19 @@ def _input(code, theta, commands, i, h):
 
 @njit(cache=True)
 def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, force_code, joint, position,
-        velocity, force_theta, v, sensor_code, sensor_column, sensor_theta, y0, simulated,
+        velocity, force_theta, v, memory0, sensor_code, sensor_column, sensor_theta, y0, simulated,
         pid, reference, pid_input, pid_measured, input_code, input_theta):
     """Fill ``simulated`` (m, n_outputs), prefilled with the measurement, segment by
-    segment, each sample step in ``substeps`` RK4 steps; ``v`` holds the force law's constants (:mod:`.effects`), ``pid`` is [kp, ki, kd, derivative on measurement (1) or error (0), u_min,
+    segment, each sample step in ``substeps`` RK4 steps; ``v`` holds the force law's
+    constants (:mod:`.effects`), ``memory0`` its memory at each segment's start (empty
+    for none), ``pid`` is [kp, ki, kd, derivative on measurement (1) or error (0), u_min,
     u_max], empty for no controller."""
     m = u.shape[0]
     dt = h / substeps
     tau = np.zeros(n_joints)
     for b in range(x0.shape[0]):
         x = x0[b].copy()
-        memory = 0.0
-        if force_code == 3:
-            memory = force_theta[0] * math.tanh(
-                x[velocity] / max(v[0], force_theta[0] * v[1]))
+        memory = memory0[b] if memory0.size > 0 else 0.0
         reading = y0[b].copy()
         sensor_memory = reading[sensor_column] if sensor_code > 0 else 0.0
         integral = 0.0
@@ -101,22 +124,21 @@ def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, force_code
                 u_now[pid_input] = _input(input_code, input_theta, commands, i, h)
             for _ in range(substeps):
                 tau[:] = 0.0
+                # Dahl's force over the step: its value half a step of travel ahead.
+                held = memory
+                if force_code == 3:
+                    held = _dahl(memory, 0.5 * dt * x[velocity], force_theta)
                 k1 = _stage(rhs, x, u_now, q, tau, force_code, joint, velocity, force_theta,
-                            memory, v)
+                            held, v)
                 k2 = _stage(rhs, x + 0.5 * dt * k1, u_now, q, tau, force_code, joint,
-                            velocity, force_theta, memory, v)
+                            velocity, force_theta, held, v)
                 k3 = _stage(rhs, x + 0.5 * dt * k2, u_now, q, tau, force_code, joint,
-                            velocity, force_theta, memory, v)
+                            velocity, force_theta, held, v)
                 k4 = _stage(rhs, x + dt * k3, u_now, q, tau, force_code, joint, velocity,
-                            force_theta, memory, v)
+                            force_theta, held, v)
                 x_next = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
                 if force_code == 3:
-                    dq = x_next[position] - x[position]
-                    if dq != 0.0:
-                        direction = 1.0 if dq > 0.0 else -1.0
-                        target = direction * force_theta[0]
-                        memory = target + (memory - target) * math.exp(-abs(dq)
-                                                                       / force_theta[1])
+                    memory = _dahl(memory, x_next[position] - x[position], force_theta)
                 x = x_next
             reading = outputs(x, q)
             if sensor_code == 1:

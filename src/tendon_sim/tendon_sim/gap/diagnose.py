@@ -94,8 +94,10 @@ def _rms_per_output(r: np.ndarray) -> np.ndarray:
 
 
 def choose_replay(model: GapModel, train: Experiment, method: str, horizon: float,
-                  controller: PidSpec | None) -> ReplaySetup:
-    """The replay ``method`` names, or for ``auto`` the one the module docstring says."""
+                  controller: PidSpec | None, holdout: Experiment | None = None
+                  ) -> ReplaySetup:
+    """The replay ``method`` names, or for ``auto`` the one the module docstring says
+    (open loop must hold on the holdout too: nothing is fitted in choosing)."""
     if method != "auto":
         return ReplaySetup(method, horizon, controller)
     if controller is not None:
@@ -109,9 +111,14 @@ def choose_replay(model: GapModel, train: Experiment, method: str, horizon: floa
     best = int(np.argmin([np.sum(score) for score in scores]))
     shooting, shooting_rms = shootings[best], scores[best]
     open_loop = ReplaySetup("open_loop", horizon, smoothing=shooting.smoothing)
-    open_rms = _rms_per_output(normalised_residual(model, train, open_loop.run(model, train)))
-    drifts = np.any(~(open_rms <= OPEN_LOOP_RATIO * shooting_rms + 1e-9))
-    return shooting if drifts else open_loop
+    for exp in (train, holdout) if holdout is not None else (train,):
+        open_rms = _rms_per_output(normalised_residual(model, exp, open_loop.run(model, exp)))
+        if exp is not train:
+            shooting_rms = _rms_per_output(normalised_residual(model, exp,
+                                                               shooting.run(model, exp)))
+        if np.any(~(open_rms <= OPEN_LOOP_RATIO * shooting_rms + 1e-9)):
+            return shooting
+    return open_loop
 
 
 @dataclass(frozen=True)
@@ -338,7 +345,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     measured outputs and inputs, the nominal and the verdict's replays, and the regimes.
     ``jobs`` > 1 fits the candidates in that many forked processes.
     """
-    setup = choose_replay(model, train, method, horizon, controller)
+    setup = choose_replay(model, train, method, horizon, controller, holdout)
     progress(f"replay: {setup.method}" + (f", horizon {setup.horizon} s"
                                           if setup.method == "multiple_shooting" else ""))
     nominal_train = normalised_residual(model, train, setup.run(model, train))

@@ -29,6 +29,8 @@ from typing import Callable
 
 import numpy as np
 
+from .compiled import dahl_history
+
 # Friction laws need sign(q') without a discontinuity for the integrator: tanh(q'/v),
 # v this share of the experiment's largest rate (far below the speeds that matter), and
 # at least F h / J, which keeps the law's slope F / v within what RK4 at step h
@@ -55,7 +57,9 @@ class Effect:
         sensor: ``(theta, y, memory) -> (y, memory)`` for one output over a batch;
         parameter: ``(theta, params) -> params``.
     memory : callable, optional
-        force or sensor: ``(theta, q, q_dot) -> memory`` at a segment's start, (B,).
+        force: ``(theta, positions) -> memory`` along the joint's measured positions (m,),
+        read at each segment's start; sensor: ``(theta, y, y_dot) -> memory`` at the
+        segment's start, (B,).
     advance : callable, optional
         force: ``(theta, memory, dq) -> memory`` after a step that moved the joint by dq.
     log_scale : tuple of bool
@@ -154,7 +158,7 @@ def library(model, scale: float, rates, spans, dt: float, input_peaks=None) -> l
             lambda theta, p, name=name: dataclasses.replace(
                 p, **{name: getattr(p, name) * theta[0]}),
             negligible=lambda theta: abs(theta[0] - 1.0) < 0.02))
-    effects += _structural(model)
+    effects += _structural(model, dt)
     return effects
 
 
@@ -183,8 +187,9 @@ def _friction(joint: str, scale: float, rate_scale: float, step_per_inertia: flo
     def dahl(theta, q, qd, memory):
         return -memory
 
-    def dahl_start(theta, q, qd):
-        return theta[0] * _smooth_sign(qd, max(v, theta[0] * step_per_inertia))
+    def dahl_start(theta, positions):
+        return dahl_history(np.ascontiguousarray(positions, dtype=float), float(theta[0]),
+                            float(theta[1]))
 
     def dahl_advance(theta, memory, dq):
         f_c, presliding = theta
@@ -241,15 +246,13 @@ def _play(theta, y, memory):
     return reading, reading
 
 
-def _structural(model) -> list[Effect]:
+def _structural(model, dt: float) -> list[Effect]:
     """Elastic damping where the nominal has none, and the model's declared variants."""
     effects = []
-    for name in getattr(model, "elastic", ()):
+    for name, upper_bound in getattr(model, "elastic", {}).items():
         if getattr(model.params, name) != 0.0:
             continue
-        # A damping whose time constant with the element's stiffness reaches 10 ms.
-        stiffness = getattr(model.params, "k", 1.0)
-        upper = 1e-2 * stiffness
+        upper = upper_bound(model.params, dt)
         effects.append(Effect(
             "elastic_damping", "parameter", name, (name,), (0.0,), (upper,), (0.1 * upper,),
             lambda theta, p, name=name: dataclasses.replace(p, **{name: float(theta[0])})))

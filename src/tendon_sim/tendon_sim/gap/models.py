@@ -67,9 +67,10 @@ class GapModel:
         ``inverse_mass(x, p) -> (B, k, k)``: accelerations of the k joints per unit
         generalized force, for a model whose inertia couples them; None: diagonal, each
         joint's ``inertia`` parameter.
-    elastic : tuple of str
+    elastic : mapping of str to callable
         Parameters that are elastic-element dampings the nominal may leave at zero
-        (``elastic_damping`` fits them).
+        (``elastic_damping`` fits them), each with ``upper(p, h)``: the largest the
+        replay's step h integrates stably.
     variants : mapping of str to (str, dict)
         Structural effects the model carries as parameters: effect name -> (location,
         {parameter: (lower, upper, initial)}), plus fixed values under ``"set"``.
@@ -103,7 +104,7 @@ class GapModel:
     initial_state: Callable
     joints: Mapping[str, Joint]
     inverse_mass: Callable | None = None
-    elastic: tuple[str, ...] = ()
+    elastic: Mapping[str, Callable] = dataclasses.field(default_factory=dict)
     variants: Mapping[str, tuple] = dataclasses.field(default_factory=dict)
     input_gain: Callable = lambda p: getattr(p, "k_u", 1.0)
     mismatch: tuple[str, ...] | None = None
@@ -195,7 +196,9 @@ DLR_JOINT = GapModel(
     output=lambda x, p: x[:, [0, 2, 4]], initial_state=_dlr_initial,
     joints={"link": Joint(0, 1, "J_j", "b_j"), "alpha": Joint(2, 3, "J_m", "b_m"),
             "beta": Joint(4, 5, "J_m", "b_m")},
-    elastic=("b",),
+    # A Hunt-Crossley b whose motor-side damping time r_m^2 b e^(gamma eps) / J_m stays
+    # above a step at the top of the range (e^(gamma eps) ~ 6).
+    elastic={"b": lambda p, h: p.J_m / (6.0 * p.r_m ** 2 * h)},
     mismatch=("J_j", "b_j", "r_j", "m_j", "l_c", "J_m", "b_m", "r_m", "k", "b", "gamma"),
     chain={"alpha": "actuator", "beta": "actuator", "theta": "load"},
     slack_signal=lambda y, p: np.minimum(p.r_m * y[:, 1] + p.r_j * y[:, 0],
@@ -245,11 +248,21 @@ def _rig_output(x, p):
     return np.array([three_mass.output(row, core) for row in x]).reshape(len(x), 4)
 
 
+def _stretch(tension, k, p):
+    """A half-tendon's stretch for a measured tension: T / k, plus the slack a
+    unilateral tendon takes up first (half of it, where the tension says only that the
+    tendon is slack)."""
+    if not p.unilateral:
+        return tension / k
+    return np.where(tension > 0.0, tension / k + p.slack, 0.5 * p.slack)
+
+
 def _rig_initial(y, yd, p):
-    """Tendon mass from the input tension (x3 = x1 - T_in / k); its friction state from
-    the tendon's quasi-static balance (m3 is tiny), T_in - T_out."""
+    """Tendon mass between the actuator and the load, each half stretched as its
+    tension says (the mean of the two positions that gives); its friction state from the
+    tendon's quasi-static balance (m3 is tiny), T_in - T_out."""
     k = p.k / (1.0 + p.k * p.sheath_compliance)
-    x3 = y[:, 0] - y[:, 2] / k
+    x3 = 0.5 * ((y[:, 0] - _stretch(y[:, 2], k, p)) + (y[:, 1] + _stretch(y[:, 3], k, p)))
     v3 = 0.5 * (yd[:, 0] + yd[:, 1])
     bound = p.mu * p.gamma * np.abs(y[:, 2] + y[:, 3]) / 2.0
     friction = np.clip(y[:, 2] - y[:, 3], -bound, bound)
@@ -263,9 +276,12 @@ TENDON_RIG = GapModel(
     outputs=three_mass.OUTPUTS, params=GapTendonRigParams(), f=_rig_f, output=_rig_output,
     initial_state=_rig_initial,
     joints={"actuator": Joint(0, 1, "m1", "b1"), "load": Joint(2, 3, "m2", "b2")},
-    elastic=("c_t",),
+    # The tendon's damping acts on its macro element m3: c_t / m3 within 1 / h.
+    elastic={"c_t": lambda p, h: p.m3 / h},
     # mu and gamma enter only as their product nu (3.20).
-    mismatch=("m1", "m2", "m3", "b1", "b2", "b3", "k", "mu", "sigma", "k_env"),
+    # A softer tendon is a compliant sheath in this model: the library offers the
+    # compliance (sheath_compliance) for it, not a mismatch of k.
+    mismatch=("m1", "m2", "m3", "b1", "b2", "b3", "mu", "sigma", "k_env"),
     chain={"x_act": "actuator", "t_in": "transmission", "t_out": "transmission",
            "x_load": "load"},
     slack_signal=lambda y, p: np.minimum(y[:, 2], y[:, 3]),

@@ -137,10 +137,15 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         starts = starts[segments]
     x = model.initial_state(smoothed_outputs(model, exp, smoothing)[starts], y_dot[starts],
                             params)
+    memory0 = None
+    if effect is not None and effect.kind == "force" and effect.memory is not None:
+        joint = model.joints[effect.location]
+        history = model.initial_state(smoothed_outputs(model, exp, smoothing), y_dot, params)
+        memory0 = effect.memory(theta, history[:, joint.position])[starts]
     if getattr(model, "compiled", None) is not None and engine == "compiled":
         return _run_compiled(model, params, u, y, x, starts, steps, h, effect, theta,
-                             controller, exp, in_the_loop)
-    force = _force(model, effect, theta, params, x)
+                             controller, exp, in_the_loop, memory0)
+    force = _force(model, effect, theta, params, memory0)
     sensor_column = model.outputs.index(effect.location) if (
         effect is not None and effect.kind == "sensor") else None
     sensor_memory = (effect.memory(theta, y[starts, sensor_column], None)
@@ -168,6 +173,8 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
             column = model.inputs.index(controller.output)
             u_now[:, column] = history.applied(index, command) if history else command
         for _ in range(model.substeps):
+            if force is not None:
+                force.hold(x, dt)
             k1 = f(x, u_now)
             k2 = f(x + 0.5 * dt * k1, u_now)
             k3 = f(x + 0.5 * dt * k2, u_now)
@@ -188,18 +195,24 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
 class _Force:
     """A generalized force at one joint, turned into accelerations of every joint."""
 
-    def __init__(self, model, effect, theta, params, x):
+    def __init__(self, model, effect, theta, params, memory0):
         self.model, self.effect, self.theta, self.params = model, effect, theta, params
         self.names = list(model.joints)
         self.joint = model.joints[effect.location]
         self.column = self.names.index(effect.location)
         self.velocities = [model.joints[n].velocity for n in self.names]
-        q, qd = x[:, self.joint.position], x[:, self.joint.velocity]
-        self.memory = effect.memory(theta, q, qd) if effect.memory is not None else None
+        self.memory = memory0
+
+    def hold(self, x, dt):
+        """The memory the force uses over a step (Dahl's: half a step of travel ahead)."""
+        self.held = self.memory
+        if self.effect.advance is not None:
+            self.held = self.effect.advance(self.theta, self.memory,
+                                            0.5 * dt * x[:, self.joint.velocity])
 
     def add(self, dx, x):
         tau = self.effect.apply(self.theta, x[:, self.joint.position],
-                                x[:, self.joint.velocity], self.memory)
+                                x[:, self.joint.velocity], self.held)
         if self.model.inverse_mass is None:
             dx[:, self.joint.velocity] += tau / getattr(self.params, self.joint.inertia)
         else:
@@ -213,10 +226,10 @@ class _Force:
                                               x_next[:, position] - x[:, position])
 
 
-def _force(model, effect, theta, params, x):
+def _force(model, effect, theta, params, memory0):
     if effect is None or effect.kind != "force":
         return None
-    return _Force(model, effect, theta, params, x)
+    return _Force(model, effect, theta, params, memory0)
 
 
 class _Pid:
@@ -265,7 +278,7 @@ _EMPTY = np.zeros(0)
 
 
 def _run_compiled(model, params, u, y, x0, starts, steps, h, effect, theta, controller, exp,
-                  in_the_loop):
+                  in_the_loop, memory0):
     code = model.compiled
     if code.pad_inputs:
         u = np.concatenate([u, np.zeros((len(u), code.pad_inputs))], axis=1)
@@ -292,6 +305,7 @@ def _run_compiled(model, params, u, y, x0, starts, steps, h, effect, theta, cont
         joint.position if joint else 0, joint.velocity if joint else 0,
         theta if force_code else _EMPTY,
         np.array(effect.constants if force_code and effect.constants else (1.0, 0.0)),
+        np.ascontiguousarray(memory0, dtype=float) if memory0 is not None else _EMPTY,
         sensor_code, model.outputs.index(effect.location) if sensor_code else 0,
         theta if sensor_code else _EMPTY, np.ascontiguousarray(y[starts], dtype=float),
         np.array(y, dtype=float), pid, reference, pid_input, pid_measured, input_code,

@@ -1,0 +1,94 @@
+"""The diagnosis on the models beyond the drive: the DLR joint's link friction, and the
+compiled replay against the Python one for every model.
+
+The truth is the plant node's own integration (``tendon_sim.core``) with the effect in
+its parameters, so what is tested is that the diagnosis finds in a recording of the
+plant what the plant was given.
+"""
+import numpy as np
+import pytest
+
+from tendon_sim.core import dlr_joint
+from tendon_sim.gap.data import Experiment
+from tendon_sim.gap.diagnose import diagnose
+from tendon_sim.gap.effects import library
+from tendon_sim.gap.models import DLR_JOINT, MODELS
+from tendon_sim.gap.replay import PidSpec, replay
+
+DT = 1e-3
+
+
+def _dlr_run(friction, seed, seconds=3.0):
+    """The DLR joint's motors driven by torques around a pretension, so the link moves
+    against its Coulomb friction (the plant's 'reality' integration)."""
+    p = DLR_JOINT.params
+    rng = np.random.default_rng(seed)
+    n = int(seconds / DT)
+    knots = rng.uniform(-0.15, 0.15, size=(n // 200 + 2, 2))
+    torque = np.stack([np.interp(np.arange(n), np.arange(len(knots)) * 200, knots[:, j])
+                       for j in range(2)], axis=1) + 0.12
+    x = dlr_joint.rest_state(0.0, 0.0, 0.0)
+    rows = []
+    for i in range(n):
+        rows.append(dlr_joint.output(x))
+        x = dlr_joint.advance_with_link_friction(x, torque[i], p, DT, 4, friction)
+    y = np.array(rows)
+    signals = dict(zip(DLR_JOINT.outputs, y.T))
+    signals.update(tau_alpha=torque[:, 0], tau_beta=torque[:, 1])
+    return Experiment("dlr", np.arange(n) * DT, signals)
+
+
+def test_the_dlr_joints_link_friction_is_found_at_the_link():
+    result = diagnose(DLR_JOINT, _dlr_run(0.02, 1), _dlr_run(0.02, 2), jobs=2)
+    verdict = result["verdict"]
+    assert (verdict["effect"], verdict["location"]) == ("coulomb_friction", "link"), (
+        result["candidates"][:3])
+    assert abs(verdict["params"]["F_c"] / 0.02 - 1) < 0.10
+    assert result["localization"]["block"] == "load"
+
+
+def _experiment(model, seed, n=1500):
+    """Outputs the nominal model gives for smooth inputs around a working point."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * DT
+    base = {"drive": [0.0], "pendulum": [0.0], "dlr_joint": [0.12, 0.12],
+            "tendon_rig": [2.0]}[model.name]
+    scale = {"drive": 0.8, "pendulum": 2.0, "dlr_joint": 0.1, "tendon_rig": 1.5}[model.name]
+    signals = {name: b + scale * np.sin(2 * np.pi * rng.uniform(0.5, 2.0) * t)
+               for name, b in zip(model.inputs, base)}
+    rest = {"drive": [0.0], "pendulum": [0.0, np.pi], "dlr_joint": [0.0, 0.2, 0.2],
+            "tendon_rig": [0.0 + 2 * 2.0 / 7500 + 0.02, 0.02, 2.0, 2.0]}[model.name]
+    signals.update({name: np.full(n, r) for name, r in zip(model.outputs, rest)})
+    exp = Experiment("x", t, signals)
+    y = replay(model, exp, "open_loop")
+    signals.update(dict(zip(model.outputs, y.T)))
+    return Experiment("x", t, signals)
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_the_compiled_replay_is_the_python_replay(name):
+    """Every effect, open loop and multiple shooting, and the closed loop: the compiled
+    loop and the loop any user model runs give the same outputs."""
+    model = MODELS[name]
+    exp = _experiment(model, 3)
+    y = np.stack([exp.signals[o] for o in model.outputs], axis=1)
+    span = np.ptp(y, axis=0) + 1e-6
+    effects = library(model, 1.0, {j: 1.0 for j in model.joints}, span, DT / model.substeps,
+                      [1.0] * len(model.inputs))
+    for effect in effects:
+        theta = np.array(effect.initial)
+        for method in ("open_loop", "multiple_shooting"):
+            fast = replay(model, exp, method, 0.5, effect, theta)
+            slow = replay(model, exp, method, 0.5, effect, theta, engine="python")
+            assert np.allclose(fast, slow, rtol=0, atol=1e-4 * span.max(), equal_nan=True), (
+                effect.name, effect.location, method)
+    controller = PidSpec(reference=model.outputs[0], measured=model.outputs[0],
+                         output=model.inputs[0], kp=2.0, ki=1.0, kd=0.05, u_min=-1.0,
+                         u_max=1.0)
+    for effect in [None] + [e for e in effects if e.kind == "input"]:
+        theta = None if effect is None else np.array(effect.initial)
+        fast = replay(model, exp, "closed_loop", effect=effect, theta=theta,
+                      controller=controller)
+        slow = replay(model, exp, "closed_loop", effect=effect, theta=theta,
+                      controller=controller, engine="python")
+        assert np.allclose(fast, slow, rtol=0, atol=1e-4 * span.max(), equal_nan=True)
