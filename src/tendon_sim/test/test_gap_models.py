@@ -1,5 +1,6 @@
-"""The diagnosis on the models beyond the drive: the DLR joint's link friction, and the
-compiled replay against the Python one for every model.
+"""The diagnosis on the models beyond the drive: the DLR joint's link friction (in a run
+the plant's own integration made), and the compiled replay against the Python one for
+every model.
 
 The truth is the plant node's own integration (``tendon_sim.core``) with the effect in
 its parameters, so what is tested is that the diagnosis finds in a recording of the
@@ -8,7 +9,7 @@ plant what the plant was given.
 import numpy as np
 import pytest
 
-from tendon_sim.core import dlr_joint
+from tendon_sim.gap.benchmark import dlr_link_friction_run
 from tendon_sim.gap.data import Experiment
 from tendon_sim.gap.diagnose import diagnose
 from tendon_sim.gap.effects import library
@@ -18,28 +19,9 @@ from tendon_sim.gap.replay import PidSpec, replay
 DT = 1e-3
 
 
-def _dlr_run(friction, seed, seconds=3.0):
-    """The DLR joint's motors driven by torques around a pretension, so the link moves
-    against its Coulomb friction (the plant's 'reality' integration)."""
-    p = DLR_JOINT.params
-    rng = np.random.default_rng(seed)
-    n = int(seconds / DT)
-    knots = rng.uniform(-0.15, 0.15, size=(n // 200 + 2, 2))
-    torque = np.stack([np.interp(np.arange(n), np.arange(len(knots)) * 200, knots[:, j])
-                       for j in range(2)], axis=1) + 0.12
-    x = dlr_joint.rest_state(0.0, 0.0, 0.0)
-    rows = []
-    for i in range(n):
-        rows.append(dlr_joint.output(x))
-        x = dlr_joint.advance_with_link_friction(x, torque[i], p, DT, 4, friction)
-    y = np.array(rows)
-    signals = dict(zip(DLR_JOINT.outputs, y.T))
-    signals.update(tau_alpha=torque[:, 0], tau_beta=torque[:, 1])
-    return Experiment("dlr", np.arange(n) * DT, signals)
-
-
 def test_the_dlr_joints_link_friction_is_found_at_the_link():
-    result = diagnose(DLR_JOINT, _dlr_run(0.02, 1), _dlr_run(0.02, 2), jobs=2)
+    result = diagnose(DLR_JOINT, dlr_link_friction_run(3.0, 1, 0.02),
+                      dlr_link_friction_run(3.0, 2, 0.02), jobs=2)
     verdict = result["verdict"]
     assert (verdict["effect"], verdict["location"]) == ("coulomb_friction", "link"), (
         result["candidates"][:3])

@@ -40,11 +40,13 @@ class Scenario:
 
 
 SCENARIOS = {
-    # A pendulum on a motor shaft (the DFKI rig's sizes): encoder of 4096 counts per turn.
+    # A pendulum on a motor shaft (the DFKI rig's sizes): encoder of 4096 counts per turn;
+    # torques below m_g, so it swings and reverses in TRAIN as in TEST (a run that only
+    # spins one way shows no play and no reversal for a fit to find).
     "drive": Scenario(
         MODELS["drive"].with_params({"J": 0.0626, "k_u": 1.0, "F_v": 0.047, "m_g": 1.0},
                                     "benchmark"),
-        amplitude=(1.2,), rest=(0.0,), noise=(2e-4,), board_step=(2 * math.pi / 4096,)),
+        amplitude=(0.8,), rest=(0.0,), noise=(2e-4,), board_step=(2 * math.pi / 4096,)),
     # The Quanser pendulum of chapter 7, hanging (theta = pi), arm potentiometer on a
     # 16-bit ADC (P_s = 1.637 rad/V over +-10 V) and a 4096-count pendulum encoder.
     "pendulum": Scenario(
@@ -106,6 +108,33 @@ def _true_parameters(effect, rng, scale, u_max, spans) -> np.ndarray:
         return np.array([rng.uniform(0.01, 0.04) * spans[effect.location]])
     lower, upper = np.array(effect.lower), np.array(effect.upper)
     return lower + rng.uniform(0.3, 0.7, size=len(lower)) * (upper - lower)
+
+
+def dlr_link_friction_run(seconds: float, seed: int, friction: float,
+                          encoder_step: float = 0.0) -> Experiment:
+    """A DLR joint run integrated by the plant's own code with Coulomb friction on the
+    link: motor torques of 0.12 N m pretension plus random knots of +-0.15 N m every
+    0.2 s, sampled at 1 kHz, the angles read through encoders of ``encoder_step`` [rad]
+    (0: exact)."""
+    from ..core import dlr_joint
+
+    model = MODELS["dlr_joint"]
+    rng = np.random.default_rng(seed)
+    n = int(round(seconds / SAMPLE_STEP))
+    knots = rng.uniform(-0.15, 0.15, size=(n // 200 + 2, 2))
+    torque = np.stack([np.interp(np.arange(n), np.arange(len(knots)) * 200, knots[:, j])
+                       for j in range(2)], axis=1) + 0.12
+    x = dlr_joint.rest_state(0.0, 0.0, 0.0)
+    rows = np.empty((n, 3))
+    for i in range(n):
+        rows[i] = dlr_joint.output(x)
+        x = dlr_joint.advance_with_link_friction(x, torque[i], model.params, SAMPLE_STEP,
+                                                 model.substeps, friction)
+    if encoder_step:
+        rows = encoder_step * np.floor(rows / encoder_step + 0.5)
+    signals = dict(zip(model.outputs, rows.T))
+    signals.update(tau_alpha=torque[:, 0], tau_beta=torque[:, 1])
+    return Experiment("dlr_joint", np.arange(n) * SAMPLE_STEP, signals)
 
 
 def run_case(model_name: str, seed: int) -> dict:

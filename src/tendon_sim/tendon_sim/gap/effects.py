@@ -36,6 +36,7 @@ from .compiled import dahl_history
 # at least F h / J, which keeps the law's slope F / v within what RK4 at step h
 # integrates on an inertia J (h F / (J v) <= 1): a sharper sign only chatters.
 SIGN_SMOOTHING = 2e-3
+MAX_READINGS = 5000       # readings a lattice estimate looks at
 EFFECT_NAMES = ("coulomb_friction", "stiction", "dahl_friction", "viscous_friction",
                 "backlash", "saturation", "time_delay", "quantization", "offset",
                 "parameter_mismatch", "elastic_damping", "sheath_compliance", "cable_slack")
@@ -225,13 +226,19 @@ def lattice_step(y: np.ndarray, lower: float, upper: float, strength: float = 0.
     For each candidate step the readings' phases on its lattice are averaged as unit
     vectors: readings on the lattice give a mean of length 1, readings spread over it 0.
     Every sub-multiple of a quantizer's step scores as high as the step, so the answer is
-    the peak of the largest step scoring at least ``strength`` of the best.
+    the peak of the largest step scoring at least ``strength`` of the best. At most
+    ``MAX_READINGS`` readings, drawn at random, keep the cost bounded. The steps are
+    searched 0.35 % apart, which resolves the lattice of a quantizer coarse enough to
+    matter (a few tens of levels over the record); a fine one (an encoder's hundreds of
+    levels) is beyond it, and there the replay's own scan decides.
     """
-    values, counts = np.unique(np.round(np.asarray(y, dtype=float), 12), return_counts=True)
+    y = np.asarray(y, dtype=float)
+    if len(y) > MAX_READINGS:
+        y = np.random.default_rng(0).choice(y, MAX_READINGS, replace=False)
+    values, counts = np.unique(np.round(y, 12), return_counts=True)
     weights = counts / counts.sum()
-    steps = np.geomspace(lower, upper, 4000)
-    phases = np.exp(2j * np.pi * values[None, :] / steps[:, None])
-    score = np.abs(phases @ weights)
+    steps = np.geomspace(lower, upper, 2500)
+    score = np.abs(np.exp(2j * np.pi * values[None, :] / steps[:, None]) @ weights)
     i = int(np.nonzero(score >= strength * score.max())[0][-1])
     while i > 0 and score[i - 1] >= score[i]:
         i -= 1

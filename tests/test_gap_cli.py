@@ -1,0 +1,130 @@
+"""sim2real on the project's own recordings (MCAP), closed-loop replay from --params, the
+report it writes, and the benchmark's summary."""
+import json
+import math
+
+import numpy as np
+import pytest
+from mcap_ros2.writer import Writer
+
+from supervisor.core.msg_definitions import full_definition
+from tendon_sim.gap import cli
+from tendon_sim.gap.benchmark import summarize
+from tendon_sim.gap.data import DataError, load_mcap
+from tendon_sim.gap.models import DRIVE
+
+DT = 1e-3
+
+
+def _write_recording(path, t, positions, efforts):
+    """/joint_states (positions by name) and /motor_command (efforts by name), stamped
+    with t, as the recorder writes them."""
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        schema = writer.register_msgdef("sensor_msgs/msg/JointState",
+                                        full_definition("sensor_msgs/msg/JointState"))
+        for i, stamp in enumerate(t):
+            header = {"stamp": {"sec": int(stamp), "nanosec": int(round((stamp % 1) * 1e9))},
+                      "frame_id": ""}
+            for topic, field, values in (("/joint_states", "position", positions),
+                                         ("/motor_command", "effort", efforts)):
+                if values is None or (topic == "/motor_command" and i % 2):
+                    continue                   # commands every other sample: held between
+                message = {"header": header, "name": list(values), "position": [],
+                           "velocity": [], "effort": []}
+                message[field] = [float(v[i]) for v in values.values()]
+                writer.write_message(topic, schema, message, log_time=int(stamp * 1e9),
+                                     publish_time=int(stamp * 1e9))
+        writer.finish()
+
+
+def test_a_recording_is_read_by_topic_field_and_name_with_commands_held(tmp_path):
+    t = 10.0 + np.arange(50) * DT
+    path = tmp_path / "run.mcap"
+    _write_recording(path, t, {"theta": np.sin(t), "alpha": np.cos(t)},
+                     {"alpha": np.arange(50.0)})
+    run = load_mcap(path, ["theta", "tau"], {"theta": "/joint_states.position.theta",
+                                             "tau": "/motor_command.effort.alpha"})
+    assert run.t[0] == 0.0 and run.dt == pytest.approx(DT)
+    assert run.signals["theta"] == pytest.approx(np.sin(t), abs=1e-12)
+    # Commands came at even samples only: an odd sample holds the one before it.
+    assert run.signals["tau"][:4] == pytest.approx([0.0, 0.0, 2.0, 2.0])
+    with pytest.raises(DataError, match="'beta'.*never in the recording.*--columns"):
+        load_mcap(path, ["theta", "beta"], {"theta": "/joint_states.position.theta",
+                                            "beta": "/joint_states.position.beta"})
+    with pytest.raises(DataError, match="no source for signal 'u'"):
+        load_mcap(path, ["theta", "u"], {"theta": "/joint_states.position.theta"})
+
+
+def _drive_run(seed, seconds=6.0, friction=0.15):
+    """The drive under a PD loop tracking a random reference; returns the table's
+    columns (the torque the loop applied is recorded too)."""
+    p = DRIVE.with_params({"J": 0.0626, "F_v": 0.047, "m_g": 1.0}, "test").params
+    rng = np.random.default_rng(seed)
+    n = int(seconds / DT)
+    knots = rng.uniform(-1.0, 1.0, size=n // 400 + 2)
+    reference = np.interp(np.arange(n), np.arange(len(knots)) * 400, knots)
+    q = qd = 0.0
+    rows = []
+    previous = 0.0
+    for i in range(n):
+        error = reference[i] - q
+        u = min(max(8.0 * error + 0.4 * -(q - previous) / DT, -2.0), 2.0)
+        previous = q
+        rows.append((i * DT, reference[i], u, q))
+        for _ in range(4):
+            acc = (u - p.F_v * qd - p.m_g * math.sin(q) - friction * math.tanh(qd / 0.01)) / p.J
+            qd += acc * DT / 4
+            q += qd * DT / 4
+    return rows
+
+
+def test_closed_loop_replay_from_the_params_file_names_the_friction(tmp_path):
+    for name, seed in (("train", 1), ("test", 2)):
+        rows = _drive_run(seed)
+        (tmp_path / f"{name}.csv").write_text(
+            "t,r,u,q\n" + "\n".join(",".join(f"{v:.9g}" for v in row) for row in rows))
+    params = tmp_path / "p.yaml"
+    params.write_text("model: drive\nparams: {J: 0.0626, F_v: 0.047, m_g: 1.0}\n"
+                      "controller: {type: pid, reference: r, measured: q, output: u, kp: 8.0,"
+                      " kd: 0.4, u_min: -2.0, u_max: 2.0}\n")
+    out = tmp_path / "out"
+    assert cli.main(["diagnose", str(tmp_path / "train.csv"), "--holdout",
+                     str(tmp_path / "test.csv"), "--model", "drive", "--params", str(params),
+                     "--out", str(out)]) == 0
+    result = json.loads((out / "diagnosis.json").read_text())
+    assert result["replay"]["method"] == "closed_loop"
+    assert (result["verdict"]["effect"], result["verdict"]["location"]) == (
+        "coulomb_friction", "joint")
+    assert abs(result["verdict"]["params"]["F_c"] / 0.15 - 1) < 0.10
+    for name in ("report.html", "overlay.png", "residuals.png", "hysteresis.png", "ranking.png"):
+        assert (out / name).stat().st_size > 1000
+    page = (out / "report.html").read_text()
+    assert "coulomb_friction" in page and "data:image/png;base64," in page
+
+
+def test_a_controller_with_an_unknown_key_is_refused_and_nothing_written(tmp_path, capsys):
+    good = tmp_path / "good.csv"
+    good.write_text("t,r,u,q\n" + "\n".join(f"{i * 0.01},0,0,0" for i in range(50)))
+    params = tmp_path / "p.yaml"
+    params.write_text("model: drive\ncontroller: {type: pid, reference: r, measured: q, "
+                      "output: u, kp: 1.0, gain: 2.0}\n")
+    out = tmp_path / "out"
+    assert cli.main(["diagnose", str(good), "--holdout", str(good), "--model", "drive",
+                     "--params", str(params), "--out", str(out)]) == 2
+    assert "gain" in capsys.readouterr().err and not out.exists()
+
+
+def test_the_benchmark_summary_counts_what_was_named():
+    def case(truth, verdict, gap, error=None):
+        return {"truth": {"effect": truth}, "verdict": {"effect": verdict, "gap_closed": gap},
+                "correct": truth == verdict, "param_error": error}
+
+    cases = [case("coulomb_friction", "coulomb_friction", 0.9, 0.02),
+             case("saturation", "coulomb_friction", 0.5), case("none", "none", 0.0),
+             case("none", "offset", 0.2)]
+    s = summarize(cases)
+    assert s["top1_accuracy"] == 0.5 and s["false_alarm_rate"] == 0.5
+    assert s["mean_holdout_gap_closed"] == pytest.approx(0.45)
+    assert s["confusion"]["saturation"]["coulomb_friction"] == 1
+    assert s["median_param_error"] == pytest.approx(0.02)
