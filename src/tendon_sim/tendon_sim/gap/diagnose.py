@@ -45,7 +45,7 @@ SMOOTHINGS = (0.01, RATE_WINDOW, 0.04, 0.08)   # [s]
 GRID_POINTS = 5           # per decade-scaled parameter of a multi-parameter effect
 LINEAR_GRID = (0.1, 0.3)  # per other parameter, as shares of its range
 SCAN_POINTS = 15          # per pass of a one-parameter effect's scan
-FIT_SEGMENTS = 12         # multiple-shooting segments a fit replays (6 s at a 0.5 s horizon)
+FIT_SEGMENTS = 16         # multiple-shooting segments a fit replays (8 s at a 0.5 s horizon)
 REGIMES = ("velocity_reversal", "low_speed", "high_load", "slack", "input_saturation",
            "steady_motion")
 
