@@ -86,3 +86,27 @@ def test_rk4_is_fourth_order(substeps):
 
     ratio = error(0.1) / error(0.05)
     assert 14.0 < ratio < 18.0
+
+
+def test_the_plants_reality_profile_is_coulomb_friction_on_the_link_and_dlr_only():
+    """A link coasting at 1 rad/s with its elements slack: the profile's friction torque
+    F_c decelerates it at F_c / J_j more than the nominal model does; other plants refuse
+    the profile when they start."""
+    from tendon_sim.core.plants import build_plant
+    from tendon_sim.nodes.plant_node import SCHEMA as PLANT_SCHEMA
+    from ubhand_description.core.validation import ConfigError
+
+    config = {k: f.default for k, f in PLANT_SCHEMA.items()}
+    config.update(channel_map="config/dlr_joint_channels.yaml")
+    nominal, x0 = build_plant(config)
+    real, _ = build_plant({**config, "reality": "link_friction", "reality_friction": 0.03})
+    x = x0.copy()
+    x[1] = 1.0                                   # theta' [rad/s]; motors at rest, slack
+    x[2], x[4] = -0.5, -0.5                      # motors wound back: both elements slack
+    dt = 1e-3
+    slowdown = (nominal.step(0.0, x, np.zeros(2), dt)[1]
+                - real.step(0.0, x, np.zeros(2), dt)[1]) / dt
+    p = load_dlr_joint().params
+    assert slowdown == pytest.approx(0.03 / p.J_j, rel=1e-3)
+    with pytest.raises(ConfigError, match="only the dlr_joint plant"):
+        build_plant({**config, "device": "pendulum", "reality": "link_friction"})
