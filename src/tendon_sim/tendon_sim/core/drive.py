@@ -48,18 +48,3 @@ def _rhs_forced(x, u, tau, q):
 @njit(cache=True)
 def _outputs(x, q):
     return np.array([x[0]])
-
-
-@njit(cache=True)
-def _rhs_rows(x, u, q):
-    dx = np.empty_like(x)
-    tau = np.zeros(1)
-    for row in range(x.shape[0]):
-        dx[row] = _rhs_forced(x[row], u[row], tau, q)
-    return dx
-
-
-def f_rows(t: float, x: np.ndarray, u: np.ndarray, p: DriveParams) -> np.ndarray:
-    """Time derivative for a batch of states and inputs, x (B, 2) and u (B, 1) -> (B, 2)."""
-    return _rhs_rows(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
-                     _packed(p))

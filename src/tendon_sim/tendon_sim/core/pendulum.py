@@ -124,14 +124,6 @@ def _outputs(x, q):
     return np.array([x[0], x[1]])
 
 
-
-@njit(cache=True)
-def _rhs_rows(x, u, q):
-    dx = np.empty_like(x)
-    for row in range(x.shape[0]):
-        dx[row] = _rhs(x[row], u[row], q)
-    return dx
-
 @njit(cache=True)
 def _rk4_run(x, u, q, h, steps):
     for _ in range(steps):
@@ -147,12 +139,6 @@ def f(t: float, x: np.ndarray, u: np.ndarray, p: PendulumParams) -> np.ndarray:
     """Time derivative of the state; see the module docstring (M q'' = [tau, m2 l2 g sin
     theta] - h - D q', with h the Christoffel term of :func:`coriolis`)."""
     return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p))
-
-
-def f_rows(t: float, x: np.ndarray, u: np.ndarray, p) -> np.ndarray:
-    """:func:`f` for a batch of states and inputs, x (B, n) and u (B, m) -> (B, n)."""
-    return _rhs_rows(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
-                     _packed(p))
 
 
 def advance(x: np.ndarray, u: np.ndarray, p: PendulumParams, dt: float,

@@ -164,14 +164,6 @@ def _outputs(x, q):
                      _tension(x[4] - x[2], x[5] - x[3], k, c_t, unilateral, slack)])
 
 
-
-@njit(cache=True)
-def _rhs_rows(x, u, q):
-    dx = np.empty_like(x)
-    for row in range(x.shape[0]):
-        dx[row] = _rhs(x[row], u[row], q)
-    return dx
-
 @njit(cache=True)
 def _rk4_run(x, u, q, h, steps):
     for _ in range(steps):
@@ -186,12 +178,6 @@ def _rk4_run(x, u, q, h, steps):
 def f(t: float, x: np.ndarray, u: np.ndarray, p: ThreeMassParams) -> np.ndarray:
     """Time derivative of the state; see the module docstring."""
     return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), _packed(p))
-
-
-def f_rows(t: float, x: np.ndarray, u: np.ndarray, p) -> np.ndarray:
-    """:func:`f` for a batch of states and inputs, x (B, n) and u (B, m) -> (B, n)."""
-    return _rhs_rows(np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float),
-                     _packed(p))
 
 
 def advance(x: np.ndarray, u: np.ndarray, p: ThreeMassParams, dt: float,

@@ -23,6 +23,26 @@ INPUT_CODES = {"saturation": 1, "time_delay": 2}
 
 
 @njit(cache=True)
+def rows(rhs, x, u, q, n_joints):
+    """``rhs`` over a batch with no generalized force, x (B, n), u (B, m) -> (B, n): a
+    built-in model's ``f`` for the Python loop."""
+    dx = np.empty_like(x)
+    tau = np.zeros(n_joints)
+    for row in range(x.shape[0]):
+        dx[row] = rhs(x[row], u[row], tau, q)
+    return dx
+
+
+@njit(cache=True)
+def output_rows(outputs, x, q, n_outputs):
+    """``outputs`` over a batch, x (B, n) -> (B, n_outputs)."""
+    y = np.empty((x.shape[0], n_outputs))
+    for row in range(x.shape[0]):
+        y[row] = outputs(x[row], q)
+    return y
+
+
+@njit(cache=True)
 def _force(code, theta, qd, memory, constants):
     v, step_per_inertia = constants[0], constants[1]
     if code == 1:

@@ -19,6 +19,7 @@ from ubhand_description.core.validation import ConfigError, Field, validate
 
 from ..core import dlr_joint, drive, pendulum, three_mass
 from ..core.plants import DEFAULT_SUBSTEPS
+from . import compiled as gap_compiled
 
 
 @dataclass(frozen=True)
@@ -121,13 +122,26 @@ class GapModel:
         return dataclasses.replace(self, params=type(self.params)(**values))
 
 
+def _batched(compiled: Compiled, n_joints: int) -> Callable:
+    """A built-in model's batched ``f(t, x, u, p)``: its compiled right-hand side row by
+    row, with the inputs a recording lacks appended as zeros."""
+    def f(t, x, u, p):
+        if compiled.pad_inputs:
+            u = np.concatenate([u, np.zeros((len(u), compiled.pad_inputs))], axis=1)
+        return gap_compiled.rows(compiled.rhs, np.ascontiguousarray(x, dtype=float),
+                                 np.ascontiguousarray(u, dtype=float), compiled.pack(p),
+                                 n_joints)
+    return f
+
+
 # -- drive: one rigid axis --------------------------------------------------------------
+_DRIVE_COMPILED = Compiled(drive._rhs_forced, drive._outputs, drive._packed)
 DRIVE = GapModel(
     name="drive", states=drive.STATES, inputs=drive.INPUTS, outputs=drive.OUTPUTS,
-    params=drive.DriveParams(), f=drive.f_rows, output=lambda x, p: x[:, :1],
+    params=drive.DriveParams(), f=_batched(_DRIVE_COMPILED, 1), output=lambda x, p: x[:, :1],
     initial_state=lambda y, yd, p: np.stack([y[:, 0], yd[:, 0]], axis=1),
     joints={"joint": Joint(position=0, velocity=1, inertia="J", damping="F_v")},
-    compiled=Compiled(drive._rhs_forced, drive._outputs, drive._packed))
+    compiled=_DRIVE_COMPILED)
 
 
 # -- pendulum: the Quanser rotary pendulum of chapter 7 -----------------------------------
@@ -136,17 +150,17 @@ class GapPendulumParams:
     """The thesis's symbols of eq. (7.5)-(7.9), Table 7.1 (the sensor scalings of (7.14)
     are the board's, not the model's)."""
 
-    Km: float = 0.00767
-    Rm: float = 2.6
-    Gr: float = 60.5
-    l1: float = 0.2
-    m1: float = 0.128
-    I1: float = 0.0044
-    d_alpha: float = 0.0001
-    l2: float = 0.43
-    m2: float = 0.14
-    I2: float = 0.019
-    d_theta: float = 0.0152
+    Km: float = pendulum.PendulumParams.Km
+    Rm: float = pendulum.PendulumParams.Rm
+    Gr: float = pendulum.PendulumParams.Gr
+    l1: float = pendulum.PendulumParams.l1
+    m1: float = pendulum.PendulumParams.m1
+    I1: float = pendulum.PendulumParams.I1
+    d_alpha: float = pendulum.PendulumParams.d_alpha
+    l2: float = pendulum.PendulumParams.l2
+    m2: float = pendulum.PendulumParams.m2
+    I2: float = pendulum.PendulumParams.I2
+    d_theta: float = pendulum.PendulumParams.d_theta
 
 
 def _core_pendulum(p: GapPendulumParams) -> pendulum.PendulumParams:
@@ -164,10 +178,11 @@ def _pendulum_inverse_mass(x, p):
     return inverse
 
 
+_PENDULUM_COMPILED = Compiled(pendulum._rhs_forced, pendulum._outputs,
+                              lambda p: pendulum._packed(_core_pendulum(p)))
 PENDULUM = GapModel(
     name="pendulum", states=pendulum.STATES, inputs=pendulum.INPUTS, outputs=pendulum.OUTPUTS,
-    params=GapPendulumParams(),
-    f=lambda t, x, u, p: pendulum.f_rows(t, x, u, _core_pendulum(p)),
+    params=GapPendulumParams(), f=_batched(_PENDULUM_COMPILED, 2),
     output=lambda x, p: x[:, :2],
     initial_state=lambda y, yd, p: np.concatenate([y, yd], axis=1),
     joints={"alpha": Joint(0, 2, "I1", "d_alpha"), "theta": Joint(1, 3, "I2", "d_theta")},
@@ -175,9 +190,7 @@ PENDULUM = GapModel(
     # K_m and G_r enter only as their product (7.9); m1 not at all.
     mismatch=("Km", "Rm", "l1", "I1", "d_alpha", "l2", "m2", "I2", "d_theta"),
     chain={"alpha": "actuator", "theta": "load"},
-    compiled=Compiled(pendulum._rhs_forced, pendulum._outputs,
-                      lambda p: pendulum._packed(_core_pendulum(p))),
-    substeps=DEFAULT_SUBSTEPS["pendulum"],
+    compiled=_PENDULUM_COMPILED, substeps=DEFAULT_SUBSTEPS["pendulum"],
     recording={"alpha": "/joint_states.position.alpha", "theta": "/joint_states.position.theta",
                "v": "/motor_command.effort.v"})
 
@@ -190,9 +203,10 @@ def _dlr_initial(y, yd, p):
     return np.stack([y[:, 0], yd[:, 0], y[:, 1], yd[:, 1], y[:, 2], yd[:, 2]], axis=1)
 
 
+_DLR_COMPILED = Compiled(dlr_joint._rhs_forced, dlr_joint._outputs, dlr_joint._packed)
 DLR_JOINT = GapModel(
     name="dlr_joint", states=dlr_joint.STATES, inputs=dlr_joint.INPUTS,
-    outputs=dlr_joint.OUTPUTS, params=_DLR_DEFAULTS, f=dlr_joint.f_rows,
+    outputs=dlr_joint.OUTPUTS, params=_DLR_DEFAULTS, f=_batched(_DLR_COMPILED, 3),
     output=lambda x, p: x[:, [0, 2, 4]], initial_state=_dlr_initial,
     joints={"link": Joint(0, 1, "J_j", "b_j"), "alpha": Joint(2, 3, "J_m", "b_m"),
             "beta": Joint(4, 5, "J_m", "b_m")},
@@ -203,7 +217,7 @@ DLR_JOINT = GapModel(
     chain={"alpha": "actuator", "beta": "actuator", "theta": "load"},
     slack_signal=lambda y, p: np.minimum(p.r_m * y[:, 1] + p.r_j * y[:, 0],
                                          p.r_m * y[:, 2] - p.r_j * y[:, 0]),
-    compiled=Compiled(dlr_joint._rhs_forced, dlr_joint._outputs, dlr_joint._packed),
+    compiled=_DLR_COMPILED,
     substeps=DEFAULT_SUBSTEPS["dlr_joint"],
     recording={"theta": "/joint_states.position.theta", "alpha": "/joint_states.position.alpha",
                "beta": "/joint_states.position.beta",
@@ -239,13 +253,13 @@ def _core_rig(p: GapTendonRigParams) -> three_mass.ThreeMassParams:
     return three_mass.ThreeMassParams(**dataclasses.asdict(p))
 
 
-def _rig_f(t, x, u, p):
-    return three_mass.f_rows(t, x, np.concatenate([u, np.zeros_like(u)], axis=1), _core_rig(p))
+_RIG_COMPILED = Compiled(three_mass._rhs_forced, three_mass._outputs,
+                         lambda p: three_mass._packed(_core_rig(p)), pad_inputs=1)
 
 
 def _rig_output(x, p):
-    core = _core_rig(p)
-    return np.array([three_mass.output(row, core) for row in x]).reshape(len(x), 4)
+    return gap_compiled.output_rows(_RIG_COMPILED.outputs, np.ascontiguousarray(x, dtype=float),
+                                    _RIG_COMPILED.pack(p), 4)
 
 
 def _stretch(tension, k, p):
@@ -273,7 +287,8 @@ _STRETCH = 1e-3   # [m]: a slack length beyond a millimetre is a loose, not a sl
 
 TENDON_RIG = GapModel(
     name="tendon_rig", states=three_mass.STATES, inputs=("f_act",),
-    outputs=three_mass.OUTPUTS, params=GapTendonRigParams(), f=_rig_f, output=_rig_output,
+    outputs=three_mass.OUTPUTS, params=GapTendonRigParams(), f=_batched(_RIG_COMPILED, 2),
+    output=_rig_output,
     initial_state=_rig_initial,
     joints={"actuator": Joint(0, 1, "m1", "b1"), "load": Joint(2, 3, "m2", "b2")},
     # The tendon's damping acts on its macro element m3: c_t / m3 within 1 / h.
@@ -285,8 +300,7 @@ TENDON_RIG = GapModel(
     chain={"x_act": "actuator", "t_in": "transmission", "t_out": "transmission",
            "x_load": "load"},
     slack_signal=lambda y, p: np.minimum(y[:, 2], y[:, 3]),
-    compiled=Compiled(three_mass._rhs_forced, three_mass._outputs,
-                      lambda p: three_mass._packed(_core_rig(p)), pad_inputs=1),
+    compiled=_RIG_COMPILED,
     substeps=DEFAULT_SUBSTEPS["three_mass"],
     recording={"x_act": "/joint_states.position.x_act", "x_load": "/joint_states.position.x_load",
                "t_in": "/joint_states.effort.x_act", "t_out": "/joint_states.effort.x_load",
