@@ -350,7 +350,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     progress(f"replay: {setup.method}" + (f", horizon {setup.horizon} s"
                                           if setup.method == "multiple_shooting" else ""))
     nominal_train = normalised_residual(model, train, setup.run(model, train))
-    nominal_holdout = normalised_residual(model, holdout, setup.run(model, holdout))
+    holdout_replay = setup.run(model, holdout)
+    nominal_holdout = normalised_residual(model, holdout, holdout_replay)
     rms_train, rms_holdout = _rms(nominal_train), _rms(nominal_holdout)
     progress(f"state smoothing {setup.smoothing * 1e3:.0f} ms; nominal NRMSE train "
              f"{rms_train:.4f}, holdout {rms_holdout:.4f}")
@@ -387,7 +388,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
         series.update(
             t=holdout.t, outputs=model.outputs, inputs=model.inputs,
             measured=stack(holdout, model.outputs), input_values=stack(holdout, model.inputs),
-            nominal=setup.run(model, holdout),
+            nominal=holdout_replay,
             best=(setup.run(model, holdout, best.effect, np.array(list(best.params.values())))
                   if best is not None else None),
             regimes=regime_masks(model, holdout),
