@@ -206,6 +206,33 @@ def test_a_measured_rate_starts_the_replay_where_quantized_positions_cannot(tmp_
     assert rms(without) > 2 * rms(with_rate)
 
 
+
+def test_a_noisy_rate_column_is_left_for_the_derivative_of_the_positions():
+    """A drive's velocity estimate can be noisier than a derivative of its angle (the
+    DFKI pendulum's jumps by 7 rad/s between samples): with white noise of 1 rad/s on
+    q_dot the automatic replay starts its segments from the positions' derivative and
+    misses the run by less than from the table's rates; with the clean rate and a
+    coarse encoder (the test above) it keeps the table's."""
+    from tendon_sim.gap.diagnose import choose_replay, normalised_residual
+
+    run = simulate(plant(), 10.0, seed=5, every=1)
+    count = 2 * math.pi / 2160
+    q = run.signals["q"]
+    rate = np.gradient(q, run.dt)
+    noisy = rate + np.random.default_rng(3).normal(0.0, 1.0, rate.shape)
+    chosen = {}
+    encoder = np.round(q / count) * count
+    for name, q_dot, reading in (("noisy", noisy, q), ("clean", rate, encoder)):
+        exp = Experiment(name, run.t, {"u": run.signals["u"], "q": reading, "q_dot": q_dot})
+        setup = choose_replay(NOMINAL, exp, "auto", 0.5, None, exp)
+        chosen[name] = setup.table_rates
+        if name == "noisy":
+            table = dataclasses.replace(setup, table_rates=True)
+            rms = [np.sqrt(np.mean(normalised_residual(NOMINAL, exp, s.run(NOMINAL, exp)) ** 2))
+                   for s in (setup, table)]
+            assert rms[0] < 0.5 * rms[1]
+    assert chosen == {"noisy": False, "clean": True}
+
 def test_a_fit_that_ends_on_its_bound_is_flagged_and_never_the_verdict():
     """The real input gain is 0.3 of the nominal, below the 0.5 that parameter_mismatch
     may scale it to: that fit ends on its bound, is listed with at_bound, and the

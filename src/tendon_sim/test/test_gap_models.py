@@ -1,19 +1,23 @@
-"""The diagnosis on the models beyond the drive: the DLR joint's link friction (in a run
-the plant's own integration made), and the compiled replay against the Python one for
-every model.
+"""The diagnosis on the models beyond the drive: the DLR joint's link friction and the
+tendon rig's structural effects (in runs the plant's own integration made), and the
+compiled replay against the Python one for every model.
 
 The truth is the plant node's own integration (``tendon_sim.core``) with the effect in
 its parameters, so what is tested is that the diagnosis finds in a recording of the
 plant what the plant was given.
 """
+import dataclasses
+
 import numpy as np
 import pytest
+
+from tendon_sim.core import three_mass
 
 from tendon_sim.gap.benchmark import dlr_link_friction_run
 from tendon_sim.gap.data import Experiment
 from tendon_sim.gap.diagnose import diagnose
 from tendon_sim.gap.effects import library
-from tendon_sim.gap.models import DLR_JOINT, MODELS
+from tendon_sim.gap.models import DLR_JOINT, MODELS, TENDON_RIG
 from tendon_sim.gap.replay import PidSpec, replay
 
 DT = 1e-3
@@ -27,6 +31,49 @@ def test_the_dlr_joints_link_friction_is_found_at_the_link():
         result["candidates"][:3])
     assert abs(verdict["params"]["F_c"] / 0.02 - 1) < 0.10
     assert result["localization"]["block"] == "load"
+
+
+def _rig_run(truth, seed, seconds=3.0, mean=1.2, amplitude=1.8):
+    """The rig as the plant node integrates it (``three_mass.advance``, its 8 sub-steps
+    per 1 ms sample), from rest at the tension ``mean`` [N] the environment spring holds;
+    then f_act steps every 100 ms to a level drawn from mean +- amplitude (a held DAC
+    command), so the tendon nearly goes slack and its fast mode rings at each step."""
+    rng = np.random.default_rng(seed)
+    n = round(seconds / DT)
+    levels = rng.uniform(mean - amplitude, mean + amplitude, size=n // 100 + 1)
+    levels[0] = mean
+    f_act = np.repeat(levels, 100)[:n]
+    stiffness = truth.k / (1.0 + truth.k * truth.sheath_compliance)
+    x = three_mass.equilibrium(mean, dataclasses.replace(truth, k=stiffness))
+    if truth.unilateral:
+        x[[0, 4]] += [truth.slack, 0.5 * truth.slack]   # each half takes up its slack
+    y = np.empty((n, 4))
+    for i in range(n):
+        y[i] = three_mass.output(x, truth)
+        x = three_mass.advance(x, np.array([f_act[i], 0.0]), truth, DT,
+                               TENDON_RIG.substeps)
+    return Experiment("rig", np.arange(n) * DT,
+                      {"f_act": f_act, **dict(zip(three_mass.OUTPUTS, y.T))})
+
+
+@pytest.mark.parametrize("effect, location, truth, name, value", [
+    # 0.3 mm of slack in each half of the tendon before it carries load
+    ("cable_slack", "tendon", {"unilateral": 1.0, "slack": 3e-4}, "slack", 3e-4),
+    # a sheath as compliant as the tendon itself: the series stiffness halves
+    ("sheath_compliance", "sheath", {"sheath_compliance": 1 / 7500}, "sheath_compliance",
+     1 / 7500),
+    # a tendon damping of 0.3 N s/m, c_t / m3 = 2000 1/s on its 1.6 kHz mode
+    ("elastic_damping", "c_t", {"c_t": 0.3}, "c_t", 0.3),
+])
+def test_the_tendon_rigs_structural_effects_are_found(effect, location, truth, name, value):
+    real = dataclasses.replace(three_mass.ThreeMassParams(), **truth)
+    result = diagnose(TENDON_RIG, _rig_run(real, 1), _rig_run(real, 2), jobs=2)
+    verdict = result["verdict"]
+    assert (verdict["effect"], verdict["location"]) == (effect, location), (
+        result["candidates"][:3])
+    assert abs(verdict["params"][name] / value - 1) < 0.10
+    assert verdict["gap_closed"] > 0.7
+    assert result["localization"]["block"] == "transmission"
 
 
 def _experiment(model, seed, n=1500):

@@ -57,10 +57,11 @@ class ReplaySetup:
     controller: PidSpec | None = None
     smoothing: float = RATE_WINDOW
     segments: tuple | None = None
+    table_rates: bool = True
 
     def run(self, model, exp, effect=None, theta=None):
         return replay(model, exp, self.method, self.horizon, effect, theta, self.controller,
-                      smoothing=self.smoothing,
+                      smoothing=self.smoothing, table_rates=self.table_rates,
                       segments=None if self.segments is None else np.array(self.segments))
 
     def for_fitting(self, exp) -> "ReplaySetup":
@@ -104,13 +105,17 @@ def choose_replay(model: GapModel, train: Experiment, method: str, horizon: floa
         return ReplaySetup("closed_loop", horizon, controller)
     # The smoothing of the state each segment starts from: the shortest that keeps the
     # sensors' noise and quantization out of the starting rates, as the nominal replay
-    # of TRAIN tells.
-    shootings = [ReplaySetup("multiple_shooting", horizon, smoothing=s) for s in SMOOTHINGS]
+    # of TRAIN tells; so does it whether a table's own rates (a drive's velocity
+    # estimate can be noisier than a derivative of its positions) are the better start.
+    has_table_rates = any(f"{name}_dot" in train.signals for name in model.outputs)
+    shootings = [ReplaySetup("multiple_shooting", horizon, smoothing=s, table_rates=table)
+                 for table in ((True, False) if has_table_rates else (True,))
+                 for s in SMOOTHINGS]
     scores = [_rms_per_output(normalised_residual(model, train, s.run(model, train)))
               for s in shootings]
     best = int(np.argmin([np.sum(score) for score in scores]))
     shooting, shooting_rms = shootings[best], scores[best]
-    open_loop = ReplaySetup("open_loop", horizon, smoothing=shooting.smoothing)
+    open_loop = dataclasses.replace(shooting, method="open_loop")
     for exp in (train, holdout) if holdout is not None else (train,):
         open_rms = _rms_per_output(normalised_residual(model, exp, open_loop.run(model, exp)))
         if exp is not train:
@@ -210,14 +215,17 @@ def fit(model: GapModel, exp: Experiment, effect: Effect, setup: ReplaySetup) ->
     return scaling.theta(result.x)
 
 
-def joint_rates(model: GapModel, exp: Experiment) -> dict:
-    """The largest rate of each joint [rad/s or m/s], from the measured outputs."""
+def joint_rates(model: GapModel, exp: Experiment, table_rates: bool = True) -> dict:
+    """The largest rate of each joint [rad/s or m/s], from the measured outputs (and the
+    table's rates where ``table_rates``, see :func:`.replay.measured_rates`)."""
     y = stack(exp, model.outputs)
-    x = model.initial_state(y, measured_rates(model, exp), model.params)
+    x = model.initial_state(y, measured_rates(model, exp, table_rates=table_rates),
+                            model.params)
     return {name: float(np.abs(x[:, j.velocity]).max()) for name, j in model.joints.items()}
 
 
-def regimes(model: GapModel, exp: Experiment, residual: np.ndarray) -> list[dict]:
+def regimes(model: GapModel, exp: Experiment, residual: np.ndarray,
+            table_rates: bool = True) -> list[dict]:
     """Time share and residual share of each operating regime.
 
     Motion is the first output's; load the inputs' magnitude; slack the model's
@@ -227,12 +235,12 @@ def regimes(model: GapModel, exp: Experiment, residual: np.ndarray) -> list[dict
     total = max(energy.sum(), 1e-300)
     return [{"name": name, "time_share": float(mask.mean()),
              "residual_share": float(energy[mask].sum() / total)}
-            for name, mask in regime_masks(model, exp).items()]
+            for name, mask in regime_masks(model, exp, table_rates).items()]
 
 
-def regime_masks(model: GapModel, exp: Experiment) -> dict:
+def regime_masks(model: GapModel, exp: Experiment, table_rates: bool = True) -> dict:
     """Each sample's regime (see :func:`regimes`) as boolean masks, shape (m,) each."""
-    rate = measured_rates(model, exp)[:, 0]
+    rate = measured_rates(model, exp, table_rates=table_rates)[:, 0]
     u = np.abs(stack(exp, model.inputs))
     load = (u / np.maximum(u.max(axis=0), 1e-300)).max(axis=1)
     window = max(1, int(round(0.02 / exp.dt)))
@@ -353,7 +361,9 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     holdout_replay = setup.run(model, holdout)
     nominal_holdout = normalised_residual(model, holdout, holdout_replay)
     rms_train, rms_holdout = _rms(nominal_train), _rms(nominal_holdout)
-    progress(f"state smoothing {setup.smoothing * 1e3:.0f} ms; nominal NRMSE train "
+    progress(f"state smoothing {setup.smoothing * 1e3:.0f} ms"
+             + ("" if setup.table_rates else ", rates from the positions' derivative")
+             + f"; nominal NRMSE train "
              f"{rms_train:.4f}, holdout {rms_holdout:.4f}")
     gain = np.broadcast_to(np.asarray(model.input_gain(model.params), dtype=float),
                            (len(model.inputs),))
@@ -361,8 +371,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     scale = float((peaks * gain).max())
     spans = np.ptp(stack(train, model.outputs), axis=0)
     if effects is None:
-        effects = library(model, max(scale, 1e-9), joint_rates(model, train), spans,
-                          train.dt / model.substeps, peaks)
+        effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
+                          spans, train.dt / model.substeps, peaks)
     global _WORK
     _WORK = (model, train, holdout, setup, effects, rms_train, rms_holdout)
     candidates = []
@@ -391,8 +401,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
             nominal=holdout_replay,
             best=(setup.run(model, holdout, best.effect, np.array(list(best.params.values())))
                   if best is not None else None),
-            regimes=regime_masks(model, holdout),
-            rates=measured_rates(model, holdout, setup.smoothing))
+            regimes=regime_masks(model, holdout, setup.table_rates),
+            rates=measured_rates(model, holdout, setup.smoothing, setup.table_rates))
     channel_energy = np.nansum(nominal_holdout ** 2, axis=0)
     return {
         "model": model.name,
@@ -405,7 +415,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
                                                                       1e-300))}
                                 for name, e in zip(model.outputs, channel_energy)),
                                key=lambda c: c["share"], reverse=True),
-            "regimes": regimes(model, holdout, nominal_holdout),
+            "regimes": regimes(model, holdout, nominal_holdout, setup.table_rates),
             "block": best.effect.block if best is not None else chain_block(
                 model, nominal_holdout),
             "chain_block": chain_block(model, nominal_holdout),
@@ -421,5 +431,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
                     if best is not None else
                     {"effect": "none", "location": "", "gap_closed": 0.0}),
         "replay": {"method": setup.method, "horizon": setup.horizon,
-                   "smoothing": setup.smoothing},
+                   "smoothing": setup.smoothing,
+                   "rates": "table" if setup.table_rates and any(
+                       f"{name}_dot" in train.signals for name in model.outputs)
+                   else "derivative"},
     }

@@ -6,8 +6,9 @@ input held over each sample step, split into the model's ``substeps`` (the plant
 * ``open_loop``: one segment, started at the first sample's measured state, driven by
   the recorded inputs. Honest when the plant does not integrate its input.
 * ``multiple_shooting``: the state is re-initialised from the measured outputs (and
-  their rates, both smoothed over ``smoothing`` seconds) every ``horizon`` seconds, so a plant that integrates its input cannot
-  drift away; the recorded inputs drive it in between.
+  their rates: the table's ``<output>_dot`` or a derivative, both smoothed over
+  ``smoothing`` seconds) every ``horizon`` seconds, so a plant that integrates its input
+  cannot drift away; the recorded inputs drive it in between.
 * ``closed_loop``: one segment; the declared controller (:class:`PidSpec`) computes the
   input it names from a recorded reference and the simulated measurement, as the real
   loop did; other inputs come from the recording.
@@ -84,15 +85,15 @@ def _window(exp: Experiment, smoothing: float) -> int:
     return window
 
 
-def measured_rates(model: GapModel, exp: Experiment, smoothing: float = RATE_WINDOW
-                   ) -> np.ndarray:
-    """Each output's rate: the table's ``<output>_dot`` where it has one, else a
-    Savitzky-Golay derivative over ``smoothing`` seconds (a plain difference of quantized
-    positions is mostly noise), shape (m, n_outputs)."""
+def measured_rates(model: GapModel, exp: Experiment, smoothing: float = RATE_WINDOW,
+                   table_rates: bool = True) -> np.ndarray:
+    """Each output's rate: the table's ``<output>_dot`` where it has one and
+    ``table_rates`` is set, else a Savitzky-Golay derivative over ``smoothing`` seconds
+    (a plain difference of quantized positions is mostly noise), shape (m, n_outputs)."""
     window = _window(exp, smoothing)
     rates = []
     for name in model.outputs:
-        if f"{name}_dot" in exp.signals:
+        if table_rates and f"{name}_dot" in exp.signals:
             rates.append(exp.signals[f"{name}_dot"])
         else:
             rates.append(savgol_filter(exp.signals[name], window, 2, deriv=1, delta=exp.dt))
@@ -109,11 +110,14 @@ def smoothed_outputs(model: GapModel, exp: Experiment, smoothing: float = RATE_W
 def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
            horizon: float = 0.5, effect: Effect | None = None, theta=None,
            controller: PidSpec | None = None, engine: str = "compiled",
-           smoothing: float = RATE_WINDOW, segments=None) -> np.ndarray:
+           smoothing: float = RATE_WINDOW, segments=None, table_rates: bool = True
+           ) -> np.ndarray:
     """Outputs simulated by ``method``, shape (m, n_outputs); each segment's first sample
-    equals the measurement. ``segments`` (indices into the multiple-shooting segments)
-    replays only those; the others' samples stay the measurement. ``engine`` "compiled" runs a built-in model's compiled loop
-    (:mod:`.compiled`), "python" the loop below, which any model of the protocol can use."""
+    equals the measurement; its rates are the table's where ``table_rates`` (see
+    :func:`measured_rates`). ``segments`` (indices into the multiple-shooting segments)
+    replays only those; the others' samples stay the measurement. ``engine`` "compiled"
+    runs a built-in model's compiled loop (:mod:`.compiled`), "python" the loop below,
+    which any model of the protocol can use."""
     params = model.params
     t = exp.t
     m, h = len(t), exp.dt
@@ -127,7 +131,7 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     if input_column is not None and not in_the_loop:
         u[:, input_column] = effect.apply(theta, u[:, input_column], t)
     y = stack(exp, model.outputs)
-    y_dot = measured_rates(model, exp, smoothing)
+    y_dot = measured_rates(model, exp, smoothing, table_rates)
     if method == "multiple_shooting":
         steps = max(1, int(round(horizon / h)))
     else:
@@ -135,8 +139,17 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     starts = np.arange(0, m - 1, steps)
     if segments is not None and method == "multiple_shooting":
         starts = starts[segments]
-    x = model.initial_state(smoothed_outputs(model, exp, smoothing)[starts], y_dot[starts],
-                            params)
+    start_outputs, start_rates = smoothed_outputs(model, exp, smoothing)[starts], y_dot[starts]
+    if method != "multiple_shooting":
+        # One segment starts at rest at the first sample's measured outputs (the issue's
+        # convention for an experiment), with the table's rates if it measured them: a
+        # smoothing or a derivative at the record's edge is one-sided, and a fast element
+        # (the rig's tendon mass) turns its error into a transient that outweighs the
+        # effect sought.
+        start_outputs = y[starts]
+        if not (table_rates and all(f"{name}_dot" in exp.signals for name in model.outputs)):
+            start_rates = np.zeros_like(start_rates)
+    x = model.initial_state(start_outputs, start_rates, params)
     memory0 = None
     if effect is not None and effect.kind == "force" and effect.memory is not None:
         joint = model.joints[effect.location]
