@@ -13,7 +13,9 @@ The outputs are the device's safe state (``safe_state``: zero, or the DLR joint'
 pretension, :mod:`..core.safe_state`) while ``enable`` is false (the supervisor's), and
 when no command has come for ``command_timeout`` seconds of sample time (a stale-command
 guard that works without the supervisor). A sample whose command never comes is
-counted; the DAC holds its last value, as hardware does. While disabled, the bridge
+counted; the DAC holds its last value, as hardware does. In lockstep a sample whose
+board time is not newer than the last one's (the plant offering its first sample again)
+is counted as ``repeated_samples`` and dropped: each sample is answered once. While disabled, the bridge
 writes the safe state as soon as the command comes (at once before any controller has
 answered, or when commands have gone stale).
 
@@ -99,7 +101,8 @@ class BridgeNode(Node):
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
         self.enabled = not c["require_enable"]
         self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_commands": 0,
-                         "rejected_commands": 0, "late_commands": 0, "board_errors": 0}
+                         "rejected_commands": 0, "late_commands": 0, "board_errors": 0,
+                         "repeated_samples": 0}
         # Sense to actuate: a sample's reading to the DAC write of its command, on the
         # wall clock; late beyond one sample period.
         self.timing = LoopTiming(channel_map.period)
@@ -108,6 +111,7 @@ class BridgeNode(Node):
                                      hardware_id=channel_map.board.name, timing=self.timing)
         self.status.message = self._output_state()
         self._sample_time: float | None = None
+        self._board_time: float | None = None
         self._written = True
         self._last_command_time: float | None = None
         if c["backend"] == "sim":
@@ -169,6 +173,14 @@ class BridgeNode(Node):
         self._on_sample(sample)
 
     def _on_sample(self, sample: Sample) -> None:
+        if self._lockstep and sample.time is not None:
+            if self._board_time is not None and sample.time <= self._board_time:
+                # The plant offers its sample again until a first write comes (a bridge
+                # that starts late must not wait forever); one that arrives after that
+                # write would be answered twice and step simulated time twice.
+                self.counters["repeated_samples"] += 1
+                return
+            self._board_time = sample.time
         if not self._written:
             self.counters["missed_commands"] += 1
         self.counters["samples"] += 1
