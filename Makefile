@@ -17,9 +17,10 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/se
 	$(VENV)/bin/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
 	touch $(STAMP)
 
+# The DLR run last: the demo ends with the diagnosis of its own recording.
 demo: $(STAMP)
-	$(VENV)/bin/dlr_demo
 	$(VENV)/bin/hand_demo
+	$(VENV)/bin/dlr_demo
 
 # The DLR graph on the comedi backend, through a comedilib stand-in compiled here (cc)
 # whose board is the simulated plant: the binding code that drives a real Sensoray 626.
