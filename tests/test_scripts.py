@@ -42,10 +42,12 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
     counts, enables, stamps = read_back(output)
     assert counts["/joint_states"] > 20       # how many depends on the machine, not the code
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
-    assert all(abs(step - 1e-3) < 1e-7 for step in steps)        # reliable in lockstep
+    odd = [(i, round(stamps[i], 6), round(step, 6)) for i, step in enumerate(steps)
+           if abs(step - 1e-3) >= 1e-7]
+    assert not odd, odd[:10]                    # reliable in lockstep: every sample once
     assert True in enables                      # the supervisor armed the outputs
     assert "Traceback" not in result.stderr
-    assert "did not stop" not in result.stderr
+    assert "did not stop" not in result.stderr, result.stderr[-3000:]
 
 
 def test_ctrl_c_stops_every_node_and_closes_the_recording(tmp_path):

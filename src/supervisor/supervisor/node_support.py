@@ -22,16 +22,24 @@ from ubhand_description.core.validation import ConfigError, Field, validate
 ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
 
 
-def stream_qos(lockstep: bool) -> QoSProfile:
-    """QoS of the 1 ms streams.
+LOCKSTEP_WRITER_DEPTH = 1000   # samples: 1 s of a 1 kHz stream
 
-    Depth 1 in both: a controller that fell behind takes the newest sample, never a
+
+def stream_qos(lockstep: bool, writer: bool = False) -> QoSProfile:
+    """QoS of the 1 ms streams (``writer``: a publisher's).
+
+    Depth 1 in a reader: a controller that fell behind takes the newest sample, never a
     queue of stale ones. Realtime: best-effort (a late sample is worthless). Lockstep:
     reliable, because a lost sample would stall simulated time until the plant's
-    timeout; the chain has one sample in flight, so depth 1 loses nothing.
+    timeout. The control chain has one sample in flight, but a reader outside it (the
+    recorder, in its own process) can be many samples behind (before the controller
+    answers, the bridge and plant run free), and a writer with a history of depth 1
+    would drop for it every sample it has not yet acknowledged: a lockstep writer keeps
+    ``LOCKSTEP_WRITER_DEPTH``.
     """
     if lockstep:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST,
+                          depth=LOCKSTEP_WRITER_DEPTH if writer else 1,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,

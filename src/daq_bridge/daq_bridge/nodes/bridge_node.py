@@ -70,9 +70,9 @@ class BridgeNode(Node):
         self.config = c = declare_validated(self, SCHEMA)
         channel_map = load_channel_map(c["channel_map"])
         self._lockstep = is_lockstep(self)
-        qos = stream_qos(self._lockstep)
+        qos, writer = stream_qos(self._lockstep), stream_qos(self._lockstep, writer=True)
         if c["backend"] == "sim":
-            self._dac_pub = self.create_publisher(Int32MultiArray, "board/dac", qos)
+            self._dac_pub = self.create_publisher(Int32MultiArray, "board/dac", writer)
             self.backend = SimBackend(channel_map, self._send_codes)
         else:
             from ..core.comedi import ComediBackend       # loads comedilib only when chosen
@@ -96,7 +96,7 @@ class BridgeNode(Node):
                                   f"{channel_map.source}. Fix: use "
                                   f"safe_state 'zero' for another device.")
             self._dlr = load_dlr_joint(c["description_file"] or None)
-        self._state_pub = self.create_publisher(JointState, "joint_states", qos)
+        self._state_pub = self.create_publisher(JointState, "joint_states", writer)
         self.create_subscription(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
         self.enabled = not c["require_enable"]

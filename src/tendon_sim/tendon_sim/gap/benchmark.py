@@ -52,6 +52,14 @@ SCENARIOS = {
     "pendulum": Scenario(
         MODELS["pendulum"], amplitude=(4.0,), rest=(0.0, math.pi), noise=(3e-4, 2e-4),
         board_step=(1.637 * 20 / 65536, 2 * math.pi / 4096)),
+    # The tendon-sheath rig of chapter 3 around a 2 N working tension (f_act 0.2-3.8 N,
+    # so a slack tendon shows): 1 um linear encoders on actuator and load, tensions from
+    # load cells of +-50 N on a 16-bit ADC.
+    "tendon_rig": Scenario(
+        MODELS["tendon_rig"], amplitude=(1.8,),
+        rest=(2.0 * (1 / 100.0 + 2 / 7500.0), 2.0 / 100.0, 2.0, 2.0),
+        noise=(5e-7, 5e-7, 5e-3, 5e-3), board_step=(1e-6, 1e-6, 100 / 65536, 100 / 65536),
+        bias=(2.0,)),
 }
 
 

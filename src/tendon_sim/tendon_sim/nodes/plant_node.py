@@ -77,10 +77,11 @@ class PlantNode(Node):
         self.config = declare_validated(self, SCHEMA)
         self.board = build_board(self.config)
         self.lockstep = self.config["mode"] == "lockstep"
-        qos = stream_qos(self.lockstep)
-        self._inputs_pub = self.create_publisher(Int32MultiArray, "board/inputs", qos)
-        self._truth_pub = self.create_publisher(JointState, "plant/state", qos)
-        self._clock_pub = self.create_publisher(ClockMsg, "/clock", qos) if self.lockstep else None
+        qos, writer = stream_qos(self.lockstep), stream_qos(self.lockstep, writer=True)
+        self._inputs_pub = self.create_publisher(Int32MultiArray, "board/inputs", writer)
+        self._truth_pub = self.create_publisher(JointState, "plant/state", writer)
+        self._clock_pub = (self.create_publisher(ClockMsg, "/clock", writer) if self.lockstep
+                           else None)
         self.create_subscription(Int32MultiArray, "board/dac", self._on_dac, qos)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         # Reported on the wall clock: in lockstep simulated time stops when the graph does.

@@ -162,7 +162,8 @@ class JointControlNode(Node):
             self._measured_names = [self.actuators[0], c["load_joint"]]
             self._measured_fields = ("position", "effort")
         lockstep = is_lockstep(self)
-        self._pub = self.create_publisher(JointState, "motor_command", stream_qos(lockstep))
+        self._pub = self.create_publisher(JointState, "motor_command",
+                                          stream_qos(lockstep, writer=True))
         self.create_subscription(JointState, "joint_states", self._on_measurement,
                                  stream_qos(lockstep))
         if self.kind == "dlr_linearization":
