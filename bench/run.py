@@ -8,6 +8,11 @@
 * lockstep throughput: simulated seconds per wall second of the DLR and the hand graphs
   in one process (EventsExecutor), with what their recorders wrote per wall second and
   how many they dropped;
+* sense to actuate in one process: the DLR graph's 1 kHz nodes (the plant in realtime,
+  the DAQ bridge, joint control) with the trajectory and kinematics tasks in one process
+  and one EventsExecutor, on the wall clock: the bridge's latency from a sample's reading
+  to its command's DAC write (p50 / p99 / p99.9, share past 1 ms) and the samples it got
+  per second (the separate-process figure is ``bench/soak.py``'s);
 * the bare-sleep floor of this machine: a 1 kHz loop that sleeps to absolute deadlines,
   no ROS: lateness p50 / p99 / p99.9 and the share of periods late by more than 1 ms,
   the reference the 1 kHz nodes' loops are to be measured against.
@@ -102,6 +107,39 @@ def lockstep_throughput(seconds: float) -> dict:
     return rows
 
 
+def one_process_realtime(seconds: float) -> dict:
+    import os
+
+    from supervisor.core.timing import LoopTiming
+    from supervisor.isolation import isolate
+    from ubhand_control.lockstep_graph import LockstepGraph
+
+    isolate()
+    os.chdir(ROOT)
+    nodes = ("trajectory", "kinematics", "joint_control", "daq_bridge", "plant")
+    overrides = {name: {"use_sim_time": False} for name in nodes}
+    overrides["plant"]["mode"] = "realtime"
+    overrides["daq_bridge"]["require_enable"] = False      # no supervisor in this process
+    graph = LockstepGraph("config/dlr_joint.yaml", nodes=nodes, overrides=overrides)
+    try:
+        graph.spin_until(lambda: False, 2.0)                 # start-up, JIT caches
+        bridge = graph.nodes["daq_bridge"]
+        # Every cycle of the measured span, not the node's rolling window of 1000.
+        bridge.timing = LoopTiming(bridge.timing.period, window=10 ** 7)
+        before = dict(bridge.counters)
+        start = time.perf_counter()
+        graph.spin_until(lambda: False, seconds)
+        wall = time.perf_counter() - start
+        row = bridge.timing.summary()
+        row["samples_per_s"] = (bridge.counters["samples"] - before["samples"]) / wall
+        row["missed_commands_share"] = ((bridge.counters["missed_commands"]
+                                         - before["missed_commands"])
+                                        / max(1, bridge.counters["samples"] - before["samples"]))
+    finally:
+        graph.close()
+    return row
+
+
 def sleep_lateness(periods: int) -> np.ndarray:
     """Lateness [s] of each period of a 1 kHz loop sleeping to absolute deadlines, no ROS."""
     period = 1e-3
@@ -136,7 +174,9 @@ def main(argv=None) -> int:
     command = " ".join(["bench/run.py"] + (argv if argv is not None else sys.argv[1:]))
     steps, seconds, periods = (300, 1.0, 2000) if args.quick else (2000, 3.0, 10000)
     results = {"command": command, "models": model_costs(steps),
-               "lockstep": lockstep_throughput(seconds), "sleep_floor": sleep_floor(periods)}
+               "lockstep": lockstep_throughput(seconds),
+               "one_process_realtime": one_process_realtime(5 * seconds),
+               "sleep_floor": sleep_floor(periods)}
     print(f"benchmarks ({command})")
     print(f"\n{'cost of one simulated ms':40s} {'median us':>10s} {'p99 us':>8s}")
     for name, row in results["models"].items():
@@ -146,6 +186,12 @@ def main(argv=None) -> int:
     for name, row in results["lockstep"].items():
         print(f"{name:40s} {row['sim_s_per_wall_s']:12.2f} "
               f"{row['recorder_msgs_per_wall_s']:10.0f} {row['recorder_dropped']:8d}")
+    one = results["one_process_realtime"]
+    print(f"\nsense to actuate, DLR 1 kHz nodes in one process (realtime): p50 "
+          f"{one['latency_p50_us']:.0f} us, p99 {one['latency_p99_us']:.0f} us, p99.9 "
+          f"{one['latency_p999_us']:.0f} us; past 1 ms {100 * one['late_share']:.1f} %; "
+          f"{one['samples_per_s']:.0f} samples/s, "
+          f"{100 * one['missed_commands_share']:.1f} % of them without a command")
     floor = results["sleep_floor"]
     print(f"\nbare 1 kHz sleep loop, {periods} periods: lateness p50 "
           f"{floor['lateness_p50_us']:.0f} us, p99 {floor['lateness_p99_us']:.0f} us, p99.9 "
