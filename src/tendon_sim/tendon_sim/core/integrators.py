@@ -1,5 +1,6 @@
 """Integration of models ``f(t, x, u, p) -> dx``: fixed-step RK4, RK4 with step doubling
-inside a per-period budget (thesis 7.2, Fig. 7.2), and per-period execution statistics."""
+inside a per-period budget (thesis 7.2, Fig. 7.2) for a Python model or around a compiled
+model's RK4 run, and per-period execution statistics."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -91,18 +92,46 @@ def rk4_step_doubling(f: Model, t: float, x: np.ndarray, u: np.ndarray, p: objec
         State at ``t + dt``.
     report : StepReport
     """
-    coarse = rk4(f, t, x, u, p, dt, substeps)
+    return step_doubling(lambda steps: rk4(f, t, x, u, p, dt, steps), substeps, rtol, atol,
+                         max_refinements, budget_spent)
+
+
+def step_doubling(advance: Callable[[int], np.ndarray], substeps: int = 1,
+                  rtol: float = 1e-6, atol: float = 1e-9, max_refinements: int = 10,
+                  budget_spent: Callable[[], bool] | None = None
+                  ) -> tuple[np.ndarray, StepReport]:
+    """Step doubling (see :func:`rk4_step_doubling`) around any fourth-order integrator:
+    ``advance(steps)`` is the state at the end of the period integrated in ``steps``
+    equal steps (a compiled model's RK4 run, as the plant node uses it)."""
+    coarse = advance(substeps)
     error = float("inf")
     for _ in range(max_refinements):
         if budget_spent is not None and budget_spent():
             return coarse, StepReport(substeps, error, False, True)
-        fine = rk4(f, t, x, u, p, dt, 2 * substeps)
+        fine = advance(2 * substeps)
         scale = atol + rtol * np.abs(fine)
         error = float(np.max(np.abs(fine - coarse) / 15.0 / scale))
         coarse, substeps = fine, 2 * substeps
         if error <= 1.0:
             return fine, StepReport(substeps, error, True, False)
     return coarse, StepReport(substeps, error, False, False)
+
+
+class StepDoublingStats:
+    """What step doubling did over a plant's periods: how many, how many missed the
+    tolerance, how many stopped on the budget, and the most steps one period took."""
+
+    def __init__(self):
+        self.periods = 0
+        self.unconverged = 0
+        self.budget_spent = 0
+        self.max_substeps = 0
+
+    def add(self, report: StepReport) -> None:
+        self.periods += 1
+        self.unconverged += not report.converged
+        self.budget_spent += report.budget_spent
+        self.max_substeps = max(self.max_substeps, report.substeps)
 
 
 class ExecutionStats:

@@ -15,6 +15,8 @@
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
@@ -22,6 +24,7 @@ from ubhand_description.core.ub_hand import load_hand
 from ubhand_description.core.validation import ConfigError
 
 from . import dlr_joint, hand, pendulum, tendon_lumped, three_mass
+from .integrators import StepDoublingStats, step_doubling
 from .virtual_board import PlantModel
 
 DEVICES = ("dlr_joint", "tendon_rig", "pendulum", "ub_hand")
@@ -32,57 +35,86 @@ RIG_OUTPUTS = ("x_act", "x_load", "t_in", "t_out")
 DEFAULT_SUBSTEPS = {"dlr_joint": 4, "three_mass": 8, "pendulum": 2}
 
 
-def _compiled_step(module, params, substeps):
-    return lambda t, x, u, dt: module.advance(x, u, params, dt, substeps)
+def _stepper(advance, base_steps, config: dict, budget_spent, stats):
+    """``step(t, x, u, dt)`` by the plant's ``integrator``: ``advance(x, u, dt, steps)``
+    with ``base_steps(dt)`` RK4 steps, or step doubling from there to ``rtol`` / ``atol``
+    within the period's budget (``budget_spent()``, the node's clock; Fig. 7.2), each
+    period's outcome added to ``stats``."""
+    if config["integrator"] == "rk4":
+        return lambda t, x, u, dt: advance(x, u, dt, base_steps(dt))
+
+    def step(t, x, u, dt):
+        x_next, report = step_doubling(lambda steps: advance(x, u, dt, steps), base_steps(dt),
+                                       config["rtol"], config["atol"],
+                                       budget_spent=budget_spent)
+        stats.add(report)
+        return x_next
+    return step
 
 
-def build_plant(config: dict) -> tuple[PlantModel, np.ndarray]:
-    """The model and its initial state for the plant node's validated parameters."""
+def build_plant(config: dict, budget_spent: Callable[[], bool] | None = None
+                ) -> tuple[PlantModel, np.ndarray]:
+    """The model and its initial state for the plant node's validated parameters;
+    ``budget_spent`` ends a period's step doubling (``integrator: step_doubling``)."""
     substeps = config["substeps"]
     if config["reality"] and config["device"] != "dlr_joint":
         raise ConfigError(f"plant parameter 'reality' = {config['reality']!r}: only the "
                           f"dlr_joint plant has a reality profile; leave it ''.")
+    stats = StepDoublingStats() if config["integrator"] == "step_doubling" else None
+
+    def stepper(advance, default_steps):
+        base = (lambda dt: substeps) if substeps else default_steps
+        return _stepper(advance, base, config, budget_spent, stats)
+
     if config["device"] == "ub_hand":
-        return _hand_plant(config, substeps)
+        return _hand_plant(config, stepper, stats)
     if config["device"] == "pendulum":
         params = pendulum.PendulumParams()
-        model = PlantModel(step=_compiled_step(pendulum, params, substeps or DEFAULT_SUBSTEPS[
-            "pendulum"]), output=pendulum.output, output_names=pendulum.OUTPUTS,
-            actuator_names=pendulum.INPUTS, extra_inputs=np.zeros(0), params=params)
+        step = stepper(lambda x, u, dt, n: pendulum.advance(x, u, params, dt, n),
+                       lambda dt: DEFAULT_SUBSTEPS["pendulum"])
+        model = PlantModel(step=step, output=pendulum.output, output_names=pendulum.OUTPUTS,
+                           actuator_names=pendulum.INPUTS, extra_inputs=np.zeros(0),
+                           params=params, integration=stats)
         alpha, theta = config["initial_positions"][:2]
         return model, np.array([alpha, theta, 0.0, 0.0])
     if config["device"] == "dlr_joint":
         params = load_dlr_joint(config["description_file"] or None).params
-        steps = substeps or DEFAULT_SUBSTEPS["dlr_joint"]
-        step = _compiled_step(dlr_joint, params, steps)
         if config["reality"] == "link_friction":
             friction = config["reality_friction"]
 
-            def step(t, x, u, dt):
-                return dlr_joint.advance_with_link_friction(x, u, params, dt, steps, friction)
+            def advance(x, u, dt, n):
+                return dlr_joint.advance_with_link_friction(x, u, params, dt, n, friction)
         elif config["reality"]:
             raise ConfigError(f"plant parameter 'reality' = {config['reality']!r}: the "
                               f"dlr_joint plant knows '' (the model as it is) and "
                               f"'link_friction'.")
-        model = PlantModel(step=step, output=dlr_joint.output, output_names=dlr_joint.OUTPUTS,
-            actuator_names=dlr_joint.ACTUATORS, extra_inputs=np.zeros(0))
+        else:
+            def advance(x, u, dt, n):
+                return dlr_joint.advance(x, u, params, dt, n)
+        model = PlantModel(step=stepper(advance, lambda dt: DEFAULT_SUBSTEPS["dlr_joint"]),
+                           output=dlr_joint.output, output_names=dlr_joint.OUTPUTS,
+                           actuator_names=dlr_joint.ACTUATORS, extra_inputs=np.zeros(0),
+                           integration=stats)
         return model, dlr_joint.rest_state(*config["initial_positions"])
     load = np.array([config["load_force"]])
     if config["tendon_model"] == "three_mass":
         params = three_mass.ThreeMassParams()
-        model = PlantModel(step=_compiled_step(three_mass, params, substeps or DEFAULT_SUBSTEPS[
-            "three_mass"]), output=lambda x: three_mass.output(x, params),
-            output_names=RIG_OUTPUTS, actuator_names=("x_act",), extra_inputs=load)
+        step = stepper(lambda x, u, dt, n: three_mass.advance(x, u, params, dt, n),
+                       lambda dt: DEFAULT_SUBSTEPS["three_mass"])
+        model = PlantModel(step=step, output=lambda x: three_mass.output(x, params),
+                           output_names=RIG_OUTPUTS, actuator_names=("x_act",),
+                           extra_inputs=load, integration=stats)
         return model, three_mass.equilibrium(config["initial_tension"], params)
     params = tendon_lumped.LumpedTendonParams()
-    model = PlantModel(
-        step=lambda t, x, u, dt: tendon_lumped.advance(x, u, params, dt, substeps or None),
-        output=lambda x: tendon_lumped.output(x, params), output_names=RIG_OUTPUTS,
-        actuator_names=("x_act",), extra_inputs=load)
+    step = stepper(lambda x, u, dt, n: tendon_lumped.advance(x, u, params, dt, n),
+                   lambda dt: tendon_lumped.stable_substeps(params, dt))
+    model = PlantModel(step=step, output=lambda x: tendon_lumped.output(x, params),
+                       output_names=RIG_OUTPUTS, actuator_names=("x_act",), extra_inputs=load,
+                       integration=stats)
     return model, tendon_lumped.equilibrium(config["initial_tension"], params)
 
 
-def _hand_plant(config: dict, substeps: int) -> tuple[PlantModel, np.ndarray]:
+def _hand_plant(config: dict, stepper, stats) -> tuple[PlantModel, np.ndarray]:
     description = load_hand(config["description_file"] or None)
     cylinder = config["contact_cylinder"]
     if cylinder and (len(cylinder) != 7 or cylinder[6] <= 0.0
@@ -95,8 +127,9 @@ def _hand_plant(config: dict, substeps: int) -> tuple[PlantModel, np.ndarray]:
                            damping=config["pad_damping"]) if cylinder else None
     params = hand.hand_params(description, contact)
     model = PlantModel(
-        step=lambda t, x, u, dt: hand.advance(x, u, params, dt, substeps or None),
+        step=stepper(lambda x, u, dt, n: hand.advance(x, u, params, dt, n),
+                     lambda dt: hand.DEFAULT_SUBSTEPS),
         output=lambda x: hand.output(x, params), output_names=hand.output_names(params),
         actuator_names=description.actuator_names,
-        extra_inputs=np.zeros(3 * params.n_fingers), params=params)
+        extra_inputs=np.zeros(3 * params.n_fingers), params=params, integration=stats)
     return model, hand.rest_state(params)

@@ -40,6 +40,8 @@ class PlantModel:
         Inputs not driven by the board (a load force), appended after the actuators.
     params : object
         The model's parameters (for fault injection and inspection), or None.
+    integration : StepDoublingStats or None
+        What step doubling did over the periods (``integrator: step_doubling``), or None.
     """
 
     step: Callable[[float, np.ndarray, np.ndarray, float], np.ndarray]
@@ -48,6 +50,7 @@ class PlantModel:
     actuator_names: Sequence[str]
     extra_inputs: np.ndarray
     params: object = None
+    integration: object = None
 
 
 class VirtualBoard:

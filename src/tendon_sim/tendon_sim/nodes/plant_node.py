@@ -41,6 +41,15 @@ SCHEMA = {
     "mode": Field("str", default="lockstep", choices=("lockstep", "realtime")),
     "substeps": Field("int", default=0, low=0, high=10000,
                       doc="RK4 steps per period; 0 = the model's own choice"),
+    "integrator": Field("str", default="rk4", choices=("rk4", "step_doubling"),
+                        doc="rk4: fixed steps; step_doubling: from them, halved until "
+                            "rtol / atol or the step_budget is spent (thesis 7.2, Fig. 7.2)"),
+    "rtol": Field("float", default=1e-6, positive=True, doc="step_doubling: relative tolerance"),
+    "atol": Field("float", default=1e-9, positive=True,
+                  doc="step_doubling: absolute tolerance, in the state's units"),
+    "step_budget": Field("float", default=0.0, low=0.0,
+                         doc="step_doubling: wall time a period may spend refining [s]; "
+                             "0 = no budget (deterministic in lockstep)"),
     "lockstep_timeout": Field("float", default=0.5, positive=True,
                               doc="wall seconds to wait for a DAC write [s]"),
     "initial_positions": Field("float_list", default=[0.0, 0.0, 0.0], length=3,
@@ -65,9 +74,9 @@ SCHEMA = {
 }
 
 
-def build_board(values: dict) -> VirtualBoard:
+def build_board(values: dict, budget_spent=None) -> VirtualBoard:
     """The virtual board for validated node parameters (also used by the tests)."""
-    model, x0 = build_plant(values)
+    model, x0 = build_plant(values, budget_spent)
     return VirtualBoard(model, load_channel_map(values["channel_map"]), x0)
 
 
@@ -75,7 +84,10 @@ class PlantNode(Node):
     def __init__(self, **kwargs):
         super().__init__("plant", **node_options(), **kwargs)
         self.config = declare_validated(self, SCHEMA)
-        self.board = build_board(self.config)
+        self._step_started = 0.0
+        budget = self.config["step_budget"]
+        self.board = build_board(self.config, (
+            lambda: time.perf_counter() - self._step_started > budget) if budget else None)
         self.lockstep = self.config["mode"] == "lockstep"
         qos, writer = stream_qos(self.lockstep), stream_qos(self.lockstep, writer=True)
         self._inputs_pub = self.create_publisher(Int32MultiArray, "board/inputs", writer)
@@ -91,9 +103,10 @@ class PlantNode(Node):
         self._deadline: float | None = None
         self.status = StatusReporter(self, "plant", {"writes": 0, "late_commands": 0,
                                                      "rejected_writes": 0, "step_mean_us": 0.0,
-                                                     "step_p99_us": 0.0, "step_max_us": 0.0},
+                                                     "step_p99_us": 0.0, "step_max_us": 0.0,
+                                                     **self._integration_counters()},
                                      hardware_id=self.config["device"],
-                                     warn_prefixes=("late", "rejected"), clock=self._wall,
+                                     warn_prefixes=("late", "rejected", "unconverged"), clock=self._wall,
                                      timing=self.timing)
         self._last_publish = -float("inf")
         board = self.board.channel_map.board
@@ -133,8 +146,15 @@ class PlantNode(Node):
         self.status.counters["late_commands"] += 1
         self._advance()
 
+    def _integration_counters(self) -> dict:
+        stats = self.board.model.integration
+        if stats is None:
+            return {}
+        return {"unconverged_steps": stats.unconverged, "budget_spent_steps": stats.budget_spent,
+                "max_substeps": stats.max_substeps}
+
     def _advance(self) -> None:
-        start = time.perf_counter()
+        start = self._step_started = time.perf_counter()
         if self._clock_pub is None:
             # Realtime: the step against its deadline on the 1 ms grid; a step more than
             # a period behind starts a new grid (and counts late).
@@ -148,6 +168,7 @@ class PlantNode(Node):
             summary = self.execution.summary()
             for key in ("mean", "p99", "max"):
                 self.status.counters[f"step_{key}_us"] = round(1e6 * summary[key], 1)
+            self.status.counters.update(self._integration_counters())
         self._publish_sample()
         if self._clock_pub is None:
             self.timing.cycle(time.perf_counter(),
