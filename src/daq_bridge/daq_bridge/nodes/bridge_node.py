@@ -15,9 +15,9 @@ when no command has come for ``command_timeout`` seconds of sample time (a stale
 guard that works without the supervisor). A sample whose command never comes is
 counted; the DAC holds its last value, as hardware does. In lockstep a sample whose
 board time is not newer than the last one's (the plant offering its first sample again)
-is counted as ``repeated_samples`` and dropped: each sample is answered once. While disabled, the bridge
-writes the safe state as soon as the command comes (at once before any controller has
-answered, or when commands have gone stale).
+is counted as ``repeated_samples`` and dropped: each sample is answered once. While
+disabled, the bridge writes the safe state as soon as the command comes (at once before
+any controller has answered, or when commands have gone stale).
 
 Backends (switching is the only change, thesis 7.4.3): ``sim`` reaches the simulated
 plant's virtual board over the ``board/*`` topics and follows its samples; ``comedi``

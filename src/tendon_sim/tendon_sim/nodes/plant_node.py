@@ -106,8 +106,8 @@ class PlantNode(Node):
                                                      "step_p99_us": 0.0, "step_max_us": 0.0,
                                                      **self._integration_counters()},
                                      hardware_id=self.config["device"],
-                                     warn_prefixes=("late", "rejected", "unconverged"), clock=self._wall,
-                                     timing=self.timing)
+                                     warn_prefixes=("late", "rejected", "unconverged"),
+                                     clock=self._wall, timing=self.timing)
         self._last_publish = -float("inf")
         board = self.board.channel_map.board
         self._layout_adc = MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc)
