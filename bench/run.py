@@ -13,6 +13,11 @@
   and one EventsExecutor, on the wall clock: the bridge's latency from a sample's reading
   to its command's DAC write (p50 / p99 / p99.9, share past 1 ms) and the samples it got
   per second (the separate-process figure is ``bench/soak.py``'s);
+* the plant node alone in realtime (DLR joint, its own rclpy Context and EventsExecutor)
+  on the deadline loop that ``run_node`` gives a 1 kHz node in its own process (sleep to
+  50 us before the deadline, poll the callbacks, spin to the deadline): how late the
+  loop wakes, and each step's completion against its deadline, both p50 / p99 / p99.9
+  and the share past 1 ms, beside the bare-sleep floor below;
 * the bare-sleep floor of this machine: a 1 kHz loop that sleeps to absolute deadlines,
   no ROS: lateness p50 / p99 / p99.9 and the share of periods late by more than 1 ms,
   the reference the 1 kHz nodes' loops are to be measured against.
@@ -140,6 +145,43 @@ def one_process_realtime(seconds: float) -> dict:
     return row
 
 
+def plant_deadline_loop(seconds: float) -> dict:
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+
+    from supervisor.core.timing import LoopTiming
+    from supervisor.isolation import isolate
+    from supervisor.node_support import run_deadline_loop
+    from tendon_sim.nodes.plant_node import PlantNode
+
+    isolate()
+    context = Context()
+    rclpy.init(context=context)
+    node = PlantNode(context=context, parameter_overrides=[
+        Parameter("channel_map", value=str(ROOT / "config" / "dlr_joint_channels.yaml")),
+        Parameter("mode", value="realtime"), Parameter("loop", value="deadline")])
+    executor = EventsExecutor(context=context)
+    executor.add_node(node)
+    try:
+        end = time.monotonic() + 1.0                         # start-up, JIT caches
+        while time.monotonic() < end:
+            executor.spin_once(timeout_sec=0.1)
+        node.timing = LoopTiming(node.timing.period, window=10 ** 7)
+        task = node.deadline_task
+        task.wake = LoopTiming(task.period, window=10 ** 7)
+        end = time.monotonic() + seconds
+        run_deadline_loop(executor, task, lambda: time.monotonic() < end)
+        rows = {"wake": task.wake.summary(), "completion": node.timing.summary()}
+    finally:
+        executor.remove_node(node)
+        executor.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    return rows
+
+
 def sleep_lateness(periods: int) -> np.ndarray:
     """Lateness [s] of each period of a 1 kHz loop sleeping to absolute deadlines, no ROS."""
     period = 1e-3
@@ -176,6 +218,7 @@ def main(argv=None) -> int:
     results = {"command": command, "models": model_costs(steps),
                "lockstep": lockstep_throughput(seconds),
                "one_process_realtime": one_process_realtime(5 * seconds),
+               "plant_deadline_loop": plant_deadline_loop(3 * seconds),
                "sleep_floor": sleep_floor(periods)}
     print(f"benchmarks ({command})")
     print(f"\n{'cost of one simulated ms':40s} {'median us':>10s} {'p99 us':>8s}")
@@ -192,6 +235,14 @@ def main(argv=None) -> int:
           f"{one['latency_p999_us']:.0f} us; past 1 ms {100 * one['late_share']:.1f} %; "
           f"{one['samples_per_s']:.0f} samples/s, "
           f"{100 * one['missed_commands_share']:.1f} % of them without a command")
+    loop = results["plant_deadline_loop"]
+
+    def _quartet(row):
+        return (f"p50 {row['latency_p50_us']:.0f} us, p99 {row['latency_p99_us']:.0f} us, "
+                f"p99.9 {row['latency_p999_us']:.0f} us, past 1 ms "
+                f"{100 * row['late_share']:.2f} %")
+    print(f"\nplant alone in realtime on the deadline loop: wake-up {_quartet(loop['wake'])}; "
+          f"step completion {_quartet(loop['completion'])}")
     floor = results["sleep_floor"]
     print(f"\nbare 1 kHz sleep loop, {periods} periods: lateness p50 "
           f"{floor['lateness_p50_us']:.0f} us, p99 {floor['lateness_p99_us']:.0f} us, p99.9 "

@@ -75,13 +75,14 @@ def _rss_mib(pid: int) -> float | None:
 
 
 def run_graph(config: str, seconds: float, output: Path, sample_every: float = 10.0,
-              fifo: int | None = None):
+              fifo: int | None = None, plant_loop: str = "timer"):
     """Run the graph; return {executable: [(t, rss MiB), ...]} and the bare-sleep
     lateness measured meanwhile [s]."""
     command = ["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode", "realtime",
                "--config", config, "--output", str(output)]
     if fifo is not None:
         command += ["--fifo", str(fifo)]
+    command += ["--plant-loop", plant_loop]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE, text=True)
     memory: dict[str, list] = defaultdict(list)
@@ -201,6 +202,8 @@ def main(argv=None) -> int:
     parser.add_argument("--json", default=None, help="write the results here")
     parser.add_argument("--fifo", type=int, default=None,
                         help="SCHED_FIFO priority of the 1 kHz nodes (scripts/dlr_graph.sh --fifo)")
+    parser.add_argument("--plant-loop", default="timer", choices=("timer", "deadline"),
+                        help="the realtime plant's loop (scripts/dlr_graph.sh --plant-loop)")
     args = parser.parse_args(argv)
     if not (ROOT / args.config).is_file():
         print(f"error: {args.config}: parameters file not found (relative to {ROOT}). "
@@ -212,10 +215,11 @@ def main(argv=None) -> int:
     command = " ".join(["bench/soak.py"] + (argv if argv is not None else sys.argv[1:]))
     output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
     os.makedirs(output.parent, exist_ok=True)
-    memory, floor = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo)
+    memory, floor = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo,
+                              plant_loop=args.plant_loop)
     recording = read_recording(output)
     results = {"command": command, "config": args.config, "minutes": args.minutes,
-               "fifo": args.fifo,
+               "fifo": args.fifo, "plant_loop": args.plant_loop,
                "memory": memory_summary(memory), "timing": timing_summary(recording),
                "recorder": recorder_summary(recording, output),
                "enable": recording["enable"], "faults": recording["faults"][:5],

@@ -5,6 +5,7 @@
 #
 #   scripts/dlr_graph.sh [--mode lockstep|realtime] [--duration SECONDS] [--ros2-run]
 #                        [--output runs/NAME.mcap] [--config config/FILE.yaml] [--fifo PRIO]
+#                        [--plant-loop timer|deadline]
 #
 # --config picks the graph's parameters file (default config/dlr_joint.yaml; the
 # tendon-sheath rig: config/tendon_rig.yaml).
@@ -16,6 +17,8 @@
 # --fifo PRIO runs the 1 kHz nodes (plant, daq_bridge, joint_control) under SCHED_FIFO at
 # PRIO and the supervisor at PRIO + 10 (chrt; refused where the system does not permit
 # it). The other nodes, the recorder among them, keep the normal scheduler.
+# --plant-loop deadline steps the realtime plant on run_node's absolute-deadline loop
+# instead of rclpy's 1 ms timer (the plant's parameter loop).
 # --ros2-run starts each node with `ros2 run <pkg> <exe>` from a sourced colcon
 # workspace instead of the executables in .venv/bin.
 # Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain id of
@@ -25,6 +28,7 @@ cd "$(dirname "$0")/.."
 
 mode=lockstep
 config=config/dlr_joint.yaml
+plant_loop=timer
 duration=""
 runner=venv
 comedi_device=""
@@ -38,6 +42,7 @@ while [ $# -gt 0 ]; do
     --output) output="$2"; shift 2 ;;
     --config) config="$2"; shift 2 ;;
     --fifo) fifo="$2"; shift 2 ;;
+    --plant-loop) plant_loop="$2"; shift 2 ;;
     --comedi) if [ $# -gt 1 ] && [ "${2#--}" = "$2" ]; then comedi_device="$2"; shift 2;
               else comedi_device=/dev/comedi0; shift; fi; mode=realtime ;;
     -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
@@ -49,6 +54,10 @@ if [ -n "$fifo" ]; then
   [ "$fifo" -ge 1 ] && [ "$fifo" -le 89 ] || { echo "error: --fifo needs a priority 1-89, got '$fifo'" >&2; exit 2; }
   chrt -f "$fifo" true 2>/dev/null || { echo "error: --fifo $fifo: SCHED_FIFO is not permitted here (chrt failed). Fix: run without --fifo, or grant CAP_SYS_NICE / an rtprio limit." >&2; exit 2; }
 fi
+case "$plant_loop" in
+  timer|deadline) ;;
+  *) echo "error: --plant-loop must be timer or deadline, got '$plant_loop'" >&2; exit 2 ;;
+esac
 case "$mode" in
   lockstep) sim_time=true; plant_mode=lockstep ;;
   realtime) sim_time=false; plant_mode=realtime ;;
@@ -123,7 +132,7 @@ else
 fi
 sleep 2 &          # let every node discover the others before the plant starts time;
 wait $!            # (waiting on a background sleep lets Ctrl-C run the trap at once)
-[ -n "$comedi_device" ] || start tendon_sim plant "mode:=$plant_mode"
+[ -n "$comedi_device" ] || start tendon_sim plant "mode:=$plant_mode" "loop:=$plant_loop"
 
 if [ -n "$duration" ]; then
   sleep "$duration" &      # in the background, so Ctrl-C interrupts the wait at once

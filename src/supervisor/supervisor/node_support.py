@@ -7,8 +7,9 @@ written once.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 from rclpy.node import Node
@@ -17,6 +18,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from sensor_msgs.msg import JointState
 
 from ubhand_description.core.validation import ConfigError, Field, validate
+
+from .core.timing import LoopTiming
 
 # Parameters rclpy declares on every node; they are not part of a node's schema.
 ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
@@ -231,6 +234,69 @@ class StatusReporter:
         self._pub.publish(array)
 
 
+@dataclass
+class DeadlineTask:
+    """A node's 1 kHz work on absolute deadlines: ``run(served)`` is called once per
+    ``period`` [s] for the deadline ``served`` (``time.perf_counter``'s clock). ``timer``
+    is the node's rclpy timer that does the same work when another executor spins the
+    node (in-process graphs and tests); :func:`run_deadline_loop` cancels it and keeps
+    in ``wake`` how late each ``run`` started after its deadline."""
+
+    period: float
+    run: Callable[[float], None]
+    timer: Any = None
+    wake: LoopTiming | None = None
+
+    def __post_init__(self):
+        if self.wake is None:
+            self.wake = LoopTiming(self.period)
+
+
+DEADLINE_LEAD = 50e-6   # [s]: woken this early, the last stretch is spun, not slept
+
+
+def next_deadline(deadline: float, now: float, period: float) -> float:
+    """The deadline after ``deadline`` on its grid, or, when ``now`` is already more than
+    a period past it, a new grid from ``now`` (a loop never runs a burst of catch-up
+    periods)."""
+    return (deadline if now - deadline <= period else now) + period
+
+
+def _set_timer_slack(nanoseconds: int) -> None:
+    """The kernel lets a sleeping thread wake up to its timer slack late (50 us by
+    default); a 1 kHz loop asks for less. Linux only; elsewhere a no-op."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(29, nanoseconds, 0, 0, 0)          # PR_SET_TIMERSLACK
+    except (OSError, AttributeError):
+        pass
+
+
+def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], bool],
+                      lead: float = DEADLINE_LEAD) -> None:
+    """Run ``task`` on absolute deadlines while ``keep_going()``: sleep to ``lead``
+    before the deadline, serve the callbacks that came meanwhile and until the deadline
+    (the executor polled, not waited on: its own wake-up is far coarser than a sleep's
+    here), then ``task.run`` serves the deadline. Timer slack is set to 1 ns."""
+    if task.timer is not None:
+        task.timer.cancel()
+    _set_timer_slack(1)
+    deadline = time.perf_counter() + task.period
+    while keep_going():
+        remaining = deadline - time.perf_counter()
+        if remaining > lead:
+            time.sleep(remaining - lead)
+        executor.spin_once(timeout_sec=0.0)
+        while time.perf_counter() < deadline:
+            executor.spin_once(timeout_sec=0.0)
+        task.wake.cycle(time.perf_counter(), deadline)
+        task.run(deadline)
+        deadline = next_deadline(deadline, time.perf_counter(), task.period)
+
+
 def run_node(node_class, args=None) -> None:
     """Entry point of every node: start, spin until Ctrl-C or SIGTERM, stop cleanly.
 
@@ -266,6 +332,11 @@ def run_node(node_class, args=None) -> None:
         # cores) at 376 of its 1000 samples a second; with this one, 848 (README).
         executor = EventsExecutor()
         executor.add_node(node)
+        task = getattr(node, "deadline_task", None)
+        if task is not None:
+            # A 1 kHz node in its own process: its work on absolute deadlines, its
+            # callbacks served in between (issue 6's loop), not a timer of the executor.
+            run_deadline_loop(executor, task, lambda: rclpy.ok() and not stop)
         # Bounded waits: the flag is seen within 0.1 s even when nothing arrives (a
         # node on simulated time whose /clock has stopped would otherwise wait forever).
         while rclpy.ok() and not stop:

@@ -29,3 +29,15 @@ def test_the_window_forgets_old_cycles():
     assert timing.summary()["late_share"] == 0.0
     assert timing.late == 10                               # the total is kept
     assert np.isfinite(list(timing.summary().values())).all()
+
+
+def test_a_deadline_loop_keeps_its_grid_and_starts_a_new_one_after_a_missed_period():
+    """On time or less than a period late, the next deadline is the grid's next one (no
+    drift); more than a period late, the grid restarts from now (no burst of catch-up
+    steps that would each be late too)."""
+    from supervisor.node_support import next_deadline
+
+    period = 1e-3
+    assert next_deadline(5.0, 5.0 + 0.2e-3, period) == 5.0 + period
+    assert next_deadline(5.0, 5.0 + 0.9e-3, period) == 5.0 + period
+    assert next_deadline(5.0, 5.0 + 3.5e-3, period) == 5.0 + 3.5e-3 + period

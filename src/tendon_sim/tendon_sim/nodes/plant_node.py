@@ -26,9 +26,9 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
 from supervisor.core.timing import LoopTiming
-from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
-                                     joint_state, node_options, run_node, stamp_from_seconds,
-                                     stream_qos)
+from supervisor.node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
+                                     declare_validated, joint_state, next_deadline,
+                                     node_options, run_node, stamp_from_seconds, stream_qos)
 
 from ..core.integrators import ExecutionStats
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
@@ -50,6 +50,10 @@ SCHEMA = {
     "step_budget": Field("float", default=0.0, low=0.0,
                          doc="step_doubling: wall time a period may spend refining [s]; "
                              "0 = no budget (deterministic in lockstep)"),
+    "loop": Field("str", default="timer", choices=("timer", "deadline"),
+                  doc="realtime, run by itself: step on rclpy's 1 ms timer, or on the "
+                      "deadline loop of run_node (sleep to just before each absolute "
+                      "deadline, poll the callbacks, spin to it)"),
     "lockstep_timeout": Field("float", default=0.5, positive=True,
                               doc="wall seconds to wait for a DAC write [s]"),
     "initial_positions": Field("float_list", default=[0.0, 0.0, 0.0], length=3,
@@ -119,7 +123,14 @@ class PlantNode(Node):
             self.create_timer(min(0.05, self.config["lockstep_timeout"] / 4), self._watchdog,
                               clock=self._wall)
         else:
-            self.create_timer(self.board.channel_map.period, self._advance, clock=self._wall)
+            period = self.board.channel_map.period
+            timer = self.create_timer(period, self._advance, clock=self._wall)
+            if self.config["loop"] == "deadline":
+                # Run by itself (run_node) the plant then steps on absolute deadlines;
+                # spun by another executor (an in-process graph), on the timer. Not the
+                # default: it holds the floor alone but costs the CPU-bound graph of
+                # separate processes samples (README, "Benchmarks").
+                self.deadline_task = DeadlineTask(period, self._advance_at, timer)
 
     def _on_dac(self, msg: Int32MultiArray) -> None:
         data = np.asarray(msg.data, dtype=np.int64)
@@ -153,14 +164,18 @@ class PlantNode(Node):
         return {"unconverged_steps": stats.unconverged, "budget_spent_steps": stats.budget_spent,
                 "max_substeps": stats.max_substeps}
 
-    def _advance(self) -> None:
+    def _advance_at(self, served: float) -> None:
+        """One realtime step for the deadline ``served`` of the node's deadline loop."""
+        self._deadline = served + self.board.channel_map.period
+        self._advance(on_grid=False)
+
+    def _advance(self, on_grid: bool = True) -> None:
         start = self._step_started = time.perf_counter()
-        if self._clock_pub is None:
-            # Realtime: the step against its deadline on the 1 ms grid; a step more than
-            # a period behind starts a new grid (and counts late).
+        if self._clock_pub is None and on_grid:
+            # Realtime on the timer: the step against its deadline on the 1 ms grid; a
+            # step more than a period behind starts a new grid (and counts late).
             deadline = self._deadline if self._deadline is not None else start
-            self._deadline = (deadline if start - deadline <= self.board.channel_map.period
-                              else start) + self.board.channel_map.period
+            self._deadline = next_deadline(deadline, start, self.board.channel_map.period)
         self.board.step()
         self.execution.add(time.perf_counter() - start)
         if self.execution.count % 1000 == 0:

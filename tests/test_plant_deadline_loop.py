@@ -1,0 +1,43 @@
+"""A realtime plant with ``loop: deadline`` steps, run by itself, on the deadline loop of
+run_node instead of its rclpy timer (which an in-process graph's executor uses); the
+default (``timer``) and lockstep have no deadline task."""
+import rclpy
+from rclpy.context import Context
+from rclpy.experimental import EventsExecutor
+from rclpy.parameter import Parameter
+
+from conftest import ROOT
+from supervisor.node_support import run_deadline_loop
+from tendon_sim.nodes.plant_node import PlantNode
+
+CHANNELS = str(ROOT / "config" / "dlr_joint_channels.yaml")
+
+
+def test_the_deadline_loop_steps_the_realtime_plant_once_per_deadline():
+    context = Context()
+    rclpy.init(context=context)
+    plant = PlantNode(context=context, parameter_overrides=[
+        Parameter("channel_map", value=CHANNELS), Parameter("mode", value="realtime"),
+        Parameter("loop", value="deadline")])
+    lockstep = PlantNode(context=context, parameter_overrides=[
+        Parameter("channel_map", value=CHANNELS)])
+    on_timer = PlantNode(context=context, parameter_overrides=[
+        Parameter("channel_map", value=CHANNELS), Parameter("mode", value="realtime")])
+    executor = EventsExecutor(context=context)
+    executor.add_node(plant)
+    try:
+        assert getattr(lockstep, "deadline_task", None) is None
+        assert getattr(on_timer, "deadline_task", None) is None
+        task = plant.deadline_task
+        assert task.period == plant.board.channel_map.period
+        run_deadline_loop(executor, task, lambda: plant.board.tick < 20)
+        assert task.timer.is_canceled()             # the executor no longer steps it
+        assert plant.board.tick == 20 and task.wake.cycles == 20
+        assert plant.timing.cycles == 20
+    finally:
+        executor.remove_node(plant)
+        executor.shutdown(timeout_sec=1.0)
+        plant.destroy_node()
+        lockstep.destroy_node()
+        on_timer.destroy_node()
+        rclpy.try_shutdown(context=context)
