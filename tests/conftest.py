@@ -9,6 +9,18 @@ RIG_CONFIG = ROOT / "config" / "tendon_rig.yaml"
 
 
 @pytest.fixture
+def context():
+    """A fresh rclpy Context for nodes built in the test's own process."""
+    import rclpy
+    from rclpy.context import Context
+
+    ctx = Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
 def make_graph(tmp_path, monkeypatch):
     """Build a LockstepGraph from config/dlr_joint.yaml with a trajectory of the test's
     own; every graph is closed after the test."""

@@ -1,8 +1,5 @@
 """In lockstep the plant offers its first sample again until a write comes (so that a
 bridge that starts late is not waited for forever); the bridge answers each sample once."""
-import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
@@ -11,14 +8,6 @@ from daq_bridge.nodes.bridge_node import BridgeNode
 from tendon_sim.nodes.plant_node import PlantNode
 
 CHANNELS = str(ROOT / "config" / "dlr_joint_channels.yaml")
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def _capture(publisher):

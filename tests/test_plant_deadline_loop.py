@@ -1,8 +1,6 @@
 """A realtime plant with ``loop: deadline`` steps, run by itself, on the deadline loop of
 run_node instead of its rclpy timer (which an in-process graph's executor uses); the
 default (``timer``) and lockstep have no deadline task."""
-import rclpy
-from rclpy.context import Context
 from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
@@ -13,9 +11,7 @@ from tendon_sim.nodes.plant_node import PlantNode
 CHANNELS = str(ROOT / "config" / "dlr_joint_channels.yaml")
 
 
-def test_the_deadline_loop_steps_the_realtime_plant_once_per_deadline():
-    context = Context()
-    rclpy.init(context=context)
+def test_the_deadline_loop_steps_the_realtime_plant_once_per_deadline(context):
     plant = PlantNode(context=context, parameter_overrides=[
         Parameter("channel_map", value=CHANNELS), Parameter("mode", value="realtime"),
         Parameter("loop", value="deadline")])
@@ -40,4 +36,3 @@ def test_the_deadline_loop_steps_the_realtime_plant_once_per_deadline():
         plant.destroy_node()
         lockstep.destroy_node()
         on_timer.destroy_node()
-        rclpy.try_shutdown(context=context)

@@ -9,10 +9,8 @@ import importlib
 import math
 
 import pytest
-import rclpy
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from rclpy.context import Context
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
@@ -46,14 +44,6 @@ def joint_states(draw):
     msg.header.stamp.sec = draw(st.integers(0, 100))
     msg.header.stamp.nanosec = draw(st.integers(0, 999_999_999))
     return msg
-
-
-@pytest.fixture
-def context():
-    ctx = Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def _capture(node, attribute="_pub"):
