@@ -35,7 +35,7 @@ from scipy.optimize import least_squares
 from .data import Experiment
 from .effects import Effect, library
 from .models import GapModel
-from .replay import RATE_WINDOW, PidSpec, measured_rates, replay, stack
+from .replay import RATE_WINDOW, PidSpec, has_table_rates, measured_rates, replay, stack
 
 MIN_GAP_CLOSED = 0.1
 MIN_NOMINAL_GAP = 0.005   # a nominal replay within 0.5 % of the signals leaves nothing to explain
@@ -107,9 +107,8 @@ def choose_replay(model: GapModel, train: Experiment, method: str, horizon: floa
     # sensors' noise and quantization out of the starting rates, as the nominal replay
     # of TRAIN tells; so does it whether a table's own rates (a drive's velocity
     # estimate can be noisier than a derivative of its positions) are the better start.
-    has_table_rates = any(f"{name}_dot" in train.signals for name in model.outputs)
     shootings = [ReplaySetup("multiple_shooting", horizon, smoothing=s, table_rates=table)
-                 for table in ((True, False) if has_table_rates else (True,))
+                 for table in ((True, False) if has_table_rates(model, train) else (True,))
                  for s in SMOOTHINGS]
     scores = [_rms_per_output(normalised_residual(model, train, s.run(model, train)))
               for s in shootings]
@@ -432,7 +431,6 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
                     {"effect": "none", "location": "", "gap_closed": 0.0}),
         "replay": {"method": setup.method, "horizon": setup.horizon,
                    "smoothing": setup.smoothing,
-                   "rates": "table" if setup.table_rates and any(
-                       f"{name}_dot" in train.signals for name in model.outputs)
-                   else "derivative"},
+                   "rates": ("table" if setup.table_rates and has_table_rates(model, train)
+                             else "derivative")},
     }

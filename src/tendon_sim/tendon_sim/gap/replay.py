@@ -85,6 +85,11 @@ def _window(exp: Experiment, smoothing: float) -> int:
     return window
 
 
+def has_table_rates(model: GapModel, exp: Experiment) -> bool:
+    """Whether the table measured a rate ``<output>_dot`` of any of the model's outputs."""
+    return any(f"{name}_dot" in exp.signals for name in model.outputs)
+
+
 def measured_rates(model: GapModel, exp: Experiment, smoothing: float = RATE_WINDOW,
                    table_rates: bool = True) -> np.ndarray:
     """Each output's rate: the table's ``<output>_dot`` where it has one and
@@ -139,7 +144,8 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     starts = np.arange(0, m - 1, steps)
     if segments is not None and method == "multiple_shooting":
         starts = starts[segments]
-    start_outputs, start_rates = smoothed_outputs(model, exp, smoothing)[starts], y_dot[starts]
+    smoothed = smoothed_outputs(model, exp, smoothing)
+    start_outputs, start_rates = smoothed[starts], y_dot[starts]
     if method != "multiple_shooting":
         # One segment starts at rest at the first sample's measured outputs (the issue's
         # convention for an experiment), with the table's rates if it measured them: a
@@ -153,7 +159,7 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     memory0 = None
     if effect is not None and effect.kind == "force" and effect.memory is not None:
         joint = model.joints[effect.location]
-        history = model.initial_state(smoothed_outputs(model, exp, smoothing), y_dot, params)
+        history = model.initial_state(smoothed, y_dot, params)
         memory0 = effect.memory(theta, history[:, joint.position])[starts]
     if getattr(model, "compiled", None) is not None and engine == "compiled":
         return _run_compiled(model, params, u, y, x, starts, steps, h, effect, theta,
