@@ -105,7 +105,7 @@ def reality_check(recording: Path, split: float | None = None) -> tuple[dict, Pa
     from tendon_sim.gap.data import load_mcap
     from tendon_sim.gap.diagnose import diagnose
     from tendon_sim.gap.models import DLR_JOINT
-    from tendon_sim.gap.report import write_report
+    from tendon_sim.gap.report import write_diagnosis
 
     model = DLR_JOINT
     run = load_mcap(recording, [*model.outputs, *model.inputs], model.recording)
@@ -115,11 +115,7 @@ def reality_check(recording: Path, split: float | None = None) -> tuple[dict, Pa
                       series=series, jobs=2)
     result["windows"] = {"train": [SETTLE, split], "holdout": [split, float(run.t[-1])]}
     out = recording.with_name(recording.stem + "-diagnosis")
-    out.mkdir(parents=True, exist_ok=True)
-    import json
-
-    (out / "diagnosis.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
-    write_report(result, series, out)
+    write_diagnosis(result, series, out)
     return result, out
 
 

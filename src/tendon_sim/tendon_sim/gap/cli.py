@@ -23,7 +23,7 @@ from .data import DataError, load_csv, load_mcap
 from .diagnose import diagnose
 from .models import resolve_model
 from .replay import METHODS, pid_from_mapping
-from .report import write_report
+from .report import write_diagnosis
 
 
 def _columns(text: str) -> dict:
@@ -90,12 +90,9 @@ def _diagnose(args) -> int:
     result = diagnose(model, train, holdout, args.horizon,
                       progress=lambda message: print(message, file=sys.stderr),
                       method=args.replay, controller=controller, series=series)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "diagnosis.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
-    written = write_report(result, series, out)
+    written = write_diagnosis(result, series, Path(args.out))
     print(summary(result))
-    print(f"written: {out / 'diagnosis.json'}, " + ", ".join(str(p) for p in written))
+    print("written: " + ", ".join(str(p) for p in written))
     return 0
 
 

@@ -91,6 +91,15 @@ def _figures(result: dict, series: dict):
     return figures, plt
 
 
+def write_diagnosis(result: dict, series: dict, out: Path) -> list[Path]:
+    """Create ``out`` and write ``diagnosis.json``, the PNG plots and ``report.html``
+    into it; return the paths written, the JSON first."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "diagnosis.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    return [out / "diagnosis.json", *write_report(result, series, out)]
+
+
 def write_report(result: dict, series: dict, out: Path) -> list[Path]:
     """Write the PNG plots and ``report.html`` into ``out``; return the paths written."""
     figures, plt = _figures(result, series)
