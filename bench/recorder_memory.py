@@ -30,6 +30,7 @@ def _rss_mib() -> float:
 
 def run(messages: int, channels: int, chunk_size: int, trace: bool) -> dict:
     import rclpy
+    from mcap.reader import make_reader
     from rclpy.context import Context
     from rclpy.parameter import Parameter
     from rclpy.serialization import serialize_message
@@ -42,8 +43,9 @@ def run(messages: int, channels: int, chunk_size: int, trace: bool) -> dict:
     context = Context()
     rclpy.init(context=context)
     with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "memory.mcap"
         node = RecorderNode(context=context, parameter_overrides=[
-            Parameter("output", value=str(Path(folder) / "memory.mcap")),
+            Parameter("output", value=str(path)),
             Parameter("chunk_size", value=chunk_size)])
         topics = [f"/stream_{i}" for i in range(channels)]
         for topic in topics:
@@ -60,12 +62,13 @@ def run(messages: int, channels: int, chunk_size: int, trace: bool) -> dict:
         heap = tracemalloc.get_traced_memory()[0] / 2 ** 20 if trace else None
         row = {"messages": messages, "channels": channels, "chunk_size": chunk_size,
                "message_bytes": len(data), "traced": trace,
-               "chunks": (messages * len(data)) // chunk_size,
                "rss_growth_mib": _rss_mib() - start_rss, "python_heap_growth_mib": heap,
                "messages_per_s": messages / (time.perf_counter() - start)}
         if trace:
             tracemalloc.stop()
-        node.destroy_node()
+        node.destroy_node()                      # closes the file: its summary is written
+        with open(path, "rb") as stream:
+            row["chunks"] = len(make_reader(stream).get_summary().chunk_indexes)
     rclpy.try_shutdown(context=context)
     return row
 
