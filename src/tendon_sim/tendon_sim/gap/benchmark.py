@@ -1,12 +1,12 @@
 """Blind benchmark of the diagnosis: ``sim2real benchmark --cases N --seed S``.
 
 Each case draws a model, one effect of its library (or, in a quarter of the cases, none)
-with random parameters of a size that matters, and makes a TRAIN and a TEST run from the nominal model plus that
-effect: open-loop runs from rest driven by smooth random inputs (TEST's knots are spaced
-differently from TRAIN's, so the trajectories differ), sampled at 1 kHz, with sensor
-noise and the board's quantization on every output. Only the two runs and the nominal
-parameters reach :func:`.diagnose.diagnose`; the case's truth is compared with its verdict
-afterwards.
+with random parameters of a size that matters, and makes a TRAIN and a TEST run from the
+nominal model plus that effect: open-loop runs from rest driven by smooth random inputs
+(TEST's knots are spaced differently from TRAIN's, so the trajectories differ), sampled
+at 1 kHz, with sensor noise and the board's quantization on every output. Only the two
+runs and the nominal parameters reach :func:`.diagnose.diagnose`; the case's truth is
+compared with its verdict afterwards.
 """
 from __future__ import annotations
 
