@@ -208,6 +208,12 @@ def sleep_floor(periods: int) -> dict:
     return lateness_summary(sleep_lateness(periods))
 
 
+def _quartet(row: dict) -> str:
+    """A LoopTiming summary as printed: p50 / p99 / p99.9 and the share past the deadline."""
+    return (f"p50 {row['latency_p50_us']:.0f} us, p99 {row['latency_p99_us']:.0f} us, "
+            f"p99.9 {row['latency_p999_us']:.0f} us, past 1 ms {100 * row['late_share']:.2f} %")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repetitions")
@@ -230,17 +236,10 @@ def main(argv=None) -> int:
         print(f"{name:40s} {row['sim_s_per_wall_s']:12.2f} "
               f"{row['recorder_msgs_per_wall_s']:10.0f} {row['recorder_dropped']:8d}")
     one = results["one_process_realtime"]
-    print(f"\nsense to actuate, DLR 1 kHz nodes in one process (realtime): p50 "
-          f"{one['latency_p50_us']:.0f} us, p99 {one['latency_p99_us']:.0f} us, p99.9 "
-          f"{one['latency_p999_us']:.0f} us; past 1 ms {100 * one['late_share']:.1f} %; "
+    print(f"\nsense to actuate, DLR 1 kHz nodes in one process (realtime): {_quartet(one)}; "
           f"{one['samples_per_s']:.0f} samples/s, "
           f"{100 * one['missed_commands_share']:.1f} % of them without a command")
     loop = results["plant_deadline_loop"]
-
-    def _quartet(row):
-        return (f"p50 {row['latency_p50_us']:.0f} us, p99 {row['latency_p99_us']:.0f} us, "
-                f"p99.9 {row['latency_p999_us']:.0f} us, past 1 ms "
-                f"{100 * row['late_share']:.2f} %")
     print(f"\nplant alone in realtime on the deadline loop: wake-up {_quartet(loop['wake'])}; "
           f"step completion {_quartet(loop['completion'])}")
     floor = results["sleep_floor"]
