@@ -37,9 +37,11 @@ trajectory:
 
 supervisor:
   ros__parameters:
+    device: pendulum
     streams: [joint_states, motor_command, actuator_setpoint, setpoint]
     timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
-    effort_limit: 10.0             # [V]; a pendulum beyond 90 degrees from upright is a fault
+    effort_limit: 10.0             # [V]
+    pendulum_range: 1.5708         # a balanced pendulum beyond 90 degrees has fallen: a fault
 
 recorder:
   ros__parameters:

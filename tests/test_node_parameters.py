@@ -67,6 +67,12 @@ def test_a_wrong_value_is_refused_with_what_was_expected(context, node_class, na
         start(node_class, context, **{**VALID[node_class], name: value})
 
 
+def test_a_swing_up_that_would_let_go_before_it_catches_is_refused(context):
+    with pytest.raises(ConfigError, match="catch_angle < release_angle"):
+        start(JointControlNode, context, controller="pendulum_swing_up", actuators=["v"],
+              catch_angle=0.6, release_angle=0.3)
+
+
 def test_integral_action_with_setpoint_compensation_is_refused(context):
     with pytest.raises(ConfigError, match="assumes ki = 0"):
         start(JointControlNode, context, ki=1.0, compensation="setpoint")

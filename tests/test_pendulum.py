@@ -1,4 +1,4 @@
-"""Rotary inverted pendulum (thesis 7.4): energy, linearization, LQR balance."""
+"""Rotary inverted pendulum (thesis 7.4): energy, linearization, LQR balance, swing-up."""
 import math
 
 import numpy as np
@@ -7,7 +7,9 @@ import pytest
 from daq_bridge.core.board import SENSORAY_626
 from tendon_sim.core import pendulum as pm
 from tendon_sim.core.integrators import rk4
-from ubhand_control.core.pendulum_control import BalanceController, lqr_gain
+from ubhand_control.core.pendulum_control import (BalanceController, SwingUpController,
+                                                  arm_voltage_for_acceleration, lqr_gain,
+                                                  pendulum_energy)
 
 P = pm.PendulumParams()
 FREE = pm.PendulumParams(d_alpha=0.0, d_theta=0.0, Km=0.0)    # no friction, no motor
@@ -61,23 +63,27 @@ def test_linearization_matches_the_model_at_the_top():
     assert np.max(np.linalg.eigvals(A).real) > 0        # the top is unstable
 
 
-def balance_run(theta0, seconds=3.0, dt=1e-3):
+def closed_loop(controller, x0, seconds, dt=1e-3, reference=lambda t: 0.0):
     """1 kHz closed loop with the board's quantization: pot on a 16-bit +-10 V ADC,
-    encoder counts, 14-bit +-10 V DAC."""
-    A, B = pm.linearized_upright(P)
-    K = lqr_gain(A, B, np.diag([5.0, 50.0, 0.1, 0.5]), np.array([[1.0]]))
-    controller = BalanceController(K)
-    x = np.array([0.0, theta0, 0.0, 0.0])
-    thetas = []
+    encoder counts, 14-bit +-10 V DAC. Returns the states after each period, (n, 4)."""
+    x = np.array(x0, dtype=float)
+    states = []
     for i in range(round(seconds / dt)):
         volts = SENSORAY_626.adc.to_phys(SENSORAY_626.adc.from_phys(x[0] / P.P_s))
         alpha = float(volts) * P.P_s
         theta = math.floor(x[1] * P.E_r + 0.5) / P.E_r
-        v = controller.update(np.array([alpha, theta]), 0.0, dt)
+        v = controller.update(np.array([alpha, theta]), reference(i * dt), dt)
         v = float(SENSORAY_626.dac.to_phys(SENSORAY_626.dac.from_phys(v)))
         x = rk4(pm.f, i * dt, x, np.array([v]), P, dt, 2)
-        thetas.append(x[1])
-    return np.array(thetas), K, A, B
+        states.append(x)
+    return np.array(states)
+
+
+def balance_run(theta0, seconds=3.0):
+    A, B = pm.linearized_upright(P)
+    K = lqr_gain(A, B, np.diag([5.0, 50.0, 0.1, 0.5]), np.array([[1.0]]))
+    states = closed_loop(BalanceController(K), [0.0, theta0, 0.0, 0.0], seconds)
+    return states[:, 1], K, A, B
 
 
 @pytest.mark.parametrize("theta0", [-0.2, -0.1, 0.1, 0.2])
@@ -86,3 +92,60 @@ def test_lqr_catches_the_pendulum_from_within_0_2_rad(theta0):
     thetas, K, A, B = balance_run(theta0)
     assert np.all(np.linalg.eigvals(A - B @ K).real < 0)
     assert np.max(np.abs(thetas[-500:])) < 0.01
+
+
+def test_the_arm_voltage_gives_the_model_the_commanded_arm_acceleration():
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        x = rng.normal(size=4) * [1.0, 2.0, 5.0, 8.0]
+        a = rng.normal() * 30.0
+        v = arm_voltage_for_acceleration(x, a, P)
+        assert pm.f(0.0, x, np.array([v]), P)[2] == pytest.approx(a, rel=1e-9, abs=1e-9)
+
+
+def test_the_pendulum_energy_rate_is_the_arms_work_on_it_less_friction():
+    """E' = theta' (m2 l1 l2 cos(theta) alpha'' + m2 l2^2 sin cos alpha'^2 - d theta'),
+    the law the swing-up pumps by, against the model's own motion."""
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        x = rng.normal(size=4) * [1.0, 2.0, 4.0, 6.0]
+        dx = pm.f(0.0, x, np.array([rng.normal() * 5.0]), P)
+        h = 1e-6
+        rate = (pendulum_energy(x[1] + h * dx[1], x[3] + h * dx[3], P)
+                - pendulum_energy(x[1] - h * dx[1], x[3] - h * dx[3], P)) / (2 * h)
+        s, c = math.sin(x[1]), math.cos(x[1])
+        law = x[3] * (P.m2 * P.l1 * P.l2 * c * dx[2] + P.m2 * P.l2 ** 2 * s * c * x[2] ** 2
+                      - P.d_theta * x[3])
+        assert rate == pytest.approx(law, rel=1e-6, abs=1e-9)
+
+
+def swing_up_controller():
+    A, B = pm.linearized_upright(P)
+    return SwingUpController(P, lqr_gain(A, B, np.diag([0.5, 50.0, 0.1, 0.5]),
+                                         np.array([[1.0]])))
+
+
+@pytest.mark.parametrize("offset", [-0.3, 0.0, 0.3])
+def test_the_swing_up_brings_the_pendulum_from_the_bottom_and_balances_it(offset):
+    """Region stated: the pendulum at rest within 0.3 rad of hanging straight down, the
+    arm at its reference, Table 7.1's plant, the board's quantization and 10 V. Bounds:
+    caught within 10 s (about 4.7 s here: a build-up over some eight swings), the arm
+    within 4.5 rad of its reference meanwhile, and afterwards upright within 0.02 rad
+    with the arm back at its reference."""
+    controller = swing_up_controller()
+    states = closed_loop(controller, [0.0, math.pi + offset, 0.0, 0.0], 16.0)
+    upright = (states[:, 1] + math.pi) % (2 * math.pi) - math.pi
+    caught = np.flatnonzero(np.abs(upright) < controller.catch_angle)[0]
+    assert caught < 10_000
+    assert np.max(np.abs(states[:caught, 0])) < 4.5
+    assert controller.balancing and controller.catches == 1
+    assert np.max(np.abs(upright[caught + 1000:])) < 0.02
+    assert abs(states[-1, 0]) < 0.05
+    assert np.max(np.abs(upright[:caught - 1000])) > 1.0       # it did start from below
+
+
+def test_the_swing_up_balances_a_pendulum_released_near_the_top():
+    controller = swing_up_controller()
+    states = closed_loop(controller, [0.0, 0.15, 0.0, 0.0], 3.0)
+    assert controller.catches == 1 and np.max(np.abs(states[:, 1])) < 0.2
+    assert np.max(np.abs(states[-500:, 1])) < 0.01

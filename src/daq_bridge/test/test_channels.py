@@ -12,6 +12,7 @@ from ubhand_description.core.validation import ConfigError
 
 MAP_FILE = Path(__file__).resolve().parents[3] / "config" / "dlr_joint_channels.yaml"
 RIG_MAP = Path(__file__).resolve().parents[3] / "config" / "tendon_rig_channels.yaml"
+PENDULUM_MAP = Path(__file__).resolve().parents[3] / "config" / "pendulum_channels.yaml"
 
 
 def test_s626_resolution_is_14_bit_out_16_bit_in_over_20_volts():
@@ -46,6 +47,18 @@ def test_encoders_quantize_to_one_count_and_unwrap_across_the_24_bit_limit():
         if tick < 4:                            # steps smaller than half the counter span
             assert abs(positions[0] - theta) <= q / 2 + 1e-9
         assert math.isclose(time, tick * 1e-3)
+
+
+def test_an_encoder_offset_is_the_angle_at_zero_counts():
+    """The pendulum's encoder counts from hanging (theta = pi from upright): the virtual
+    board gives 0 counts there, as a real one powered there does, and the bridge reads pi."""
+    cmap = load_channel_map(PENDULUM_MAP)
+    decoder = InputDecoder(cmap)
+    _, counters = cmap.encode_inputs({"theta": math.pi, "alpha": 0.0}, 0)
+    assert counters[cmap.encoders[0].counter] == 0
+    assert decoder.decode(counters)[1][0] == pytest.approx(math.pi, abs=1e-12)
+    _, counters = cmap.encode_inputs({"theta": 0.1, "alpha": 0.0}, 1)
+    assert decoder.decode(counters)[1][0] == pytest.approx(0.1, abs=math.pi / 4096)
 
 
 @pytest.mark.parametrize("source, edit, message", [

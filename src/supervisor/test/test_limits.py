@@ -3,7 +3,8 @@ import math
 
 import pytest
 
-from supervisor.core.limits import DlrLimits, HandLimits, Message, StuckReadings
+from supervisor.core.limits import (DlrLimits, HandLimits, Message, PendulumLimits,
+                                    StuckReadings)
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand, tendon_displacement
 
@@ -107,3 +108,20 @@ def test_a_moving_encoder_under_a_swinging_command_is_fine():
         count = 2 * math.pi / 16384
         reading = 0.3 + count * (k // 50)        # one count every 50 ms
         assert limits.violation("joint_states", _alpha(reading), 1e-3 * k) == ""
+
+
+def _pendulum_states(alpha, theta):
+    return Message(("alpha", "theta"), (alpha, theta), (), ())
+
+
+def test_the_pendulum_arm_range_holds_and_the_pendulum_range_only_when_set():
+    swing_up = PendulumLimits(10.0, arm_range=5.0, pendulum_range=0.0)
+    assert swing_up.violation("joint_states", _pendulum_states(3.9, math.pi), 0.0) == ""
+    assert "arm alpha = 5.1000 rad beyond" in swing_up.violation(
+        "joint_states", _pendulum_states(5.1, 0.0), 0.0)
+    assert "v command" in swing_up.violation(
+        "motor_command", Message(("v",), (), (), (10.5,)), 0.0)
+    balance = PendulumLimits(10.0, arm_range=5.0, pendulum_range=math.pi / 2)
+    assert balance.violation("joint_states", _pendulum_states(0.0, 1.5), 0.0) == ""
+    assert "pendulum theta" in balance.violation("joint_states", _pendulum_states(0.0, -1.6),
+                                                 0.0)

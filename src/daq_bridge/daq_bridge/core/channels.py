@@ -9,7 +9,7 @@ Layout (SI units)::
     actuators:                       # DAC outputs, physical = scale * volts
       alpha: {dac: 0, scale: 0.106, limit: 1.0}
     encoders:                        # counters, rad = sign * 2 pi * counts / counts_per_rev
-      theta: {counter: 0, counts_per_rev: 16384, sign: 1}
+      theta: {counter: 0, counts_per_rev: 16384, sign: 1}      #   + offset (default 0)
     analog_inputs:                   # ADC inputs, physical = scale * volts
       t_in: {adc: 2, scale: 10.0, joint: x_act, field: effort}
 
@@ -61,6 +61,9 @@ ENCODER_SCHEMA = {
     "counter": Field("int", low=0, doc="counter channel"),
     "counts_per_rev": Field("int", low=1, doc="counts per revolution after quadrature"),
     "sign": Field("int", low=-1, high=1, doc="+1 or -1"),
+    "offset": Field("float", default=0.0,
+                    doc="the angle at zero counts [rad]: an incremental encoder counts from "
+                        "where it was powered"),
 }
 
 
@@ -95,12 +98,13 @@ class Multiplexer:
 
 @dataclass(frozen=True)
 class Encoder:
-    """One encoder counter: ``rad = sign * 2 pi * counts / counts_per_rev``."""
+    """One encoder counter: ``rad = sign * 2 pi * counts / counts_per_rev + offset``."""
 
     name: str
     counter: int
     counts_per_rev: int
     sign: int
+    offset: float = 0.0
 
     @property
     def rad_per_count(self) -> float:
@@ -220,7 +224,8 @@ class ChannelMap:
         span = 1 << self.board.counter_bits
         counters = np.zeros(self.board.n_counter, dtype=np.int64)
         for encoder in self.encoders:
-            counts = math.floor(encoder.sign * signals[encoder.name] / encoder.rad_per_count + 0.5)
+            counts = math.floor(encoder.sign * (signals[encoder.name] - encoder.offset)
+                                / encoder.rad_per_count + 0.5)
             counters[encoder.counter] = counts % span
         counters[self.clock_counter] = tick % span
         volts = np.zeros(self.board.n_adc)
@@ -284,7 +289,7 @@ class InputDecoder:
             self._counts = self._counts + np.array(
                 [board.unwrap_counter(int(a), int(b)) for a, b in zip(self._raw, counters)])
         self._raw = counters
-        positions = np.array([e.sign * self._counts[e.counter] * e.rad_per_count
+        positions = np.array([e.sign * self._counts[e.counter] * e.rad_per_count + e.offset
                               for e in self._map.encoders])
         return float(self._counts[self._map.clock_counter]) * self._map.period, positions
 

@@ -21,7 +21,11 @@ Every device: each field either empty or one value per name, every value finite,
   should pull and stays slack has come off its pulley or broken; every motor angle within what the joint ranges and the largest
   tension's stretch allow (eq. (2.1)), with a margin: a motor beyond it has lost its
   tendon or its joint is beyond its range.
-* Both: a motor encoder stuck at a plausible value (:class:`StuckReadings`).
+* Rotary pendulum: the arm angle ``alpha`` within +-``arm_range`` and, if a
+  ``pendulum_range`` is set, the pendulum ``theta`` within it (``joint_states``): a
+  balance-only run treats a pendulum fallen past it as a fault, a swing-up run sets none.
+* DLR joint and UB Hand: a motor encoder stuck at a plausible value
+  (:class:`StuckReadings`).
 
 Slack and stuck readings are judged only while the motors are driven (``driving``: the
 supervisor's outputs enabled). With the outputs off the safe state itself lets a hand
@@ -305,3 +309,36 @@ class HandLimits(_MotorLimits):
             return ""
         return (f"{name} slack: tension {tension:.3f} N for {1e3 * (now - since):.0f} ms "
                 f"while {asked:.1f} N is asked")
+
+
+class PendulumLimits(_MotorLimits):
+    """Checks of the rotary pendulum (module docstring).
+
+    Parameters
+    ----------
+    effort_limit : float
+        Largest motor voltage [V].
+    arm_range : float
+        |alpha| limit [rad].
+    pendulum_range : float
+        |theta| limit [rad]; 0 = any angle.
+    """
+
+    def __init__(self, effort_limit: float, arm_range: float, pendulum_range: float):
+        super().__init__(effort_limit, StuckReadings(math.inf, math.inf))
+        self.arm_range = arm_range
+        self.pendulum_range = pendulum_range
+
+    def _pause(self) -> None:
+        pass
+
+    def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
+        if stream != "joint_states" or not msg.position:
+            return ""
+        named = dict(zip(msg.name, msg.position))
+        if abs(named.get("alpha", 0.0)) > self.arm_range:
+            return f"arm alpha = {named['alpha']:.4f} rad beyond +-{self.arm_range} rad"
+        if self.pendulum_range > 0.0 and abs(named.get("theta", 0.0)) > self.pendulum_range:
+            return (f"pendulum theta = {named['theta']:.4f} rad beyond "
+                    f"+-{self.pendulum_range} rad")
+        return ""

@@ -34,7 +34,7 @@ from rclpy.duration import Duration
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
 
-from ..core.limits import DlrLimits, HandLimits, Message, StuckReadings
+from ..core.limits import DlrLimits, HandLimits, Message, PendulumLimits, StuckReadings
 from ..core.watchdog import Lateness, LockstepTolerance, Watchdog
 from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
                             node_options, run_node, setpoint_qos, stamp_seconds,
@@ -42,13 +42,18 @@ from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, 
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
 SCHEMA = {
-    "device": Field("str", default="dlr_joint", choices=("dlr_joint", "ub_hand"),
+    "device": Field("str", default="dlr_joint", choices=("dlr_joint", "ub_hand", "pendulum"),
                     doc="whose limits the streams are checked against"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
     "slack_tension": Field("float", default=0.1, positive=True,
                            doc="ub_hand: a taut tendon below this is slack [N]"),
     "slack_time": Field("float", default=0.1, positive=True,
                         doc="how long a tendon or element must stay slack to be a fault [s]"),
+    "arm_range": Field("float", default=5.0, positive=True,
+                       doc="pendulum: |alpha| limit [rad] (the swing-up takes the arm "
+                           "3.9 rad out)"),
+    "pendulum_range": Field("float", default=0.0, low=0.0,
+                            doc="pendulum: |theta| limit [rad]; 0 = any angle"),
     "angle_margin": Field("float", default=0.3, positive=True,
                           doc="ub_hand: motor angle beyond the joints' range [rad]"),
     "clock_jump_limit": Field("float", default=0.005, positive=True,
@@ -87,7 +92,8 @@ SCHEMA = {
                                  "newest stamp before silence is judged at /clock [s]"),
     "effort_limit": Field("float", default=-1.0,
                           doc="largest motor_command effort [N m or N]; negative = the "
-                              "device's (DLR: its motor torque limit; hand: 70 N times R)"),
+                              "device's (DLR: its motor torque limit; hand: 70 N times R; "
+                              "pendulum: 10 V)"),
 }
 
 
@@ -112,13 +118,17 @@ class SupervisorNode(Node):
             hand = load_hand(c["description_file"] or None)
             limit = c["effort_limit"] if c["effort_limit"] > 0 else (
                 hand.actuation["tendon_force_max"] * hand.actuation["pulley_radius"])
+        elif c["device"] == "pendulum":
+            limit = c["effort_limit"] if c["effort_limit"] > 0 else 10.0    # the amplifier's
         else:
             description = load_dlr_joint(c["description_file"] or None)
             limit = (c["effort_limit"] if c["effort_limit"] > 0
                      else description.limits.motor_torque_max)
         stuck = StuckReadings(c["stuck_time"], c["stuck_effort"] if c["stuck_effort"] > 0
                               else 0.1 * limit)
-        if c["device"] == "ub_hand":
+        if c["device"] == "pendulum":
+            self.limits = PendulumLimits(limit, c["arm_range"], c["pendulum_range"])
+        elif c["device"] == "ub_hand":
             self.limits = HandLimits(hand, limit, c["slack_tension"], c["slack_time"],
                                      c["angle_margin"], stuck)
         else:

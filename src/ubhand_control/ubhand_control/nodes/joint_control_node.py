@@ -22,6 +22,12 @@ Controllers:
   (weights ``lqr_q``, ``lqr_r``), velocities from the state-variable filter; measures
   ``alpha``, ``theta``; reference: the set-point's position = the arm angle; output: the
   motor voltage ``v`` [V] within ``torque_limit`` (default 10 V);
+* ``pendulum_swing_up`` (rotary pendulum, 7.4.3): swing-up from the bottom by energy
+  pumping through the arm, then the same LQR
+  (:class:`..core.pendulum_control.SwingUpController`: ``pump_acceleration``,
+  ``energy_margin``, ``arm_gains``, ``catch_angle``, ``release_angle``,
+  ``arm_return_rate``); measures, references and outputs as ``pendulum_balance``;
+  ``catches`` on ``diagnostics`` counts its hand-overs to the balance;
 * ``dlr_linearization`` (DLR joint, 5.5): feedback linearization of position and
   stiffness together, ``law`` ``static`` (5.85)-(5.97), ``dynamic`` (5.98)-(5.115) or
   ``elastic`` (b -> 0, (5.112)), :mod:`..core.dlr_linearization`; measures ``theta``,
@@ -65,12 +71,13 @@ from ..core.dlr_linearization import LAWS, DlrFeedbackLinearization, Linearizati
 from ..core.filters import ReferenceFilter
 from ..core.hand_control import KINDS as HAND_KINDS
 from ..core.hand_control import TendonActuatorControl, TendonReference
-from ..core.pendulum_control import BalanceController, lqr_gain
+from ..core.pendulum_control import BalanceController, SwingUpController, lqr_gain
 from ..core.tension_control import FrictionCompensator, OptimalTensionController
 
 
 CONTROLLERS = ("actuator_pid", "friction_compensation", "optimal_tension", "hand",
-               "pendulum_balance", "dlr_linearization")
+               "pendulum_balance", "pendulum_swing_up", "dlr_linearization")
+PENDULUM = ("pendulum_balance", "pendulum_swing_up")
 SCHEMA = {
     "controller": Field("str", default="actuator_pid", choices=CONTROLLERS),
     "actuators": Field("str_list", default=[""],
@@ -83,6 +90,21 @@ SCHEMA = {
     "lqr_q": Field("float_list", default=[5.0, 50.0, 0.1, 0.5], length=4, positive=True,
                    doc="pendulum_balance: Q diagonal on [alpha, theta, alpha', theta']"),
     "lqr_r": Field("float", default=1.0, positive=True, doc="pendulum_balance: R [1/V^2]"),
+    "pump_acceleration": Field("float", default=30.0, positive=True,
+                               doc="pendulum_swing_up: the arm's pumping acceleration "
+                                   "[rad/s^2]"),
+    "energy_margin": Field("float", default=0.15, low=0.0,
+                           doc="pendulum_swing_up: energy above the upright's up to which "
+                               "it pumps [J]"),
+    "arm_gains": Field("float_list", default=[6.0, 2.5], length=2, low=0.0,
+                       doc="pendulum_swing_up: the arm's centring k_a [1/s^2], d_a [1/s]"),
+    "catch_angle": Field("float", default=0.25, positive=True,
+                         doc="pendulum_swing_up: |theta| where the balance takes over [rad]"),
+    "release_angle": Field("float", default=0.6, positive=True,
+                           doc="pendulum_swing_up: |theta| where it swings up again [rad]"),
+    "arm_return_rate": Field("float", default=0.5, positive=True,
+                             doc="pendulum_swing_up: the caught arm's way back to its "
+                                 "reference [rad/s]"),
     "velocity_band": Field("float", default=0.002, positive=True,
                            doc="hand friction_compensation: v_th [m/s]"),
     "law": Field("str", default="static", choices=LAWS,
@@ -131,7 +153,7 @@ class JointControlNode(Node):
             if limit <= 0:          # the motor torque that pulls the largest tension
                 limit = (self.hand.actuation["tendon_force_max"]
                          * self.hand.actuation["pulley_radius"])
-        elif self.kind == "pendulum_balance" and limit <= 0:
+        elif self.kind in PENDULUM and limit <= 0:
             limit = 10.0                     # the amplifier's +-10 V
         elif limit <= 0:
             limit = load_dlr_joint(c["description_file"] or None).limits.motor_torque_max
@@ -146,7 +168,7 @@ class JointControlNode(Node):
             self._measured_names = ([c["joint"]] if self._feedforward else []) + self.actuators
             self._measured_fields = ("position",)
             self._params = load_dlr_joint(c["description_file"] or None).params
-        elif self.kind == "pendulum_balance":
+        elif self.kind in PENDULUM:
             self._measured_names = ["alpha", "theta"]
             self._measured_fields = ("position",)
         elif self.kind == "dlr_linearization":
@@ -174,9 +196,11 @@ class JointControlNode(Node):
                                      setpoint_qos(lockstep))
         # Each cycle's computation, from the measurement taken in to its command sent.
         self.timing = LoopTiming(c["period"])
-        self.status = StatusReporter(self, "joint control", {
-            "cycles": 0, "rejected_measurements": 0, "rejected_setpoints": 0, "restarts": 0},
-            timing=self.timing)
+        counters = {"cycles": 0, "rejected_measurements": 0, "rejected_setpoints": 0,
+                    "restarts": 0}
+        if self.kind == "pendulum_swing_up":
+            counters["catches"] = 0
+        self.status = StatusReporter(self, "joint control", counters, timing=self.timing)
         self._reference: ActuatorReference | None = None
         self._last_time: float | None = None
         self._fresh_times = np.full(len(self.actuators), np.nan)   # hand: per motor
@@ -189,12 +213,17 @@ class JointControlNode(Node):
             return TendonActuatorControl(self.hand, self.actuators, kinds, gains,
                                          c["velocity_band"], c["control_weight"],
                                          c["refresh_period"])
-        if c["controller"] == "pendulum_balance":
+        if c["controller"] in PENDULUM:
             if self.actuators != ["v"]:
                 raise ValueError(f"the pendulum has one actuator, v; got {self.actuators}")
-            A, B = linearized_upright(PendulumParams())
+            params = PendulumParams()
+            A, B = linearized_upright(params)
             K = lqr_gain(A, B, np.diag(c["lqr_q"]), np.array([[c["lqr_r"]]]))
-            return BalanceController(K, voltage_limit=limit)
+            if c["controller"] == "pendulum_balance":
+                return BalanceController(K, voltage_limit=limit)
+            return SwingUpController(params, K, c["pump_acceleration"], c["energy_margin"],
+                                     *c["arm_gains"], c["catch_angle"], c["release_angle"],
+                                     c["arm_return_rate"], voltage_limit=limit)
         if c["controller"] == "dlr_linearization":
             if self.actuators != ["alpha", "beta"]:
                 raise ValueError(f"the DLR joint's motors are alpha and beta; got "
@@ -247,9 +276,12 @@ class JointControlNode(Node):
                 tuple(self._shapers[0].update(theta_d, dt)[:5]),
                 tuple(self._shapers[1].update(max(stiffness_d, self._stiffness_floor), dt)[:3]))
             return self.controller.update(values["position"], reference, dt)
-        if self.kind == "pendulum_balance":
-            return np.array([self.controller.update(values["position"],
-                                                    float(self._reference.position[0]), dt)])
+        if self.kind in PENDULUM:
+            command = np.array([self.controller.update(values["position"],
+                                                       float(self._reference.position[0]), dt)])
+            if self.kind == "pendulum_swing_up":
+                self.status.counters["catches"] = self.controller.catches
+            return command
         if self.kind == "actuator_pid":
             positions = values["position"]
             if not self._feedforward:
