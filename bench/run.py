@@ -18,6 +18,11 @@
   50 us before the deadline, poll the callbacks, spin to the deadline): how late the
   loop wakes, and each step's completion against its deadline, both p50 / p99 / p99.9
   and the share past 1 ms, beside the bare-sleep floor below;
+* the hardware path in one process: the DAQ bridge on the ``comedi`` backend, its board
+  the comedilib stand-in backed by the DLR plant model in the same process (what a real
+  Sensoray 626 would be), with joint control, kinematics and the trajectory in one
+  EventsExecutor, the board read on rclpy's timer and then on the bridge's deadline loop
+  (``loop: deadline``): sense to actuate, the loop's wake-up lateness, samples a second;
 * the bare-sleep floor of this machine: a 1 kHz loop that sleeps to absolute deadlines,
   no ROS: lateness p50 / p99 / p99.9 and the share of periods late by more than 1 ms,
   the reference the 1 kHz nodes' loops are to be measured against.
@@ -182,6 +187,59 @@ def plant_deadline_loop(seconds: float) -> dict:
     return rows
 
 
+def hardware_path(seconds: float, loop: str) -> dict:
+    import os
+    import tempfile
+
+    from daq_bridge import stub
+    from supervisor.core.timing import LoopTiming
+    from supervisor.isolation import isolate
+    from supervisor.node_support import run_deadline_loop
+    from tendon_sim.nodes.plant_node import board_from_params_file
+    from ubhand_control.lockstep_graph import LockstepGraph
+
+    isolate()
+    os.chdir(ROOT)
+    config = "config/dlr_joint.yaml"
+    with tempfile.TemporaryDirectory() as directory:
+        stand_in = stub.Stub(stub.build(Path(directory)))
+        device = Path(directory) / "comedi0"
+        device.touch()
+        board = board_from_params_file(config)
+        stand_in.attach(board)
+        nodes = ("trajectory", "kinematics", "joint_control", "daq_bridge")
+        overrides = {name: {"use_sim_time": False} for name in nodes}
+        overrides["daq_bridge"].update(backend="comedi", device=str(device),
+                                       comedi_library=stand_in.path, require_enable=False,
+                                       loop=loop)
+        graph = LockstepGraph(config, nodes=nodes, overrides=overrides, board=board)
+        try:
+            graph.spin_until(lambda: False, 2.0)             # start-up, JIT caches
+            bridge = graph.nodes["daq_bridge"]
+            bridge.timing = LoopTiming(bridge.timing.period, window=10 ** 7)
+            before = dict(bridge.counters)
+            start = time.perf_counter()
+            if loop == "deadline":
+                task = bridge.deadline_task
+                task.wake = LoopTiming(task.period, window=10 ** 7)
+                run_deadline_loop(graph.executor, task,
+                                  lambda: time.perf_counter() < start + seconds)
+            else:
+                graph.spin_until(lambda: False, seconds)
+            wall = time.perf_counter() - start
+            row = {"sense_to_actuate": bridge.timing.summary()}
+            if loop == "deadline":
+                row["wake"] = task.wake.summary()
+            samples = bridge.counters["samples"] - before["samples"]
+            row["samples_per_s"] = samples / wall
+            row["missed_commands_share"] = ((bridge.counters["missed_commands"]
+                                             - before["missed_commands"]) / max(1, samples))
+        finally:
+            graph.close()
+            stand_in.lib.stub_reset()
+    return row
+
+
 def sleep_lateness(periods: int) -> np.ndarray:
     """Lateness [s] of each period of a 1 kHz loop sleeping to absolute deadlines, no ROS."""
     period = 1e-3
@@ -225,6 +283,8 @@ def main(argv=None) -> int:
                "lockstep": lockstep_throughput(seconds),
                "one_process_realtime": one_process_realtime(5 * seconds),
                "plant_deadline_loop": plant_deadline_loop(3 * seconds),
+               "hardware_path": {loop: hardware_path(3 * seconds, loop)
+                                 for loop in ("timer", "deadline")},
                "sleep_floor": sleep_floor(periods)}
     print(f"benchmarks ({command})")
     print(f"\n{'cost of one simulated ms':40s} {'median us':>10s} {'p99 us':>8s}")
@@ -242,6 +302,12 @@ def main(argv=None) -> int:
     loop = results["plant_deadline_loop"]
     print(f"\nplant alone in realtime on the deadline loop: wake-up {_quartet(loop['wake'])}; "
           f"step completion {_quartet(loop['completion'])}")
+    for loop, row in results["hardware_path"].items():
+        wake = f"; wake-up {_quartet(row['wake'])}" if "wake" in row else ""
+        print(f"\nhardware path in one process (comedi stand-in), board read on the {loop}: "
+              f"sense to actuate {_quartet(row['sense_to_actuate'])}{wake}; "
+              f"{row['samples_per_s']:.0f} samples/s, "
+              f"{100 * row['missed_commands_share']:.1f} % of them without a command")
     floor = results["sleep_floor"]
     print(f"\nbare 1 kHz sleep loop, {periods} periods: lateness p50 "
           f"{floor['lateness_p50_us']:.0f} us, p99 {floor['lateness_p99_us']:.0f} us, p99.9 "

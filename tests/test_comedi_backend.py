@@ -197,3 +197,36 @@ def test_the_real_comedilib_binds_every_call_and_refuses_a_non_device(tmp_path):
     result = ComediBackend(load_channel_map(CHANNELS), str(not_a_device),
                            "libcomedi.so.0").configure()
     assert result.status is Status.ERROR and "comedi_open failed" in result.message
+
+
+def test_the_deadline_loop_reads_the_board_once_per_deadline(context, stub, device):
+    """``loop: deadline`` (realtime, run by itself): the board is read on run_node's
+    absolute deadlines, not on the rclpy timer an in-process graph's executor uses."""
+    from rclpy.experimental import EventsExecutor
+    from rclpy.parameter import Parameter
+
+    from daq_bridge.nodes.bridge_node import BridgeNode
+    from supervisor.node_support import ConfigError, run_deadline_loop
+
+    board = plant_board()
+    stub.attach(board)
+    bridge = BridgeNode(context=context, parameter_overrides=[
+        Parameter("channel_map", value=str(CHANNELS)), Parameter("backend", value="comedi"),
+        Parameter("device", value=device), Parameter("comedi_library", value=stub.path),
+        Parameter("require_enable", value=False), Parameter("loop", value="deadline")])
+    executor = EventsExecutor(context=context)
+    executor.add_node(bridge)
+    try:
+        task = bridge.deadline_task
+        assert task.period == 1e-3
+        run_deadline_loop(executor, task, lambda: bridge.counters["samples"] < 20)
+        assert task.timer.is_canceled()
+        assert bridge.counters["samples"] == 20 and task.wake.cycles == 20
+        assert board.tick == 20 and bridge.counters["board_errors"] == 0
+    finally:
+        executor.remove_node(bridge)
+        executor.shutdown(timeout_sec=1.0)
+        bridge.destroy_node()
+    with pytest.raises(ConfigError, match="needs a polled board"):
+        BridgeNode(context=context, parameter_overrides=[
+            Parameter("channel_map", value=str(CHANNELS)), Parameter("loop", value="deadline")])

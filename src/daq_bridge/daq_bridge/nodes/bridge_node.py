@@ -21,7 +21,8 @@ any controller has answered, or when commands have gone stale).
 
 Backends (switching is the only change, thesis 7.4.3): ``sim`` reaches the simulated
 plant's virtual board over the ``board/*`` topics and follows its samples; ``comedi``
-reads a COMEDI board every ``channel_map`` period on the node's clock. A read or write
+reads a COMEDI board every ``channel_map`` period on the node's clock: on rclpy's timer, or
+(``loop: deadline``, run by itself) on the absolute deadlines of run_node's loop. A read or write
 error zeroes the outputs, is counted, and is reported at once as an ERROR on
 ``diagnostics``, on which the supervisor disables the outputs.
 """
@@ -35,10 +36,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Int32MultiArray
 
 from supervisor.core.timing import LoopTiming
-from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
-                                     is_lockstep, joint_state, latched_qos, node_options,
-                                     read_joint_state, run_node, stamp_from_seconds,
-                                     stamp_seconds, stream_qos)
+from supervisor.node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
+                                     declare_validated, is_lockstep, joint_state, latched_qos,
+                                     node_options, read_joint_state, run_node,
+                                     stamp_from_seconds, stamp_seconds, stream_qos)
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
@@ -61,6 +62,10 @@ SCHEMA = {
                         doc="what is written while outputs are not enabled (core.safe_state)"),
     "description_file": Field("str", default="",
                               doc="dlr_pretension: the DLR joint's data YAML; '' = packaged"),
+    "loop": Field("str", default="timer", choices=("timer", "deadline"),
+                  doc="comedi, run by itself: read the board on rclpy's timer, or on the "
+                      "deadline loop of run_node (sleep to just before each absolute "
+                      "deadline, poll the callbacks, spin to it)"),
 }
 
 
@@ -71,6 +76,11 @@ class BridgeNode(Node):
         channel_map = load_channel_map(c["channel_map"])
         self._lockstep = is_lockstep(self)
         qos, writer = stream_qos(self._lockstep), stream_qos(self._lockstep, writer=True)
+        if c["backend"] == "sim" and c["loop"] == "deadline":
+            raise ConfigError(f"node '{self.get_name()}' parameters: 'loop' = 'deadline' "
+                              f"needs a polled board; the sim backend follows the plant's "
+                              f"samples. Fix: use loop 'timer', or give the plant loop "
+                              f"'deadline'.")
         if c["backend"] == "sim":
             self._dac_pub = self.create_publisher(Int32MultiArray, "board/dac", writer)
             self.backend = SimBackend(channel_map, self._send_codes)
@@ -117,7 +127,12 @@ class BridgeNode(Node):
         if c["backend"] == "sim":
             self.create_subscription(Int32MultiArray, "board/inputs", self._on_board, qos)
         else:
-            self.create_timer(channel_map.period, self._poll)
+            timer = self.create_timer(channel_map.period, self._poll)
+            if c["loop"] == "deadline":
+                # The board is this node's clock on hardware: its reads on absolute
+                # deadlines when it runs by itself; spun by another executor, on the timer.
+                self.deadline_task = DeadlineTask(channel_map.period, lambda _: self._poll(),
+                                                  timer)
 
     def _safe(self) -> np.ndarray:
         """The device's safe state for the actuators (core.safe_state)."""
