@@ -240,12 +240,16 @@ class DeadlineTask:
     ``period`` [s] for the deadline ``served`` (``time.perf_counter``'s clock). ``timer``
     is the node's rclpy timer that does the same work when another executor spins the
     node (in-process graphs and tests); :func:`run_deadline_loop` cancels it and keeps
-    in ``wake`` how late each ``run`` started after its deadline."""
+    in ``wake`` how late each ``run`` started after its deadline. ``serve_between``: the
+    node's callbacks are answered as they come between deadlines (a node whose deadline
+    work asks for an answer it must act on at once: the bridge's read, then the
+    command's DAC write), instead of all at once just before the next deadline."""
 
     period: float
     run: Callable[[float], None]
     timer: Any = None
     wake: LoopTiming | None = None
+    serve_between: bool = False
 
     def __post_init__(self):
         if self.wake is None:
@@ -280,14 +284,20 @@ def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], boo
     """Run ``task`` on absolute deadlines while ``keep_going()``: sleep to ``lead``
     before the deadline, serve the callbacks that came meanwhile and until the deadline
     (the executor polled, not waited on: its own wake-up is far coarser than a sleep's
-    here), then ``task.run`` serves the deadline. Timer slack is set to 1 ns."""
+    here), then ``task.run`` serves the deadline. With ``task.serve_between`` the
+    executor is waited on instead of the sleep, so callbacks are served as they come.
+    Timer slack is set to 1 ns."""
     if task.timer is not None:
         task.timer.cancel()
     _set_timer_slack(1)
     deadline = time.perf_counter() + task.period
     while keep_going():
         remaining = deadline - time.perf_counter()
-        if remaining > lead:
+        if task.serve_between:
+            while remaining > lead:
+                executor.spin_once(timeout_sec=remaining - lead)
+                remaining = deadline - time.perf_counter()
+        elif remaining > lead:
             time.sleep(remaining - lead)
         executor.spin_once(timeout_sec=0.0)
         while time.perf_counter() < deadline:

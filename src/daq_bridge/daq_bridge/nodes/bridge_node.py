@@ -130,9 +130,10 @@ class BridgeNode(Node):
             timer = self.create_timer(channel_map.period, self._poll)
             if c["loop"] == "deadline":
                 # The board is this node's clock on hardware: its reads on absolute
-                # deadlines when it runs by itself; spun by another executor, on the timer.
+                # deadlines when it runs by itself (each command written the moment it
+                # comes, not at the next deadline); spun by another executor, on the timer.
                 self.deadline_task = DeadlineTask(channel_map.period, lambda _: self._poll(),
-                                                  timer)
+                                                  timer, serve_between=True)
 
     def _safe(self) -> np.ndarray:
         """The device's safe state for the actuators (core.safe_state)."""
