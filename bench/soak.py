@@ -9,7 +9,9 @@ with SIGTERM (so the recorder finishes its file) and reads the recording:
 
 * memory: each process's resident set after the first minute and at the end, and its
   growth rate over that span (least-squares slope) [MiB/min];
-* supervisor: every change of ``enable`` and the faults it reported;
+* supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
+  (``supervisor/heartbeat``, by the stamps it gave it): gaps, and the gaps longer than
+  the bridge's 50 ms ``heartbeat_timeout`` (missed heartbeats);
 * timing of the 1 ms streams from their stamps (the plant's ``board/inputs``, which
   carries none, from the times the recorder logged it): rate, gap p50 / p99 / p99.9 /
   max, the share of gaps above 2 ms; sense-to-command latency (``motor_command`` stamp, which is
@@ -126,7 +128,7 @@ def read_recording(path: Path) -> dict:
 
     stamps, logged = defaultdict(list), defaultdict(list)
     counts: dict[str, int] = defaultdict(int)
-    enable, faults, bridge_samples = [], [], []
+    enable, faults, bridge_samples, heartbeats = [], [], [], []
     node_timing: dict[str, dict] = {}
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
@@ -141,6 +143,8 @@ def read_recording(path: Path) -> dict:
                 stamps[topic].append(log_time)
             elif topic == "/enable":
                 enable.append((log_time, bool(msg.data)))
+            elif topic == "/supervisor/heartbeat":
+                heartbeats.append(msg.stamp.sec + 1e-9 * msg.stamp.nanosec)
             elif topic == "/diagnostics":
                 for status in msg.status:
                     values = {kv.key: kv.value for kv in status.values}
@@ -157,7 +161,7 @@ def read_recording(path: Path) -> dict:
     return {"stamps": {k: np.array(v) for k, v in stamps.items()},
             "logged": {k: np.array(v) for k, v in logged.items()}, "counts": dict(counts),
             "enable": enable, "faults": faults, "bridge_samples": bridge_samples,
-            "node_timing": node_timing}
+            "node_timing": node_timing, "heartbeats": np.array(heartbeats)}
 
 
 def timing_summary(recording: dict) -> dict:
@@ -178,6 +182,17 @@ def timing_summary(recording: dict) -> dict:
         rows["sense_to_command_latency"] = {"p50_ms": 1e3 * float(np.percentile(latency, 50)),
                                             "p99_ms": 1e3 * float(np.percentile(latency, 99))}
     return rows
+
+
+def heartbeat_summary(recording: dict, timeout: float = 0.05) -> dict:
+    """The supervisor's heartbeat as it stamped it: gaps, and how many exceeded the
+    bridge's ``heartbeat_timeout`` (its default; a missed heartbeat)."""
+    gaps = np.diff(np.sort(recording["heartbeats"]))
+    if gaps.size == 0:
+        return {"beats": int(recording["heartbeats"].size)}
+    return {"beats": int(gaps.size + 1), "gap_p50_ms": 1e3 * float(np.percentile(gaps, 50)),
+            "gap_p99_ms": 1e3 * float(np.percentile(gaps, 99)),
+            "gap_max_ms": 1e3 * float(gaps.max()), "missed": int(np.sum(gaps > timeout))}
 
 
 def recorder_summary(recording: dict, path: Path) -> dict:
@@ -222,6 +237,7 @@ def main(argv=None) -> int:
                "fifo": args.fifo, "plant_loop": args.plant_loop,
                "memory": memory_summary(memory), "timing": timing_summary(recording),
                "recorder": recorder_summary(recording, output),
+               "supervisor_heartbeat": heartbeat_summary(recording),
                "enable": recording["enable"], "faults": recording["faults"][:5],
                "fault_reports": len(recording["faults"]),
                "node_timing": recording["node_timing"],
@@ -255,6 +271,7 @@ def main(argv=None) -> int:
     print(f"\nrecorder: {results['recorder']}")
     print(f"supervisor: enable {results['enable']}; {results['fault_reports']} fault "
           f"reports; first: {results['faults'][:1]}")
+    print(f"supervisor heartbeat (bridge's timeout 50 ms): {results['supervisor_heartbeat']}")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2), encoding="utf-8")
     output.unlink()

@@ -93,6 +93,24 @@ def test_a_publisher_that_dies_is_caught_by_its_timeout(make_graph):
     assert stays_safe(run)
 
 
+def test_a_supervisor_that_stops_leaves_the_outputs_safe_not_enabled(make_graph):
+    """The supervisor taken out while the outputs are enabled (its enable = true stays
+    latched): the bridge sees its heartbeat silent for heartbeat_timeout and writes the
+    safe state, and a stale enable does not bring the outputs back."""
+    graph = make_graph(HOLD, overrides=AT_REST)
+    record(graph, 0.3)
+    supervisor = graph.nodes["supervisor"]
+    bridge = graph.nodes["daq_bridge"]
+    assert supervisor.watchdog.enabled and bridge.enabled
+    graph.remove("supervisor")
+    last_beat = bridge._heartbeat_time
+    run = record(graph, 0.45)
+    assert bridge.counters["heartbeat_timeouts"] == 1 and not bridge.enabled
+    detectable = last_beat + bridge.config["heartbeat_timeout"]
+    assert first_safe_time(run, detectable) - detectable <= SAFE_WITHIN
+    assert stays_safe(run)
+
+
 def test_a_stuck_encoder_that_shows_a_slack_element_zeroes_both_motors(make_graph):
     """beta's encoder sticks at 0 rad: the measured beta element has no compression
     (eq. (5.3)-(5.4): eps_b = r_m beta - r_j theta < 0 at theta = 0.05 rad). After the

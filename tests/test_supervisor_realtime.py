@@ -44,7 +44,10 @@ class Tasks:
             Parameter("use_sim_time", value=False),
             Parameter("timeouts", value=[0.5, 0.5, 0.5, 0.5]),
             Parameter("late_tolerance", value=LATE_TOLERANCE),
-            Parameter("late_count", value=LATE_COUNT)])
+            Parameter("late_count", value=LATE_COUNT),
+            # Its own heartbeat, a 100 Hz timer on this single-threaded harness, is not
+            # what is tested here; slowed, it adds nothing to the pacing above.
+            Parameter("heartbeat_period", value=1.0)])
         self.node = Node("tasks", context=self.context)
         self.publishers = {name: self.node.create_publisher(JointState, name, qos)
                            for name, qos in (("joint_states", stream_qos(False)),

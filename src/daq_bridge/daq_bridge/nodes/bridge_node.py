@@ -12,7 +12,11 @@ joints it has), and the command is written to that slot's actuators.
 The outputs are the device's safe state (``safe_state``: zero, or the DLR joint's least
 pretension, :mod:`..core.safe_state`) while ``enable`` is false (the supervisor's), and
 when no command has come for ``command_timeout`` seconds of sample time (a stale-command
-guard that works without the supervisor). A sample whose command never comes is
+guard that works without the supervisor). With ``require_enable``, a supervisor whose
+heartbeat (``supervisor/heartbeat``) has been silent for ``heartbeat_timeout`` while the
+outputs are enabled has stopped: the bridge writes the safe state, reports an ERROR on
+``diagnostics`` (a supervisor still alive latches it as a fault) and stays disabled until
+``enable = true`` is published again. A sample whose command never comes is
 counted; the DAC holds its last value, as hardware does. In lockstep a sample whose
 board time is not newer than the last one's (the plant offering its first sample again)
 is counted as ``repeated_samples`` and dropped: each sample is answered once. While
@@ -33,7 +37,7 @@ import time
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Int32MultiArray
+from std_msgs.msg import Bool, Header, Int32MultiArray
 
 from supervisor.core.timing import LoopTiming
 from supervisor.node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
@@ -58,6 +62,10 @@ SCHEMA = {
     "require_enable": Field("bool", default=True,
                             doc="output the safe state until the supervisor publishes "
                                 "enable = true"),
+    "heartbeat_timeout": Field("float", default=0.05, low=0.0,
+                               doc="with require_enable: the safe state when the supervisor's "
+                                   "heartbeat has been silent this long while enabled [s] "
+                                   "(sample time); 0 = not watched"),
     "safe_state": Field("str", default="zero", choices=SAFE_STATES,
                         doc="what is written while outputs are not enabled (core.safe_state)"),
     "description_file": Field("str", default="",
@@ -109,10 +117,13 @@ class BridgeNode(Node):
         self._state_pub = self.create_publisher(JointState, "joint_states", writer)
         self.create_subscription(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
+        self.create_subscription(Header, "supervisor/heartbeat", self._on_heartbeat, 10)
         self.enabled = not c["require_enable"]
+        self._heartbeat_timeout = c["heartbeat_timeout"] if c["require_enable"] else 0.0
+        self._heartbeat_time = -float("inf")
         self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_commands": 0,
                          "rejected_commands": 0, "late_commands": 0, "board_errors": 0,
-                         "repeated_samples": 0}
+                         "repeated_samples": 0, "heartbeat_timeouts": 0}
         # Sense to actuate: a sample's reading to the DAC write of its command, on the
         # wall clock; late beyond one sample period.
         self.timing = LoopTiming(channel_map.period)
@@ -206,6 +217,9 @@ class BridgeNode(Node):
         stamp = (stamp_from_seconds(sample.time) if self._lockstep and sample.time is not None
                  else self.get_clock().now().to_msg())
         self._sample_time = stamp_seconds(stamp)
+        if (self.enabled and self._heartbeat_timeout > 0.0
+                and self._sample_time - self._heartbeat_time > self._heartbeat_timeout):
+            self._supervisor_lost()
         self._read_wall = time.monotonic()
         self._written = False
         stale = (self._last_command_time is not None
@@ -246,8 +260,26 @@ class BridgeNode(Node):
                 self._write_safe()
             self.timing.cycle(time.monotonic(), self._read_wall)
 
+    def _clock_seconds(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_heartbeat(self, msg: Header) -> None:
+        self._heartbeat_time = self._clock_seconds()
+
+    def _supervisor_lost(self) -> None:
+        silent = self._sample_time - self._heartbeat_time
+        self.enabled = False
+        self.counters["heartbeat_timeouts"] += 1
+        self.status.error = True
+        self.status.message = (f"supervisor heartbeat silent for {1e3 * silent:.1f} ms (limit "
+                               f"{1e3 * self._heartbeat_timeout:.1f} ms): safe state until "
+                               f"enable is published again")
+        self.status.publish()
+
     def _on_enable(self, msg: Bool) -> None:
         self.enabled = bool(msg.data)
+        if self.enabled:
+            self._heartbeat_time = self._clock_seconds()    # the enable is a beat too
         if not self.status.error:
             self.status.message = self._output_state()
         if not self.enabled and not self._written and self._sample_time is not None:

@@ -16,6 +16,10 @@ condition persists. An ERROR on ``diagnostics`` from a node in ``fault_reporters
 DAQ bridge's board errors) is a fault too, and in realtime so is a report from a node in
 ``timing_reporters`` (the DAQ bridge: a sample's reading to its command's DAC write)
 whose ``late_share`` exceeds ``late_share_limit``.
+
+Every ``heartbeat_period`` the supervisor publishes ``supervisor/heartbeat``
+(std_msgs/Header, stamped with its clock): the bridge writes the safe state when it stops
+while the outputs are enabled (a supervisor that dies leaves ``enable = true`` latched).
 """
 from __future__ import annotations
 
@@ -26,7 +30,7 @@ from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Empty
+from std_msgs.msg import Bool, Empty, Header
 
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
@@ -76,6 +80,9 @@ SCHEMA = {
                           doc="command swing that must move a motor [N m]; negative = "
                               "10 % of effort_limit"),
     "check_period": Field("float", default=0.001, positive=True, doc="[s]"),
+    "heartbeat_period": Field("float", default=0.01, positive=True,
+                              doc="interval of supervisor/heartbeat, which the bridge watches "
+                                  "[s]"),
     "fault_reporters": Field("str_list", default=["daq_bridge"],
                              doc="nodes whose ERROR on diagnostics disables the outputs"),
     "timing_reporters": Field("str_list", default=["daq_bridge"],
@@ -158,8 +165,13 @@ class SupervisorNode(Node):
                               min_backward=Duration(nanoseconds=-1), on_clock_change=False),
                 post_callback=self._on_clock_jump)
         self.create_timer(c["check_period"], self._check)
+        self._heartbeat_pub = self.create_publisher(Header, "supervisor/heartbeat", 10)
+        self.create_timer(c["heartbeat_period"], self._beat)
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_enable()
+
+    def _beat(self) -> None:
+        self._heartbeat_pub.publish(Header(stamp=self.get_clock().now().to_msg()))
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
