@@ -120,7 +120,6 @@ def lockstep_throughput(seconds: float) -> dict:
 def one_process_realtime(seconds: float) -> dict:
     import os
 
-    from supervisor.core.timing import LoopTiming
     from supervisor.isolation import isolate
     from ubhand_control.lockstep_graph import LockstepGraph
 
@@ -132,22 +131,31 @@ def one_process_realtime(seconds: float) -> dict:
     overrides["daq_bridge"]["require_enable"] = False      # no supervisor in this process
     graph = LockstepGraph("config/dlr_joint.yaml", nodes=nodes, overrides=overrides)
     try:
-        graph.spin_until(lambda: False, 2.0)                 # start-up, JIT caches
         bridge = graph.nodes["daq_bridge"]
-        # Every cycle of the measured span, not the node's rolling window of 1000.
-        bridge.timing = LoopTiming(bridge.timing.period, window=10 ** 7)
-        before = dict(bridge.counters)
-        start = time.perf_counter()
-        graph.spin_until(lambda: False, seconds)
-        wall = time.perf_counter() - start
-        row = bridge.timing.summary()
-        row["samples_per_s"] = (bridge.counters["samples"] - before["samples"]) / wall
-        row["missed_commands_share"] = ((bridge.counters["missed_commands"]
-                                         - before["missed_commands"])
-                                        / max(1, bridge.counters["samples"] - before["samples"]))
+        row = _bridge_figures(bridge, lambda: graph.spin_until(lambda: False, seconds),
+                              lambda: graph.spin_until(lambda: False, 2.0))
+        row.update(row.pop("sense_to_actuate"))
     finally:
         graph.close()
     return row
+
+
+def _bridge_figures(bridge, spin, warm_up) -> dict:
+    """The bridge's sense to actuate over what ``spin()`` runs (after ``warm_up()``: start-up,
+    JIT caches), every cycle of it rather than the node's rolling window of 1000, with the
+    samples it took per wall second and the share of them that got no command."""
+    from supervisor.core.timing import LoopTiming
+
+    warm_up()
+    bridge.timing = LoopTiming(bridge.timing.period, window=10 ** 7)
+    before = dict(bridge.counters)
+    start = time.perf_counter()
+    spin()
+    wall = time.perf_counter() - start
+    samples = bridge.counters["samples"] - before["samples"]
+    return {"sense_to_actuate": bridge.timing.summary(), "samples_per_s": samples / wall,
+            "missed_commands_share": ((bridge.counters["missed_commands"]
+                                       - before["missed_commands"]) / max(1, samples))}
 
 
 def plant_deadline_loop(seconds: float) -> dict:
@@ -214,26 +222,20 @@ def hardware_path(seconds: float, loop: str) -> dict:
                                        loop=loop)
         graph = LockstepGraph(config, nodes=nodes, overrides=overrides, board=board)
         try:
-            graph.spin_until(lambda: False, 2.0)             # start-up, JIT caches
             bridge = graph.nodes["daq_bridge"]
-            bridge.timing = LoopTiming(bridge.timing.period, window=10 ** 7)
-            before = dict(bridge.counters)
-            start = time.perf_counter()
-            if loop == "deadline":
-                task = bridge.deadline_task
+            task = getattr(bridge, "deadline_task", None)
+
+            def spin():
+                if task is None:
+                    graph.spin_until(lambda: False, seconds)
+                    return
                 task.wake = LoopTiming(task.period, window=10 ** 7)
-                run_deadline_loop(graph.executor, task,
-                                  lambda: time.perf_counter() < start + seconds)
-            else:
-                graph.spin_until(lambda: False, seconds)
-            wall = time.perf_counter() - start
-            row = {"sense_to_actuate": bridge.timing.summary()}
-            if loop == "deadline":
+                end = time.perf_counter() + seconds
+                run_deadline_loop(graph.executor, task, lambda: time.perf_counter() < end)
+
+            row = _bridge_figures(bridge, spin, lambda: graph.spin_until(lambda: False, 2.0))
+            if task is not None:
                 row["wake"] = task.wake.summary()
-            samples = bridge.counters["samples"] - before["samples"]
-            row["samples_per_s"] = samples / wall
-            row["missed_commands_share"] = ((bridge.counters["missed_commands"]
-                                             - before["missed_commands"]) / max(1, samples))
         finally:
             graph.close()
             stand_in.lib.stub_reset()

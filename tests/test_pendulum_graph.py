@@ -12,16 +12,21 @@ from conftest import ROOT
 CONFIG = ROOT / "config" / "pendulum.yaml"
 
 
-def test_the_graph_catches_and_balances_the_pendulum(make_graph):
-    graph = make_graph((ROOT / "config" / "pendulum_trajectory.yaml").read_text(),
-                       config=CONFIG)
+def run(graph, until: float):
+    """Step the graph to ``until`` [s]: the times and true states every 10 ms."""
     board = graph.board
     times, states = [], []
-    while board.time < 5.5 - 1e-9:
+    while board.time < until - 1e-9:
         graph.run_until(board.time + 0.01, wall_timeout=60.0)
         times.append(board.time)
         states.append(board.x.copy())
-    times, states = np.array(times), np.array(states)
+    return np.array(times), np.array(states)
+
+
+def test_the_graph_catches_and_balances_the_pendulum(make_graph):
+    graph = make_graph((ROOT / "config" / "pendulum_trajectory.yaml").read_text(),
+                       config=CONFIG)
+    times, states = run(graph, 5.5)
     assert graph.nodes["supervisor"].watchdog.enabled
     caught = (times > 1.5) & (times < 1.6)
     assert np.max(np.abs(states[caught, 1])) < 0.02
@@ -40,13 +45,7 @@ def test_the_graph_swings_the_pendulum_up_and_balances_it(make_graph):
     config = ROOT / "config" / "pendulum_swing_up.yaml"
     graph = make_graph((ROOT / "config" / "pendulum_swing_up_trajectory.yaml").read_text(),
                        config=config)
-    board = graph.board
-    times, states = [], []
-    while board.time < 17.0 - 1e-9:
-        graph.run_until(board.time + 0.01, wall_timeout=60.0)
-        times.append(board.time)
-        states.append(board.x.copy())
-    times, states = np.array(times), np.array(states)
+    times, states = run(graph, 17.0)
     upright = (states[:, 1] + np.pi) % (2 * np.pi) - np.pi
     assert graph.nodes["supervisor"].watchdog.enabled
     assert graph.nodes["joint_control"].status.counters["catches"] == 1

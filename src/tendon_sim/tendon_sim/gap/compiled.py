@@ -15,6 +15,11 @@ import numpy as np
 
 from ..core.jit import njit
 
+# The functions that take a model's compiled functions as arguments are not cached:
+# numba keys such an entry by the argument dispatchers' per-process identities, so the
+# cache never hits in a new process, grows by an entry each run, and its index breaks
+# when a stale entry's dispatcher is gone (numba issues #2956, #6284).
+
 # Effect codes, shared with :mod:`.effects`.
 FORCE_CODES = {"coulomb_friction": 1, "stiction": 2, "dahl_friction": 3,
                "viscous_friction": 4, "offset": 5}
@@ -22,7 +27,7 @@ SENSOR_CODES = {"quantization": 1, "backlash": 2}
 INPUT_CODES = {"saturation": 1, "time_delay": 2}
 
 
-@njit(cache=True)
+@njit
 def rows(rhs, x, u, q, n_joints):
     """``rhs`` over a batch with no generalized force, x (B, n), u (B, m) -> (B, n): a
     built-in model's ``f`` for the Python loop."""
@@ -33,7 +38,7 @@ def rows(rhs, x, u, q, n_joints):
     return dx
 
 
-@njit(cache=True)
+@njit
 def output_rows(outputs, x, q, n_outputs):
     """``outputs`` over a batch, x (B, n) -> (B, n_outputs)."""
     y = np.empty((x.shape[0], n_outputs))
@@ -84,7 +89,7 @@ def dahl_history(positions, f_c, presliding):
     return out
 
 
-@njit(cache=True)
+@njit
 def _stage(rhs, x, u, q, tau, code, joint, velocity, theta, memory, v):
     if code > 0:
         tau[joint] = _force(code, theta, x[velocity], memory, v)
@@ -105,7 +110,7 @@ def _input(code, theta, commands, i, h):
     return commands[i]
 
 
-@njit(cache=True)
+@njit
 def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, force_code, joint, position,
         velocity, force_theta, v, memory0, sensor_code, sensor_column, sensor_theta, y0, simulated,
         pid, reference, pid_input, pid_measured, input_code, input_theta):
