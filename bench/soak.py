@@ -11,7 +11,7 @@ with SIGTERM (so the recorder finishes its file) and reads the recording:
   growth rate over that span (least-squares slope) [MiB/min];
 * supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
   (``supervisor/heartbeat``, by the stamps it gave it): gaps, and the gaps longer than
-  the bridge's 50 ms ``heartbeat_timeout`` (missed heartbeats);
+  the bridge's default ``heartbeat_timeout`` (missed heartbeats);
 * timing of the 1 ms streams from their stamps (the plant's ``board/inputs``, which
   carries none, from the times the recorder logged it): rate, gap p50 / p99 / p99.9 /
   max, the share of gaps above 2 ms; sense-to-command latency (``motor_command`` stamp, which is
@@ -184,13 +184,17 @@ def timing_summary(recording: dict) -> dict:
     return rows
 
 
-def heartbeat_summary(recording: dict, timeout: float = 0.05) -> dict:
+def heartbeat_summary(recording: dict) -> dict:
     """The supervisor's heartbeat as it stamped it: gaps, and how many exceeded the
     bridge's ``heartbeat_timeout`` (its default; a missed heartbeat)."""
+    from daq_bridge.nodes.bridge_node import SCHEMA as BRIDGE_SCHEMA
+
+    timeout = BRIDGE_SCHEMA["heartbeat_timeout"].default
     gaps = np.diff(np.sort(recording["heartbeats"]))
     if gaps.size == 0:
-        return {"beats": int(recording["heartbeats"].size)}
-    return {"beats": int(gaps.size + 1), "gap_p50_ms": 1e3 * float(np.percentile(gaps, 50)),
+        return {"beats": int(recording["heartbeats"].size), "timeout_ms": 1e3 * timeout}
+    return {"beats": int(gaps.size + 1), "timeout_ms": 1e3 * timeout,
+            "gap_p50_ms": 1e3 * float(np.percentile(gaps, 50)),
             "gap_p99_ms": 1e3 * float(np.percentile(gaps, 99)),
             "gap_max_ms": 1e3 * float(gaps.max()), "missed": int(np.sum(gaps > timeout))}
 
@@ -271,7 +275,8 @@ def main(argv=None) -> int:
     print(f"\nrecorder: {results['recorder']}")
     print(f"supervisor: enable {results['enable']}; {results['fault_reports']} fault "
           f"reports; first: {results['faults'][:1]}")
-    print(f"supervisor heartbeat (bridge's timeout 50 ms): {results['supervisor_heartbeat']}")
+    print(f"supervisor heartbeat (missed: gaps over the bridge's timeout): "
+          f"{results['supervisor_heartbeat']}")
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2), encoding="utf-8")
     output.unlink()
