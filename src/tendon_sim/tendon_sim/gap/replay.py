@@ -85,9 +85,10 @@ def _window(exp: Experiment, smoothing: float) -> int:
     return window
 
 
-def has_table_rates(model: GapModel, exp: Experiment) -> bool:
-    """Whether the table measured a rate ``<output>_dot`` of any of the model's outputs."""
-    return any(f"{name}_dot" in exp.signals for name in model.outputs)
+def has_table_rates(model: GapModel, exp: Experiment, every: bool = False) -> bool:
+    """Whether the table measured a rate ``<output>_dot`` of any (``every``: of each) of
+    the model's outputs."""
+    return (all if every else any)(f"{name}_dot" in exp.signals for name in model.outputs)
 
 
 def measured_rates(model: GapModel, exp: Experiment, smoothing: float = RATE_WINDOW,
@@ -153,7 +154,7 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         # (the rig's tendon mass) turns its error into a transient that outweighs the
         # effect sought.
         start_outputs = y[starts]
-        if not (table_rates and all(f"{name}_dot" in exp.signals for name in model.outputs)):
+        if not (table_rates and has_table_rates(model, exp, every=True)):
             start_rates = np.zeros_like(start_rates)
     x = model.initial_state(start_outputs, start_rates, params)
     memory0 = None
