@@ -23,24 +23,32 @@ def context():
 @pytest.fixture
 def make_graph(tmp_path, monkeypatch):
     """Build a LockstepGraph from config/dlr_joint.yaml with a trajectory of the test's
-    own; every graph is closed after the test."""
+    own. A test's graphs run one after another: building one closes the one before
+    (left open, its latched set-points stay on the shared domain, and the next graph's
+    supervisor takes their later stamps for the newest and judges its own streams
+    silent), and the last is closed after the test."""
     from ubhand_control.lockstep_graph import LockstepGraph
 
     monkeypatch.chdir(ROOT)
-    graphs = []
+    built = 0
+    open_graphs = []
 
     def build(trajectory_yaml: str, overrides=None, nodes=None, config=CONFIG, **kwargs):
-        trajectory = tmp_path / f"trajectory{len(graphs)}.yaml"
+        nonlocal built
+        while open_graphs:
+            open_graphs.pop().close()
+        trajectory = tmp_path / f"trajectory{built}.yaml"
         trajectory.write_text(trajectory_yaml)
         merged = {"trajectory": {"trajectory_file": str(trajectory)},
-                  "recorder": {"output": str(tmp_path / f"run{len(graphs)}.mcap")}}
+                  "recorder": {"output": str(tmp_path / f"run{built}.mcap")}}
+        built += 1
         for name, values in (overrides or {}).items():
             merged.setdefault(name, {}).update(values)
         options = {} if nodes is None else {"nodes": nodes}
         graph = LockstepGraph(config, overrides=merged, **options, **kwargs)
-        graphs.append(graph)
+        open_graphs.append(graph)
         return graph
 
     yield build
-    for graph in graphs:
+    for graph in open_graphs:
         graph.close()
