@@ -36,7 +36,7 @@ def run(messages: int, channels: int, chunk_size: int, trace: bool) -> dict:
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
 
-    from supervisor.isolation import isolate
+    from node_support.isolation import isolate
     from supervisor.nodes.recorder_node import RecorderNode
 
     isolate()

@@ -54,7 +54,7 @@ def _cost(step, x, u, steps: int) -> dict:
 
 
 def model_costs(steps: int) -> dict:
-    from tendon_sim.core import dlr_joint, hand, pendulum, tendon_lumped, three_mass
+    from ubhand_description.models import dlr_joint, hand, pendulum, tendon_lumped, three_mass
     from tendon_sim.core.plants import DEFAULT_SUBSTEPS
     from ubhand_description.core.dlr_joint import load_dlr_joint
     from ubhand_description.core.ub_hand import load_hand
@@ -91,8 +91,8 @@ def model_costs(steps: int) -> dict:
 def lockstep_throughput(seconds: float) -> dict:
     import os
 
-    from supervisor.isolation import isolate
-    from ubhand_control.lockstep_graph import LockstepGraph
+    from node_support.isolation import isolate
+    from ubhand_bringup.lockstep_graph import LockstepGraph
 
     isolate()
     os.chdir(ROOT)
@@ -120,8 +120,8 @@ def lockstep_throughput(seconds: float) -> dict:
 def one_process_realtime(seconds: float) -> dict:
     import os
 
-    from supervisor.isolation import isolate
-    from ubhand_control.lockstep_graph import LockstepGraph
+    from node_support.isolation import isolate
+    from ubhand_bringup.lockstep_graph import LockstepGraph
 
     isolate()
     os.chdir(ROOT)
@@ -144,7 +144,7 @@ def _bridge_figures(bridge, spin, warm_up) -> dict:
     """The bridge's sense to actuate over what ``spin()`` runs (after ``warm_up()``: start-up,
     JIT caches), every cycle of it rather than the node's rolling window of 1000, with the
     samples it took per wall second and the share of them that got no command."""
-    from supervisor.core.timing import LoopTiming
+    from node_support.core.timing import LoopTiming
 
     warm_up()
     bridge.timing = LoopTiming(bridge.timing.period, window=10 ** 7)
@@ -164,9 +164,9 @@ def plant_deadline_loop(seconds: float) -> dict:
     from rclpy.experimental import EventsExecutor
     from rclpy.parameter import Parameter
 
-    from supervisor.core.timing import LoopTiming
-    from supervisor.isolation import isolate
-    from supervisor.node_support import run_deadline_loop
+    from node_support.core.timing import LoopTiming
+    from node_support.isolation import isolate
+    from node_support import run_deadline_loop
     from tendon_sim.nodes.plant_node import PlantNode
 
     isolate()
@@ -200,11 +200,11 @@ def hardware_path(seconds: float, loop: str) -> dict:
     import tempfile
 
     from daq_bridge import stub
-    from supervisor.core.timing import LoopTiming
-    from supervisor.isolation import isolate
-    from supervisor.node_support import run_deadline_loop
+    from node_support.core.timing import LoopTiming
+    from node_support.isolation import isolate
+    from node_support import run_deadline_loop
     from tendon_sim.nodes.plant_node import board_from_params_file
-    from ubhand_control.lockstep_graph import LockstepGraph
+    from ubhand_bringup.lockstep_graph import LockstepGraph
 
     isolate()
     os.chdir(ROOT)

@@ -32,11 +32,12 @@ kinematics:
 joint_control:
   ros__parameters:
     actuators: [alpha, beta]
-    kp: 20.0                      # [N m/rad]; motor servo ~550 rad/s, well inside 1 kHz
-    ki: 0.0                       # (5.39) assumes no integral action
-    kd: 0.05                      # [N m s/rad]
-    derivative_time: 0.002        # N of eq. (5.26) [s]; filter bandwidth 500 rad/s
-    compensation: setpoint        # eq. (5.39)
+    actuator_pid:                 # the default controller's group
+      kp: 20.0                    # [N m/rad]; motor servo ~550 rad/s, well inside 1 kHz
+      ki: 0.0                     # (5.39) assumes no integral action
+      kd: 0.05                    # [N m s/rad]
+      derivative_time: 0.002      # N of eq. (5.26) [s]; filter bandwidth 500 rad/s
+      compensation: setpoint      # eq. (5.39)
 
 trajectory:
   ros__parameters:

@@ -26,8 +26,9 @@ joint_control:
   ros__parameters:
     controller: pendulum_balance
     actuators: [v]
-    lqr_q: [5.0, 50.0, 0.1, 0.5]   # [alpha, theta, alpha', theta']
-    lqr_r: 1.0
+    pendulum_balance:
+      lqr_q: [5.0, 50.0, 0.1, 0.5] # [alpha, theta, alpha', theta']
+      lqr_r: 1.0
     torque_limit: 10.0             # the amplifier's +-10 V
 
 trajectory:

@@ -26,15 +26,16 @@ joint_control:
   ros__parameters:
     controller: pendulum_swing_up
     actuators: [v]
-    lqr_q: [0.5, 50.0, 0.1, 0.5]   # [alpha, theta, alpha', theta']: a soft arm weight, so
+    pendulum_swing_up:
+      lqr_q: [0.5, 50.0, 0.1, 0.5] # [alpha, theta, alpha', theta']: a soft arm weight, so
                                    # the catch, wherever the arm is, does not throw it
-    lqr_r: 1.0
-    pump_acceleration: 30.0        # [rad/s^2]
-    energy_margin: 0.15            # [J] above the upright's
-    arm_gains: [6.0, 2.5]          # the arm's centring while swinging [1/s^2, 1/s]
-    catch_angle: 0.25              # [rad]
-    release_angle: 0.6             # [rad]
-    arm_return_rate: 1.0           # [rad/s]
+      lqr_r: 1.0
+      pump_acceleration: 30.0      # [rad/s^2]
+      energy_margin: 0.15          # [J] above the upright's
+      arm_gains: [6.0, 2.5]        # the arm's centring while swinging [1/s^2, 1/s]
+      catch_angle: 0.25            # [rad]
+      release_angle: 0.6           # [rad]
+      arm_return_rate: 1.0         # [rad/s]
     torque_limit: 10.0             # the amplifier's +-10 V
 
 trajectory:

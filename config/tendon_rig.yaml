@@ -27,11 +27,14 @@ joint_control:
   ros__parameters:
     controller: optimal_tension   # optimal_tension | friction_compensation
     actuators: [x_act]
-    load_joint: x_load
     torque_limit: 50.0            # actuator force limit [N]
-    boundary_layer: 0.2           # friction_compensation: e_th of (3.26) [N]
-    friction_overestimate: 1.2
-    control_weight: 0.2           # optimal_tension: D2 of (3.31)
+    optimal_tension:
+      load_joint: x_load
+      control_weight: 0.2         # D2 of (3.31)
+    friction_compensation:
+      load_joint: x_load
+      boundary_layer: 0.2         # e_th of (3.26) [N]
+      friction_overestimate: 1.2
 
 trajectory:
   ros__parameters:

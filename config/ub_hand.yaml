@@ -39,18 +39,19 @@ kinematics:
 joint_control:
   ros__parameters:
     controller: hand              # one controller per tendon motor
-    # One each of pid | friction_compensation | optimal_tension, in the order of the
-    # description's tendons; [""] = pid for all. The thumb's hinge has 3 tendons for 2
-    # axes: t1 and t2 hold its position, t3 its tension (the null space), or the three
-    # position loops fight over it and one goes slack.
-    actuator_controllers: [pid, pid, pid, pid, pid, pid, pid, pid, pid, pid, pid, pid,
-                           pid, pid, friction_compensation, pid]
-    refresh_period: 0.004         # each motor is read and written every 4 ms (multiplexer)
-    kp: 0.5                       # [N m/rad] on the motor angle
-    ki: 0.0
-    kd: 0.01                      # [N m s/rad]
-    derivative_time: 0.008        # [s]
-    compensation: setpoint        # eq. (5.39) with the static tendon tension
+    hand:
+      # One each of pid | friction_compensation | optimal_tension, in the order of the
+      # description's tendons; [""] = pid for all. The thumb's hinge has 3 tendons for 2
+      # axes: t1 and t2 hold its position, t3 its tension (the null space), or the three
+      # position loops fight over it and one goes slack.
+      actuator_controllers: [pid, pid, pid, pid, pid, pid, pid, pid, pid, pid, pid, pid,
+                             pid, pid, friction_compensation, pid]
+      refresh_period: 0.004       # each motor is read and written every 4 ms (multiplexer)
+      kp: 0.5                     # [N m/rad] on the motor angle
+      ki: 0.0
+      kd: 0.01                    # [N m s/rad]
+      derivative_time: 0.008      # [s]
+      compensation: setpoint      # eq. (5.39) with the static tendon tension
 
 trajectory:
   ros__parameters:

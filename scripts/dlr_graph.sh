@@ -66,6 +66,7 @@ esac
 
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID=$(( 1 + $$ % 100 ))
+echo "dlr_graph: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (attach a second shell with the same two)" >&2
 unset ROS_LOCALHOST_ONLY ROS_STATIC_PEERS
 mkdir -p "$(dirname "$output")"
 

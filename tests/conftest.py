@@ -27,7 +27,7 @@ def make_graph(tmp_path, monkeypatch):
     (left open, its latched set-points stay on the shared domain, and the next graph's
     supervisor takes their later stamps for the newest and judges its own streams
     silent), and the last is closed after the test."""
-    from ubhand_control.lockstep_graph import LockstepGraph
+    from ubhand_bringup.lockstep_graph import LockstepGraph
 
     monkeypatch.chdir(ROOT)
     built = 0

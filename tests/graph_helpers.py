@@ -1,7 +1,7 @@
 """Sampling helpers for whole-graph tests."""
 import numpy as np
 
-from tendon_sim.core.dlr_joint import stiffness
+from ubhand_description.models.dlr_joint import stiffness
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
 PARAMS = load_dlr_joint().params

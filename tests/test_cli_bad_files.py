@@ -5,8 +5,8 @@ import os
 import pytest
 
 from tendon_sim.gap.cli import main as sim2real
-from ubhand_control.demo import main as dlr_demo
-from ubhand_control.hand_demo import main as hand_demo
+from ubhand_bringup.demo import main as dlr_demo
+from ubhand_bringup.hand_demo import main as hand_demo
 from ubhand_description.core.ub_hand_urdf import main as ubhand_urdf
 
 

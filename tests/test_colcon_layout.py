@@ -12,12 +12,16 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ["ubhand_description", "supervisor", "daq_bridge", "tendon_sim", "ubhand_control"]
+PACKAGES = ["ubhand_description", "node_support", "supervisor", "daq_bridge", "tendon_sim",
+            "ubhand_control", "ubhand_bringup"]
+# Packages of pure cores and their nodes; the bring-up package only wires them.
+CORE_PACKAGES = [p for p in PACKAGES if p != "ubhand_bringup"]
 EXECUTABLES = {
     "supervisor": {"supervisor", "recorder"},
     "daq_bridge": {"daq_bridge"},
-    "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_demo",
-                       "hand_demo", "dlr_identify"},
+    "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_identify"},
+    "ubhand_bringup": {"dlr_demo", "hand_demo"},
+    "node_support": set(),
     "tendon_sim": {"plant", "sim2real"},
     "ubhand_description": {"ubhand_urdf"},
 }
@@ -45,7 +49,8 @@ def test_package_files_tell_colcon_to_install_executables_under_lib(package):
     assert config["develop"]["script_dir"] == f"$base/lib/{package}"
     assert config["install"]["install_scripts"] == f"$base/lib/{package}"
     assert (base / "resource" / package).is_file()
-    assert (base / package / "core" / "__init__.py").is_file()
+    if package in CORE_PACKAGES:
+        assert (base / package / "core" / "__init__.py").is_file()
     assert (base / "test").is_dir()
     scripts = dict(entry.replace(" ", "").split("=") for entry in console_scripts(package))
     assert set(scripts) == EXECUTABLES[package]

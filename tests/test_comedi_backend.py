@@ -206,7 +206,7 @@ def test_the_deadline_loop_reads_the_board_once_per_deadline(context, stub, devi
     from rclpy.parameter import Parameter
 
     from daq_bridge.nodes.bridge_node import BridgeNode
-    from supervisor.node_support import ConfigError, run_deadline_loop
+    from node_support import ConfigError, run_deadline_loop
 
     board = plant_board()
     stub.attach(board)

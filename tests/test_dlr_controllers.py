@@ -39,7 +39,7 @@ def pd_equilibrium_stiffness(theta, stiffness):
 
 @pytest.mark.parametrize("compensation", ["none", "feedforward", "setpoint"])
 def test_steady_stiffness_error_only_without_compensation(make_graph, compensation):
-    graph = make_graph(HOLD, overrides={"joint_control": {"compensation": compensation}})
+    graph = make_graph(HOLD, overrides={"joint_control": {"actuator_pid.compensation": compensation}})
     run = record(graph, 2.0)
     stiffness = np.mean(run["stiffness"][run["t"] > 1.7])
     theta = np.mean(run["x"][run["t"] > 1.7, 0])
@@ -74,8 +74,9 @@ def test_non_backdrivable_actuators_need_no_compensation(make_graph, tmp_path):
     tuned for itself, K_p = 10 N m/rad, K_d = 0.03 N m s/rad (390 rad/s, damping 0.67)."""
     description = _description_with(tmp_path, backdrive=0.0)
     graph = make_graph(HOLD, overrides={"plant": {"description_file": description},
-                                        "joint_control": {"compensation": "none", "kp": 10.0,
-                                                          "kd": 0.03}})
+                                        "joint_control": {"actuator_pid.compensation": "none",
+                                                          "actuator_pid.kp": 10.0,
+                                                          "actuator_pid.kd": 0.03}})
     run = record(graph, 2.0)
     stiffness = np.mean(run["stiffness"][run["t"] > 1.7])
     assert abs(stiffness / 200.0 - 1) < 0.01

@@ -47,7 +47,7 @@ def test_the_static_law_tracks_position_unaffected_by_the_stiffness(make_graph):
     for name, shape in (("swinging", "stiffness: {shape: sine, amplitude: 40.0, frequency: 1.0}"),
                         ("constant", "")):
         graph = make_graph(_trajectory(shape), overrides={
-            **AT_REST, "joint_control": {"controller": "dlr_linearization", "law": "static"}})
+            **AT_REST, "joint_control": {"controller": "dlr_linearization", "dlr_linearization.law": "static"}})
         runs[name] = record(graph, 4.0)
     position_bound, coupling_bound, stiffness_bound = (POSITION_BOUND, COUPLING_BOUND,
                                                        STIFFNESS_BOUND)

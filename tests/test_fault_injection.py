@@ -16,9 +16,9 @@ from sensor_msgs.msg import JointState
 
 from conftest import ROOT
 from graph_helpers import PERIOD, record
-from supervisor.node_support import (joint_state, setpoint_qos, stamp_from_seconds,
+from node_support import (joint_state, setpoint_qos, stamp_from_seconds,
                                      stream_qos)
-from tendon_sim.core import hand as hand_plant
+from ubhand_description.models import hand as hand_plant
 from test_supervisor_faults import AT_REST, HOLD, first_safe_time, stays_safe
 
 HAND_CONFIG = ROOT / "config" / "ub_hand.yaml"
@@ -101,11 +101,11 @@ def test_a_supervisor_that_stops_leaves_the_outputs_safe_not_enabled(make_graph)
     record(graph, 0.3)
     supervisor = graph.nodes["supervisor"]
     bridge = graph.nodes["daq_bridge"]
-    assert supervisor.watchdog.enabled and bridge.enabled
+    assert supervisor.watchdog.enabled and bridge.guard.enabled
     graph.remove("supervisor")
-    last_beat = bridge._heartbeat_time
+    last_beat = bridge.guard.heartbeat_time
     run = record(graph, 0.45)
-    assert bridge.counters["heartbeat_timeouts"] == 1 and not bridge.enabled
+    assert bridge.counters["heartbeat_timeouts"] == 1 and not bridge.guard.enabled
     detectable = last_beat + bridge.config["heartbeat_timeout"]
     assert first_safe_time(run, detectable) - detectable <= SAFE_WITHIN
     assert stays_safe(run)

@@ -22,9 +22,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import joint_state, setpoint_qos
+from node_support import joint_state, setpoint_qos
 from ubhand_control.core.hand_kinematics import HandModel
-from ubhand_control.hand_demo import hand_tracking_summary
+from ubhand_bringup.hand_demo import hand_tracking_summary
 from ubhand_control.nodes.kinematics_node import KinematicsNode
 from ubhand_description.core.ub_hand import default_hand_file, load_hand
 
@@ -113,7 +113,7 @@ def test_each_tendon_runs_the_controller_its_parameters_name(make_graph):
              if a.startswith("middle") else "pid" for a in DESCRIPTION.actuator_names]
     grasp = (ROOT / "config" / "ub_hand_grasp.yaml").read_text()
     graph = make_graph(grasp, config=HAND_CONFIG,
-                       overrides={"joint_control": {"actuator_controllers": kinds}})
+                       overrides={"joint_control": {"hand.actuator_controllers": kinds}})
     graph.run_until(2.5)
     control = graph.nodes["joint_control"]
     assert control.controller.kinds == kinds
@@ -184,7 +184,7 @@ def test_one_kinematics_task_drives_two_hands_of_different_sizes(tmp_path):
     ({"hand_files": ["no_such_hand.yaml"]}, ["not found"]),
 ])
 def test_bad_hand_parameters_are_refused_by_name(overrides, words):
-    from supervisor.node_support import ConfigError
+    from node_support import ConfigError
 
     context = Context()
     rclpy.init(context=context)

@@ -1,7 +1,7 @@
 """The harness keeps DDS discovery on localhost, in a domain of the test session's own."""
 import os
 
-from supervisor.isolation import DEMO_DOMAINS, TEST_DOMAINS, isolate
+from node_support.isolation import DEMO_DOMAINS, TEST_DOMAINS, isolate
 
 
 def test_harness_sets_localhost_discovery_and_its_own_domain():

@@ -5,7 +5,7 @@ from rclpy.context import Context
 from rclpy.parameter import Parameter
 
 from daq_bridge.nodes.bridge_node import BridgeNode
-from supervisor.node_support import ConfigError
+from node_support import ConfigError
 from supervisor.nodes.recorder_node import RecorderNode
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
@@ -53,9 +53,13 @@ def test_an_unknown_parameter_is_refused_by_name(node_class, context):
 
 
 @pytest.mark.parametrize("node_class, name, value, expected", [
-    (JointControlNode, "kp", "twenty", "'kp' = 'twenty' has type str"),
-    (JointControlNode, "kp", -1.0, "'kp' = -1.0 is out of range"),
-    (JointControlNode, "compensation", "magic", "'compensation' = 'magic' is not allowed"),
+    (JointControlNode, "actuator_pid.kp", "twenty", "'actuator_pid.kp' = 'twenty' has type str"),
+    (JointControlNode, "actuator_pid.kp", -1.0, "'actuator_pid.kp' = -1.0 is out of range"),
+    (JointControlNode, "actuator_pid.compensation", "magic",
+     "'actuator_pid.compensation' = 'magic' is not allowed"),
+    # A group's parameter is validated even while its controller is not the one chosen.
+    (JointControlNode, "pendulum_balance.lqr_r", -1.0,
+     "'pendulum_balance.lqr_r' = -1.0 is out of range"),
     (PlantNode, "substeps", -1, "'substeps' = -1 is out of range"),
     (PlantNode, "initial_positions", [0.0, 0.0], "'initial_positions' has 2 elements"),
     (BridgeNode, "backend", "usb", "'backend' = 'usb' is not allowed"),
@@ -70,12 +74,29 @@ def test_a_wrong_value_is_refused_with_what_was_expected(context, node_class, na
 def test_a_swing_up_that_would_let_go_before_it_catches_is_refused(context):
     with pytest.raises(ConfigError, match="catch_angle < release_angle"):
         start(JointControlNode, context, controller="pendulum_swing_up", actuators=["v"],
-              catch_angle=0.6, release_angle=0.3)
+              **{"pendulum_swing_up.catch_angle": 0.6,
+                 "pendulum_swing_up.release_angle": 0.3})
+
+
+def test_a_controller_parameter_without_its_group_is_refused_naming_the_group(context):
+    with pytest.raises(ConfigError, match="'kp' is a parameter of the controller group.s. "
+                                          "actuator_pid, hand.*'actuator_pid.kp'"):
+        start(JointControlNode, context, kp=10.0)
+
+
+def test_only_the_chosen_controllers_group_is_declared(context):
+    node = JointControlNode(context=context, parameter_overrides=[
+        Parameter("controller", value="pendulum_balance"), Parameter("actuators", value=["v"])])
+    names = set(node.get_parameters_by_prefix(""))
+    node.destroy_node()
+    assert "pendulum_balance.lqr_r" in names
+    assert not any(n.startswith(("actuator_pid.", "hand.", "pendulum_swing_up.")) for n in names)
 
 
 def test_integral_action_with_setpoint_compensation_is_refused(context):
     with pytest.raises(ConfigError, match="assumes ki = 0"):
-        start(JointControlNode, context, ki=1.0, compensation="setpoint")
+        start(JointControlNode, context, **{"actuator_pid.ki": 1.0,
+                                            "actuator_pid.compensation": "setpoint"})
 
 
 @pytest.mark.parametrize("node_class, name", [
@@ -99,10 +120,10 @@ def test_a_node_started_from_the_command_line_exits_2_with_one_line(tmp_path):
 
     result = subprocess.run(
         [sys.executable, "-c", "from ubhand_control.nodes.joint_control_node import main; main()",
-         "--ros-args", "-p", "kp:=-3.0"], capture_output=True, text=True, timeout=60,
+         "--ros-args", "-p", "actuator_pid.kp:=-3.0"], capture_output=True, text=True, timeout=60,
         env=os.environ.copy())
     assert result.returncode == 2
-    assert "'kp' = -3.0 is out of range" in result.stderr
+    assert "'actuator_pid.kp' = -3.0 is out of range" in result.stderr
     assert "Traceback" not in result.stderr
 
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from daq_bridge.core.board import SENSORAY_626
-from tendon_sim.core import pendulum as pm
-from tendon_sim.core.integrators import rk4
+from ubhand_description.models import pendulum as pm
+from ubhand_description.models.integrators import rk4
 from ubhand_control.core.pendulum_control import (BalanceController, SwingUpController,
                                                   arm_voltage_for_acceleration, lqr_gain,
                                                   pendulum_energy)

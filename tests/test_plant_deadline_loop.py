@@ -5,7 +5,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.parameter import Parameter
 
 from conftest import ROOT
-from supervisor.node_support import run_deadline_loop
+from node_support import run_deadline_loop
 from tendon_sim.nodes.plant_node import PlantNode
 
 CHANNELS = str(ROOT / "config" / "dlr_joint_channels.yaml")

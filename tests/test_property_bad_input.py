@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 
 from conftest import ROOT
 from daq_bridge.nodes.bridge_node import BridgeNode
-from supervisor.node_support import ConfigError
+from node_support import ConfigError
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
 from ubhand_control.nodes.joint_control_node import JointControlNode

@@ -14,7 +14,7 @@ from std_msgs.msg import Empty
 
 from daq_bridge.core.safe_state import dlr_safe_torques, pretension_torque
 from graph_helpers import PERIOD, record
-from supervisor.node_support import setpoint_qos
+from node_support import setpoint_qos
 from ubhand_control.core.dlr_inverse import inverse_model
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
@@ -68,7 +68,7 @@ def test_stalled_joint_control_task_disables_outputs_within_3ms(make_graph):
     assert supervisor.enabled
     assert not is_safe(graph.board.x, graph.board.applied)      # controlling, not holding
     graph.remove("joint_control")
-    last_command = graph.nodes["daq_bridge"]._last_command_time
+    last_command = graph.nodes["daq_bridge"].guard.last_command_time
     run = record(graph, 0.52)
     assert first_safe_time(run, last_command) - last_command <= 3e-3 + 1e-9
     assert not supervisor.enabled

@@ -19,7 +19,7 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Empty
 
-from supervisor.node_support import latched_qos, setpoint_qos, stream_qos
+from node_support import latched_qos, setpoint_qos, stream_qos
 from supervisor.nodes.supervisor_node import SupervisorNode
 from ubhand_control.core.dlr_inverse import inverse_model
 from ubhand_description.core.dlr_joint import load_dlr_joint

@@ -3,8 +3,8 @@ optimal controller's RMS error is the lower in each (thesis 3.6.2); the boundary
 of (3.26) reduces the compensator's chattering."""
 import pytest
 
-from ubhand_control import tension_scenarios as rig
-from tendon_sim.core import three_mass as tm
+from ubhand_bringup import tension_scenarios as rig
+from ubhand_description.models import three_mass as tm
 
 P = tm.ThreeMassParams()
 

@@ -8,7 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>ubhand_description</exec_depend>
-  <exec_depend>supervisor</exec_depend>
+  <exec_depend>node_support</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

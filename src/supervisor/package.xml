@@ -3,11 +3,12 @@
 <package format="3">
   <name>supervisor</name>
   <version>0.1.0</version>
-  <description>Supervisor watchdog, MCAP recorder and the node conventions of the graph.</description>
+  <description>Supervisor watchdog and MCAP recorder.</description>
   <maintainer email="maintainers@tendon-robots.invalid">tendon-robots maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>ubhand_description</exec_depend>
+  <exec_depend>node_support</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

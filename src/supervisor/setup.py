@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='tendon-robots maintainers',
     maintainer_email='maintainers@tendon-robots.invalid',
-    description='Supervisor watchdog, MCAP recorder and the node conventions of the graph.',
+    description='Supervisor watchdog and MCAP recorder.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -3,12 +3,12 @@
 <package format="3">
   <name>tendon_sim</name>
   <version>0.1.0</version>
-  <description>Plant models, integrators, the virtual Sensoray 626 board and the plant node.</description>
+  <description>What only simulation needs: plant assembly, the virtual Sensoray 626 board, the plant node, and the sim-to-real diagnosis.</description>
   <maintainer email="maintainers@tendon-robots.invalid">tendon-robots maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>ubhand_description</exec_depend>
-  <exec_depend>supervisor</exec_depend>
+  <exec_depend>node_support</exec_depend>
   <exec_depend>daq_bridge</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

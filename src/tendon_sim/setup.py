@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='tendon-robots maintainers',
     maintainer_email='maintainers@tendon-robots.invalid',
-    description='Plant models, integrators, the virtual Sensoray 626 board and the plant node.',
+    description='What only simulation needs: plant assembly, the virtual Sensoray 626 board, the plant node, and the sim-to-real diagnosis.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -3,14 +3,12 @@
 <package format="3">
   <name>ubhand_control</name>
   <version>0.1.0</version>
-  <description>Kinematics task, joint control task, set-point sources, and the whole graph in one process (lockstep runs, the demo).</description>
+  <description>Controllers, filters, kinematics handlers and identification (pure cores), and their nodes: kinematics task, joint control task, trajectory and glove sources.</description>
   <maintainer email="maintainers@tendon-robots.invalid">tendon-robots maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>ubhand_description</exec_depend>
-  <exec_depend>supervisor</exec_depend>
-  <exec_depend>daq_bridge</exec_depend>
-  <exec_depend>tendon_sim</exec_depend>
+  <exec_depend>node_support</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

@@ -14,7 +14,7 @@ setup(
     zip_safe=True,
     maintainer='tendon-robots maintainers',
     maintainer_email='maintainers@tendon-robots.invalid',
-    description='Kinematics task, joint control task, set-point sources, and the whole graph in one process (lockstep runs, the demo).',
+    description='Controllers, filters, kinematics handlers and identification (pure cores), and their nodes: kinematics task, joint control task, trajectory and glove sources.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
@@ -22,8 +22,6 @@ setup(
             'joint_control = ubhand_control.nodes.joint_control_node:main',
             'trajectory = ubhand_control.nodes.trajectory_node:main',
             'glove = ubhand_control.nodes.glove_node:main',
-            'dlr_demo = ubhand_control.demo:main',
-            'hand_demo = ubhand_control.hand_demo:main',
             'dlr_identify = ubhand_control.identify:main',
         ],
     },

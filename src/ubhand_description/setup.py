@@ -18,7 +18,7 @@ setup(
     zip_safe=True,
     maintainer='tendon-robots maintainers',
     maintainer_email='maintainers@tendon-robots.invalid',
-    description='The UB Hand 3 and the DLR antagonistic joint as validated data (no ROS).',
+    description='The UB Hand 3 and the DLR antagonistic joint as validated data, and their kinematics and dynamics models (no ROS).',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -11,7 +11,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tendon_sim.core import three_mass
+from ubhand_description.models import three_mass
 
 from tendon_sim.gap.benchmark import dlr_link_friction_run
 from tendon_sim.gap.data import Experiment

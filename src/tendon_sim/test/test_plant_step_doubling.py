@@ -2,7 +2,7 @@
 from the fixed steps until the tolerance holds or the period's budget is spent."""
 import numpy as np
 
-from tendon_sim.core import three_mass
+from ubhand_description.models import three_mass
 from tendon_sim.core.plants import DEFAULT_SUBSTEPS, build_plant
 from tendon_sim.nodes.plant_node import SCHEMA
 

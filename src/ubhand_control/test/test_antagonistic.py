@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from tendon_sim.core.dlr_joint import stiffness as dlr_stiffness
-from tendon_sim.core.two_link import TwoLinkParams, mass_matrix
+from ubhand_description.models.dlr_joint import stiffness as dlr_stiffness
+from ubhand_description.models.two_link import TwoLinkParams, mass_matrix
 from ubhand_control.core.antagonistic import (AntagonisticJoints, ExponentialElement,
                                               QuadraticElement)
 from ubhand_description.core.dlr_joint import load_dlr_joint
@@ -96,7 +96,7 @@ def test_the_two_link_arm_tracks_position_and_stiffness_without_interaction():
     moves the positions nor the motions move the held stiffness."""
     from scipy.integrate import solve_ivp
 
-    from tendon_sim.core import antagonistic_arm as arm
+    from ubhand_description.models import antagonistic_arm as arm
     from ubhand_control.core.antagonistic import ArmLinearization
 
     p = arm.AntagonisticArmParams()

@@ -51,7 +51,7 @@ def test_the_load_on_a_joint_at_rest_is_read_from_its_positions():
     """(5.32): hang the link in gravity behind self-locking gears (the motors cannot
     move, backdrive 0) and let it settle: the elements' torque read from theta, alpha,
     beta balances gravity, m_j g l_c sin(theta)."""
-    from tendon_sim.core import dlr_joint as plant
+    from ubhand_description.models import dlr_joint as plant
     from ubhand_control.core.dlr_inverse import load_torque_estimate, inverse_model
 
     p = load_dlr_joint().params.replace(g=9.81, backdrive=0.0)

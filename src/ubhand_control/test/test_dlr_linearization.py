@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from tendon_sim.core import dlr_joint as plant
+from ubhand_description.models import dlr_joint as plant
 from ubhand_control.core.dlr_inverse import inverse_model
 from ubhand_control.core.dlr_linearization import (DlrFeedbackLinearization,
                                                    LinearizationReference, _compiled,

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from tendon_sim.core.two_link import (TwoLinkParams, coriolis, energy, mass_matrix, step)
+from ubhand_description.models.two_link import (TwoLinkParams, coriolis, energy, mass_matrix, step)
 from ubhand_control.core.filtered_velocity import (FilteredFeedbackLinearization,
                                                    coriolis_bound, lyapunov,
                                                    stability_conditions)

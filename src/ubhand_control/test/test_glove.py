@@ -12,7 +12,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import setpoint_qos
+from node_support import setpoint_qos
 from ubhand_control.core.glove import FrameParser, load_calibration
 from ubhand_control.nodes.glove_node import GloveNode
 from ubhand_description.core.validation import ConfigError

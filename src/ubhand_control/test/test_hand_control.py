@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from tendon_sim.core import hand as plant
+from ubhand_description.models import hand as plant
 from ubhand_control.core.actuator_pid import PidGains
 from ubhand_control.core.hand_control import TendonActuatorControl, TendonReference
 from ubhand_control.core.hand_kinematics import HandModel

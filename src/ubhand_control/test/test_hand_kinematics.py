@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import yaml
 
-from tendon_sim.core import hand as plant
+from ubhand_description.models import hand as plant
 from ubhand_control.core.hand_kinematics import HandKinematics, HandModel
 from ubhand_description.core.ub_hand import default_hand_file, load_hand
 

@@ -11,7 +11,7 @@ from mcap_ros2.writer import Writer
 
 from supervisor.core.msg_definitions import full_definition
 
-from tendon_sim.core import dlr_joint as plant
+from ubhand_description.models import dlr_joint as plant
 from ubhand_control.core.identification import (ElementEstimate, OnlineIdentification,
                                                  RecursiveLeastSquares,
                                                  adaptive_window_derivative, compression,

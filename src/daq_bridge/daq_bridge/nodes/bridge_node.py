@@ -5,23 +5,17 @@ in rad or m, efforts in N m or N), stamped with the board's sample clock (``sim`
 lockstep, where that clock is the graph's simulated time) or the node's clock when it
 takes the sample (``comedi``, and ``sim`` in realtime). The joint control task answers
 with ``motor_command`` carrying the same stamp; the bridge writes it to the DAC at once,
-exactly one write per
-sample. With a multiplexed board (the UB Hand's) each cycle serves one slot: its
+exactly one write per sample.
+With a multiplexed board (the UB Hand's) each cycle serves one slot: its
 ``joint_states`` carries only the joints that cycle measured (a JointState names the
 joints it has), and the command is written to that slot's actuators.
-The outputs are the device's safe state (``safe_state``: zero, or the DLR joint's least
-pretension, :mod:`..core.safe_state`) while ``enable`` is false (the supervisor's), and
-when no command has come for ``command_timeout`` seconds of sample time (a stale-command
-guard that works without the supervisor). With ``require_enable``, a supervisor whose
-heartbeat (``supervisor/heartbeat``) has been silent for ``heartbeat_timeout`` while the
-outputs are enabled has stopped: the bridge writes the safe state, reports an ERROR on
-``diagnostics`` (a supervisor still alive latches it as a fault) and stays disabled until
-``enable = true`` is published again. A sample whose command never comes is
-counted; the DAC holds its last value, as hardware does. In lockstep a sample whose
-board time is not newer than the last one's (the plant offering its first sample again)
-is counted as ``repeated_samples`` and dropped: each sample is answered once. While
-disabled, the bridge writes the safe state as soon as the command comes (at once before
-any controller has answered, or when commands have gone stale).
+What is written, sample by sample, is the output guard's decision
+(:mod:`..core.output_guard`): the command that answers the sample when the supervisor
+has enabled the outputs, else the device's safe state (``safe_state``: zero, or the DLR
+joint's least pretension, :mod:`..core.safe_state`); the safe state as well when commands
+have gone stale (``command_timeout``) or the supervisor's heartbeat has been silent for
+``heartbeat_timeout`` (then an ERROR on ``diagnostics`` until the next enable). A sample
+whose command never comes is counted; the DAC holds its last value, as hardware does.
 
 Backends (switching is the only change, thesis 7.4.3): ``sim`` reaches the simulated
 plant's virtual board over the ``board/*`` topics and follows its samples; ``comedi``
@@ -39,8 +33,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Header, Int32MultiArray
 
-from supervisor.core.timing import LoopTiming
-from supervisor.node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
+from node_support.core.timing import LoopTiming
+from node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
                                      declare_validated, is_lockstep, joint_state, latched_qos,
                                      node_options, read_joint_state, run_node,
                                      stamp_from_seconds, stamp_seconds, stream_qos)
@@ -49,6 +43,7 @@ from ubhand_description.core.dlr_joint import load_dlr_joint
 
 from ..core.backends import Sample, SimBackend
 from ..core.channels import load_channel_map
+from ..core.output_guard import OutputGuard, Write
 from ..core.safe_state import SAFE_STATES, dlr_safe_torques
 
 SCHEMA = {
@@ -118,12 +113,10 @@ class BridgeNode(Node):
         self.create_subscription(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
         self.create_subscription(Header, "supervisor/heartbeat", self._on_heartbeat, 10)
-        self.enabled = not c["require_enable"]
-        self._heartbeat_timeout = c["heartbeat_timeout"] if c["require_enable"] else 0.0
-        self._heartbeat_time = -float("inf")
-        self.counters = {"samples": 0, "writes": 0, "missed_commands": 0, "stale_commands": 0,
-                         "rejected_commands": 0, "late_commands": 0, "board_errors": 0,
-                         "repeated_samples": 0, "heartbeat_timeouts": 0}
+        self.guard = OutputGuard(c["require_enable"], c["command_timeout"],
+                                 c["heartbeat_timeout"], drop_repeated=self._lockstep)
+        self.counters = self.guard.counters
+        self.counters.update({"writes": 0, "rejected_commands": 0, "board_errors": 0})
         # Sense to actuate: a sample's reading to the DAC write of its command, on the
         # wall clock; late beyond one sample period.
         self.timing = LoopTiming(channel_map.period)
@@ -131,10 +124,6 @@ class BridgeNode(Node):
         self.status = StatusReporter(self, "bridge", self.counters,
                                      hardware_id=channel_map.board.name, timing=self.timing)
         self.status.message = self._output_state()
-        self._sample_time: float | None = None
-        self._board_time: float | None = None
-        self._written = True
-        self._last_command_time: float | None = None
         if c["backend"] == "sim":
             self.create_subscription(Int32MultiArray, "board/inputs", self._on_board, qos)
         else:
@@ -160,7 +149,8 @@ class BridgeNode(Node):
         self._dac_pub.publish(Int32MultiArray(data=[int(c) for c in codes]))
 
     def _output_state(self) -> str:
-        return "enabled" if self.enabled else f"outputs disabled ({self.config['safe_state']})"
+        return ("enabled" if self.guard.enabled
+                else f"outputs disabled ({self.config['safe_state']})")
 
     def _board_error(self, message: str) -> None:
         self.counters["board_errors"] += 1
@@ -173,7 +163,6 @@ class BridgeNode(Node):
         everywhere = safe and self.backend.channel_map.multiplexer is not None
         result = self.backend.write_zero_everywhere() if everywhere else self.backend.write(
             values)
-        self._written = True
         if result.ok:
             self.counters["writes"] += 1
             if self.status.error:                   # a good cycle again: report recovery
@@ -200,41 +189,21 @@ class BridgeNode(Node):
         self._on_sample(sample)
 
     def _on_sample(self, sample: Sample) -> None:
-        if self._lockstep and sample.time is not None:
-            if self._board_time is not None and sample.time <= self._board_time:
-                # The plant offers its sample again until a first write comes (a bridge
-                # that starts late must not wait forever); one that arrives after that
-                # write would be answered twice and step simulated time twice.
-                self.counters["repeated_samples"] += 1
-                return
-            self._board_time = sample.time
-        if not self._written:
-            self.counters["missed_commands"] += 1
-        self.counters["samples"] += 1
         # The board's sample clock is the graph's time only in lockstep (the plant
         # publishes it on /clock); in realtime it counts from the plant's start, and a
         # stamp on it could not be compared with any other node's.
         stamp = (stamp_from_seconds(sample.time) if self._lockstep and sample.time is not None
                  else self.get_clock().now().to_msg())
-        self._sample_time = stamp_seconds(stamp)
-        if (self.enabled and self._heartbeat_timeout > 0.0
-                and self._sample_time - self._heartbeat_time > self._heartbeat_timeout):
-            self._supervisor_lost()
+        verdict = self.guard.sample(stamp_seconds(stamp), sample.time)
+        if not verdict.accepted:
+            return
+        if verdict.supervisor_silent is not None:
+            self._supervisor_lost(verdict.supervisor_silent)
         self._read_wall = time.monotonic()
-        self._written = False
-        stale = (self._last_command_time is not None
-                 and self._sample_time - self._last_command_time > self.config["command_timeout"])
         if self._dlr is not None:
             self._positions = dict(zip(self.backend.channel_map.encoder_names,
                                        sample.positions))
-        if stale:
-            self.counters["stale_commands"] += 1
-            self._write_safe()
-        elif not self.enabled and self._last_command_time is None:
-            # No controller has answered yet: nothing to wait for. Once one has, a disabled
-            # bridge still waits for its answer and writes the safe state then, so that in
-            # lockstep simulated time cannot run ahead of the control task while the
-            # supervisor is still deciding to enable (a task left behind would look silent).
+        if verdict.write is Write.SAFE:
             self._write_safe()
         names, fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog,
                                                               sample.slot)
@@ -246,43 +215,33 @@ class BridgeNode(Node):
         if values is None:
             self.counters["rejected_commands"] += 1
             return
-        command_time = stamp_seconds(msg.header.stamp)
-        # Any valid command shows the controller alive; only one that answers the
-        # current sample may be written.
-        self._last_command_time = max(command_time, self._last_command_time or command_time)
-        if self._sample_time is None or abs(command_time - self._sample_time) > 1e-6:
-            self.counters["late_commands"] += 1      # answers an older sample: too late
+        write = self.guard.command(stamp_seconds(msg.header.stamp))
+        if write is Write.NOTHING:
             return
-        if not self._written:
-            if self.enabled:
-                self._write(values["effort"])
-            else:
-                self._write_safe()
-            self.timing.cycle(time.monotonic(), self._read_wall)
+        if write is Write.COMMAND:
+            self._write(values["effort"])
+        else:
+            self._write_safe()
+        self.timing.cycle(time.monotonic(), self._read_wall)
 
     def _clock_seconds(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_heartbeat(self, msg: Header) -> None:
-        self._heartbeat_time = self._clock_seconds()
+        self.guard.heartbeat(self._clock_seconds())
 
-    def _supervisor_lost(self) -> None:
-        silent = self._sample_time - self._heartbeat_time
-        self.enabled = False
-        self.counters["heartbeat_timeouts"] += 1
+    def _supervisor_lost(self, silent: float) -> None:
         self.status.error = True
         self.status.message = (f"supervisor heartbeat silent for {1e3 * silent:.1f} ms (limit "
-                               f"{1e3 * self._heartbeat_timeout:.1f} ms): safe state until "
-                               f"enable is published again")
+                               f"{1e3 * self.guard.heartbeat_timeout:.1f} ms): safe state "
+                               f"until enable is published again")
         self.status.publish()
 
     def _on_enable(self, msg: Bool) -> None:
-        self.enabled = bool(msg.data)
-        if self.enabled:
-            self._heartbeat_time = self._clock_seconds()    # the enable is a beat too
+        write = self.guard.enable(bool(msg.data), self._clock_seconds())
         if not self.status.error:
             self.status.message = self._output_state()
-        if not self.enabled and not self._written and self._sample_time is not None:
+        if write is Write.SAFE:
             self._write_safe()
 
     def destroy_node(self):

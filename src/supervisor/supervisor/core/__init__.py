@@ -1,1 +1,1 @@
-"""Watchdog rules, timing statistics and MCAP schema text (no ROS)."""
+"""Watchdog rules, limits and MCAP schema text (no ROS)."""

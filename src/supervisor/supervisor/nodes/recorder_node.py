@@ -28,7 +28,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from ..core.msg_definitions import full_definition
-from ..node_support import (ConfigError, Field, StatusReporter, declare_validated,
+from node_support import (ConfigError, Field, StatusReporter, declare_validated,
                             node_options, run_node)
 
 SCHEMA = {

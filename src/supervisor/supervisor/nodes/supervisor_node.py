@@ -40,7 +40,7 @@ from ubhand_description.core.ub_hand import load_hand
 
 from ..core.limits import DlrLimits, HandLimits, Message, PendulumLimits, StuckReadings
 from ..core.watchdog import Lateness, LockstepTolerance, Watchdog
-from ..node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
+from node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
                             node_options, run_node, setpoint_qos, stamp_seconds,
                             stream_qos)
 

@@ -23,8 +23,8 @@ from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
 from ubhand_description.core.validation import ConfigError
 
-from . import dlr_joint, hand, pendulum, tendon_lumped, three_mass
-from .integrators import StepDoublingStats, step_doubling
+from ubhand_description.models import dlr_joint, hand, pendulum, tendon_lumped, three_mass
+from ubhand_description.models.integrators import StepDoublingStats, step_doubling
 from .virtual_board import PlantModel
 
 DEVICES = ("dlr_joint", "tendon_rig", "pendulum", "ub_hand")

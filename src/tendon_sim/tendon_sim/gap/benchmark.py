@@ -124,7 +124,7 @@ def dlr_link_friction_run(seconds: float, seed: int, friction: float,
     link: motor torques of 0.12 N m pretension plus random knots of +-0.15 N m every
     0.2 s, sampled at 1 kHz, the angles read through encoders of ``encoder_step`` [rad]
     (0: exact)."""
-    from ..core import dlr_joint
+    from ubhand_description.models import dlr_joint
 
     model = MODELS["dlr_joint"]
     rng = np.random.default_rng(seed)

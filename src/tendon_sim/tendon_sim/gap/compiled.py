@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from ..core.jit import njit
+from ubhand_description.models.jit import njit
 
 # The functions that take a model's compiled functions as arguments are not cached:
 # numba keys such an entry by the argument dispatchers' per-process identities, so the

@@ -318,29 +318,47 @@ def _pick(candidates: list[Candidate], nominal_nrmse: float) -> Candidate | None
     return min(ties, key=lambda c: (len(c.effect.param_names), -c.holdout_gap_closed))
 
 
-_WORK = None
+@dataclass(frozen=True)
+class _Fitting:
+    """One diagnosis's candidate fits: effect ``index`` fitted on TRAIN and scored."""
+
+    model: GapModel
+    train: Experiment
+    holdout: Experiment
+    setup: ReplaySetup
+    effects: list
+    rms_train: float
+    rms_holdout: float
+
+    def fitted(self, index: int) -> tuple:
+        """What a worker sends back (plain values: effects hold closures)."""
+        effect = self.effects[index]
+        with np.errstate(all="ignore"):
+            theta = fit(self.model, self.train, effect, self.setup)
+            r_train = normalised_residual(self.model, self.train,
+                                          self.setup.run(self.model, self.train, effect, theta))
+            r_hold = normalised_residual(self.model, self.holdout,
+                                         self.setup.run(self.model, self.holdout, effect, theta))
+        return (dict(zip(effect.param_names, map(float, theta))),
+                1.0 - _rms(r_train) / self.rms_train, 1.0 - _rms(r_hold) / self.rms_holdout,
+                _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)))
+
+    def scored(self, index: int, fitted: tuple) -> Candidate:
+        return Candidate(self.effects[index], *fitted)
 
 
-def _candidate(index: int) -> Candidate:
-    """Fit effect ``index`` of the diagnosis in ``_WORK`` on TRAIN and score it."""
-    return _scored(index, *_fitted(index))
+# A forked worker's fitting, set by the pool's initializer: fork hands the worker the
+# parent's objects without pickling them (effects hold closures, which do not pickle).
+_worker_fitting: _Fitting | None = None
 
 
-def _scored(index, params, train_gap, holdout_gap, at_bound, negligible) -> Candidate:
-    return Candidate(_WORK[4][index], params, train_gap, holdout_gap, at_bound, negligible)
+def _start_worker(fitting: _Fitting) -> None:
+    global _worker_fitting
+    _worker_fitting = fitting
 
 
-def _fitted(index: int) -> tuple:
-    """What a worker sends back (plain values: effects hold closures)."""
-    model, train, holdout, setup, effects, rms_train, rms_holdout = _WORK
-    effect = effects[index]
-    with np.errstate(all="ignore"):
-        theta = fit(model, train, effect, setup)
-        r_train = normalised_residual(model, train, setup.run(model, train, effect, theta))
-        r_hold = normalised_residual(model, holdout, setup.run(model, holdout, effect, theta))
-    return (dict(zip(effect.param_names, map(float, theta))),
-            1.0 - _rms(r_train) / rms_train, 1.0 - _rms(r_hold) / rms_holdout,
-            _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)))
+def _fitted_in_worker(index: int) -> tuple:
+    return _worker_fitting.fitted(index)
 
 
 def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: float = 0.5,
@@ -372,24 +390,22 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     if effects is None:
         effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
                           spans, train.dt / model.substeps, peaks)
-    global _WORK
-    _WORK = (model, train, holdout, setup, effects, rms_train, rms_holdout)
+    fitting = _Fitting(model, train, holdout, setup, effects, rms_train, rms_holdout)
     candidates = []
     if jobs > 1 and len(effects) > 1:
         import multiprocessing
 
-        # Forked workers inherit _WORK (effects hold closures, which do not pickle).
-        with multiprocessing.get_context("fork").Pool(jobs) as pool:
-            for i, fitted in enumerate(pool.imap(_fitted, range(len(effects)))):
+        with multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker,
+                                                      initargs=(fitting,)) as pool:
+            for i, fitted in enumerate(pool.imap(_fitted_in_worker, range(len(effects)))):
                 progress(f"[{i + 1}/{len(effects)}] fitted {effects[i].name} at "
                          f"{effects[i].location}")
-                candidates.append(_scored(i, *fitted))
+                candidates.append(fitting.scored(i, fitted))
     else:
         for i in range(len(effects)):
             progress(f"[{i + 1}/{len(effects)}] fitting {effects[i].name} at "
                      f"{effects[i].location}")
-            candidates.append(_candidate(i))
-    _WORK = None
+            candidates.append(fitting.scored(i, fitting.fitted(i)))
     candidates.sort(key=lambda c: c.holdout_gap_closed if np.isfinite(c.holdout_gap_closed)
                     else -np.inf, reverse=True)
     best = _pick(candidates, rms_holdout)

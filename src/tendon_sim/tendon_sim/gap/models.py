@@ -17,7 +17,7 @@ import numpy as np
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.validation import ConfigError, Field, validate
 
-from ..core import dlr_joint, drive, pendulum, three_mass
+from ubhand_description.models import dlr_joint, drive, pendulum, three_mass
 from ..core.plants import DEFAULT_SUBSTEPS
 from . import compiled as gap_compiled
 

@@ -25,12 +25,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
-from supervisor.core.timing import LoopTiming
-from supervisor.node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
+from node_support.core.timing import LoopTiming
+from node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
                                      declare_validated, joint_state, next_deadline,
                                      node_options, run_node, stamp_from_seconds, stream_qos)
 
-from ..core.integrators import ExecutionStats
+from ubhand_description.models.integrators import ExecutionStats
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
 from ..core.virtual_board import VirtualBoard
 

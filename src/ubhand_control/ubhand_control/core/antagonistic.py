@@ -125,7 +125,7 @@ class AntagonisticJoints:
 class ArmLinearization:
     """Full static feedback linearization of the two-link antagonistic arm, eq.
     (4.22)-(4.34), derived by sympy from the plant's own model
-    (:mod:`tendon_sim.core.antagonistic_arm`).
+    (:mod:`ubhand_description.models.antagonistic_arm`).
 
     Each theta_i has relative degree 4 and each S_i degree 2 (4 + 4 + 2 + 2 = 12, the
     state's size: no zero dynamics), so ``u = Q^-1 (v - [L_f^4 theta; L_f^2 S])`` with
@@ -160,8 +160,8 @@ def _arm_functions(p):
     """numpy function of x: (theta chain (4, 2), S chain (2, 2), a (4,), Q (4, 4))."""
     import sympy as sp
 
-    from tendon_sim.core.antagonistic_arm import rhs_terms
-    from tendon_sim.core.antagonistic_arm import stiffness as joint_stiffness
+    from ubhand_description.models.antagonistic_arm import rhs_terms
+    from ubhand_description.models.antagonistic_arm import stiffness as joint_stiffness
 
     x = sp.Matrix(sp.symbols("x0:12", real=True))
     u = sp.Matrix(sp.symbols("u0:4", real=True))

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from tendon_sim.core.dlr_joint import element_force
+from ubhand_description.models.dlr_joint import element_force
 from ubhand_description.core.dlr_joint import DlrJointParams, compressions
 
 

@@ -1,7 +1,7 @@
 """Feedback linearization of the DLR joint (thesis 5.5), derived by computer algebra.
 
 The model is the plant's, eq. (5.40)-(5.42) with the visco-elastic elements of (5.2)
-while both are compressed (:mod:`tendon_sim.core.dlr_joint`, a test checks that the two
+while both are compressed (:mod:`ubhand_description.models.dlr_joint`, a test checks that the two
 agree), written as ``x' = f(x) + G u`` with x = [theta, theta', alpha, alpha', beta,
 beta'] (5.44) and u = [tau_alpha, tau_beta]. The outputs are theta and the stiffness of
 eq. (5.46), ``S = gamma r_j^2 (k (e_a + e_b) + b (eps_a' e_a + eps_b' e_b))`` with

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from tendon_sim.core.two_link import TwoLinkParams, coriolis, gravity, mass_matrix
+from ubhand_description.models.two_link import TwoLinkParams, coriolis, gravity, mass_matrix
 
 from .filters import StateVariableFilter
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tendon_sim.core import three_mass
+from ubhand_description.models import three_mass
 from ubhand_description.core.ub_hand import (HandDescription, moment_arm, tendon_bending_angle,
                                              tendon_displacement)
 

@@ -39,7 +39,7 @@ import numpy as np
 from scipy.linalg import null_space
 from scipy.optimize import least_squares
 
-from tendon_sim.core.hand import fingertip_kinematics
+from ubhand_description.models.hand import fingertip_kinematics
 from ubhand_description.core.ub_hand import (HandDescription, moment_arm,
                                              tendon_bending_angle, tendon_displacement)
 

@@ -38,7 +38,7 @@ import math
 import numpy as np
 from scipy.linalg import solve_continuous_are
 
-from tendon_sim.core.pendulum import PendulumParams, coriolis, mass_matrix
+from ubhand_description.models.pendulum import PendulumParams, coriolis, mass_matrix
 
 from .filters import StateVariableFilter
 

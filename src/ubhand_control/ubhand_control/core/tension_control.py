@@ -80,7 +80,7 @@ class OptimalTensionController:
     Parameters
     ----------
     A, B, H, C, E : ndarray
-        The linear three-mass model (see :func:`tendon_sim.core.three_mass.linear_model`),
+        The linear three-mass model (see :func:`ubhand_description.models.three_mass.linear_model`),
         shapes (6, 6), (6, 1), (6, 2), (m, 6), (1, 6): C has one row per measured signal
         (m = 4 on the rig; the hand measures [x1, T_in], m = 2).
     d2 : float

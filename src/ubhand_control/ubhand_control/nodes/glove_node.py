@@ -18,7 +18,7 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import (Field, StatusReporter, declare_validated, is_lockstep,
+from node_support import (Field, StatusReporter, declare_validated, is_lockstep,
                                      joint_state, node_options, run_node, setpoint_qos)
 
 from ..core.glove import REQUEST, FrameParser, load_calibration, load_glove_csv

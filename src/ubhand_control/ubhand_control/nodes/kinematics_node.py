@@ -38,7 +38,7 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import (ConfigError, Field, StatusReporter, declare_validated,
+from node_support import (ConfigError, Field, StatusReporter, declare_validated,
                                      is_lockstep, joint_state, node_options, read_joint_state,
                                      read_partial_joint_state, run_node, setpoint_qos,
                                      stream_qos)

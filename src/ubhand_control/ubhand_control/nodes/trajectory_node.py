@@ -9,7 +9,7 @@ from __future__ import annotations
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import (Field, declare_validated, is_lockstep, joint_state,
+from node_support import (Field, declare_validated, is_lockstep, joint_state,
                                      node_options, run_node, setpoint_qos)
 
 from ..core.trajectory import load_trajectory

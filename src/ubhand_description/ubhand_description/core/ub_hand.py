@@ -24,7 +24,7 @@ the inverse of (2.1): from (2.1), (h0 - h)^2 = r^2 + d^2 - 2 r d cos(theta0 - th
 (0, pi), where (2.1) is monotonic. The printed form equals it only for theta0 = pi/2.
 
 The functions on arrays below use only what numba compiles, so the plant compiles the same
-code (``tendon_sim.core.hand``) that the kinematics task runs in numpy.
+code (``ubhand_description.models.hand``) that the kinematics task runs in numpy.
 """
 from __future__ import annotations
 

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from tendon_sim.core import hand
+from ubhand_description.models import hand
 from ubhand_description.core.ub_hand import chain_tip, load_hand, moment_arm
 
 DESCRIPTION = load_hand()
@@ -103,7 +103,7 @@ def test_compiled_plant_gives_the_numbers_of_the_interpreted_one(tmp_path):
     script = tmp_path / "run.py"
     script.write_text(f"""
 import json, numpy as np
-from tendon_sim.core import hand
+from ubhand_description.models import hand
 from ubhand_description.core.ub_hand import load_hand
 p = hand.hand_params(load_hand(), hand.Contact(point=(0.13, 0.0, 0.06), axis=(0.0, 1.0, 0.0),
                                                radius=0.03))

@@ -8,10 +8,10 @@ import math
 import numpy as np
 from scipy.linalg import expm, matrix_balance
 
-from tendon_sim.core import tendon_lumped as tl
-from tendon_sim.core import tendon_static as ts
-from tendon_sim.core import three_mass as tm
-from tendon_sim.core.integrators import rk4
+from ubhand_description.models import tendon_lumped as tl
+from ubhand_description.models import tendon_static as ts
+from ubhand_description.models import three_mass as tm
+from ubhand_description.models.integrators import rk4
 
 PERIOD = 4.0
 

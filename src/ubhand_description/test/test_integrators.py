@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from tendon_sim.core import pendulum
-from tendon_sim.core.integrators import ExecutionStats, rk4, rk4_step_doubling
+from ubhand_description.models import pendulum
+from ubhand_description.models.integrators import ExecutionStats, rk4, rk4_step_doubling
 
 
 def decay(t, x, u, p):

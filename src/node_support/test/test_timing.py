@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from supervisor.core.timing import LoopTiming
+from node_support.core.timing import LoopTiming
 
 
 def test_latency_period_error_and_late_share():
@@ -35,7 +35,7 @@ def test_a_deadline_loop_keeps_its_grid_and_starts_a_new_one_after_a_missed_peri
     """On time or less than a period late, the next deadline is the grid's next one (no
     drift); more than a period late, the grid restarts from now (no burst of catch-up
     steps that would each be late too)."""
-    from supervisor.node_support import next_deadline
+    from node_support import next_deadline
 
     period = 1e-3
     assert next_deadline(5.0, 5.0 + 0.2e-3, period) == 5.0 + period

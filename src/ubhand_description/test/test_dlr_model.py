@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from tendon_sim.core import dlr_joint as model
-from tendon_sim.core.integrators import rk4
+from ubhand_description.models import dlr_joint as model
+from ubhand_description.models.integrators import rk4
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
 P = load_dlr_joint().params

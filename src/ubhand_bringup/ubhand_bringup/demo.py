@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from supervisor.isolation import isolate
+from node_support.isolation import isolate
 
 
 def demo_arguments(prog: str, description: str, config: str) -> argparse.ArgumentParser:
@@ -145,9 +145,9 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    from supervisor.node_support import stamp_seconds
-    from tendon_sim.core.dlr_joint import stiffness as model_stiffness
-    from .core.dlr_inverse import minimum_stiffness
+    from node_support import stamp_seconds
+    from ubhand_description.models.dlr_joint import stiffness as model_stiffness
+    from ubhand_control.core.dlr_inverse import minimum_stiffness
 
     measured, setpoints = [], []
     with open(path, "rb") as stream:
@@ -179,7 +179,7 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
 def main(argv=None) -> int:
     args = _parse(argv)
     domain = isolate()
-    from .core.trajectory import load_trajectory
+    from ubhand_control.core.trajectory import load_trajectory
     from ubhand_description.core.dlr_joint import load_dlr_joint
     from ubhand_description.core.validation import ConfigError
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from supervisor.isolation import isolate
+from node_support.isolation import isolate
 
 from .demo import checked_config, demo_arguments, recording_path, run_graph
 
@@ -36,8 +36,8 @@ def hand_tracking_summary(path: Path, description) -> dict:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    from supervisor.node_support import stamp_seconds
-    from .core.hand_kinematics import HandModel
+    from node_support import stamp_seconds
+    from ubhand_control.core.hand_kinematics import HandModel
 
     model = HandModel(description)
     truth, setpoints, tensions, gaps, last = [], [], [], 0, None
@@ -101,7 +101,7 @@ def main(argv=None) -> int:
     from ubhand_description.core.ub_hand import load_hand
     from ubhand_description.core.validation import ConfigError
 
-    from .core.trajectory import load_trajectory
+    from ubhand_control.core.trajectory import load_trajectory
     from .lockstep_graph import LockstepGraph
 
     config = checked_config(args.config)

@@ -10,7 +10,7 @@ import pytest
 
 SCRIPT = """
 import json, numpy as np
-from tendon_sim.core import dlr_joint, pendulum, tendon_lumped, three_mass
+from ubhand_description.models import dlr_joint, pendulum, tendon_lumped, three_mass
 from ubhand_description.core.dlr_joint import load_dlr_joint
 cases = {
     "dlr_joint": (dlr_joint, load_dlr_joint().params, dlr_joint.rest_state(0.05, 0.3, 0.2),

@@ -4,7 +4,7 @@ import math
 
 from sensor_msgs.msg import JointState
 
-from supervisor.node_support import read_partial_joint_state
+from node_support import read_partial_joint_state
 
 NAMES = ["a", "b", "c"]
 

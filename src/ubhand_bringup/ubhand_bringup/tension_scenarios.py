@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tendon_sim.core import three_mass as tm
-from tendon_sim.core.integrators import rk4
+from ubhand_description.models import three_mass as tm
+from ubhand_description.models.integrators import rk4
 
-from .core.tension_control import FrictionCompensator, OptimalTensionController
+from ubhand_control.core.tension_control import FrictionCompensator, OptimalTensionController
 
 PERIOD = 1e-3
 DURATION = 4.0

@@ -28,9 +28,9 @@ from supervisor.nodes.recorder_node import RecorderNode
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
 
-from .nodes.joint_control_node import JointControlNode
-from .nodes.kinematics_node import KinematicsNode
-from .nodes.trajectory_node import TrajectoryNode
+from ubhand_control.nodes.joint_control_node import JointControlNode
+from ubhand_control.nodes.kinematics_node import KinematicsNode
+from ubhand_control.nodes.trajectory_node import TrajectoryNode
 
 NODE_CLASSES = {
     "plant": PlantNode,

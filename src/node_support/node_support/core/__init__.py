@@ -1,0 +1,1 @@
+"""Loop timing statistics (no ROS)."""

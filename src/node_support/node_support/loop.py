@@ -1,0 +1,143 @@
+"""How a node process runs: the entry point of every node, and the absolute-deadline loop
+of a 1 kHz node run by itself."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from ubhand_description.core.validation import ConfigError
+
+from .core.timing import LoopTiming
+
+@dataclass
+class DeadlineTask:
+    """A node's 1 kHz work on absolute deadlines: ``run(served)`` is called once per
+    ``period`` [s] for the deadline ``served`` (``time.perf_counter``'s clock). ``timer``
+    is the node's rclpy timer that does the same work when another executor spins the
+    node (in-process graphs and tests); :func:`run_deadline_loop` cancels it and keeps
+    in ``wake`` how late each ``run`` started after its deadline. ``serve_between``: the
+    node's callbacks are answered as they come between deadlines (a node whose deadline
+    work asks for an answer it must act on at once: the bridge's read, then the
+    command's DAC write), instead of all at once just before the next deadline."""
+
+    period: float
+    run: Callable[[float], None]
+    timer: Any = None
+    wake: LoopTiming | None = None
+    serve_between: bool = False
+
+    def __post_init__(self):
+        if self.wake is None:
+            self.wake = LoopTiming(self.period)
+
+
+DEADLINE_LEAD = 50e-6   # [s]: woken this early, the last stretch is spun, not slept
+
+
+def next_deadline(deadline: float, now: float, period: float) -> float:
+    """The deadline after ``deadline`` on its grid, or, when ``now`` is already more than
+    a period past it, a new grid from ``now`` (a loop never runs a burst of catch-up
+    periods)."""
+    return (deadline if now - deadline <= period else now) + period
+
+
+def _set_timer_slack(nanoseconds: int) -> None:
+    """The kernel lets a sleeping thread wake up to its timer slack late (50 us by
+    default); a 1 kHz loop asks for less. Linux only; elsewhere a no-op."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(29, nanoseconds, 0, 0, 0)          # PR_SET_TIMERSLACK
+    except (OSError, AttributeError):
+        pass
+
+
+def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], bool],
+                      lead: float = DEADLINE_LEAD) -> None:
+    """Run ``task`` on absolute deadlines while ``keep_going()``: sleep to ``lead``
+    before the deadline, serve the callbacks that came meanwhile and until the deadline
+    (the executor polled, not waited on: its own wake-up is far coarser than a sleep's
+    here), then ``task.run`` serves the deadline. With ``task.serve_between`` the
+    executor is waited on instead of the sleep, so callbacks are served as they come.
+    Timer slack is set to 1 ns."""
+    if task.timer is not None:
+        task.timer.cancel()
+    _set_timer_slack(1)
+    deadline = time.perf_counter() + task.period
+    while keep_going():
+        remaining = deadline - time.perf_counter()
+        if task.serve_between:
+            while remaining > lead:
+                executor.spin_once(timeout_sec=remaining - lead)
+                remaining = deadline - time.perf_counter()
+        elif remaining > lead:
+            time.sleep(remaining - lead)
+        executor.spin_once(timeout_sec=0.0)
+        while time.perf_counter() < deadline:
+            executor.spin_once(timeout_sec=0.0)
+        task.wake.cycle(time.perf_counter(), deadline)
+        task.run(deadline)
+        deadline = next_deadline(deadline, time.perf_counter(), task.period)
+
+
+def run_node(node_class, args=None) -> None:
+    """Entry point of every node: start, spin until Ctrl-C or SIGTERM, stop cleanly.
+
+    A :class:`ConfigError` at start-up is printed as one line naming the parameter and
+    the fix, and the process exits with status 2 instead of a traceback. rclpy's own
+    signal handler is off: it would shut the context down before the node could make
+    its last moves (the bridge zeroes its outputs, the recorder closes its file).
+    Instead SIGINT and SIGTERM set a flag that the spin loop checks between bounded
+    waits, so no exception is thrown into the middle of a callback or of the executor,
+    and the node is destroyed while the context still works.
+    """
+    import faulthandler
+    import signal
+    import sys
+
+    import rclpy
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    stop = []
+    # A node that will not stop can be asked where it is: SIGUSR1 prints every thread's
+    # Python stack to stderr (scripts/dlr_graph.sh does so before it kills one).
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
+    # SIGINT too: a shell script's background jobs start with SIGINT ignored.
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.append(True))
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
+    try:
+        node = node_class()
+        # rclpy's C++ events executor: the Python SingleThreadedExecutor rebuilds its wait
+        # set on every wake, which kept the realtime DLR graph (separate processes, 2
+        # cores) at 376 of its 1000 samples a second; with this one, 848 (README).
+        executor = EventsExecutor()
+        executor.add_node(node)
+        task = getattr(node, "deadline_task", None)
+        if task is not None:
+            # A 1 kHz node in its own process: its work on absolute deadlines, its
+            # callbacks served in between, not a timer of the executor.
+            run_deadline_loop(executor, task, lambda: rclpy.ok() and not stop)
+        # Bounded waits: the flag is seen within 0.1 s even when nothing arrives (a
+        # node on simulated time whose /clock has stopped would otherwise wait forever).
+        while rclpy.ok() and not stop:
+            executor.spin_once(timeout_sec=0.1)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
+    finally:
+        # Take the node out of the executor before destroying it: destroying a node an
+        # executor still holds can spin forever in rclpy's destroy_node (its guard
+        # condition stays in use), which hung stops here.
+        if executor is not None:
+            if node is not None:
+                executor.remove_node(node)
+            executor.shutdown(timeout_sec=1.0)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,23 @@
+from setuptools import find_packages, setup
+
+package_name = 'node_support'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='tendon-robots maintainers',
+    maintainer_email='maintainers@tendon-robots.invalid',
+    description='What every node of the graph shares: QoS, validated parameters, message conversions, status reporting, the loop runner, discovery isolation.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+        ],
+    },
+)

@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'ubhand_bringup'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='tendon-robots maintainers',
+    maintainer_email='maintainers@tendon-robots.invalid',
+    description='Bring-up: the whole graph in one process on simulated time, the demos and their scenarios.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'dlr_demo = ubhand_bringup.demo:main',
+            'hand_demo = ubhand_bringup.hand_demo:main',
+        ],
+    },
+)

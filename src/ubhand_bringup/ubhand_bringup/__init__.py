@@ -1,0 +1,1 @@
+"""Bring-up of the graph: in-process lockstep runner, demos, scenarios."""

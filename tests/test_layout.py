@@ -1,0 +1,79 @@
+"""The architecture's layering, read from the code's own imports: models shared from the
+description, controllers free of the simulator, node plumbing outside the watchdog, pure
+cores, and a package graph without a cycle whose every edge package.xml declares."""
+import ast
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ["ubhand_description", "node_support", "supervisor", "daq_bridge", "tendon_sim",
+            "ubhand_control", "ubhand_bringup"]
+
+
+def sources(package: str):
+    """The package's modules, tests aside."""
+    return sorted((ROOT / "src" / package / package).rglob("*.py"))
+
+
+def imported(path: Path) -> set[str]:
+    """Top-level names of the modules ``path`` imports (relative imports resolved to its
+    own package)."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            names.add(path.relative_to(ROOT / "src").parts[0] if node.level
+                      else node.module.split(".")[0])
+    return names
+
+
+def package_imports(package: str) -> set[str]:
+    return {name for path in sources(package) for name in imported(path)
+            if name in PACKAGES and name != package}
+
+
+@pytest.mark.parametrize("package, forbidden", [
+    ("ubhand_control", "tendon_sim"),           # the same controllers run on the board
+    ("ubhand_control", "supervisor"),
+    ("daq_bridge", "supervisor"),
+    ("tendon_sim", "supervisor"),
+    ("ubhand_description", "rclpy"),
+])
+def test_a_package_does_not_import_what_its_layer_must_not_see(package, forbidden):
+    offenders = [str(p.relative_to(ROOT)) for p in sources(package) if forbidden in imported(p)]
+    assert offenders == []
+
+
+def test_no_core_module_imports_rclpy_or_the_node_plumbing():
+    offenders = [str(p.relative_to(ROOT)) for package in PACKAGES for p in sources(package)
+                 if "core" in p.relative_to(ROOT / "src" / package).parts
+                 and imported(p) & {"rclpy", "node_support"}]
+    assert offenders == []
+
+
+def test_the_package_graph_has_no_cycle():
+    edges = {package: package_imports(package) for package in PACKAGES}
+    done, path = set(), []
+
+    def visit(package):
+        assert package not in path, " -> ".join(path + [package])
+        if package in done:
+            return
+        path.append(package)
+        for dependency in sorted(edges[package]):
+            visit(dependency)
+        path.pop()
+        done.add(package)
+
+    for package in PACKAGES:
+        visit(package)
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_package_xml_declares_every_workspace_package_imported(package):
+    manifest = ET.parse(ROOT / "src" / package / "package.xml").getroot()
+    declared = {dep.text for dep in manifest.iter("exec_depend")}
+    assert package_imports(package) <= declared, package_imports(package) - declared
