@@ -35,4 +35,4 @@ test: $(STAMP)
 	$(VENV)/bin/python -m pytest
 
 clean:
-	rm -rf $(VENV) runs/*.mcap
+	rm -rf $(VENV) runs/*/

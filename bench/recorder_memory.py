@@ -43,7 +43,7 @@ def run(messages: int, channels: int, chunk_size: int, trace: bool) -> dict:
     context = Context()
     rclpy.init(context=context)
     with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / "memory.mcap"
+        path = Path(folder) / "memory"
         node = RecorderNode(context=context, parameter_overrides=[
             Parameter("output", value=str(path)),
             Parameter("chunk_size", value=chunk_size)])
@@ -67,7 +67,7 @@ def run(messages: int, channels: int, chunk_size: int, trace: bool) -> dict:
         if trace:
             tracemalloc.stop()
         node.destroy_node()                      # closes the file: its summary is written
-        with open(path, "rb") as stream:
+        with open(node.path, "rb") as stream:
             row["chunks"] = len(make_reader(stream).get_summary().chunk_indexes)
     rclpy.try_shutdown(context=context)
     return row

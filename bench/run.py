@@ -99,7 +99,8 @@ def lockstep_throughput(seconds: float) -> dict:
     rows = {}
     for label, config in (("DLR joint graph", "config/dlr_joint.yaml"),
                           ("UB Hand graph", "config/ub_hand.yaml")):
-        output = Path("runs") / f"bench-{label.split()[0].lower()}.mcap"
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        output = Path("runs") / f"bench-{label.split()[0].lower()}-{stamp}"
         graph = LockstepGraph(config, overrides={"recorder": {"output": str(output)}})
         try:
             graph.run_until(0.2)                     # start-up, JIT caches

@@ -130,7 +130,9 @@ def read_recording(path: Path) -> dict:
     counts: dict[str, int] = defaultdict(int)
     enable, faults, bridge_samples, heartbeats = [], [], [], []
     node_timing: dict[str, dict] = {}
-    with open(path, "rb") as stream:
+    from node_support.core.bag import bag_file
+
+    with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, message, msg in reader.iter_decoded_messages():
             topic = channel.topic
@@ -232,7 +234,7 @@ def main(argv=None) -> int:
         print(f"error: --minutes {args.minutes}: must be positive.", file=sys.stderr)
         return 2
     command = " ".join(["bench/soak.py"] + (argv if argv is not None else sys.argv[1:]))
-    output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}.mcap"
+    output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}"
     os.makedirs(output.parent, exist_ok=True)
     memory, floor = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo,
                               plant_loop=args.plant_loop)

@@ -4,8 +4,9 @@
 # each node handles like Ctrl-C, then wait), so the recorder closes its MCAP file.
 #
 #   scripts/dlr_graph.sh [--mode lockstep|realtime] [--duration SECONDS] [--ros2-run]
-#                        [--output runs/NAME.mcap] [--config config/FILE.yaml] [--fifo PRIO]
-#                        [--plant-loop timer|deadline]
+#                        [--output runs/NAME] [--config config/FILE.yaml] [--fifo PRIO]
+#                        [--plant-loop timer|deadline] [--discovery localhost|subnet]
+#                        [--print-env]
 #
 # --config picks the graph's parameters file (default config/dlr_joint.yaml; the
 # tendon-sheath rig: config/tendon_rig.yaml).
@@ -21,8 +22,12 @@
 # instead of rclpy's 1 ms timer (the plant's parameter loop).
 # --ros2-run starts each node with `ros2 run <pkg> <exe>` from a sourced colcon
 # workspace instead of the executables in .venv/bin.
-# Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST and a domain id of
-# this run's own, whatever the calling shell has set.
+# Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (whatever the calling
+# shell has set) and the shell's ROS_DOMAIN_ID, or a domain id of this run's own when the
+# shell sets none (printed on stderr: a second terminal attaches with the same two).
+# --discovery subnet is the explicit opt-in for a graph spread over several machines
+# (DDS discovery on the local network); it is never taken from the environment.
+# --print-env prints the ROS environment the nodes would get, and starts nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -33,7 +38,9 @@ duration=""
 runner=venv
 comedi_device=""
 fifo=""
-output="runs/dlr-$(date +%Y%m%d-%H%M%S)-multiprocess.mcap"
+output="runs/dlr-$(date +%Y%m%d-%H%M%S)-multiprocess"
+discovery=localhost
+print_env=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode="$2"; shift 2 ;;
@@ -45,7 +52,9 @@ while [ $# -gt 0 ]; do
     --plant-loop) plant_loop="$2"; shift 2 ;;
     --comedi) if [ $# -gt 1 ] && [ "${2#--}" = "$2" ]; then comedi_device="$2"; shift 2;
               else comedi_device=/dev/comedi0; shift; fi; mode=realtime ;;
-    -h|--help) sed -n '2,25p' "$0"; exit 0 ;;
+    --discovery) discovery="$2"; shift 2 ;;
+    --print-env) print_env=1; shift ;;
+    -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d'; exit 0 ;;
     *) echo "error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -64,10 +73,23 @@ case "$mode" in
   *) echo "error: --mode must be lockstep or realtime, got '$mode'" >&2; exit 2 ;;
 esac
 
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID=$(( 1 + $$ % 100 ))
-echo "dlr_graph: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (attach a second shell with the same two)" >&2
+case "$discovery" in
+  localhost) export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ;;
+  subnet) export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET ;;
+  *) echo "error: --discovery must be localhost or subnet, got '$discovery'" >&2; exit 2 ;;
+esac
+case "${ROS_DOMAIN_ID:-}" in
+  ''|*[!0-9]*) export ROS_DOMAIN_ID=$(( 1 + $$ % 100 )) ;;
+  *) export ROS_DOMAIN_ID ;;
+esac
 unset ROS_LOCALHOST_ONLY ROS_STATIC_PEERS
+if [ -n "$print_env" ]; then
+  echo "ROS_DOMAIN_ID=$ROS_DOMAIN_ID"
+  echo "ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE"
+  exit 0
+fi
+echo "dlr_graph: ROS_DOMAIN_ID=$ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE (attach a second shell with the same two)" >&2
+if [ -e "$output" ]; then echo "error: --output $output exists; a recording never overwrites another. Fix: give a new name, or move it away." >&2; exit 2; fi
 mkdir -p "$(dirname "$output")"
 
 if [ "$runner" = venv ] && [ ! -x .venv/bin/plant ]; then
@@ -115,7 +137,7 @@ stop() {
     fi
     wait "$pid" 2>/dev/null || true
   done
-  echo "graph stopped; recording: $output" >&2
+  echo "graph stopped; recording (a rosbag2 bag folder): $output" >&2
 }
 trap 'stop; exit 130' INT TERM
 

@@ -40,7 +40,7 @@ def make_graph(tmp_path, monkeypatch):
         trajectory = tmp_path / f"trajectory{built}.yaml"
         trajectory.write_text(trajectory_yaml)
         merged = {"trajectory": {"trajectory_file": str(trajectory)},
-                  "recorder": {"output": str(tmp_path / f"run{built}.mcap")}}
+                  "recorder": {"output": str(tmp_path / f"run{built}")}}
         built += 1
         for name, values in (overrides or {}).items():
             merged.setdefault(name, {}).update(values)

@@ -29,3 +29,12 @@ def test_a_node_sees_the_isolated_domain():
         assert context.get_domain_id() == int(os.environ["ROS_DOMAIN_ID"])
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_a_demo_keeps_the_users_domain_but_never_their_discovery_range(monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+    monkeypatch.setenv("ROS_DOMAIN_ID", "42")
+    assert isolate(DEMO_DOMAINS, seed=7, keep_user_domain=True) == 42
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    monkeypatch.delenv("ROS_DOMAIN_ID")
+    assert isolate(DEMO_DOMAINS, seed=7, keep_user_domain=True) == 8

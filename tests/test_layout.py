@@ -77,3 +77,37 @@ def test_package_xml_declares_every_workspace_package_imported(package):
     manifest = ET.parse(ROOT / "src" / package / "package.xml").getroot()
     declared = {dep.text for dep in manifest.iter("exec_depend")}
     assert package_imports(package) <= declared, package_imports(package) - declared
+
+
+# The rosdep key of each third-party module the packages import: rosdep's own keys where
+# a system package exists, else the project's pip keys (rosdep/tendon_robots.yaml).
+ROSDEP_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
+               "sympy": "python3-sympy", "serial": "python3-serial",
+               "matplotlib": "python3-matplotlib", "numba": "python3-numba-pip",
+               "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip"}
+ROS_PACKAGES = {"rclpy", "builtin_interfaces", "std_msgs", "sensor_msgs", "diagnostic_msgs",
+                "rosgraph_msgs", "geometry_msgs", "trajectory_msgs"}
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_package_xml_declares_every_library_imported_by_its_rosdep_key(package):
+    import sys
+
+    manifest = ET.parse(ROOT / "src" / package / "package.xml").getroot()
+    declared = {dep.text for dep in manifest.iter("exec_depend")}
+    modules = {name for path in sources(package) for name in imported(path)
+               if name not in sys.stdlib_module_names and name not in PACKAGES}
+    unknown = modules - set(ROSDEP_KEYS) - ROS_PACKAGES
+    assert not unknown, f"no rosdep key known for {unknown}: add one to ROSDEP_KEYS"
+    needed = {ROSDEP_KEYS.get(m, m) for m in modules}
+    assert needed <= declared, needed - declared
+
+
+def test_the_projects_pip_keys_are_defined_in_its_rosdep_file():
+    import yaml
+
+    defined = yaml.safe_load((ROOT / "rosdep" / "tendon_robots.yaml").read_text())
+    pip_keys = {key for key in ROSDEP_KEYS.values() if key.endswith("-pip")}
+    assert pip_keys <= set(defined)
+    for key in pip_keys:
+        assert defined[key]["ubuntu"]["pip"]["packages"]

@@ -1,7 +1,10 @@
-"""A run's MCAP file reads back with every topic, decodable schemas, and no gaps."""
+"""A run's bag reads back with every topic, decodable schemas and no gaps, by the mcap
+library and by rosbags (the pure-Python rosbag2 reader, not this project's code)."""
 import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from rosbags.rosbag2 import Reader as BagReader
+from rosbags.typesys import Stores, get_typestore
 
 from graph_helpers import record
 
@@ -51,3 +54,25 @@ def test_recording_holds_every_topic_decodable_and_gapless(make_graph, tmp_path)
     assert summary.statistics.channel_message_counts[
         next(i for i, c in summary.channels.items() if c.topic == "/board/inputs")] == counts[
         "/board/inputs"]
+
+
+def test_rosbags_reads_every_message_of_the_bag_with_its_qos(make_graph):
+    graph = make_graph(TRAJECTORY)
+    record(graph, 0.3)
+    recorder = graph.nodes["recorder"]
+    folder = recorder.folder
+    graph.close()
+    counts = dict(recorder.counts)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with BagReader(folder) as reader:
+        by_topic = {c.topic: c.msgcount for c in reader.connections}
+        assert by_topic == counts
+        assert reader.message_count == sum(counts.values())
+        read = dict.fromkeys(counts, 0)
+        for connection, _, raw in reader.messages():
+            typestore.deserialize_cdr(raw, connection.msgtype)
+            read[connection.topic] += 1
+        assert read == counts
+        joint_states = next(c for c in reader.connections if c.topic == "/joint_states")
+        qos = joint_states.ext.offered_qos_profiles[0]
+        assert qos.reliability.name == "RELIABLE" and qos.history.name == "KEEP_LAST"

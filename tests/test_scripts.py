@@ -9,6 +9,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from conftest import ROOT
+from node_support.core.bag import bag_file
 
 SCRIPT = ROOT / "scripts" / "dlr_graph.sh"
 pytestmark = pytest.mark.skipif(not (ROOT / ".venv" / "bin" / "plant").exists(),
@@ -18,7 +19,7 @@ pytestmark = pytest.mark.skipif(not (ROOT / ".venv" / "bin" / "plant").exists(),
 def read_back(path):
     """Message counts per topic (from the summary a finished file has), the enable
     values, and the joint_states stamps."""
-    with open(path, "rb") as stream:
+    with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         counts = {c.topic: summary.statistics.channel_message_counts.get(i, 0)
@@ -34,7 +35,7 @@ def read_back(path):
 
 
 def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
-    output = tmp_path / "multi.mcap"
+    output = tmp_path / "multi"
     result = subprocess.run(["bash", str(SCRIPT), "--mode", "lockstep", "--duration", "4",
                              "--output", str(output)], capture_output=True, text=True,
                             timeout=120, cwd=ROOT)
@@ -51,7 +52,7 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
 
 
 def test_ctrl_c_stops_every_node_and_closes_the_recording(tmp_path):
-    output = tmp_path / "interrupted.mcap"
+    output = tmp_path / "interrupted"
     process = subprocess.Popen(["bash", str(SCRIPT), "--output", str(output)], cwd=ROOT,
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                                start_new_session=True)
@@ -64,3 +65,40 @@ def test_ctrl_c_stops_every_node_and_closes_the_recording(tmp_path):
     assert counts["/joint_states"] > 0
     leftovers = subprocess.run(["pgrep", "-f", str(output)], capture_output=True, text=True)
     assert leftovers.stdout == ""
+
+
+def _script_environment(*args, **env):
+    """The ROS environment dlr_graph.sh would give its nodes (it starts none)."""
+    base = {k: v for k, v in os.environ.items()
+            if k not in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")}
+    result = subprocess.run(["bash", str(SCRIPT), *args, "--print-env"], capture_output=True,
+                            text=True, timeout=30, cwd=ROOT, env={**base, **env})
+    assert result.returncode == 0, result.stderr
+    return dict(line.split("=", 1) for line in result.stdout.split())
+
+
+def test_the_script_keeps_the_users_domain_and_always_localhost_discovery():
+    assert _script_environment(ROS_DOMAIN_ID="42", ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET") == {
+        "ROS_DOMAIN_ID": "42", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    own = _script_environment()
+    assert own["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert 1 <= int(own["ROS_DOMAIN_ID"]) <= 100
+
+
+def test_network_discovery_is_an_explicit_option_of_the_script():
+    """Only checked by the environment it would pass: nothing is started with it."""
+    assert _script_environment("--discovery", "subnet")[
+        "ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    refused = subprocess.run(["bash", str(SCRIPT), "--discovery", "all", "--print-env"],
+                             capture_output=True, text=True, timeout=30, cwd=ROOT)
+    assert refused.returncode == 2 and "localhost or subnet" in refused.stderr
+
+
+def test_the_script_refuses_an_existing_output_before_starting_anything(tmp_path):
+    existing = tmp_path / "earlier"
+    existing.mkdir()
+    (existing / "keep.txt").write_text("an earlier run")
+    result = subprocess.run(["bash", str(SCRIPT), "--duration", "1", "--output", str(existing)],
+                            capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert result.returncode == 2 and "exists" in result.stderr
+    assert [p.name for p in existing.iterdir()] == ["keep.txt"]

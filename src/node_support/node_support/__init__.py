@@ -1,18 +1,36 @@
 """What every node of the graph shares, so that the conventions of DESIGN.md (QoS per
 stream kind, parameters validated at start-up, bad messages rejected and counted, one
 way to run a node) are written once. No module here holds a device's or a controller's
-logic."""
-from ubhand_description.core.validation import ConfigError, Field
+logic.
 
-from .loop import DeadlineTask, next_deadline, run_deadline_loop, run_node
-from .messages import (PartialState, joint_state, read_joint_state, read_partial_joint_state,
-                       stamp_from_seconds, stamp_seconds)
-from .parameters import ROS_PARAMETERS, declare_validated, is_lockstep, node_options
-from .qos import LOCKSTEP_WRITER_DEPTH, latched_qos, setpoint_qos, stream_qos
-from .status import StatusReporter
+The names below are loaded on first use: ``node_support.core`` (loop timing, the bag
+layout) stays importable without rclpy, for the tools that read recordings.
+"""
+from __future__ import annotations
 
-__all__ = ["ConfigError", "DeadlineTask", "Field", "LOCKSTEP_WRITER_DEPTH", "PartialState",
-           "ROS_PARAMETERS", "StatusReporter", "declare_validated", "is_lockstep",
-           "joint_state", "latched_qos", "next_deadline", "node_options", "read_joint_state",
-           "read_partial_joint_state", "run_deadline_loop", "run_node", "setpoint_qos",
-           "stamp_from_seconds", "stamp_seconds", "stream_qos"]
+import importlib
+
+_HOMES = {
+    "ConfigError": "ubhand_description.core.validation",
+    "Field": "ubhand_description.core.validation",
+    "DeadlineTask": ".loop", "next_deadline": ".loop", "run_deadline_loop": ".loop",
+    "run_node": ".loop",
+    "PartialState": ".messages", "joint_state": ".messages", "read_joint_state": ".messages",
+    "read_partial_joint_state": ".messages", "stamp_from_seconds": ".messages",
+    "stamp_seconds": ".messages",
+    "ROS_PARAMETERS": ".parameters", "declare_validated": ".parameters",
+    "is_lockstep": ".parameters", "node_options": ".parameters",
+    "LOCKSTEP_WRITER_DEPTH": ".qos", "latched_qos": ".qos", "setpoint_qos": ".qos",
+    "stream_qos": ".qos",
+    "StatusReporter": ".status",
+}
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str):
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'node_support' has no attribute {name!r}")
+    value = getattr(importlib.import_module(home, __name__), name)
+    globals()[name] = value
+    return value

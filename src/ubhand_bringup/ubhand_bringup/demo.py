@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from node_support.core.bag import bag_file
+
 from node_support.isolation import isolate
 
 
@@ -28,7 +30,7 @@ def demo_arguments(prog: str, description: str, config: str) -> argparse.Argumen
                         help="ros__parameters file of the graph (default: %(default)s)")
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds (default: the trajectory's length)")
-    parser.add_argument("--name", default=None, help="recording name: runs/<name>.mcap")
+    parser.add_argument("--name", default=None, help="recording name: the bag folder runs/<name>")
     return parser
 
 
@@ -43,8 +45,9 @@ def checked_config(path: str) -> Path | None:
 
 
 def recording_path(name: str | None, prefix: str) -> Path:
-    """runs/<name>.mcap, named <prefix>-<date-time> by default."""
-    return Path("runs") / f"{name or prefix + '-' + datetime.datetime.now().strftime('%Y%m%d-%H%M%S')}.mcap"
+    """The bag folder runs/<name>, named <prefix>-<date-time> by default."""
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / (name or f"{prefix}-{stamp}")
 
 
 @dataclass(frozen=True)
@@ -63,7 +66,7 @@ class DemoRun:
         fault = self.fault
         return f"""  loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(self.step_times, 50):.2f} ms, p99 {1e3 * np.percentile(self.step_times, 99):.2f} ms; late commands {self.late}, missed commands {self.missed}
   supervisor          {'outputs enabled, no fault' if fault is None else f'FAULT at {fault.time:.3f} s: {fault.source}: {fault.reason}'}
-  recording           {output} ({output.stat().st_size / 1e6:.1f} MB, {sum(self.counts.values())} messages on {len(self.counts)} topics, {gaps} gaps in joint_states)"""
+  recording           {output}/ ({bag_file(output).stat().st_size / 1e6:.1f} MB, {sum(self.counts.values())} messages on {len(self.counts)} topics, {gaps} gaps in joint_states)"""
 
 
 def run_graph(graph, duration: float) -> DemoRun:
@@ -114,7 +117,7 @@ def reality_check(recording: Path, split: float | None = None) -> tuple[dict, Pa
     result = diagnose(model, run.window(SETTLE, split), run.window(split, run.t[-1] + 1.0),
                       series=series, jobs=2)
     result["windows"] = {"train": [SETTLE, split], "holdout": [split, float(run.t[-1])]}
-    out = recording.with_name(recording.stem + "-diagnosis")
+    out = recording.with_name(recording.name + "-diagnosis")
     write_diagnosis(result, series, out)
     return result, out
 
@@ -150,7 +153,7 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
     from ubhand_control.core.dlr_inverse import minimum_stiffness
 
     measured, setpoints = [], []
-    with open(path, "rb") as stream:
+    with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
                 topics=["/joint_states", "/setpoint"]):
@@ -178,7 +181,7 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
 
 def main(argv=None) -> int:
     args = _parse(argv)
-    domain = isolate()
+    domain = isolate(keep_user_domain=True)
     from ubhand_control.core.trajectory import load_trajectory
     from ubhand_description.core.dlr_joint import load_dlr_joint
     from ubhand_description.core.validation import ConfigError

@@ -37,11 +37,12 @@ def hand_tracking_summary(path: Path, description) -> dict:
     from mcap_ros2.decoder import DecoderFactory
 
     from node_support import stamp_seconds
+    from node_support.core.bag import bag_file
     from ubhand_control.core.hand_kinematics import HandModel
 
     model = HandModel(description)
     truth, setpoints, tensions, gaps, last = [], [], [], 0, None
-    with open(path, "rb") as stream:
+    with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
                 topics=["/plant/state", "/setpoint", "/joint_states"]):
@@ -95,7 +96,7 @@ def _tracking_line(s: dict) -> str:
 
 def main(argv=None) -> int:
     args = _parse(argv)
-    domain = isolate()
+    domain = isolate(keep_user_domain=True)
     import yaml
 
     from ubhand_description.core.ub_hand import load_hand

@@ -185,7 +185,7 @@ def test_with_the_motor_torques_a_quantized_recording_meets_table_5_2(tmp_path, 
 
 
 @pytest.mark.parametrize("case, words", [("no gravity", "g is 0"),
-                                         ("missing", "no such recording"),
+                                         ("missing", "no such bag folder or .mcap file"),
                                          ("too short", "needs at least 200")])
 def test_bad_input_is_refused_by_name(tmp_path, capsys, case, words):
     description = _description(tmp_path, 0.0 if case == "no gravity" else 9.81)

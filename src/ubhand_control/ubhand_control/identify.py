@@ -1,6 +1,6 @@
 """Identify the DLR joint's pulling element from a recording (thesis 5.6.1).
 
-    dlr_identify RECORDING.mcap [--load joint|motor] [--description FILE] [--noise RAD]
+    dlr_identify RECORDING [--load joint|motor] [--description FILE] [--noise RAD]
                                 [--window N] [--json FILE]
 
 The recording is one the project's recorder made of a pull-up run (Fig. 5.9: the link
@@ -23,6 +23,8 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+from node_support.core.bag import bag_file
 
 
 def read_pull_up(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -81,10 +83,11 @@ def main(argv=None) -> int:
         if params.g <= 0.0:
             raise ValueError("the description's g is 0: the pull-up run needs gravity as its "
                              "load. Fix: give --description with the joint's g.")
-        if not args.recording.is_file():
-            raise ValueError(f"{args.recording}: no such recording. Fix: give the path of "
-                             f"an .mcap file.")
-        t, theta, alpha, torque = read_pull_up(args.recording)
+        try:
+            recording = bag_file(args.recording)
+        except FileNotFoundError as error:
+            raise ValueError(f"{error}. Fix: give the run's bag folder or .mcap file.") from None
+        t, theta, alpha, torque = read_pull_up(recording)
         force = None
         if args.load == "motor":
             if np.isnan(torque[1:]).any():

@@ -1,25 +1,29 @@
-"""Recorder node: every topic of a run into one MCAP file, in the layout rosbag2 writes.
+"""Recorder node: every topic of a run into one rosbag2 bag.
 
-Profile ``ros2``; one schema per message type, encoding ``ros2msg`` with the full
-concatenated definition; channels with message encoding ``cdr`` and the publishers'
-QoS as ``offered_qos_profiles``; messages stored as received (serialized CDR), log and
-publish time = the node's clock at reception (simulated time in lockstep). A metadata
-record ``run`` holds the run's parameters file. Topics are discovered as they appear;
-the QoS of each subscription matches its publishers (reliable only when all are).
+The bag is a folder (``output``, as ``ros2 bag record -o`` names it; default
+``runs/run-<time>``) holding ``metadata.yaml`` and ``<name>_0.mcap``
+(:mod:`node_support.core.bag`): profile ``ros2``; one schema per message type, encoding
+``ros2msg`` with the full concatenated definition; channels with message encoding
+``cdr`` and the publishers' complete QoS as ``offered_qos_profiles``; messages stored as
+received (serialized CDR), log and publish time = the node's clock at reception
+(simulated time in lockstep). A metadata record ``run`` holds the run's parameters
+file. Topics are discovered as they appear; the QoS of each subscription matches its
+publishers (reliable only when all are). An existing output is never overwritten: the
+node refuses to start.
 
-What a crash can lose: messages are gathered into chunks of ``chunk_size`` bytes
-(uncompressed) and each finished chunk goes straight to the operating system (the file
-is flushed after every message, which costs nothing while a chunk fills), so after a
-SIGKILL the file reads, with a streaming reader, up to its
-last finished chunk: at most ``chunk_size`` bytes of messages are lost (at the hand
-graph's about 0.7 MB/s, 256 KiB is 0.4 s). SIGINT or SIGTERM finish the file (summary
-and index). A write that fails (a full disk) stops the recording, reports an ERROR on
-``diagnostics`` and leaves everything else running: a recorder never stops the control.
+What a crash can lose: a chunk is closed when it holds ``chunk_size`` bytes or has been
+open for ``chunk_period`` seconds (wall), and goes straight to the operating system, with
+``metadata.yaml`` refreshed; so after a SIGKILL at most ``chunk_period`` of messages is
+lost. Such a file has no summary: ``recorder --recover BAG`` rewrites it complete (and
+its ``metadata.yaml``) from what it holds. SIGINT or SIGTERM finish the bag. A write that
+fails (a full disk) stops the recording, reports an ERROR on ``diagnostics`` and leaves
+everything else running: a recorder never stops the control.
 """
 from __future__ import annotations
 
 import datetime
 import importlib
+import sys
 from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
@@ -27,17 +31,31 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..core.msg_definitions import full_definition
 from node_support import (ConfigError, Field, StatusReporter, declare_validated,
-                            node_options, run_node)
+                          node_options, run_node)
+from node_support.core.bag import BagInfo, Topic, mcap_name, qos_profile, qos_yaml
+
+from ..core.bag_recovery import recover
+from ..core.msg_definitions import full_definition
 
 SCHEMA = {
-    "output": Field("str", default="", doc="MCAP file; '' = runs/run-<time>.mcap"),
+    "output": Field("str", default="", doc="bag folder to create; '' = runs/run-<time>"),
     "topics": Field("str_list", default=[""], doc="topics to record; [''] = all"),
     "discovery_period": Field("float", default=0.25, positive=True, doc="wall [s]"),
     "metadata_file": Field("str", default="", doc="parameters file stored as metadata"),
     "chunk_size": Field("int", default=262144, low=4096,
-                        doc="bytes of messages per chunk: the most a SIGKILL can lose"),
+                        doc="bytes of messages after which a chunk is closed"),
+    "chunk_period": Field("float", default=0.5, positive=True,
+                          doc="wall seconds after which a chunk is closed: the most a "
+                              "SIGKILL can lose [s]"),
+}
+
+_POLICY_NAMES = {
+    "history": {HistoryPolicy.KEEP_LAST: "keep_last", HistoryPolicy.KEEP_ALL: "keep_all"},
+    "reliability": {ReliabilityPolicy.RELIABLE: "reliable",
+                    ReliabilityPolicy.BEST_EFFORT: "best_effort"},
+    "durability": {DurabilityPolicy.VOLATILE: "volatile",
+                   DurabilityPolicy.TRANSIENT_LOCAL: "transient_local"},
 }
 
 
@@ -47,27 +65,48 @@ def message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
-def _qos_yaml(profiles) -> str:
-    entries = []
-    for qos in profiles:
-        entries.append(f"- history: {int(qos.history)}\n  depth: {qos.depth}\n"
-                       f"  reliability: {int(qos.reliability)}\n"
-                       f"  durability: {int(qos.durability)}")
-    return "\n".join(entries)
+def offered_profile(qos) -> dict:
+    """A publisher's QoS as rosbag2 records it."""
+    return qos_profile(_POLICY_NAMES["history"].get(qos.history, "system_default"), qos.depth,
+                       _POLICY_NAMES["reliability"].get(qos.reliability, "system_default"),
+                       _POLICY_NAMES["durability"].get(qos.durability, "system_default"))
+
+
+def bag_folder(output: str) -> Path:
+    """The bag folder for the ``output`` parameter.
+
+    Raises
+    ------
+    ConfigError
+        When it exists (a recording is never overwritten) or cannot be created.
+    """
+    stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    folder = Path(output or f"runs/run-{stamp}")
+    if folder.exists():
+        raise ConfigError(f"node 'recorder' parameters: output {folder} exists; a recording "
+                          f"never overwrites another. Fix: give a new output name, or move "
+                          f"{folder} away.")
+    try:
+        folder.mkdir(parents=True)
+    except OSError as error:
+        raise ConfigError(f"node 'recorder' parameters: output {folder} cannot be created "
+                          f"({error.strerror or error}). Fix: give a writable path.") from None
+    return folder
 
 
 class RecorderNode(Node):
     def __init__(self, **kwargs):
         super().__init__("recorder", **node_options(), **kwargs)
         self.config = c = declare_validated(self, SCHEMA)
-        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
-        self.path = Path(c["output"] or f"runs/run-{stamp}.mcap")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         self._wanted = [t for t in c["topics"] if t]
         metadata = Path(c["metadata_file"]) if c["metadata_file"] else None
         if metadata is not None and not metadata.is_file():
             raise ConfigError(f"node 'recorder' parameters: metadata_file {metadata} not "
                               f"found. Fix: give the parameters file of the run.")
+        self.folder = bag_folder(c["output"])
+        self.path = self.folder / mcap_name(self.folder)
+        self.bag = BagInfo(self.folder, custom_data={
+            "parameters_file": str(metadata) if metadata is not None else ""})
         self._stream = open(self.path, "wb")
         self._writer = Writer(self._stream, chunk_size=c["chunk_size"],
                               compression=CompressionType.ZSTD)
@@ -75,18 +114,21 @@ class RecorderNode(Node):
         if metadata is not None:
             self._writer.add_metadata("run", {"parameters_file": str(metadata),
                                               "parameters": metadata.read_text("utf-8")})
+        self.bag.write()
+        self._topics: dict[str, Topic] = {}
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self.counts: dict[str, int] = {}
         self._recording_subscriptions = []
         self._closed = False
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.status = StatusReporter(self, "recorder", {"written": 0, "dropped": 0},
-                                     hardware_id=str(self.path), warn_prefixes=("dropped",),
-                                     clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.status.message = f"recording to {self.path}"
+                                     hardware_id=str(self.folder), warn_prefixes=("dropped",),
+                                     clock=wall)
+        self.status.message = f"recording to {self.folder}"
         self.discover()
-        self.create_timer(c["discovery_period"], self.discover,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(c["discovery_period"], self.discover, clock=wall)
+        self.create_timer(c["chunk_period"], self._close_chunk, clock=wall)
 
     def discover(self) -> None:
         """Subscribe to every new topic that has a publisher."""
@@ -103,9 +145,12 @@ class RecorderNode(Node):
             self._schemas[type_name] = self._writer.register_schema(
                 name=type_name, encoding="ros2msg",
                 data=full_definition(type_name).encode("utf-8"))
+        profiles = [offered_profile(q) for q in offered]
         self._channels[topic] = self._writer.register_channel(
             topic=topic, message_encoding="cdr", schema_id=self._schemas[type_name],
-            metadata={"offered_qos_profiles": _qos_yaml(offered)})
+            metadata={"offered_qos_profiles": qos_yaml(profiles)})
+        self._topics[topic] = Topic(topic, type_name, profiles)
+        self.bag.topics.append(self._topics[topic])
         self.counts[topic] = 0
         reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
         latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
@@ -132,7 +177,20 @@ class RecorderNode(Node):
             self._fail(error)
             return
         self.counts[topic] += 1
+        self._topics[topic].count += 1
+        self.bag.saw(now)
         self.status.counters["written"] += 1
+
+    def _close_chunk(self) -> None:
+        """Close the open chunk and refresh metadata.yaml: what a SIGKILL can lose is
+        what came since."""
+        if self._closed:
+            return
+        try:
+            self._writer.flush()
+            self.bag.write()
+        except OSError as error:
+            self._fail(error)
 
     def _fail(self, error: OSError) -> None:
         """A write failed (a full disk): stop recording, say so, keep the node alive."""
@@ -156,6 +214,7 @@ class RecorderNode(Node):
             try:
                 self._writer.finish()
                 self._stream.close()
+                self.bag.write()
             except OSError as error:
                 self._fail(error)
 
@@ -165,4 +224,21 @@ class RecorderNode(Node):
 
 
 def main(args=None):
+    """``recorder [--ros-args ...]`` records; ``recorder --recover BAG`` rewrites a bag
+    whose recorder was killed."""
+    argv = sys.argv[1:] if args is None else list(args)
+    if argv[:1] == ["--recover"]:
+        if len(argv) != 2:
+            print("usage: recorder --recover BAG_FOLDER", file=sys.stderr)
+            sys.exit(2)
+        try:
+            result = recover(argv[1])
+        except FileNotFoundError as error:
+            print(f"error: {error}. Fix: give the bag folder the recorder wrote.",
+                  file=sys.stderr)
+            sys.exit(2)
+        end = "" if result.end_ns is None else f", up to t = {result.end_ns * 1e-9:.3f} s"
+        cut = f" (the file ended in a partial record: {result.stopped})" if result.stopped else ""
+        print(f"{argv[1]}: {result.messages} messages recovered{end}{cut}")
+        return
     run_node(RecorderNode, args)

@@ -63,7 +63,7 @@ def _params(path: str | None, model_name: str) -> tuple[dict, dict | None]:
 def _load(path: str, model, columns: dict, extra: list[str]):
     names = [*model.inputs, *model.outputs, *extra]
     rates = [f"{name}_dot" for name in model.outputs]
-    if path.endswith(".mcap"):
+    if path.endswith(".mcap") or Path(path).is_dir():
         sources = {**getattr(model, "recording", {}), **columns}
         return load_mcap(path, names, sources, optional=[r for r in rates if r in sources])
     return load_csv(path, names, columns, optional=rates)

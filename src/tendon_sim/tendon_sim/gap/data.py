@@ -15,6 +15,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from node_support.core.bag import bag_file
+
 
 class DataError(ValueError):
     """A table was refused; the message says where and how to fix it."""
@@ -125,7 +127,8 @@ def _signal_source(name: str, text: str) -> tuple[str, str, str]:
 
 def load_mcap(path: str | Path, names: Sequence[str], sources: Mapping[str, str],
               optional: Sequence[str] = ()) -> Experiment:
-    """Read ``names`` from the ``sensor_msgs/JointState`` topics of a recording.
+    """Read ``names`` from the ``sensor_msgs/JointState`` topics of a recording (a bag
+folder, or its .mcap file).
 
     ``sources`` maps each name to ``/topic.field.joint`` (``/joint_states.position.theta``,
     ``/motor_command.effort.alpha``). The time base is the header stamps of the first
@@ -139,9 +142,10 @@ def load_mcap(path: str | Path, names: Sequence[str], sources: Mapping[str, str]
         On a missing or unreadable file, a name without a source, a signal the recording
         never carries, or fewer than 10 samples.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise DataError(f"{path}: file not found. Fix: give the path of an MCAP recording.")
+    try:
+        path = bag_file(path)
+    except FileNotFoundError as error:
+        raise DataError(f"{error}. Fix: give a recording's bag folder or .mcap file.") from None
     wanted = {}
     for name in [*names, *optional]:
         if name not in sources:

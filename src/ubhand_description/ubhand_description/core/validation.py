@@ -8,6 +8,8 @@ Nothing here imports rclpy; nodes feed it their parameter overrides.
 from __future__ import annotations
 
 import math
+import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
@@ -166,8 +168,36 @@ def validate(source: str, data: Mapping[str, Any] | None,
     return result
 
 
+# The package whose share folder holds the installed configs (config/*.yaml), where a
+# relative path not found from the working directory is looked up.
+CONFIG_PACKAGE = "ubhand_bringup"
+
+
+def config_search_roots() -> list[Path]:
+    """Where a relative config path is looked up after the working directory: the
+    ``share/ubhand_bringup`` folder of every prefix on AMENT_PREFIX_PATH (a sourced colcon
+    workspace), then of the running interpreter's prefix (a pip install)."""
+    prefixes = [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    return [prefix / "share" / CONFIG_PACKAGE for prefix in [*prefixes, Path(sys.prefix)]]
+
+
+def resolve_config(path) -> Path:
+    """``path`` as given when it exists (or is absolute), else the first installed copy
+    under :func:`config_search_roots` (``config/dlr_joint.yaml`` ->
+    ``<prefix>/share/ubhand_bringup/config/dlr_joint.yaml``), else ``path`` as given."""
+    path = Path(path)
+    if path.exists() or path.is_absolute():
+        return path
+    for root in config_search_roots():
+        if (root / path).exists():
+            return root / path
+    return path
+
+
 def load_yaml_file(path, what: str, fix: str):
-    """Parse a YAML file, refusing a missing file or bad syntax with a clear message.
+    """Parse a YAML file, refusing a missing file or bad syntax with a clear message. A
+    relative path not found from the working directory is looked up among the installed
+    configs (:func:`resolve_config`).
 
     Parameters
     ----------
@@ -183,9 +213,11 @@ def load_yaml_file(path, what: str, fix: str):
     ConfigError
         On a missing file or invalid YAML.
     """
-    path = Path(path)
+    path = resolve_config(path)
     if not path.is_file():
-        raise ConfigError(f"{path}: {what} not found (cwd {Path.cwd()}). Fix: {fix}")
+        raise ConfigError(f"{path}: {what} not found (cwd {Path.cwd()}, nor under "
+                          f"share/{CONFIG_PACKAGE} of AMENT_PREFIX_PATH or {sys.prefix}). "
+                          f"Fix: {fix}")
     with open(path, encoding="utf-8") as stream:
         try:
             return yaml.safe_load(stream)
