@@ -50,15 +50,6 @@ SCHEMA = {
                               "SIGKILL can lose [s]"),
 }
 
-_POLICY_NAMES = {
-    "history": {HistoryPolicy.KEEP_LAST: "keep_last", HistoryPolicy.KEEP_ALL: "keep_all"},
-    "reliability": {ReliabilityPolicy.RELIABLE: "reliable",
-                    ReliabilityPolicy.BEST_EFFORT: "best_effort"},
-    "durability": {DurabilityPolicy.VOLATILE: "volatile",
-                   DurabilityPolicy.TRANSIENT_LOCAL: "transient_local"},
-}
-
-
 def message_class(type_name: str):
     """The Python class of ``pkg/msg/Type``."""
     package, _, name = type_name.partition("/msg/")
@@ -66,10 +57,10 @@ def message_class(type_name: str):
 
 
 def offered_profile(qos) -> dict:
-    """A publisher's QoS as rosbag2 records it."""
-    return qos_profile(_POLICY_NAMES["history"].get(qos.history, "system_default"), qos.depth,
-                       _POLICY_NAMES["reliability"].get(qos.reliability, "system_default"),
-                       _POLICY_NAMES["durability"].get(qos.durability, "system_default"))
+    """A discovered publisher's QoS as rosbag2 records it (discovery carries no history:
+    it reads ``unknown``, depth 0, as in rosbag2's own recordings)."""
+    return qos_profile(qos.history.name.lower(), qos.depth, qos.reliability.name.lower(),
+                       qos.durability.name.lower())
 
 
 def bag_folder(output: str) -> Path:
