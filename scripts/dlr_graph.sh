@@ -13,7 +13,8 @@
 # --comedi [DEVICE] runs on a real COMEDI board (default /dev/comedi0): the bridge's
 # backend becomes comedi, no plant node starts (the board is the plant), time is realtime.
 #
-# lockstep: the plant owns /clock and steps once per command (use_sim_time everywhere).
+# lockstep: the plant owns /clock and steps once per command (use_sim_time everywhere);
+# --duration is simulated seconds (the plant ends there), however long they take.
 # realtime: the plant steps on a 1 ms wall-clock timer (use_sim_time false).
 # --fifo PRIO runs the 1 kHz nodes (plant, daq_bridge, joint_control) under SCHED_FIFO at
 # PRIO and the supervisor at PRIO + 10 (chrt; refused where the system does not permit
@@ -155,9 +156,20 @@ else
 fi
 sleep 2 &          # let every node discover the others before the plant starts time;
 wait $!            # (waiting on a background sleep lets Ctrl-C run the trap at once)
-[ -n "$comedi_device" ] || start tendon_sim plant "mode:=$plant_mode" "loop:=$plant_loop"
+if [ -z "$comedi_device" ]; then
+  if [ "$mode" = lockstep ] && [ -n "$duration" ]; then
+    start tendon_sim plant "mode:=$plant_mode" "loop:=$plant_loop" "end_time:=$duration"
+  else
+    start tendon_sim plant "mode:=$plant_mode" "loop:=$plant_loop"
+  fi
+fi
 
-if [ -n "$duration" ]; then
+if [ -n "$duration" ] && [ "$mode" = lockstep ] && [ -z "$comedi_device" ]; then
+  # Lockstep: --duration is simulated time; the plant ends when it gets there, however
+  # long that takes on this machine.
+  wait "${pids[-1]}" || true
+  stop
+elif [ -n "$duration" ]; then
   sleep "$duration" &      # in the background, so Ctrl-C interrupts the wait at once
   wait $!
   stop

@@ -3,9 +3,10 @@ stiffness trajectories tracked together, the position unaffected by the stiffnes
 
 The set-points (a 0.2 rad, 0.5 Hz position sine; the stiffness held at 100 N m/rad or
 swung by +-40 N m/rad at 1 Hz) reach the law through the joint control task's reference
-filters, (s + w)^6 for theta and (s + w)^4 for S with w = 40 rad/s, and one set-point
-period (4 ms) of holding: the trajectory expected at the joint is the sine through that
-filter's gain and lag, 4 ms late. The encoders have 16384 counts a turn (0.38 mrad) and
+filters, (s + w)^6 for theta and (s + w)^4 for S with w = 40 rad/s, and the set-points'
+4 ms staircase (in lockstep the trajectory at each grid point of simulated time, held
+until the next: half a period late on average): the trajectory expected at the joint is
+the sine through that filter's gain and lag, 2 ms late. The encoders have 16384 counts a turn (0.38 mrad) and
 the laws estimate the velocities from them.
 """
 import math
@@ -18,7 +19,7 @@ from ubhand_control.core.dlr_inverse import inverse_model
 
 REST = inverse_model(0.0, 100.0, P, 5.0)
 AT_REST = {"plant": {"initial_positions": [0.0, REST.alpha, REST.beta]}}
-W, HOLD = 40.0, 4e-3
+W, HOLD = 40.0, 2e-3
 COUNT = 2 * math.pi / 16384
 # Bounds: the static law within five counts of the expected position and the stiffness
 # swing moving it by under three counts RMS. (The dynamic law is not run here: from

@@ -97,7 +97,7 @@ def test_a_supervisor_that_stops_leaves_the_outputs_safe_not_enabled(make_graph)
     """The supervisor taken out while the outputs are enabled (its enable = true stays
     latched): the bridge sees its heartbeat silent for heartbeat_timeout and writes the
     safe state, and a stale enable does not bring the outputs back."""
-    graph = make_graph(HOLD, overrides=AT_REST)
+    graph = make_graph(HOLD, overrides={**AT_REST, "daq_bridge": {"verdict_timeout": 0.3}})
     record(graph, 0.3)
     supervisor = graph.nodes["supervisor"]
     bridge = graph.nodes["daq_bridge"]
@@ -237,15 +237,14 @@ def test_a_bridge_that_stops_is_caught_by_the_streams_it_feeds(make_graph):
     the supervisor latches the fault. Nothing in the graph can then drive the DAC:
     a real board needs its amplifiers' own watchdog for this case."""
     graph = make_graph(HOLD, overrides={"plant": {"lockstep_timeout": 0.02,
-                                                  **AT_REST["plant"]}})
+                                                  **AT_REST["plant"]},
+                                        "supervisor": {"stall_timeout": 0.2}})
     record(graph, 0.3)
     graph.remove("daq_bridge")
     stopped_at = graph.nodes["supervisor"].watchdog.streams["joint_states"].last
     graph.spin_until(lambda: graph.nodes["supervisor"].watchdog.fault is not None, 10.0)
     fault = graph.nodes["supervisor"].watchdog.fault
     assert fault is not None and fault.source in ("joint_states", "motor_command")
-    # Seen when the next set-point (every 4 ms) shows that the graph went on, beyond the
-    # timeout and the one-step reorder tolerance.
-    supervisor = graph.nodes["supervisor"]
-    timeout = supervisor.watchdog.streams["joint_states"].timeout
-    assert fault.time - stopped_at <= timeout + supervisor.config["reorder_tolerance"] + 4e-3 + 1e-9
+    # Judged at the first sample it no longer delivered (one may have been in flight when
+    # it stopped), once a set-point has shown that the graph went on.
+    assert fault.time - stopped_at <= 2e-3 + 1e-9 and "stalled" in fault.reason

@@ -116,7 +116,7 @@ def test_each_tendon_runs_the_controller_its_parameters_name(make_graph):
                        overrides={"joint_control": {"hand.actuator_controllers": kinds}})
     graph.run_until(2.5)
     control = graph.nodes["joint_control"]
-    assert control.controller.kinds == kinds
+    assert control.controller.controller.kinds == kinds
     recording, enabled = graph.nodes["recorder"].path, graph.nodes["supervisor"].watchdog.enabled
     graph.close()
     assert enabled

@@ -47,10 +47,26 @@ def test_a_package_does_not_import_what_its_layer_must_not_see(package, forbidde
     assert offenders == []
 
 
+def imported_modules(path: Path) -> set[str]:
+    """Full names of the absolute imports of ``path``."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names.add(node.module)
+    return names
+
+
 def test_no_core_module_imports_rclpy_or_the_node_plumbing():
+    """A core may use node_support's own pure core (loop timing, the bag layout)."""
+    def plumbing(module):
+        return module.split(".")[0] == "rclpy" or (
+            module.split(".")[0] == "node_support" and not module.startswith("node_support.core"))
+
     offenders = [str(p.relative_to(ROOT)) for package in PACKAGES for p in sources(package)
                  if "core" in p.relative_to(ROOT / "src" / package).parts
-                 and imported(p) & {"rclpy", "node_support"}]
+                 and any(plumbing(m) for m in imported_modules(p))]
     assert offenders == []
 
 

@@ -34,14 +34,36 @@ def read_back(path):
     return counts, enables, stamps
 
 
+def _recorded(bag, topic) -> int:
+    """How many messages of ``topic`` the bag's metadata.yaml counts so far."""
+    import yaml
+
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return 0
+    return next((t["message_count"] for t in info["topics_with_message_count"]
+                 if t["topic_metadata"]["name"] == topic), 0)
+
+
 def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
+    """--duration in lockstep is simulated time: 0.5 s is samples 0 to 500 ms, each once,
+    however slow the machine."""
     output = tmp_path / "multi"
-    result = subprocess.run(["bash", str(SCRIPT), "--mode", "lockstep", "--duration", "4",
-                             "--output", str(output)], capture_output=True, text=True,
-                            timeout=120, cwd=ROOT)
+    process = subprocess.Popen(["bash", str(SCRIPT), "--mode", "lockstep", "--duration",
+                                "0.5", "--output", str(output)], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                               start_new_session=True)
+    try:
+        _, stderr = process.communicate(timeout=600)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    result = subprocess.CompletedProcess(process.args, process.returncode, "", stderr)
     assert result.returncode == 0, result.stderr[-2000:]
     counts, enables, stamps = read_back(output)
-    assert counts["/joint_states"] > 20       # how many depends on the machine, not the code
+    assert counts["/joint_states"] == 501
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
     odd = [(i, round(stamps[i], 6), round(step, 6)) for i, step in enumerate(steps)
            if abs(step - 1e-3) >= 1e-7]
@@ -53,12 +75,26 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
 
 def test_ctrl_c_stops_every_node_and_closes_the_recording(tmp_path):
     output = tmp_path / "interrupted"
+    # SIGINT at its default in the script, whatever this process's parent left it at (a
+    # background job starts with SIGINT ignored, and bash cannot trap a signal ignored
+    # at its start).
     process = subprocess.Popen(["bash", str(SCRIPT), "--output", str(output)], cwd=ROOT,
                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True)
-    time.sleep(6)
-    os.killpg(process.pid, signal.SIGINT)      # what a terminal's Ctrl-C does
-    _, stderr = process.communicate(timeout=30)
+                               start_new_session=True,
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        # Interrupted once the recorder has written joint_states (its metadata.yaml is
+        # refreshed every chunk period), however long the start takes on this machine.
+        for _ in range(1200):
+            if _recorded(output, "/joint_states") > 0 or process.poll() is not None:
+                break
+            time.sleep(0.1)
+        os.killpg(process.pid, signal.SIGINT)      # what a terminal's Ctrl-C does
+        _, stderr = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
     assert "graph stopped" in stderr
     assert "did not stop" not in stderr
     counts, _, _ = read_back(output)

@@ -29,7 +29,10 @@ DLR = load_dlr_joint()
 # = 0.05 rad, S = 100 N m/rad), so no start-up transient is mistaken for a fault.
 _REST = inverse_model(0.05, 100.0, DLR.params, DLR.limits.stiffness_threshold)
 AT_REST = {"plant": {"initial_positions": [0.05, _REST.alpha, _REST.beta]}}
-FAST_TIMEOUT = {"plant": {"lockstep_timeout": 0.02, **AT_REST["plant"]}}
+# A stopped task is told from a slow one on the wall clock only: short guards here, the
+# supervisor's shortest, so that it (not the plant's last-resort step) acts first.
+FAST_TIMEOUT = {"plant": {"lockstep_timeout": 1.0, **AT_REST["plant"]},
+                "supervisor": {"stall_timeout": 0.2}}
 
 
 def is_safe(state, torque) -> bool:

@@ -3,16 +3,18 @@
 The supervisor runs on the wall clock (use_sim_time false) in its own Context; the test
 plays the DAQ bridge (``joint_states`` every sample, stamped when it is taken), the
 joint control task (``motor_command`` carrying the stamp of the sample it answers) and
-the 4 ms set-point tasks. A late joint control task is one that answers each sample
-5 ms after it was taken: it still answers every sample, so no stream falls silent.
+the 4 ms set-point tasks. A late joint control task is one whose every answer carries
+the stamp of a sample taken 200 ms before: it still answers every sample, so no stream
+falls silent. The lateness is in the stamps, not in how fast this harness runs; the
+tolerance (50 ms) is far above what a busy machine adds to an answer sent on time.
 The assertions are on what the supervisor concludes, never on how fast the test ran.
 """
-import collections
 import time
 
 import pytest
 import rclpy
 from rclpy.context import Context
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -27,10 +29,10 @@ from ubhand_description.core.dlr_joint import load_dlr_joint
 DLR = load_dlr_joint()
 REST = inverse_model(0.05, 100.0, DLR.params, DLR.limits.stiffness_threshold)
 LATE_COUNT = 10
-# Twice the default: this harness sends each message and spins until the supervisor has
-# it, some 0.3 ms a message on this machine, and it must never look late itself.
-LATE_TOLERANCE = 0.002
-ANSWER_DELAY = 5           # samples: a task that answers each sample 5 ms late
+# Far above the default: this harness sends each message and spins until the supervisor
+# has it, and beside busy processes that can take ms; it must never look late itself.
+LATE_TOLERANCE = 0.05
+ANSWER_DELAY = 0.2         # [s]: a task that answers each sample 200 ms late
 
 
 class Tasks:
@@ -62,7 +64,6 @@ class Tasks:
         for node in (self.supervisor, self.node):
             self.executor.add_node(node)
         self.samples = 0
-        self.pending = collections.deque()
         self.next_sample = time.monotonic()
         assert self.spin_until(lambda: all(p.get_subscription_count() for p in
                                            self.publishers.values()), 10.0)
@@ -83,19 +84,19 @@ class Tasks:
         self.publishers[name].publish(msg)
         assert self.spin_until(lambda: stream.count > heard, 2.0)
 
-    def sample(self, answer_delay: int = 0) -> None:
-        """One 1 ms sample: the bridge's reading, and the joint control task's answer
-        to the sample ``answer_delay`` samples ago (0: this one). Samples are paced at
-        1 ms, and follow at once when this process fell behind."""
+    def sample(self, answer_delay: float = 0.0) -> None:
+        """One 1 ms sample: the bridge's reading, and the joint control task's answer,
+        carrying the stamp of a sample taken ``answer_delay`` seconds before (0: this
+        one). Samples are paced at 1 ms, and follow at once when this process fell
+        behind."""
         self.next_sample = max(self.next_sample + 0.001, time.monotonic() - 0.001)
         time.sleep(max(0.0, self.next_sample - time.monotonic()))
-        stamp = self.supervisor.get_clock().now().to_msg()
-        self._send("joint_states", stamp, names=("theta", "alpha", "beta"),
+        now = self.supervisor.get_clock().now()
+        self._send("joint_states", now.to_msg(), names=("theta", "alpha", "beta"),
                    position=[0.05, REST.alpha, REST.beta])
-        self.pending.append(stamp)
-        while len(self.pending) > answer_delay:
-            self._send("motor_command", self.pending.popleft(), names=("alpha", "beta"),
-                       effort=[0.1, 0.1])
+        answered = now - Duration(seconds=answer_delay)
+        self._send("motor_command", answered.to_msg(), names=("alpha", "beta"),
+                   effort=[0.1, 0.1])
         if self.samples % 4 == 0:
             self._send("setpoint", self.supervisor.get_clock().now().to_msg(),
                        names=("theta", "stiffness"), position=[0.05, 100.0])
@@ -122,18 +123,18 @@ def test_a_joint_control_task_that_runs_late_disables_the_outputs(tasks):
     for _ in range(100):
         tasks.sample()
     assert watchdog.enabled and tasks.enable[-1] is True
-    # Each answer now comes five samples (5 ms) after the sample it answers.
+    # Each answer now carries the stamp of a sample 200 ms old.
     late_from = tasks.samples
-    for _ in range(ANSWER_DELAY + LATE_COUNT + 5):
+    for _ in range(LATE_COUNT + 5):
         tasks.sample(answer_delay=ANSWER_DELAY)
         if watchdog.fault is not None:
             break
     fault = watchdog.fault
     assert fault is not None and fault.source == "motor_command"
-    assert f"late: {LATE_COUNT} messages in a row more than 2.0 ms" in fault.reason
-    # The 10th late answer is sent at sample late_from + 5 + 9: the fault is latched
-    # when the supervisor takes it, not one sample later.
-    assert tasks.samples == late_from + ANSWER_DELAY + LATE_COUNT
+    assert f"late: {LATE_COUNT} messages in a row more than 50.0 ms" in fault.reason
+    # The 10th late answer is sent at sample late_from + 9: the fault is latched when
+    # the supervisor takes it, not one sample later.
+    assert tasks.samples == late_from + LATE_COUNT
     assert tasks.spin_until(lambda: tasks.enable[-1] is False, 2.0)
     # Refused while the task is still late ...
     tasks.sample(answer_delay=ANSWER_DELAY)

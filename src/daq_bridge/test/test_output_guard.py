@@ -99,3 +99,55 @@ def test_in_lockstep_a_sample_offered_again_is_dropped_not_answered_twice():
     assert guard.counters["repeated_samples"] == 1 and guard.counters["samples"] == 1
     # Without a board clock nothing is compared.
     assert guard.sample(0.0015).accepted
+
+
+def gated_guard() -> OutputGuard:
+    return OutputGuard(require_enable=True, drop_repeated=True, gate_on_verdicts=True)
+
+
+def test_gated_a_sample_is_written_once_both_its_command_and_its_verdict_have_come():
+    for verdict_first in (False, True):
+        guard = gated_guard()
+        assert guard.sample(0.001, board_time=0.001).write is Write.NOTHING
+        if verdict_first:
+            assert guard.verdict(0.001, enabled=True) is Write.NOTHING
+            assert guard.command(0.001) is Write.COMMAND
+        else:
+            assert guard.command(0.001) is Write.NOTHING
+            assert guard.verdict(0.001, enabled=True) is Write.COMMAND
+        assert guard.command(0.001) is Write.NOTHING                 # once
+
+
+def test_gated_a_disabled_verdict_writes_the_safe_state_without_the_command():
+    guard = gated_guard()
+    guard.sample(0.001, board_time=0.001)
+    assert guard.verdict(0.001, enabled=False) is Write.SAFE
+    assert guard.command(0.001) is Write.NOTHING
+
+
+def test_gated_the_enable_signal_and_sample_time_timeouts_decide_nothing():
+    guard = OutputGuard(require_enable=True, command_timeout=0.001, heartbeat_timeout=0.002,
+                        gate_on_verdicts=True)
+    guard.enable(True, now=0.0)                  # anyone's enable: not a verdict
+    assert not guard.enabled
+    for k in range(1, 20):                       # no command, no heartbeat, for 19 ms
+        assert guard.sample(k * PERIOD).write is Write.NOTHING
+    assert guard.counters["stale_commands"] == guard.counters["heartbeat_timeouts"] == 0
+
+
+def test_gated_a_lost_supervisor_leaves_the_safe_state_until_its_next_verdict():
+    guard = gated_guard()
+    guard.sample(0.001, board_time=0.001)
+    guard.verdict(0.001, enabled=True)
+    guard.command(0.001)
+    guard.sample(0.002, board_time=0.002)
+    guard.command(0.002)
+    assert guard.waiting_for_verdict()
+    assert guard.supervisor_lost() is Write.SAFE
+    assert guard.sample(0.003, board_time=0.003).write is Write.SAFE
+    assert guard.counters["heartbeat_timeouts"] == 1
+    assert guard.sample(0.004, board_time=0.004).write is Write.SAFE
+    assert guard.verdict(0.004, enabled=True) is Write.NOTHING      # already safe
+    assert guard.sample(0.005, board_time=0.005).write is Write.NOTHING   # waits again
+    guard.command(0.005)
+    assert guard.verdict(0.005, enabled=True) is Write.COMMAND

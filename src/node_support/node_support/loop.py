@@ -33,6 +33,7 @@ class DeadlineTask:
 
 
 DEADLINE_LEAD = 50e-6   # [s]: woken this early, the last stretch is spun, not slept
+FINISH_GRACE = 1.0      # [s] of wall time a finished node still serves its readers
 
 
 def next_deadline(deadline: float, now: float, period: float) -> float:
@@ -125,8 +126,15 @@ def run_node(node_class, args=None) -> None:
             run_deadline_loop(executor, task, lambda: rclpy.ok() and not stop)
         # Bounded waits: the flag is seen within 0.1 s even when nothing arrives (a
         # node on simulated time whose /clock has stopped would otherwise wait forever).
+        # A node that says it has finished ends FINISH_GRACE later, so that readers still
+        # behind take its last messages from its writers.
+        finished_at = None
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
+            if getattr(node, "finished", False):
+                finished_at = finished_at or time.monotonic()
+                if time.monotonic() - finished_at > FINISH_GRACE:
+                    break
     except ConfigError as error:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)

@@ -16,13 +16,16 @@ def stream_qos(lockstep: bool, writer: bool = False) -> QoSProfile:
     recorder, in its own process) can be many samples behind (before the controller
     answers, the bridge and plant run free), and a writer with a history of depth 1
     would drop for it every sample it has not yet acknowledged: a lockstep writer keeps
-    ``LOCKSTEP_WRITER_DEPTH``.
+    ``LOCKSTEP_WRITER_DEPTH``. Lockstep streams are transient-local too: how long
+    discovery takes depends on the machine's load, and a reader that matched a writer
+    after its first samples still gets them (a run's first samples are then the same
+    whatever the load).
     """
     if lockstep:
         return QoSProfile(history=HistoryPolicy.KEEP_LAST,
                           depth=LOCKSTEP_WRITER_DEPTH if writer else 1,
                           reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)

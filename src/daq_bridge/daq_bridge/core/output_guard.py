@@ -17,6 +17,15 @@ answers what to write. Its rules:
   (nothing to wait for); once one has, it waits for the answer and writes the safe state
   then, so that in lockstep simulated time cannot run ahead of the control task.
 
+With ``gate_on_verdicts`` (lockstep) the supervisor's verdict on each sample decides it,
+and the enable signal and the timeouts on sample time do not: a sample is written once
+its verdict has come, the command when the verdict is ``enabled`` (and the command has
+come), else the safe state. The supervisor judges a sample only after it has seen the
+sample's command, so what is written, and when, follows from the stamps alone. A
+supervisor that gives no verdict for long once it has given one (the caller's
+wall-clock guard calls :meth:`supervisor_lost`) leaves the safe state on every sample
+until its next verdict.
+
 Counters (``counters``, monotonic): ``samples``, ``missed_commands`` (a sample whose
 command never came), ``stale_commands``, ``late_commands``, ``repeated_samples``,
 ``heartbeat_timeouts``.
@@ -63,6 +72,7 @@ class OutputGuard:
     command_timeout: float = 0.005
     heartbeat_timeout: float = 0.0
     drop_repeated: bool = False
+    gate_on_verdicts: bool = False
     counters: dict = field(default_factory=lambda: {
         "samples": 0, "missed_commands": 0, "stale_commands": 0, "late_commands": 0,
         "repeated_samples": 0, "heartbeat_timeouts": 0})
@@ -74,6 +84,17 @@ class OutputGuard:
         self.heartbeat_time = -float("inf")
         self.last_command_time: float | None = None
         self._written = True
+        self._verdict_time: float | None = None      # the newest verdict's sample
+        self._command_waiting = False                 # the sample's command, unwritten
+        self.supervisor_gone = False
+
+    def waiting_for_verdict(self) -> bool:
+        """Gated: the current sample is not written yet for want of its verdict."""
+        return (self.gate_on_verdicts and not self._written and not self._has_verdict())
+
+    def _has_verdict(self) -> bool:
+        return (self._verdict_time is not None and self.sample_time is not None
+                and abs(self._verdict_time - self.sample_time) <= 1e-6)
 
     def sample(self, sample_time: float, board_time: float | None = None) -> SampleVerdict:
         """A board sample taken at ``sample_time`` (``board_time``: the board's own sample
@@ -87,6 +108,10 @@ class OutputGuard:
             self.counters["missed_commands"] += 1
         self.counters["samples"] += 1
         self.sample_time = sample_time
+        self._command_waiting = False
+        if self.gate_on_verdicts:
+            self._written = self.supervisor_gone
+            return SampleVerdict(True, Write.SAFE if self.supervisor_gone else Write.NOTHING)
         silent = None
         if (self.enabled and self.heartbeat_timeout > 0.0 and self.require_enable
                 and sample_time - self.heartbeat_time > self.heartbeat_timeout):
@@ -112,12 +137,46 @@ class OutputGuard:
             return Write.NOTHING
         if self._written:
             return Write.NOTHING
+        if self.gate_on_verdicts and not self._has_verdict():
+            self._command_waiting = True                  # written with its verdict
+            return Write.NOTHING
         self._written = True
         return Write.COMMAND if self.enabled else Write.SAFE
+
+    def verdict(self, sample_time: float, enabled: bool) -> Write:
+        """Gated: the supervisor's verdict on the sample taken at ``sample_time``. Written
+        now: the safe state when it is not ``enabled``; the command when it is and the
+        command has come (else the command is written when it comes)."""
+        self.heartbeat_time = sample_time
+        self.enabled = bool(enabled)
+        self.supervisor_gone = False
+        self._verdict_time = sample_time
+        if self._written or not self._has_verdict():
+            return Write.NOTHING
+        if not self.enabled:
+            self._written = True
+            return Write.SAFE
+        if self._command_waiting:
+            self._written = True
+            return Write.COMMAND
+        return Write.NOTHING
+
+    def supervisor_lost(self) -> Write:
+        """Gated: the supervisor gave no verdict for too long. The safe state now and on
+        every sample until its next verdict."""
+        self.supervisor_gone = True
+        self.enabled = False
+        self.counters["heartbeat_timeouts"] += 1
+        if self._written:
+            return Write.NOTHING
+        self._written = True
+        return Write.SAFE
 
     def enable(self, enabled: bool, now: float) -> Write:
         """The supervisor's enable (``now``: its arrival; an enable is a heartbeat too).
         Disabling while a sample waits for its command writes the safe state at once."""
+        if self.gate_on_verdicts:
+            return Write.NOTHING               # only the verdicts decide
         self.enabled = bool(enabled)
         if self.enabled:
             self.heartbeat_time = now

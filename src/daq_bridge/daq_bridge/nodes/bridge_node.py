@@ -16,6 +16,12 @@ joint's least pretension, :mod:`..core.safe_state`); the safe state as well when
 have gone stale (``command_timeout``) or the supervisor's heartbeat has been silent for
 ``heartbeat_timeout`` (then an ERROR on ``diagnostics`` until the next enable). A sample
 whose command never comes is counted; the DAC holds its last value, as hardware does.
+In lockstep (with ``require_enable``) the supervisor's verdict on each sample
+(``supervisor/heartbeat``: ``frame_id`` ``enabled`` or ``disabled``, stamped with the
+sample) decides it instead: the sample is written once its verdict has come, so what is
+written follows from the stamps alone; a supervisor that has judged once and then gives
+no verdict for ``verdict_timeout`` wall seconds leaves the safe state (an ERROR) until
+its next verdict.
 
 Backends (switching is the only change, thesis 7.4.3): ``sim`` reaches the simulated
 plant's virtual board over the ``board/*`` topics and follows its samples; ``comedi``
@@ -29,6 +35,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Header, Int32MultiArray
@@ -61,6 +68,10 @@ SCHEMA = {
                                doc="with require_enable: the safe state when the supervisor's "
                                    "heartbeat has been silent this long while enabled [s] "
                                    "(sample time); 0 = not watched"),
+    "verdict_timeout": Field("float", default=3.0, positive=True,
+                             doc="lockstep, with require_enable: wall seconds a sample may "
+                                 "wait for the supervisor's verdict before the supervisor "
+                                 "counts as stopped [s]"),
     "safe_state": Field("str", default="zero", choices=SAFE_STATES,
                         doc="what is written while outputs are not enabled (core.safe_state)"),
     "description_file": Field("str", default="",
@@ -112,9 +123,17 @@ class BridgeNode(Node):
         self._state_pub = self.create_publisher(JointState, "joint_states", writer)
         self.create_subscription(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
-        self.create_subscription(Header, "supervisor/heartbeat", self._on_heartbeat, 10)
+        gated = self._lockstep and c["require_enable"]
+        self.create_subscription(Header, "supervisor/heartbeat", self._on_heartbeat,
+                                 stream_qos(True, writer=True) if gated else 10)
         self.guard = OutputGuard(c["require_enable"], c["command_timeout"],
-                                 c["heartbeat_timeout"], drop_repeated=self._lockstep)
+                                 c["heartbeat_timeout"], drop_repeated=self._lockstep,
+                                 gate_on_verdicts=gated)
+        self._waiting_command = None
+        self._sample_wall = 0.0
+        if gated:
+            self.create_timer(0.05, self._guard_verdicts,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.counters = self.guard.counters
         self.counters.update({"writes": 0, "rejected_commands": 0, "board_errors": 0})
         # Sense to actuate: a sample's reading to the DAC write of its command, on the
@@ -197,6 +216,8 @@ class BridgeNode(Node):
         verdict = self.guard.sample(stamp_seconds(stamp), sample.time)
         if not verdict.accepted:
             return
+        self._sample_wall = time.monotonic()
+        self._waiting_command = None
         if verdict.supervisor_silent is not None:
             self._supervisor_lost(verdict.supervisor_silent)
         self._read_wall = time.monotonic()
@@ -217,6 +238,8 @@ class BridgeNode(Node):
             return
         write = self.guard.command(stamp_seconds(msg.header.stamp))
         if write is Write.NOTHING:
+            if self.guard.waiting_for_verdict():
+                self._waiting_command = values["effort"]
             return
         if write is Write.COMMAND:
             self._write(values["effort"])
@@ -228,7 +251,45 @@ class BridgeNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_heartbeat(self, msg: Header) -> None:
-        self.guard.heartbeat(self._clock_seconds())
+        enabled = msg.frame_id == "enabled"
+        if not self.guard.gate_on_verdicts:
+            self.guard.heartbeat(self._clock_seconds())
+            if not enabled and self.guard.enabled:
+                self._on_enable(Bool(data=False))   # the supervisor's verdict: disabled
+            return
+        was_gone = self.guard.supervisor_gone
+        write = self.guard.verdict(stamp_seconds(msg.stamp), enabled)
+        if was_gone:
+            self.status.error = False
+        if not self.status.error:
+            self.status.message = self._output_state()
+        if write is Write.SAFE:
+            self._write_safe()
+        elif write is Write.COMMAND:
+            self._write(self._waiting_command)
+            self.timing.cycle(time.monotonic(), self._read_wall)
+
+    def _guard_verdicts(self) -> None:
+        """Wall clock, lockstep: a supervisor that gives no verdict for a waiting sample
+        within ``verdict_timeout`` has stopped."""
+        if not self.guard.waiting_for_verdict():
+            return
+        if self.guard.heartbeat_time == -float("inf"):
+            # No verdict yet: the graph is starting, as slowly as it must; nothing is
+            # written and no time passes until the supervisor has judged the first sample.
+            self.status.message = "waiting for the supervisor's first verdict"
+            return
+        waited = time.monotonic() - self._sample_wall
+        if waited < self.config["verdict_timeout"]:
+            return
+        if self.guard.supervisor_lost() is Write.SAFE:
+            self._write_safe()
+        self.status.error = True
+        self.status.message = (f"no verdict from the supervisor on the sample at t = "
+                               f"{self.guard.sample_time:.3f} s within "
+                               f"{self.config['verdict_timeout']:.1f} s (wall): it has "
+                               f"stopped; safe state until its next verdict")
+        self.status.publish()
 
     def _supervisor_lost(self, silent: float) -> None:
         self.status.error = True

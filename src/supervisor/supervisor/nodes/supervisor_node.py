@@ -1,29 +1,40 @@
-"""Supervisor node: watches every task and signal, gates the outputs through ``enable``.
+"""Supervisor node: watches every task and signal, gates the outputs.
 
 Streams (default: ``joint_states``, ``motor_command`` at 1 ms, ``actuator_setpoint``,
-``setpoint`` at 4 ms) each have a timeout (in lockstep judged against the newest stamp
-heard on any stream less ``reorder_tolerance``, with /clock as a backstop
-``clock_allowance`` later); their contents are checked by the ``device``'s limits
+``setpoint`` at 4 ms) have their contents checked by the ``device``'s limits
 (:mod:`..core.limits`: lengths, finite values, joint range, motor torque, stiffness,
-tension, slack elements and tendons, stuck encoders). In realtime a stream whose
-messages come ``late_count`` times in a row more than ``late_tolerance`` after their
-sample (arrival minus stamp) or after their period (stamp minus the previous stamp
-minus ``periods``) is late: a task that runs late. In lockstep, simulated time that
-jumps back, or forward by more than ``clock_jump_limit``, is a fault too. A fault
-publishes ``enable = false`` at once (the bridge then writes zero torque on the next sample), is latched, and is
-reported on ``diagnostics``; ``supervisor/reset`` (std_msgs/Empty) clears it unless the
-condition persists. An ERROR on ``diagnostics`` from a node in ``fault_reporters`` (the
-DAQ bridge's board errors) is a fault too, and in realtime so is a report from a node in
-``timing_reporters`` (the DAQ bridge: a sample's reading to its command's DAC write)
-whose ``late_share`` exceeds ``late_share_limit``.
+tension, slack elements and tendons, stuck encoders). A fault publishes ``enable =
+false`` at once, is latched, and is reported on ``diagnostics``; ``supervisor/reset``
+(std_msgs/Empty) clears it unless the condition persists. An ERROR on ``diagnostics``
+from a node in ``fault_reporters`` (the DAQ bridge's board errors) is a fault too.
 
-Every ``heartbeat_period`` the supervisor publishes ``supervisor/heartbeat``
-(std_msgs/Header, stamped with its clock): the bridge writes the safe state when it stops
-while the outputs are enabled (a supervisor that dies leaves ``enable = true`` latched).
+The verdict goes to the bridge on ``supervisor/heartbeat`` (std_msgs/Header): the stamp
+is the time judged through, ``frame_id`` the outputs' state, ``enabled`` or
+``disabled``. The bridge drives the outputs only on an ``enabled`` verdict, and writes the
+safe state when the verdicts stop (a supervisor that dies).
+
+Realtime: each stream has a timeout (silence judged at the supervisor's clock); a stream
+whose messages come ``late_count`` times in a row more than ``late_tolerance`` after
+their sample or their period is late; a node in ``timing_reporters`` whose
+``late_share`` exceeds ``late_share_limit`` is a fault; the heartbeat goes out every
+``heartbeat_period``.
+
+Lockstep: stamps are the only clock. Sample t (a ``joint_states`` stamp) is judged once
+every stream has delivered what the chain owes for it (its message stamped at or after
+t's tick on the stream's period); readers keep every message, so a supervisor that falls
+behind judges the same samples in the same order, only later. Before the outputs are
+first enabled it waits for every stream as long as it takes (tasks start in any order;
+``diagnostics`` says which it waits for). After that, a stream that owes a message for
+longer than ``stall_timeout`` wall seconds belongs to a task that has stopped:
+it is a fault named after the stream (the one furthest upstream when several wait:
+``streams`` are listed from the samples upstream), and the sample is judged without it.
+Simulated
+time that steps back, or forward by more than ``clock_jump_limit`` between judged
+samples, is a fault. Each judged sample's verdict is published at once.
 """
 from __future__ import annotations
 
-import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.exceptions import InvalidTopicNameException
@@ -32,17 +43,24 @@ from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Empty, Header
 
-from rclpy.clock import JumpThreshold
+from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
 
 from ..core.limits import DlrLimits, HandLimits, Message, PendulumLimits, StuckReadings
-from ..core.watchdog import Lateness, LockstepTolerance, Watchdog
+from ..core.sample_barrier import SampleBarrier
+from ..core.watchdog import Lateness, Watchdog
 from node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
-                            node_options, run_node, setpoint_qos, stamp_seconds,
-                            stream_qos)
+                          node_options, run_node, setpoint_qos, stamp_seconds, stream_qos)
+
+
+def msg_time(nanoseconds: int):
+    """A builtin_interfaces/Time for ``nanoseconds``."""
+    from builtin_interfaces.msg import Time
+
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
 SCHEMA = {
@@ -91,12 +109,9 @@ SCHEMA = {
     "late_share_limit": Field("float", default=0.05, low=0.0, high=1.0,
                               doc="realtime: the largest late_share a timing reporter may "
                                   "report"),
-    "reorder_tolerance": Field("float", default=0.001, low=0.0,
-                               doc="lockstep: how far one stream's newest message may trail "
-                                   "another's in this process [s]"),
-    "clock_allowance": Field("float", default=0.005, low=0.0,
-                             doc="lockstep: how far /clock may run ahead of every stream's "
-                                 "newest stamp before silence is judged at /clock [s]"),
+    "stall_timeout": Field("float", default=2.0, positive=True,
+                           doc="lockstep: wall seconds a stream may owe a sample's message "
+                               "before its task counts as stopped [s]"),
     "effort_limit": Field("float", default=-1.0,
                           doc="largest motor_command effort [N m or N]; negative = the "
                               "device's (DLR: its motor torque limit; hand: 70 N times R; "
@@ -146,34 +161,62 @@ class SupervisorNode(Node):
                                  None if lockstep else Lateness(c["late_tolerance"],
                                                                 c["late_count"]))
         self._lockstep = lockstep
-        self._allowance = (LockstepTolerance(c["reorder_tolerance"], c["clock_allowance"])
-                           if lockstep else None)
+        self.barrier = None
         for name in c["streams"]:
-            qos = setpoint_qos(lockstep) if name in SETPOINT_STREAMS else stream_qos(lockstep)
+            if lockstep:
+                # Every message kept: a supervisor that falls behind judges the same
+                # samples from the same messages, later.
+                qos = stream_qos(True, writer=True)
+            else:
+                qos = setpoint_qos(False) if name in SETPOINT_STREAMS else stream_qos(False)
             self.create_subscription(JointState, name,
                                      lambda msg, name=name: self._on_stream(name, msg), qos)
+        if lockstep:
+            if "joint_states" not in c["streams"]:
+                raise ConfigError(f"node '{self.get_name()}' parameters: in lockstep the "
+                                  f"samples are the joint_states stamps, and 'streams' lacks "
+                                  f"joint_states. Fix: watch joint_states.")
+            self.barrier = SampleBarrier(
+                {n: round(p * 1e9) for n, p in zip(c["streams"], c["periods"])},
+                "joint_states")
+            self._waiting_since: tuple[int, float] | None = None
+            self.create_timer(0.05, self._guard_stalls,
+                              clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(Empty, "supervisor/reset", self._on_reset, 10)
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 100)
         self._enable_pub = self.create_publisher(Bool, "enable", latched_qos())
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self._published_enable: bool | None = None
+        self._reported_fault = None
+        self._waiting_for: list[str] = []
         self.last_reset_answer = ""
+        self._heartbeat_pub = self.create_publisher(
+            Header, "supervisor/heartbeat", stream_qos(True, writer=True) if lockstep else 10)
         if lockstep:
-            # Kept: the clock calls back only while the handle lives.
+            # A forward jump shows in the judged samples' stamps; a backward one only on
+            # /clock (samples never go back). Kept: it calls back while the handle lives.
             self._jump_handle = self.get_clock().create_jump_callback(
-                JumpThreshold(min_forward=Duration(seconds=c["clock_jump_limit"]),
-                              min_backward=Duration(nanoseconds=-1), on_clock_change=False),
+                JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
+                              on_clock_change=False),
                 post_callback=self._on_clock_jump)
-        self.create_timer(c["check_period"], self._check)
-        self._heartbeat_pub = self.create_publisher(Header, "supervisor/heartbeat", 10)
-        self.create_timer(c["heartbeat_period"], self._beat)
+        else:
+            self.create_timer(c["check_period"], self._check)
+            self.create_timer(c["heartbeat_period"], self._beat)
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_enable()
 
+    def _state(self) -> str:
+        return "enabled" if self.watchdog.enabled else "disabled"
+
     def _beat(self) -> None:
-        self._heartbeat_pub.publish(Header(stamp=self.get_clock().now().to_msg()))
+        self._heartbeat_pub.publish(Header(stamp=self.get_clock().now().to_msg(),
+                                           frame_id=self._state()))
 
     def _now(self) -> float:
+        """The time faults are stamped with: in lockstep the newest judged sample's."""
+        if self._lockstep:
+            judged = self.barrier.judged
+            return 0.0 if judged is None else judged * 1e-9
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _limit_violation(self, name: str, msg: JointState) -> str:
@@ -197,17 +240,86 @@ class SupervisorNode(Node):
         self._publish_enable()
 
     def _on_stream(self, name: str, msg: JointState) -> None:
-        # A stream is heard at its own stamp (the sample time it carries), not at the
-        # moment this process got to it: a supervisor that starts late, or lags behind
-        # /clock for a while, must not mistake its own delay for a silent task.
-        self.watchdog.heard(name, stamp_seconds(msg.header.stamp),
-                            None if self._lockstep else self._now())
+        if self._lockstep:
+            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if name in self.barrier.stalled and (self.barrier.judged is None
+                                                 or stamp > self.barrier.judged):
+                self.watchdog.signal(name, True, "", self._now())    # its task is back
+            self.barrier.add(name, stamp, msg)
+            self._judge_ready()
+            return
+        self.watchdog.heard(name, stamp_seconds(msg.header.stamp), self._now())
         reason = self._limit_violation(name, msg)
         self.watchdog.signal(name, not reason, reason, self._now())
-        # At once, not at the next check: in lockstep a new stamp moves the frontier,
-        # in realtime this message may be the one that makes its stream late.
-        self.watchdog.check(self._now(), self._allowance)
+        # At once, not at the next check: this message may make its stream late.
+        self.watchdog.check(self._now())
         self._publish_enable()
+
+    # -- lockstep: judged sample by sample, on stamps --------------------------------
+    def _judge_ready(self) -> None:
+        """Judge every sample for which every stream has delivered what it owes."""
+        while (sample := self.barrier.next_sample()) is not None:
+            if self.barrier.missing(sample):
+                return
+            self._judge(sample)
+
+    def _judge(self, sample: int) -> None:
+        previous = self.barrier.judged
+        for stamp, name, msg in self.barrier.pop(sample):
+            seconds = stamp * 1e-9
+            self.watchdog.heard(name, seconds)
+            reason = self._limit_violation(name, msg)
+            self.watchdog.signal(name, not reason, reason, seconds)
+        self._waiting_since = None
+        now = sample * 1e-9
+        limit = self.config["clock_jump_limit"]
+        if previous is not None and (sample - previous) * 1e-9 > limit + 1e-9:
+            # A condition of an instant: latched, nothing persists to clear.
+            self.watchdog.signal("clock", False, f"simulated time jumped forward by "
+                                                 f"{(sample - previous) * 1e-6:.1f} ms", now)
+            self.watchdog.signal("clock", True, "", now)
+        self.watchdog.check(now)
+        self._publish_enable()
+        self._heartbeat_pub.publish(Header(stamp=msg_time(sample), frame_id=self._state()))
+
+    def _guard_stalls(self) -> None:
+        """Wall clock, lockstep: a stream that has owed a sample's message for
+        ``stall_timeout`` belongs to a task that has stopped."""
+        sample = self.barrier.next_sample()
+        if sample is None:
+            # No sample to judge, but a stream shows time went on: the samples stopped.
+            frontier, judged = self.barrier.frontier(), self.barrier.judged
+            period = self.barrier.periods["joint_states"]
+            if judged is None or frontier is None or frontier < judged + period:
+                self._waiting_since = None
+                return
+            sample, missing = judged + period, ["joint_states"]
+            missing += [m for m in self.barrier.missing(sample) if m != "joint_states"]
+        else:
+            missing = self.barrier.missing(sample)
+            if not missing:
+                return
+        wall = time.monotonic()
+        if self._waiting_since is None or self._waiting_since[0] != sample:
+            self._waiting_since = (sample, wall)
+            return
+        if wall - self._waiting_since[1] < self.config["stall_timeout"]:
+            return
+        if not self.watchdog.armed:
+            # Starting up, tasks come up in any order and as slowly as they must: the
+            # outputs stay off until every stream has delivered, and no time passes.
+            self._waiting_for = sorted(missing)
+            self._publish_diagnostics()
+            self._waiting_since = (sample, wall)
+            return
+        # The fault names the stream furthest upstream: a set-point source that stopped
+        # leaves the command waiting too ('streams' run from the samples upstream).
+        for name in reversed([s for s in self.config["streams"] if s in missing]):
+            self.watchdog.signal(name, False, f"stalled: no message for t = {sample * 1e-9:.3f} "
+                                              f"s within {self.config['stall_timeout']:.1f} s "
+                                              f"(wall): its task has stopped", sample * 1e-9)
+        self.barrier.stall(missing)
+        self._judge_ready()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """An ERROR from a fault reporter (a board read/write error) is a fault; its next
@@ -233,19 +345,27 @@ class SupervisorNode(Node):
                              f"(limit {100 * limit:.1f} %)", self._now())
 
     def _check(self) -> None:
-        self.watchdog.check(self._now(), self._allowance)
+        self.watchdog.check(self._now())
         self._publish_enable()
 
     def _on_reset(self, _msg: Empty) -> None:
-        _, self.last_reset_answer = self.watchdog.reset(self._now(), self._allowance)
+        _, self.last_reset_answer = self.watchdog.reset(self._now())
         self.get_logger().info(self.last_reset_answer)
         self._publish_enable()
         self._publish_diagnostics()
 
     def _publish_enable(self) -> None:
         enabled = self.watchdog.enabled
+        fault = self.watchdog.fault
         if enabled == self._published_enable:
+            if fault is not None and fault is not self._reported_fault:
+                # A fault while the outputs were off (before arming): said at once too.
+                self._reported_fault = fault
+                self.get_logger().error(f"fault at t = {fault.time:.3f} s: {fault.source}: "
+                                        f"{fault.reason}")
+                self._publish_diagnostics()
             return
+        self._reported_fault = fault
         self._published_enable = enabled
         self._enable_pub.publish(Bool(data=enabled))
         fault = self.watchdog.fault
@@ -259,7 +379,8 @@ class SupervisorNode(Node):
         if fault is not None:
             level, message = DiagnosticStatus.ERROR, f"{fault.source}: {fault.reason}"
         elif not self.watchdog.armed:
-            level, message = DiagnosticStatus.WARN, "waiting for every stream"
+            level, message = DiagnosticStatus.WARN, "waiting for every stream" + (
+                f" (still for {', '.join(self._waiting_for)})" if self._waiting_for else "")
         else:
             level, message = DiagnosticStatus.OK, "outputs enabled"
         status = DiagnosticStatus(level=level, name=f"{self.get_name()}: watchdog",

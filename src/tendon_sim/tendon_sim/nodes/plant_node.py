@@ -8,10 +8,14 @@ The plant reports on ``diagnostics`` how long one period of its model takes (mea
 max over the periods so far), as the thesis's realtime simulator did (7.4.3).
 
 Lockstep mode: owns simulated time, publishes ``/clock`` and the board inputs, and steps
-one sample period per DAC write; if no write comes within ``lockstep_timeout`` (wall
-time) it steps with the held codes and counts it, so a stalled controller cannot stop
-simulated time (and the supervisor can see the stall). Realtime mode: steps on a 1 ms
-wall-clock timer with the latest codes.
+one sample period per DAC write, and on nothing else: a slow node delays the run, never
+changes it. Only when no write has come for ``lockstep_timeout`` wall seconds (a chain
+that has stopped for good: the supervisor and the bridge have their own, shorter
+guards, so this is the bridge itself gone) does it step with the held codes, counting
+``late_commands`` and reporting an ERROR that names the wait. With ``end_time`` > 0 it
+stops stepping at that simulated time and the node ends (``scripts/dlr_graph.sh
+--duration`` in lockstep). Realtime mode: steps on a 1 ms wall-clock timer with the
+latest codes.
 """
 from __future__ import annotations
 
@@ -54,8 +58,13 @@ SCHEMA = {
                   doc="realtime, run by itself: step on rclpy's 1 ms timer, or on the "
                       "deadline loop of run_node (sleep to just before each absolute "
                       "deadline, poll the callbacks, spin to it)"),
-    "lockstep_timeout": Field("float", default=0.5, positive=True,
-                              doc="wall seconds to wait for a DAC write [s]"),
+    "lockstep_timeout": Field("float", default=5.0, positive=True,
+                              doc="lockstep: wall seconds without a DAC write after which "
+                                  "the chain counts as stopped and the plant steps with the "
+                                  "held codes [s]"),
+    "end_time": Field("float", default=0.0, low=0.0,
+                      doc="lockstep: simulated time at which the plant stops and its node "
+                          "ends; 0 = never [s]"),
     "initial_positions": Field("float_list", default=[0.0, 0.0, 0.0], length=3,
                                doc="dlr_joint: theta, alpha, beta; pendulum: alpha, "
                                    "theta (and one unused) at t = 0 [rad]"),
@@ -146,6 +155,9 @@ class PlantNode(Node):
         self.status.counters["writes"] += 1
         self.board.write(codes, *selects)
         if self.lockstep:
+            if self.status.error:                 # the chain is back
+                self.status.error, self.status.message = False, ""
+                self.status.publish()
             self._advance()
 
     def _watchdog(self) -> None:
@@ -154,7 +166,15 @@ class PlantNode(Node):
         if self.status.counters["writes"] == 0:
             self._publish_sample()      # nobody is listening yet: offer the sample again
             return
+        if self.finished:
+            return
         self.status.counters["late_commands"] += 1
+        self.status.error = True
+        self.status.message = (f"stalled: no DAC write for the sample at t = "
+                               f"{self.board.time:.3f} s within "
+                               f"{self.config['lockstep_timeout']:.1f} s (wall); stepping "
+                               f"with the held codes")
+        self.status.publish()
         self._advance()
 
     def _integration_counters(self) -> dict:
@@ -169,7 +189,15 @@ class PlantNode(Node):
         self._deadline = served + self.board.channel_map.period
         self._advance(on_grid=False)
 
+    @property
+    def finished(self) -> bool:
+        """Lockstep with ``end_time``: simulated time has reached it."""
+        end = self.config["end_time"]
+        return bool(self.lockstep and end > 0.0 and self.board.time >= end - 1e-9)
+
     def _advance(self, on_grid: bool = True) -> None:
+        if self.finished:
+            return
         start = self._step_started = time.perf_counter()
         if self._clock_pub is None and on_grid:
             # Realtime on the timer: the step against its deadline on the 1 ms grid; a

@@ -51,6 +51,10 @@ COMMON_SCHEMA = {
                     doc="sample period the controllers are discretised for [s]"),
     "max_sample_gap": Field("float", default=0.01, positive=True,
                             doc="restart the controller after a longer gap [s]"),
+    "setpoint_period": Field("float", default=0.004, low=0.0,
+                             doc="lockstep: the set-points' grid [s]; a sample is answered "
+                                 "once the set-point of its grid point has come; 0 = "
+                                 "answer at once with the newest"),
 }
 
 _PID_FIELDS = {

@@ -11,6 +11,10 @@ torques); malformed messages are counted, never used. A gap between samples long
 ``max_sample_gap`` restarts the controller. With the multiplexed hand a measurement may
 name only some motors: those controllers run, with the interval since their own last
 reading, and every command names all motors.
+
+Lockstep: a sample at t is answered once the set-point of t's grid point (``setpoint_period``)
+has come, with it: the set-point sources publish on that grid, and so the command for a
+sample does not depend on when the set-point reached this process.
 """
 from __future__ import annotations
 
@@ -59,6 +63,9 @@ class JointControlNode(Node):
                     "restarts": 0, **self.controller.counters()}
         self.status = StatusReporter(self, "joint control", counters, timing=self.timing)
         self._reference = None
+        self._reference_stamp: int | None = None        # [ns]
+        self._grid = round(c["setpoint_period"] * 1e9) if lockstep else 0
+        self._waiting: JointState | None = None
         self._last_time: float | None = None
         self._fresh_times = np.full(len(self.actuators), np.nan)   # partial: per actuator
 
@@ -71,6 +78,17 @@ class JointControlNode(Node):
                                    f"{reason}")
             return
         self._reference = self.controller.reference(values)
+        self._reference_stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self._waiting is not None and self._has_setpoint_for(self._waiting):
+            waiting, self._waiting = self._waiting, None
+            self._on_measurement(waiting)
+
+    def _has_setpoint_for(self, msg: JointState) -> bool:
+        if not self._grid:
+            return True
+        sample = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        return (self._reference_stamp is not None
+                and self._reference_stamp >= sample // self._grid * self._grid)
 
     def _refuse(self, reason: str) -> None:
         self.status.counters["rejected_measurements"] += 1
@@ -116,6 +134,9 @@ class JointControlNode(Node):
         return self.controller.update(values, self._reference, dt)
 
     def _on_measurement(self, msg: JointState) -> None:
+        if not self._has_setpoint_for(msg):
+            self._waiting = msg            # answered when its grid point's set-point comes
+            return
         taken = time.monotonic()
         command = (self._on_partial_measurement(msg) if self.controller.partial
                    else self._on_full_measurement(msg))

@@ -29,6 +29,12 @@ becomes ``actuator_setpoint`` name ``v`` with position = alpha_ref [rad], veloci
 rate.
 
 A malformed set-point is refused and counted, and the last good one is kept.
+
+Realtime: the task runs every ``period`` on the latest set-point. Lockstep: it runs on
+each set-point as it comes and stamps its output with the set-point's stamp, so that the
+actuator set-point for a grid point of simulated time does not depend on when this
+process got to it (the impedance mode's measured joints are the newest this process has
+read, and do).
 """
 from __future__ import annotations
 
@@ -98,7 +104,10 @@ class KinematicsNode(Node):
                                                          "rejected_setpoints": 0, "raised": 0})
         self._setpoint = None
         self._last_good = None
-        self.create_timer(self.config["period"], self._cycle)
+        self._lockstep = is_lockstep(self)
+        self._stamp = None
+        if not self._lockstep:
+            self.create_timer(self.config["period"], self._cycle)
 
     def _on_setpoint(self, msg: JointState) -> None:
         values, reason = read_joint_state(msg, SETPOINT_NAMES[self.config["device"]],
@@ -109,6 +118,9 @@ class KinematicsNode(Node):
             return
         self.status.counters["setpoints"] += 1
         self._setpoint = values
+        if self._lockstep:
+            self._stamp = msg.header.stamp
+            self._cycle()
 
     def _cycle(self) -> None:
         if self._setpoint is None:
@@ -116,12 +128,14 @@ class KinematicsNode(Node):
         self.status.counters["cycles"] += 1
         if self.config["device"] == "tendon_rig":
             self._pub.publish(joint_state(self, ACTUATOR_NAMES["tendon_rig"], position=[0.0],
-                                          velocity=[0.0], effort=self._setpoint["position"]))
+                                          velocity=[0.0], effort=self._setpoint["position"],
+                                          stamp=self._stamp))
             return
         if self.config["device"] == "pendulum":
             self._pub.publish(joint_state(self, ACTUATOR_NAMES["pendulum"],
                                           position=self._setpoint["position"],
-                                          velocity=self._setpoint["velocity"], effort=[0.0]))
+                                          velocity=self._setpoint["velocity"], effort=[0.0],
+                                          stamp=self._stamp))
             return
         (theta, stiffness), (theta_dot, stiffness_dot) = (self._setpoint["position"],
                                                           self._setpoint["velocity"])
@@ -137,14 +151,15 @@ class KinematicsNode(Node):
             self.status.message = (f"refused a set-point the inverse model cannot hold: "
                                    f"theta {theta}, stiffness {stiffness}")
             self._setpoint = self._last_good
+            if self._lockstep and self._setpoint is not None:
+                self._cycle()            # the grid point still gets its actuator set-point
             return
         self._last_good = self._setpoint
         self.status.counters["raised"] += int(result.raised)
         self._pub.publish(joint_state(
             self, ACTUATOR_NAMES["dlr_joint"], position=(result.alpha, result.beta),
             velocity=(result.alpha_dot, result.beta_dot),
-            effort=(result.static_torque_alpha, result.static_torque_beta)))
-
+            effort=(result.static_torque_alpha, result.static_torque_beta), stamp=self._stamp))
 
     # -- UB Hand ---------------------------------------------------------------------
     def _init_hand(self) -> None:
@@ -181,7 +196,9 @@ class KinematicsNode(Node):
         self._setpoint = None
         tip_names = [f"{f}_tip_{a}" for f in self.hands.finger_names for a in AXES]
         self._accepted = self.hands.joint_names if c["mode"] == "joint" else tip_names
-        self.create_timer(c["period"], self._hand_cycle)
+        self._lockstep, self._stamp = lockstep, None
+        if not lockstep:
+            self.create_timer(c["period"], self._hand_cycle)
 
     def _on_hand_setpoint(self, msg: JointState) -> None:
         state, reason = read_partial_joint_state(msg, self._accepted, ("position", "velocity"),
@@ -207,6 +224,9 @@ class KinematicsNode(Node):
                 p, v = self._targets.setdefault(finger, (np.full(3, np.nan), np.zeros(3)))
                 p[axis], v[axis] = value, speed
         self._setpoint = True
+        if self._lockstep:
+            self._stamp = msg.header.stamp
+            self._hand_cycle()
 
     def _on_hand_measurement(self, msg: JointState) -> None:
         # A multiplexed board's cycle names only some motors: keep each motor's latest
@@ -262,7 +282,7 @@ class KinematicsNode(Node):
         self._pub.publish(joint_state(self, self.hands.actuator_names,
                                       position=np.concatenate(angles),
                                       velocity=np.concatenate(rates),
-                                      effort=np.concatenate(tensions)))
+                                      effort=np.concatenate(tensions), stamp=self._stamp))
 
 
 def main(args=None):

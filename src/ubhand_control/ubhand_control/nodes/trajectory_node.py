@@ -1,16 +1,21 @@
 """Trajectory source (4 ms): publishes ``setpoint`` from a trajectory YAML file.
 
 Names are the trajectory's channels (for the DLR joint ``theta`` [rad] and ``stiffness``
-[N m/rad]); position = value, velocity = rate. Time starts at the node's first cycle;
-after the end the final values hold.
+[N m/rad]); position = value, velocity = rate. After the end the final values hold.
+
+Realtime: time starts at the node's first cycle, each set-point stamped with the node's
+clock. Lockstep: set-points lie on the grid k ``period`` of simulated time, from 0 (the
+first at once, for the grid point the clock is at), each the trajectory at its stamp: a
+node that falls behind the clock publishes the newest grid point when it catches up,
+with the same values it would have had on time.
 """
 from __future__ import annotations
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from node_support import (Field, declare_validated, is_lockstep, joint_state,
-                                     node_options, run_node, setpoint_qos)
+from node_support import (Field, declare_validated, is_lockstep, joint_state, node_options,
+                          run_node, setpoint_qos, stamp_from_seconds)
 
 from ..core.trajectory import load_trajectory
 
@@ -28,12 +33,26 @@ class TrajectoryNode(Node):
         self.config = declare_validated(self, SCHEMA)
         channels = [c for c in self.config["channels"] if c] or None
         self.trajectory = load_trajectory(self.config["trajectory_file"], channels)
-        self._pub = self.create_publisher(JointState, "setpoint", setpoint_qos(is_lockstep(self)))
+        self._lockstep = is_lockstep(self)
+        self._pub = self.create_publisher(JointState, "setpoint", setpoint_qos(self._lockstep))
         self._start = None
+        self._period_ns = round(self.config["period"] * 1e9)
+        self._last_tick: int | None = None
         self.create_timer(self.config["period"], self._cycle)
+        if self._lockstep:
+            self._cycle()
 
     def _cycle(self) -> None:
         now = self.get_clock().now()
+        if self._lockstep:
+            tick = now.nanoseconds // self._period_ns * self._period_ns
+            if self._last_tick is not None and tick <= self._last_tick:
+                return
+            self._last_tick = tick
+            values, rates = self.trajectory.sample(tick * 1e-9)
+            self._pub.publish(joint_state(self, self.trajectory.channels, position=values,
+                                          velocity=rates, stamp=stamp_from_seconds(tick * 1e-9)))
+            return
         if self._start is None:
             self._start = now
         t = (now - self._start).nanoseconds * 1e-9

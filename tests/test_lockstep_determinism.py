@@ -1,0 +1,129 @@
+"""Lockstep does not depend on the wall clock: the same configuration run twice, once
+with a node slowed on purpose (in-process) or beside two CPU-bound processes (separate
+processes), records the same control signals at the same stamps, and nothing trips."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+
+from conftest import ROOT
+from node_support.core.bag import bag_file
+
+SIGNALS = ("/motor_command", "/joint_states", "/plant/state")
+SCRIPT = ROOT / "scripts" / "dlr_graph.sh"
+
+
+def control_signals(bag) -> dict:
+    """Per topic of SIGNALS: stamp [ns] -> the values it carried (the commands' efforts,
+    the bridge's readings, the plant's true state: what the DAC codes did); the enable
+    values in order."""
+    out = {topic: {} for topic in SIGNALS}
+    enables = []
+    with open(bag_file(bag), "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, message, msg in reader.iter_decoded_messages(
+                topics=[*SIGNALS, "/enable"]):
+            if channel.topic == "/enable":
+                enables.append(msg.data)
+            else:
+                stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+                values = tuple(msg.effort) if channel.topic == "/motor_command" else (
+                    tuple(msg.name), tuple(msg.position), tuple(msg.effort))
+                out[channel.topic].setdefault(stamp, set()).add(values)
+    # A message offered again (the plant's first sample, until the first write) counts
+    # once: what is compared is what each stamp carried.
+    return {"signals": out, "enables": enables}
+
+
+def assert_same_run(first: dict, second: dict, least: int) -> None:
+    for topic in SIGNALS:
+        a, b = first["signals"][topic], second["signals"][topic]
+        common = sorted(set(a) & set(b))
+        assert len(common) >= least, (topic, len(common))
+        differing = [t for t in common if a[t] != b[t]]
+        assert not differing, (topic, len(differing), differing[:3])
+    enables = first["enables"]
+    assert enables == second["enables"], (enables, second["enables"])
+    assert True in enables and False not in enables[enables.index(True):], enables  # no trip
+
+
+def _slowed(method, seconds):
+    def slow(self, *args, **kwargs):
+        time.sleep(seconds)
+        return method(self, *args, **kwargs)
+    return slow
+
+
+CASES = {
+    "dlr": (ROOT / "config" / "dlr_joint.yaml", 0.6),
+    "hand": (ROOT / "config" / "ub_hand.yaml", 0.3),
+    "rig": (ROOT / "config" / "tendon_rig.yaml", 0.6),
+    "pendulum_swing_up": (ROOT / "config" / "pendulum_swing_up.yaml", 0.6),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_a_slowed_node_changes_nothing_in_process(case, tmp_path, monkeypatch):
+    """Kinematics (the 4 ms set-points) and the supervisor (the verdicts) each sleep 3
+    ms in every callback in the second run."""
+    from supervisor.nodes.supervisor_node import SupervisorNode
+    from ubhand_bringup.lockstep_graph import LockstepGraph
+    from ubhand_control.nodes.kinematics_node import KinematicsNode
+
+    monkeypatch.chdir(ROOT)
+    config, duration = CASES[case]
+    runs = []
+    for slowed in (False, True):
+        if slowed:
+            for cls, name in ((KinematicsNode, "_on_setpoint"),
+                              (KinematicsNode, "_on_hand_setpoint"),
+                              (SupervisorNode, "_on_stream")):
+                monkeypatch.setattr(cls, name, _slowed(getattr(cls, name), 0.003))
+        bag = tmp_path / f"run-{slowed}"
+        graph = LockstepGraph(config, overrides={"recorder": {"output": str(bag)}})
+        try:
+            graph.run_until(duration, wall_timeout=300.0)
+            fault = graph.nodes["supervisor"].watchdog.fault
+        finally:
+            graph.close()
+        assert fault is None, fault
+        runs.append(control_signals(bag))
+    assert_same_run(*runs, least=int(0.8 * duration * 1000))
+
+
+@pytest.mark.skipif(not (ROOT / ".venv" / "bin" / "plant").exists(),
+                    reason="needs the .venv made by 'make setup'")
+@pytest.mark.parametrize("config", ["config/dlr_joint.yaml", "config/ub_hand.yaml"])
+def test_the_separate_process_graph_records_the_same_run_beside_busy_processes(config,
+                                                                              tmp_path):
+    duration = 0.4
+    runs = []
+    for busy in (False, True):
+        burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+                   for _ in range(2 if busy else 0)]
+        bag = tmp_path / f"run-{busy}"
+        script = subprocess.Popen(["bash", str(SCRIPT), "--config", config, "--duration",
+                                   str(duration), "--output", str(bag)], cwd=ROOT,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                  start_new_session=True)
+        try:
+            _, stderr = script.communicate(timeout=600)
+        finally:
+            for burner in burners:
+                burner.kill()
+                burner.wait()
+            if script.poll() is None:                 # the script and every node it started
+                os.killpg(script.pid, signal.SIGKILL)
+                script.wait()
+        assert script.returncode == 0, stderr[-2000:]
+        assert "outputs disabled" not in stderr, stderr[-2000:]
+        runs.append(control_signals(bag))
+    assert_same_run(*runs, least=int(0.9 * duration * 1000))
+    samples = sorted(runs[0]["signals"]["/joint_states"])
+    assert np.allclose(np.diff(samples), 1_000_000)       # every sample, once
