@@ -75,5 +75,5 @@ def test_rosbags_reads_every_message_of_the_bag_with_its_qos(make_graph):
         assert read == counts
         joint_states = next(c for c in reader.connections if c.topic == "/joint_states")
         qos = joint_states.ext.offered_qos_profiles[0]
-        # Lockstep streams: reliable and volatile, as the bridge offers them.
-        assert qos.reliability.name == "RELIABLE" and qos.durability.name == "VOLATILE"
+        # Lockstep streams: reliable and transient-local, as the bridge offers them.
+        assert qos.reliability.name == "RELIABLE" and qos.durability.name == "TRANSIENT_LOCAL"
