@@ -48,9 +48,10 @@ def assert_same_run(first: dict, second: dict, least: int) -> None:
         assert len(common) >= least, (topic, len(common))
         differing = [t for t in common if a[t] != b[t]]
         assert not differing, (topic, len(differing), differing[:3])
-    enables = first["enables"]
-    assert enables == second["enables"], (enables, second["enables"])
-    assert True in enables and False not in enables[enables.index(True):], enables  # no trip
+    # enable is latched with depth 1: a recorder that subscribes late sees only the
+    # newest. What must hold in both runs: enabled, and never disabled after (no trip).
+    for enables in (first["enables"], second["enables"]):
+        assert True in enables and False not in enables[enables.index(True):], enables
 
 
 def _slowed(method, seconds):
