@@ -4,12 +4,9 @@ Pure logic on times in seconds (ROS time: simulated in lockstep, wall in realtim
 the node feeds it arrivals and signal checks and publishes what it decides.
 
 * Every watched stream has a timeout: a stream silent for longer is a fault (a task
-  that stopped, a publisher that died). Silence is measured at "now" or, in lockstep
-  (the caller gives a :class:`LockstepTolerance`), at the frontier: the newest stamp
-  heard on any stream, the time the graph has shown it reached, less ``reorder`` (a
-  lagging supervisor may take one stream's newest message after another's: a step, on
-  2 cores and 7 processes). A task that stops falls behind the others' stamps; the clock
-  backs the frontier up, ``clock`` seconds later (a graph whose every stream stopped).
+  that stopped, a publisher that died). Silence is measured at "now": the wall clock in
+  realtime; in lockstep the sample being judged, once every stream has delivered what
+  the chain owes for it (:mod:`.sample_barrier`).
 * In realtime (the caller gives a :class:`Lateness`), a stream is late when ``count``
   messages in a row each arrived more than ``tolerance`` after their stamp (a task that
   takes too long over its samples: its output carries the sample's stamp) or were
@@ -38,14 +35,6 @@ class Stream:
     count: int = 0
     late_run: int = 0
     worst_lateness: float = 0.0
-
-
-@dataclass(frozen=True)
-class LockstepTolerance:
-    """How far, in lockstep, silence may be misjudged [s] (module docstring)."""
-
-    reorder: float
-    clock: float
 
 
 @dataclass(frozen=True)
@@ -92,12 +81,6 @@ class Watchdog:
                         for name, timeout in self.timeouts.items()}
 
     @property
-    def frontier(self) -> float | None:
-        """The newest stamp heard on any stream [s] (None before any)."""
-        stamps = [s.last for s in self.streams.values() if s.last is not None]
-        return max(stamps) if stamps else None
-
-    @property
     def enabled(self) -> bool:
         """Whether the outputs may be driven."""
         return self.armed and self.fault is None
@@ -124,19 +107,13 @@ class Watchdog:
             self._signal_faults[source] = reason
             self._latch(now, source, reason)
 
-    def active_conditions(self, now: float, lockstep: LockstepTolerance | None = None
-                          ) -> list[tuple[str, str]]:
-        """Fault conditions that hold at ``now``: (source, reason) pairs; in
-        ``lockstep``, silences are measured at the frontier (module docstring)."""
+    def active_conditions(self, now: float) -> list[tuple[str, str]]:
+        """Fault conditions that hold at ``now``: (source, reason) pairs."""
         conditions = list(self._signal_faults.items())
-        frontier = self.frontier
         for stream in self.streams.values():
             if stream.last is None:
                 continue
             silence = now - stream.last
-            if lockstep is not None and frontier is not None:
-                silence = max(frontier - stream.last - lockstep.reorder,
-                              silence - lockstep.clock)
             if silence > stream.timeout:
                 conditions.append((stream.name, f"silent for {1e3 * silence:.1f} ms "
                                                 f"(limit {1e3 * stream.timeout:.1f} ms)"))
@@ -146,23 +123,22 @@ class Watchdog:
                                                 f" ms behind their deadline"))
         return conditions
 
-    def check(self, now: float, lockstep: LockstepTolerance | None = None) -> None:
+    def check(self, now: float) -> None:
         """Evaluate the timeouts at ``now``; arm once every stream is fresh.
 
         Before arming, a silent stream only keeps the outputs off (tasks start in any
         order, and a late-starting supervisor sees old stamps); after arming it latches.
         """
-        conditions = self.active_conditions(now, lockstep)
+        conditions = self.active_conditions(now)
         if not self.armed:
             self.armed = not conditions and all(s.last is not None
                                                 for s in self.streams.values())
         elif conditions:
             self._latch(now, *conditions[0])
 
-    def reset(self, now: float, lockstep: LockstepTolerance | None = None
-              ) -> tuple[bool, str]:
+    def reset(self, now: float) -> tuple[bool, str]:
         """Operator reset: clear the latched fault unless a condition persists."""
-        conditions = self.active_conditions(now, lockstep)
+        conditions = self.active_conditions(now)
         if conditions:
             return False, "reset refused: " + "; ".join(f"{s}: {r}" for s, r in conditions)
         self.fault = None
