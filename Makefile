@@ -1,5 +1,5 @@
-# Two commands: `make demo` runs the DLR joint graph then the UB Hand 3 graph, `make test`
-# runs the test suite.
+# Two commands: `make demo` runs the UB Hand 3 graph, the DLR joint graph, then the DLR graph
+# in realtime; `make test` runs the test suite.
 # Each sets up .venv (Python 3.11, pinned requirements, the five packages) on first use;
 # after that the set-up is a no-op until requirements.txt or a package's metadata change.
 PYTHON ?= python3.11
@@ -17,10 +17,12 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),src/$(p)/setup.py src/$(p)/se
 	$(VENV)/bin/python -m pip install --quiet --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e src/$(p))
 	touch $(STAMP)
 
-# The DLR run last: the demo ends with the diagnosis of its own recording.
+# Both graphs in lockstep (the DLR run ends with the diagnosis of its own recording), then
+# 30 s of the DLR graph in realtime, the 1 ms chain as one loop, with its timing figures.
 demo: $(STAMP)
 	$(VENV)/bin/hand_demo
 	$(VENV)/bin/dlr_demo
+	$(VENV)/bin/python bench/soak.py --config config/dlr_joint.yaml --minutes 0.5
 
 # The DLR graph on the comedi backend, through a comedilib stand-in compiled here (cc)
 # whose board is the simulated plant: the binding code that drives a real Sensoray 626.

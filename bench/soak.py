@@ -1,12 +1,17 @@
-"""Soak: a graph in realtime, one process per node, with its recorder, for minutes.
+"""Soak: a graph in realtime, with its recorder, for minutes.
 
     .venv/bin/python bench/soak.py [--config config/ub_hand.yaml] [--minutes 10]
-                                   [--json bench/soak.json]
+                                   [--layout chain|distributed] [--json bench/soak.json]
 
 Starts the graph with ``scripts/dlr_graph.sh --mode realtime`` (its own ROS domain,
-localhost only), samples every node's resident memory every 10 s, stops the graph
-with SIGTERM (so the recorder finishes its file) and reads the recording:
+localhost only; ``--layout chain``, the default: the 1 ms chain as one loop in one
+process, the other nodes one process each), samples every process's resident memory
+every 10 s, stops the graph with SIGTERM (so the recorder finishes its file) and reads
+the recording:
 
+* CPU: each process's CPU time over the measured span (after the 5 s start-up), per
+  simulated ms (the plant's samples, ``joint_states``, count the simulated time), and
+  the machine's total over the same span (all processes, this one's sleep loop too);
 * memory: each process's resident set after the first minute and at the end, and its
   growth rate over that span (least-squares slope) [MiB/min];
 * supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
@@ -32,6 +37,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -66,6 +72,21 @@ def _children(pid: int) -> dict[int, str]:
     return found
 
 
+def _cpu_seconds(pid: int) -> float | None:
+    """User + system CPU time of ``pid`` so far [s]."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _machine_busy_seconds() -> float:
+    """CPU time the whole machine has spent busy (all cores, not idle or iowait) [s]."""
+    values = [int(v) for v in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    return (sum(values) - values[3] - values[4]) / os.sysconf("SC_CLK_TCK")
+
+
 def _rss_mib(pid: int) -> float | None:
     try:
         for line in Path(f"/proc/{pid}/status").read_text().splitlines():
@@ -77,11 +98,12 @@ def _rss_mib(pid: int) -> float | None:
 
 
 def run_graph(config: str, seconds: float, output: Path, sample_every: float = 10.0,
-              fifo: int | None = None, plant_loop: str = "timer"):
-    """Run the graph; return {executable: [(t, rss MiB), ...]} and the bare-sleep
-    lateness measured meanwhile [s]."""
+              fifo: int | None = None, plant_loop: str = "timer", layout: str = "chain"):
+    """Run the graph; return {executable: [(t, rss MiB), ...]}, the bare-sleep lateness
+    measured meanwhile [s], and the CPU use over the measured span:
+    {"span_s", "machine_s", "processes": {executable: CPU s}}."""
     command = ["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode", "realtime",
-               "--config", config, "--output", str(output)]
+               "--layout", layout, "--config", config, "--output", str(output)]
     if fifo is not None:
         command += ["--fifo", str(fifo)]
     command += ["--plant-loop", plant_loop]
@@ -90,8 +112,12 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     memory: dict[str, list] = defaultdict(list)
     floor = []
     start = time.monotonic()
+    cpu_start, cpu_end = {}, {}
     try:
         time.sleep(5.0)                         # the graph starting up
+        span_start, machine_start = time.monotonic(), _machine_busy_seconds()
+        for pid, name in _children(process.pid).items():
+            cpu_start[(pid, name)] = _cpu_seconds(pid)
         while time.monotonic() - start < seconds:
             left = max(0.01, seconds - (time.monotonic() - start))
             floor.append(sleep_lateness(int(1e3 * min(sample_every, left))))
@@ -101,12 +127,31 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
                 if rss is not None and name not in ("sleep", "bash"):
                     memory[f"{name}"].append((now, rss))
             print(f"soak: {now:.0f} / {seconds:.0f} s", file=sys.stderr)
+        span, machine = time.monotonic() - span_start, _machine_busy_seconds() - machine_start
+        for key in cpu_start:
+            cpu_end[key] = _cpu_seconds(key[0])
     finally:
         process.send_signal(signal.SIGTERM)
         _, stderr = process.communicate(timeout=120)
     if process.returncode not in (0, 130):
         raise RuntimeError(f"the graph script failed ({process.returncode}): {stderr}")
-    return memory, np.concatenate(floor)
+    processes = {name: cpu_end[(pid, name)] - cpu_start[(pid, name)] for pid, name in cpu_end
+                 if name not in ("sleep", "bash") and cpu_end[(pid, name)] is not None
+                 and cpu_start[(pid, name)] is not None}
+    return memory, np.concatenate(floor), {"span_s": span, "machine_s": machine,
+                                           "processes": processes}
+
+
+def cpu_summary(cpu: dict, samples_per_s: float) -> dict:
+    """CPU ms per simulated ms, each process and the machine, from :func:`run_graph`'s
+    CPU use and the plant's sample rate (realtime: simulated ms a wall second)."""
+    simulated_ms = samples_per_s * cpu["span_s"]
+    rows = {name: {"cpu_ms_per_simulated_ms": 1e3 * seconds / simulated_ms,
+                   "cores": seconds / cpu["span_s"]} for name, seconds in cpu["processes"].items()}
+    rows["machine (all processes)"] = {
+        "cpu_ms_per_simulated_ms": 1e3 * cpu["machine_s"] / simulated_ms,
+        "cores": cpu["machine_s"] / cpu["span_s"]}
+    return rows
 
 
 def memory_summary(memory: dict) -> dict:
@@ -201,9 +246,22 @@ def heartbeat_summary(recording: dict) -> dict:
             "gap_max_ms": 1e3 * float(gaps.max()), "missed": int(np.sum(gaps > timeout))}
 
 
+def after_first_enable(recording: dict) -> dict:
+    """What went wrong once the supervisor had first enabled the outputs: its fault
+    reports and its disables (``first_enable_s``: None when it never enabled)."""
+    first = next((t for t, value in recording["enable"] if value), None)
+    if first is None:
+        return {"first_enable_s": None, "faults": None, "disables": None}
+    return {"first_enable_s": first,
+            "faults": sum(1 for t, _ in recording["faults"] if t > first),
+            "disables": sum(1 for t, value in recording["enable"] if t > first and not value)}
+
+
 def recorder_summary(recording: dict, path: Path) -> dict:
     reports = recording["bridge_samples"]
-    row = {"file_mib": path.stat().st_size / 2 ** 20,
+    from node_support.core.bag import bag_file
+
+    row = {"file_mib": bag_file(path).stat().st_size / 2 ** 20,
            "messages_written": int(sum(recording["counts"].values()))}
     if len(reports) >= 2:
         (t0, n0), (t1, n1) = reports[0], reports[-1]
@@ -224,7 +282,10 @@ def main(argv=None) -> int:
     parser.add_argument("--fifo", type=int, default=None,
                         help="SCHED_FIFO priority of the 1 kHz nodes (scripts/dlr_graph.sh --fifo)")
     parser.add_argument("--plant-loop", default="timer", choices=("timer", "deadline"),
-                        help="the realtime plant's loop (scripts/dlr_graph.sh --plant-loop)")
+                        help="distributed layout: the realtime plant's loop "
+                             "(scripts/dlr_graph.sh --plant-loop)")
+    parser.add_argument("--layout", default="chain", choices=("chain", "distributed"),
+                        help="the process layout (scripts/dlr_graph.sh --layout)")
     args = parser.parse_args(argv)
     if not (ROOT / args.config).is_file():
         print(f"error: {args.config}: parameters file not found (relative to {ROOT}). "
@@ -236,19 +297,26 @@ def main(argv=None) -> int:
     command = " ".join(["bench/soak.py"] + (argv if argv is not None else sys.argv[1:]))
     output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}"
     os.makedirs(output.parent, exist_ok=True)
-    memory, floor = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo,
-                              plant_loop=args.plant_loop)
+    memory, floor, cpu = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo,
+                                   plant_loop=args.plant_loop, layout=args.layout)
     recording = read_recording(output)
+    timing = timing_summary(recording)
+    rate = timing.get("/joint_states", {}).get("rate_hz", float("nan"))
     results = {"command": command, "config": args.config, "minutes": args.minutes,
-               "fifo": args.fifo, "plant_loop": args.plant_loop,
-               "memory": memory_summary(memory), "timing": timing_summary(recording),
+               "layout": args.layout, "fifo": args.fifo, "plant_loop": args.plant_loop,
+               "cpu": cpu_summary(cpu, rate),
+               "memory": memory_summary(memory), "timing": timing,
                "recorder": recorder_summary(recording, output),
                "supervisor_heartbeat": heartbeat_summary(recording),
                "enable": recording["enable"], "faults": recording["faults"][:5],
                "fault_reports": len(recording["faults"]),
+               "after_first_enable": after_first_enable(recording),
                "node_timing": recording["node_timing"],
                "sleep_floor": {**lateness_summary(floor), "periods": int(floor.size)}}
     print(f"soak ({command})")
+    print(f"\n{'process':24s} {'CPU ms / sim ms':>16s} {'cores':>6s}")
+    for name, row in results["cpu"].items():
+        print(f"{name:24s} {row['cpu_ms_per_simulated_ms']:16.3f} {row['cores']:6.2f}")
     print(f"\n{'process':16s} {'RSS 1 min MiB':>14s} {'RSS end MiB':>12s} {'MiB/min':>8s}")
     for name, row in results["memory"].items():
         print(f"{name:16s} {row['rss_after_1_min_mib']:14.1f} {row['rss_end_mib']:12.1f} "
@@ -279,9 +347,13 @@ def main(argv=None) -> int:
           f"reports; first: {results['faults'][:1]}")
     print(f"supervisor heartbeat (missed: gaps over the bridge's timeout): "
           f"{results['supervisor_heartbeat']}")
+    after = results["after_first_enable"]
+    print(f"\njoint_states {rate:.1f} Hz; after the first enable: "
+          + ("never enabled" if after["first_enable_s"] is None else
+             f"{after['faults']} fault reports, {after['disables']} disables"))
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2), encoding="utf-8")
-    output.unlink()
+    shutil.rmtree(output)
     return 0
 
 

@@ -4,7 +4,8 @@
 # each node handles like Ctrl-C, then wait), so the recorder closes its MCAP file.
 #
 #   scripts/dlr_graph.sh [--mode lockstep|realtime] [--duration SECONDS] [--ros2-run]
-#                        [--output runs/NAME] [--config config/FILE.yaml] [--fifo PRIO]
+#                        [--layout chain|distributed] [--output runs/NAME]
+#                        [--config config/FILE.yaml] [--fifo PRIO]
 #                        [--plant-loop timer|deadline] [--discovery localhost|subnet]
 #                        [--print-env]
 #
@@ -15,12 +16,17 @@
 #
 # lockstep: the plant owns /clock and steps once per command (use_sim_time everywhere);
 # --duration is simulated seconds (the plant ends there), however long they take.
-# realtime: the plant steps on a 1 ms wall-clock timer (use_sim_time false).
+# realtime: the plant steps on the wall clock (use_sim_time false).
+# --layout: chain (the realtime default) runs the 1 ms chain -- plant, daq_bridge,
+# joint_control -- as one loop in one process (`chain`, ubhand_bringup.chain) and the
+# other nodes one process each; distributed (the lockstep default, the only lockstep
+# layout) runs every node in its own process.
 # --fifo PRIO runs the 1 kHz nodes (plant, daq_bridge, joint_control) under SCHED_FIFO at
 # PRIO and the supervisor at PRIO + 10 (chrt; refused where the system does not permit
 # it). The other nodes, the recorder among them, keep the normal scheduler.
 # --plant-loop deadline steps the realtime plant on run_node's absolute-deadline loop
-# instead of rclpy's 1 ms timer (the plant's parameter loop).
+# instead of rclpy's 1 ms timer (the plant's parameter loop; distributed layout: the chain
+# always runs on deadlines).
 # --ros2-run starts each node with `ros2 run <pkg> <exe>` from a sourced colcon
 # workspace instead of the executables in .venv/bin.
 # Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST (whatever the calling
@@ -35,6 +41,7 @@ cd "$(dirname "$0")/.."
 mode=lockstep
 config=config/dlr_joint.yaml
 plant_loop=timer
+layout=""
 duration=""
 runner=venv
 comedi_device=""
@@ -51,6 +58,7 @@ while [ $# -gt 0 ]; do
     --config) config="$2"; shift 2 ;;
     --fifo) fifo="$2"; shift 2 ;;
     --plant-loop) plant_loop="$2"; shift 2 ;;
+    --layout) layout="$2"; shift 2 ;;
     --comedi) if [ $# -gt 1 ] && [ "${2#--}" = "$2" ]; then comedi_device="$2"; shift 2;
               else comedi_device=/dev/comedi0; shift; fi; mode=realtime ;;
     --discovery) discovery="$2"; shift 2 ;;
@@ -72,6 +80,14 @@ case "$mode" in
   lockstep) sim_time=true; plant_mode=lockstep ;;
   realtime) sim_time=false; plant_mode=realtime ;;
   *) echo "error: --mode must be lockstep or realtime, got '$mode'" >&2; exit 2 ;;
+esac
+if [ -z "$layout" ]; then
+  if [ "$mode" = realtime ]; then layout=chain; else layout=distributed; fi
+fi
+case "$layout" in
+  chain) [ "$mode" = realtime ] || { echo "error: --layout chain is realtime only (in lockstep each node already runs when its input comes). Fix: --mode realtime, or --layout distributed." >&2; exit 2; } ;;
+  distributed) ;;
+  *) echo "error: --layout must be chain or distributed, got '$layout'" >&2; exit 2 ;;
 esac
 
 case "$discovery" in
@@ -106,10 +122,13 @@ start() {  # start <package> <executable> [param:=value ...]  (node-qualified: a
   local cmd
   if [ "$runner" = ros2 ]; then cmd=(ros2 run "$pkg" "$exe"); else cmd=(".venv/bin/$exe"); fi
   local node="$exe" extra=() assignment prefix=()
-  for assignment in "use_sim_time:=$sim_time" "$@"; do extra+=(-p "$node:$assignment"); done
+  for assignment in "use_sim_time:=$sim_time" "$@"; do
+    # The chain's nodes take node-qualified assignments as given (node:param:=value).
+    if [ "$exe" = chain ]; then extra+=(-p "$assignment"); else extra+=(-p "$node:$assignment"); fi
+  done
   if [ -n "$fifo" ]; then
     case "$exe" in
-      plant|daq_bridge|joint_control) prefix=(chrt -f "$fifo") ;;
+      plant|daq_bridge|joint_control|chain) prefix=(chrt -f "$fifo") ;;
       supervisor) prefix=(chrt -f "$(( fifo + 10 ))") ;;
     esac
   fi
@@ -148,15 +167,25 @@ start supervisor recorder "output:=$output"
 start supervisor supervisor
 start ubhand_control trajectory
 start ubhand_control kinematics
-start ubhand_control joint_control
-if [ -n "$comedi_device" ]; then
-  start daq_bridge daq_bridge "backend:=comedi" "device:=$comedi_device"
+if [ "$layout" = chain ]; then
+  sleep 2 &        # let the other nodes discover each other before the chain starts;
+  wait $!          # (waiting on a background sleep lets Ctrl-C run the trap at once)
+  if [ -n "$comedi_device" ]; then
+    start ubhand_bringup chain "daq_bridge:backend:=comedi" "daq_bridge:device:=$comedi_device"
+  else
+    start ubhand_bringup chain
+  fi
 else
-  start daq_bridge daq_bridge
+  start ubhand_control joint_control
+  if [ -n "$comedi_device" ]; then
+    start daq_bridge daq_bridge "backend:=comedi" "device:=$comedi_device"
+  else
+    start daq_bridge daq_bridge
+  fi
+  sleep 2 &        # let every node discover the others before the plant starts time
+  wait $!
 fi
-sleep 2 &          # let every node discover the others before the plant starts time;
-wait $!            # (waiting on a background sleep lets Ctrl-C run the trap at once)
-if [ -z "$comedi_device" ]; then
+if [ "$layout" = distributed ] && [ -z "$comedi_device" ]; then
   if [ "$mode" = lockstep ] && [ -n "$duration" ]; then
     start tendon_sim plant "mode:=$plant_mode" "loop:=$plant_loop" "end_time:=$duration"
   else

@@ -1,4 +1,8 @@
-"""Sampling helpers for whole-graph tests."""
+"""Sampling helpers for whole-graph tests, and running a graph's script to its end."""
+import os
+import signal
+import subprocess
+
 import numpy as np
 
 from ubhand_description.models.dlr_joint import stiffness
@@ -21,3 +25,18 @@ def record(graph, until: float) -> dict:
     states = np.array(states)
     return {"t": np.array(times), "x": states, "applied": np.array(applied),
             "stiffness": np.array([stiffness(x[0], x[2], x[4], PARAMS) for x in states])}
+
+
+def run_to_end(command, timeout: float, **kwargs) -> subprocess.CompletedProcess:
+    """Run ``command`` (text output captured) in a session of its own until it ends or
+    ``timeout`` [s] passes; whatever happens, its process group (a script and every
+    node it started) is killed before this returns or raises."""
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, start_new_session=True, **kwargs)
+    try:
+        stdout, stderr = process.communicate(timeout=timeout)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)

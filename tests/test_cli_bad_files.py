@@ -44,3 +44,14 @@ def test_a_bad_file_exits_2_with_a_message(command, argv, words, tmp_path, capsy
     err = capsys.readouterr().err
     for word in words:
         assert word in err, err
+
+
+@pytest.mark.parametrize("command", [dlr_demo, hand_demo])
+def test_a_demos_help_says_what_it_does_in_whole_sentences(command, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        command(["--help"])
+    assert stopped.value.code == 0
+    text = capsys.readouterr().out
+    description = " ".join(text.split("\n\n")[1].split())
+    assert description.endswith("."), description
+    assert "from the recording itself." in description

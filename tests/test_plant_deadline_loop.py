@@ -36,3 +36,18 @@ def test_the_deadline_loop_steps_the_realtime_plant_once_per_deadline(context):
         plant.destroy_node()
         lockstep.destroy_node()
         on_timer.destroy_node()
+
+
+def test_a_loop_under_sched_fifo_where_permitted_and_says_why_not_elsewhere():
+    import ast
+    import subprocess
+    import sys
+
+    # In a child: the test process itself stays on the normal scheduler.
+    code = ("import os; from node_support.loop import realtime_priority; "
+            "refused = realtime_priority(10); "
+            "print(repr(refused)); print(os.sched_getscheduler(0) == os.SCHED_FIFO)")
+    lines = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, timeout=60).stdout.splitlines()
+    refused, fifo = ast.literal_eval(lines[0]), lines[1] == "True"
+    assert (refused == "" and fifo) or ("Fix:" in refused and not fifo), lines

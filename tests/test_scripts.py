@@ -9,6 +9,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from conftest import ROOT
+from graph_helpers import run_to_end
 from node_support.core.bag import bag_file
 
 SCRIPT = ROOT / "scripts" / "dlr_graph.sh"
@@ -50,17 +51,8 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
     """--duration in lockstep is simulated time: 0.5 s is samples 0 to 500 ms, each once,
     however slow the machine."""
     output = tmp_path / "multi"
-    process = subprocess.Popen(["bash", str(SCRIPT), "--mode", "lockstep", "--duration",
-                                "0.5", "--output", str(output)], stdout=subprocess.DEVNULL,
-                               stderr=subprocess.PIPE, text=True, cwd=ROOT,
-                               start_new_session=True)
-    try:
-        _, stderr = process.communicate(timeout=600)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
-            process.wait()
-    result = subprocess.CompletedProcess(process.args, process.returncode, "", stderr)
+    result = run_to_end(["bash", str(SCRIPT), "--mode", "lockstep", "--duration", "0.5",
+                         "--output", str(output)], timeout=600, cwd=ROOT)
     assert result.returncode == 0, result.stderr[-2000:]
     counts, enables, stamps = read_back(output)
     assert counts["/joint_states"] == 501

@@ -23,6 +23,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'chain = ubhand_bringup.chain:main',
             'dlr_demo = ubhand_bringup.demo:main',
             'hand_demo = ubhand_bringup.hand_demo:main',
         ],

@@ -14,15 +14,18 @@ _HOMES = {
     "ConfigError": "ubhand_description.core.validation",
     "Field": "ubhand_description.core.validation",
     "DeadlineTask": ".loop", "next_deadline": ".loop", "run_deadline_loop": ".loop",
-    "run_node": ".loop",
-    "PartialState": ".messages", "joint_state": ".messages", "read_joint_state": ".messages",
+    "run_node": ".loop", "run_nodes": ".loop",
+    "PartialState": ".messages", "JointStateBuffer": ".messages", "doubles": ".messages",
+    "int32_codes": ".messages", "joint_state": ".messages", "read_joint_state": ".messages",
     "read_partial_joint_state": ".messages", "stamp_from_seconds": ".messages",
-    "stamp_seconds": ".messages",
+    "stamp_seconds": ".messages", "stamp_from_nanoseconds": ".messages",
+    "wall_stamp": ".messages",
     "ROS_PARAMETERS": ".parameters", "declare_validated": ".parameters",
     "is_lockstep": ".parameters", "node_options": ".parameters",
     "LOCKSTEP_WRITER_DEPTH": ".qos", "latched_qos": ".qos", "setpoint_qos": ".qos",
     "stream_qos": ".qos",
     "StatusReporter": ".status",
+    "Streams": ".streams", "connect_streams": ".streams",
 }
 __all__ = sorted(_HOMES)
 

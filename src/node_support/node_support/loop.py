@@ -26,6 +26,7 @@ class DeadlineTask:
     timer: Any = None
     wake: LoopTiming | None = None
     serve_between: bool = False
+    priority: int | None = None
 
     def __post_init__(self):
         if self.wake is None:
@@ -56,17 +57,42 @@ def _set_timer_slack(nanoseconds: int) -> None:
         pass
 
 
+def realtime_priority(priority: int) -> str:
+    """Put the calling thread under SCHED_FIFO at ``priority``, as ros2_control's
+    controller manager does its update loop: a 1 kHz loop that other processes can
+    preempt misses its periods whenever the machine is busy. Threads started before
+    (DDS's, the executor's) keep the normal scheduler. Returns '' when done, else why
+    not (the loop then runs at normal priority)."""
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except (PermissionError, OSError, AttributeError) as error:
+        return (f"SCHED_FIFO {priority} not permitted ({error}); the loop runs at normal "
+                f"priority. Fix: grant CAP_SYS_NICE or an rtprio limit (ulimit -r).")
+    return ""
+
+
 def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], bool],
                       lead: float = DEADLINE_LEAD) -> None:
     """Run ``task`` on absolute deadlines while ``keep_going()``: sleep to ``lead``
-    before the deadline, serve the callbacks that came meanwhile and until the deadline
-    (the executor polled, not waited on: its own wake-up is far coarser than a sleep's
-    here), then ``task.run`` serves the deadline. With ``task.serve_between`` the
-    executor is waited on instead of the sleep, so callbacks are served as they come.
-    Timer slack is set to 1 ns."""
+    before the deadline, serve one callback that came meanwhile (the executor polled,
+    not waited on: its own wake-up is far coarser than a sleep's here), wait out the
+    lead, then ``task.run`` serves the deadline. Without ``serve_between`` the node's
+    callbacks are thus served at up to one a period (its inputs from outside the loop
+    come at a few hundred a second: set-points, the supervisor's enable and heartbeat,
+    its own status timers). With ``task.serve_between`` the executor is waited on
+    instead of the sleep, so callbacks are served as they come. Timer slack is set to
+    1 ns."""
     if task.timer is not None:
         task.timer.cancel()
     _set_timer_slack(1)
+    if task.priority is not None:
+        refused = realtime_priority(task.priority)
+        if refused:
+            import sys
+
+            print(f"warning: {refused}", file=sys.stderr)
     deadline = time.perf_counter() + task.period
     while keep_going():
         remaining = deadline - time.perf_counter()
@@ -76,24 +102,37 @@ def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], boo
                 remaining = deadline - time.perf_counter()
         elif remaining > lead:
             time.sleep(remaining - lead)
+        # One callback served a period (a poll costs ~30 us here, as much as the lead
+        # itself: polling to the deadline would cost the loop a tenth of a core); the
+        # rest of the lead is waited out on the clock.
         executor.spin_once(timeout_sec=0.0)
         while time.perf_counter() < deadline:
-            executor.spin_once(timeout_sec=0.0)
+            pass
         task.wake.cycle(time.perf_counter(), deadline)
         task.run(deadline)
         deadline = next_deadline(deadline, time.perf_counter(), task.period)
 
 
 def run_node(node_class, args=None) -> None:
-    """Entry point of every node: start, spin until Ctrl-C or SIGTERM, stop cleanly.
+    """Entry point of every node: start, spin until Ctrl-C or SIGTERM, stop cleanly
+    (:func:`run_nodes` with the one node ``node_class()``)."""
+    run_nodes(lambda: [node_class()], args)
 
+
+def run_nodes(build: Callable[[], list], args=None) -> None:
+    """Run the nodes ``build()`` returns in one process, one thread, until Ctrl-C or
+    SIGTERM, or until one says it has ``finished``; stop cleanly.
+
+    ``build`` is called after ``rclpy.init(args)``: its nodes take the command line's
+    ``--ros-args``. When one of them has a ``deadline_task``, it runs on absolute
+    deadlines (:func:`run_deadline_loop`) and the others' callbacks are served between.
     A :class:`ConfigError` at start-up is printed as one line naming the parameter and
     the fix, and the process exits with status 2 instead of a traceback. rclpy's own
-    signal handler is off: it would shut the context down before the node could make
-    its last moves (the bridge zeroes its outputs, the recorder closes its file).
+    signal handler is off: it would shut the context down before the nodes could make
+    their last moves (the bridge zeroes its outputs, the recorder closes its file).
     Instead SIGINT and SIGTERM set a flag that the spin loop checks between bounded
     waits, so no exception is thrown into the middle of a callback or of the executor,
-    and the node is destroyed while the context still works.
+    and the nodes are destroyed while the context still works.
     """
     import faulthandler
     import signal
@@ -111,19 +150,20 @@ def run_node(node_class, args=None) -> None:
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    node = executor = None
+    nodes, executor = [], None
     try:
-        node = node_class()
+        nodes = build()
         # rclpy's C++ events executor: the Python SingleThreadedExecutor rebuilds its wait
         # set on every wake, which kept the realtime DLR graph (separate processes, 2
         # cores) at 376 of its 1000 samples a second; with this one, 848 (README).
         executor = EventsExecutor()
-        executor.add_node(node)
-        task = getattr(node, "deadline_task", None)
-        if task is not None:
-            # A 1 kHz node in its own process: its work on absolute deadlines, its
+        for node in nodes:
+            executor.add_node(node)
+        tasks = [n.deadline_task for n in nodes if getattr(n, "deadline_task", None)]
+        if tasks:
+            # A 1 kHz task in its own process: its work on absolute deadlines, the
             # callbacks served in between, not a timer of the executor.
-            run_deadline_loop(executor, task, lambda: rclpy.ok() and not stop)
+            run_deadline_loop(executor, tasks[0], lambda: rclpy.ok() and not stop)
         # Bounded waits: the flag is seen within 0.1 s even when nothing arrives (a
         # node on simulated time whose /clock has stopped would otherwise wait forever).
         # A node that says it has finished ends FINISH_GRACE later, so that readers still
@@ -131,7 +171,7 @@ def run_node(node_class, args=None) -> None:
         finished_at = None
         while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=0.1)
-            if getattr(node, "finished", False):
+            if any(getattr(node, "finished", False) for node in nodes):
                 finished_at = finished_at or time.monotonic()
                 if time.monotonic() - finished_at > FINISH_GRACE:
                     break
@@ -139,13 +179,13 @@ def run_node(node_class, args=None) -> None:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
     finally:
-        # Take the node out of the executor before destroying it: destroying a node an
-        # executor still holds can spin forever in rclpy's destroy_node (its guard
+        # Take the nodes out of the executor before destroying them: destroying a node
+        # an executor still holds can spin forever in rclpy's destroy_node (its guard
         # condition stays in use), which hung stops here.
         if executor is not None:
-            if node is not None:
+            for node in nodes:
                 executor.remove_node(node)
             executor.shutdown(timeout_sec=1.0)
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()

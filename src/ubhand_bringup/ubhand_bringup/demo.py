@@ -1,5 +1,5 @@
 """The DLR joint demo: the whole graph in lockstep through a position and stiffness
-trajectory, recorded to MCAP, then summarised from the recording itself.
+trajectory, recorded to a bag, then summarised from the recording itself.
 
 The plant runs a "reality" profile (Coulomb friction on the link, which the thesis's
 model neglects), and the demo ends with the sim-to-real diagnosis of its own recording
@@ -87,7 +87,7 @@ def run_graph(graph, duration: float) -> DemoRun:
 
 
 def _parse(argv):
-    parser = demo_arguments("dlr_demo", __doc__.splitlines()[0], "config/dlr_joint.yaml")
+    parser = demo_arguments("dlr_demo", " ".join(__doc__.split("\n\n")[0].split()), "config/dlr_joint.yaml")
     parser.add_argument("--board", choices=("sim", "comedi-stub"), default="sim",
                         help="sim: the plant node behind the sim backend; comedi-stub: the "
                              "comedi backend on a comedilib stand-in built here with cc, "

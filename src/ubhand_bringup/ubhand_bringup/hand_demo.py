@@ -1,5 +1,5 @@
 """The UB Hand 3 demo: the whole hand graph in lockstep through the grasp sequences of
-thesis 2.7, recorded to MCAP, then summarised from the recording itself.
+thesis 2.7, recorded to a bag, then summarised from the recording itself.
 
 Run ``hand_demo`` (or ``make demo``) from the repository root.
 """
@@ -16,7 +16,7 @@ from .demo import checked_config, demo_arguments, recording_path, run_graph
 
 
 def _parse(argv):
-    parser = demo_arguments("hand_demo", __doc__.splitlines()[0], "config/ub_hand.yaml")
+    parser = demo_arguments("hand_demo", " ".join(__doc__.split("\n\n")[0].split()), "config/ub_hand.yaml")
     parser.add_argument("--mode", choices=("joint", "fingertip", "impedance"), default=None,
                         help="the kinematics task's set-point space (default: the config's)")
     parser.add_argument("--trajectory", default=None,

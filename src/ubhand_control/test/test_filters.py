@@ -1,7 +1,6 @@
 """The reference filter: (s + w)^n y = w^n r, sampled exactly."""
 import math
 
-import numpy as np
 import pytest
 
 from ubhand_control.core.filters import ReferenceFilter

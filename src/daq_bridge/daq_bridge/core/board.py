@@ -68,11 +68,6 @@ class BoardDescription:
     adc: AnalogRange
     counter_bits: int
 
-    def unwrap_counter(self, previous: int, raw: int) -> int:
-        """Signed count change from ``previous`` to ``raw`` across counter wrap-around."""
-        span = 1 << self.counter_bits
-        delta = (raw - previous) % span
-        return delta - span if delta >= span // 2 else delta
 
 
 # Sensoray 626: 4 x 14-bit DAC and 16 x 16-bit differential ADC, both +-10 V;

@@ -29,6 +29,7 @@ import numpy as np
 
 from ubhand_description.core.validation import ConfigError, Field, load_yaml_file, validate
 
+from . import codec
 from .board import BOARDS, BoardDescription
 
 TOP_KEYS = ("board", "sample_clock", "actuators", "encoders", "analog_inputs", "multiplexer")
@@ -181,18 +182,34 @@ class ChannelMap:
         return {key: [j for j, s in slot_of.items() if key is None or s in (None, key)]
                 for key in keys}
 
+    @functools.cached_property
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """Each channel list as index, scale and slot arrays for :mod:`.codec`."""
+        def column(items, attribute, dtype):
+            return np.array([getattr(item, attribute) for item in items], dtype=dtype)
+
+        return {"dac": column(self.actuators, "dac", np.int64),
+                "actuator_scale": column(self.actuators, "scale", float),
+                "limit": column(self.actuators, "limit", float),
+                "actuator_slot": column(self.actuators, "slot", np.int64),
+                "counter": column(self.encoders, "counter", np.int64),
+                "sign": column(self.encoders, "sign", float),
+                "offset": column(self.encoders, "offset", float),
+                "rad_per_count": column(self.encoders, "rad_per_count", float),
+                "adc": column(self.analog, "adc", np.int64),
+                "analog_scale": column(self.analog, "scale", float),
+                "analog_slot": column(self.analog, "slot", np.int64)}
+
     def encode_outputs(self, values: np.ndarray, slot: int = 0) -> np.ndarray:
         """DAC codes, shape (n_dac,), for actuator values in :attr:`actuator_names` order:
         the actuators of multiplexer ``slot`` on their channels.
 
         Values are clipped to each actuator's limit; unused channels are held at 0 V.
         """
-        volts = np.zeros(self.board.n_dac)
-        for actuator, value in zip(self.actuators, values):
-            if actuator.slot == slot:
-                volts[actuator.dac] = (np.clip(value, -actuator.limit, actuator.limit)
-                                       / actuator.scale)
-        return self.board.dac.from_phys(volts)
+        a, dac = self._arrays, self.board.dac
+        return codec.encode_outputs(np.asarray(values, dtype=float), a["dac"],
+                                    a["actuator_scale"], a["limit"], a["actuator_slot"], slot,
+                                    self.board.n_dac, dac.min, dac.max, dac.maxdata)
 
     def zero_output_codes(self) -> np.ndarray:
         """DAC codes that command zero on every actuator, shape (n_dac,)."""
@@ -201,13 +218,23 @@ class ChannelMap:
     def decode_outputs(self, codes: np.ndarray) -> np.ndarray:
         """Actuator values, shape (n_actuators,), that DAC ``codes`` produce (each
         actuator read from its channel, whatever slot is selected)."""
-        volts = self.board.dac.to_phys(codes)
-        return np.array([a.scale * volts[a.dac] for a in self.actuators])
+        a, dac = self._arrays, self.board.dac
+        return codec.decode_channels(np.asarray(codes, dtype=np.int64), a["dac"],
+                                     a["actuator_scale"], dac.min, dac.max, dac.maxdata)
+
+    @functools.cached_property
+    def _slot_masks(self) -> dict[tuple[int, bool], np.ndarray]:
+        return {(slot, analog): np.array([c.slot == slot for c in channels], dtype=bool)
+                for slot in range(self.slots)
+                for analog, channels in ((False, self.actuators), (True, self.analog))}
 
     def slot_mask(self, slot: int, analog: bool = False) -> np.ndarray:
-        """Which actuators (or analog inputs) multiplexer ``slot`` serves, shape (n,)."""
-        channels = self.analog if analog else self.actuators
-        return np.array([c.slot == slot for c in channels], dtype=bool)
+        """Which actuators (or analog inputs) multiplexer ``slot`` serves, shape (n,)
+        (a shared array: copy it to change it)."""
+        mask = self._slot_masks.get((slot, analog))
+        if mask is None:
+            return np.zeros(len(self.analog if analog else self.actuators), dtype=bool)
+        return mask
 
     # -- inputs: physical <-> counter codes -----------------------------------------------
     def encode_inputs(self, signals, tick: int, slot: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -221,18 +248,21 @@ class ChannelMap:
         counters : ndarray of int, shape (n_counter,)
             Counter values, wrapped to the counter width; the sample clock counts ``tick``.
         """
-        span = 1 << self.board.counter_bits
-        counters = np.zeros(self.board.n_counter, dtype=np.int64)
-        for encoder in self.encoders:
-            counts = math.floor(encoder.sign * (signals[encoder.name] - encoder.offset)
-                                / encoder.rad_per_count + 0.5)
-            counters[encoder.counter] = counts % span
-        counters[self.clock_counter] = tick % span
-        volts = np.zeros(self.board.n_adc)
-        for channel in self.analog:
-            if channel.slot == slot:
-                volts[channel.adc] = signals[channel.name] / channel.scale
-        return self.board.adc.from_phys(volts), counters
+        return self.encode_input_values(
+            np.array([signals[e.name] for e in self.encoders], dtype=float),
+            np.array([signals[a.name] for a in self.analog], dtype=float), tick, slot)
+
+    def encode_input_values(self, positions: np.ndarray, analog: np.ndarray, tick: int,
+                            slot: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`encode_inputs` from arrays: encoder angles [rad], shape (n_encoders,),
+        and analog values, shape (n_analog,), in map order."""
+        a, board = self._arrays, self.board
+        counters, adc = codec.encode_inputs(
+            positions, a["sign"], a["offset"], a["rad_per_count"], a["counter"],
+            board.n_counter, 1 << board.counter_bits, tick, self.clock_counter, analog,
+            a["adc"], a["analog_scale"], a["analog_slot"], slot, board.n_adc, board.adc.min,
+            board.adc.max, board.adc.maxdata)
+        return adc, counters
 
     def joint_fields(self, positions: np.ndarray, analog: np.ndarray, slot: int | None = None
                      ) -> tuple[list[str], dict[str, np.ndarray]]:
@@ -258,8 +288,9 @@ class ChannelMap:
     def decode_analog(self, adc: np.ndarray) -> np.ndarray:
         """Physical values of the analog inputs, in map order, from ADC codes (each
         input read from its channel, whatever slot is selected)."""
-        volts = self.board.adc.to_phys(np.asarray(adc))
-        return np.array([a.scale * volts[a.adc] for a in self.analog])
+        a, rng = self._arrays, self.board.adc
+        return codec.decode_channels(np.asarray(adc, dtype=np.int64), a["adc"],
+                                     a["analog_scale"], rng.min, rng.max, rng.maxdata)
 
 
 class InputDecoder:
@@ -281,16 +312,15 @@ class InputDecoder:
     def decode(self, counters: np.ndarray) -> tuple[float, np.ndarray]:
         """Sample time [s] and encoder positions [rad] in :attr:`ChannelMap.encoder_names` order."""
         counters = np.asarray(counters, dtype=np.int64)
-        board = self._map.board
+        span = 1 << self._map.board.counter_bits
         if self._raw is None:
-            span = 1 << board.counter_bits
             self._counts = np.where(counters >= span // 2, counters - span, counters)
         else:
-            self._counts = self._counts + np.array(
-                [board.unwrap_counter(int(a), int(b)) for a, b in zip(self._raw, counters)])
+            self._counts = codec.unwrap_counters(self._counts, self._raw, counters, span)
         self._raw = counters
-        positions = np.array([e.sign * self._counts[e.counter] * e.rad_per_count + e.offset
-                              for e in self._map.encoders])
+        a = self._map._arrays
+        positions = codec.decode_positions(self._counts, a["sign"], a["rad_per_count"],
+                                           a["offset"], a["counter"])
         return float(self._counts[self._map.clock_counter]) * self._map.period, positions
 
 

@@ -41,10 +41,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Header, Int32MultiArray
 
 from node_support.core.timing import LoopTiming
-from node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
-                                     declare_validated, is_lockstep, joint_state, latched_qos,
-                                     node_options, read_joint_state, run_node,
-                                     stamp_from_seconds, stamp_seconds, stream_qos)
+from node_support import (ConfigError, DeadlineTask, Field, JointStateBuffer, StatusReporter,
+                          Streams, declare_validated, int32_codes, is_lockstep, latched_qos,
+                          node_options, read_joint_state, run_node, stamp_from_seconds,
+                          stamp_seconds, stream_qos, wall_stamp)
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
@@ -90,13 +90,15 @@ class BridgeNode(Node):
         channel_map = load_channel_map(c["channel_map"])
         self._lockstep = is_lockstep(self)
         qos, writer = stream_qos(self._lockstep), stream_qos(self._lockstep, writer=True)
+        self.streams = Streams(self)
         if c["backend"] == "sim" and c["loop"] == "deadline":
             raise ConfigError(f"node '{self.get_name()}' parameters: 'loop' = 'deadline' "
                               f"needs a polled board; the sim backend follows the plant's "
                               f"samples. Fix: use loop 'timer', or give the plant loop "
                               f"'deadline'.")
         if c["backend"] == "sim":
-            self._dac_pub = self.create_publisher(Int32MultiArray, "board/dac", writer)
+            self._dac_pub = self.streams.writer(Int32MultiArray, "board/dac", writer)
+            self._dac_msg = Int32MultiArray()
             self.backend = SimBackend(channel_map, self._send_codes)
         else:
             from ..core.comedi import ComediBackend       # loads comedilib only when chosen
@@ -120,8 +122,9 @@ class BridgeNode(Node):
                                   f"{channel_map.source}. Fix: use "
                                   f"safe_state 'zero' for another device.")
             self._dlr = load_dlr_joint(c["description_file"] or None)
-        self._state_pub = self.create_publisher(JointState, "joint_states", writer)
-        self.create_subscription(JointState, "motor_command", self._on_command, qos)
+        self._state_pub = self.streams.writer(JointState, "joint_states", writer)
+        self._state_msg = JointStateBuffer()
+        self.streams.reader(JointState, "motor_command", self._on_command, qos)
         self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
         gated = self._lockstep and c["require_enable"]
         self.create_subscription(Header, "supervisor/heartbeat", self._on_heartbeat,
@@ -144,15 +147,15 @@ class BridgeNode(Node):
                                      hardware_id=channel_map.board.name, timing=self.timing)
         self.status.message = self._output_state()
         if c["backend"] == "sim":
-            self.create_subscription(Int32MultiArray, "board/inputs", self._on_board, qos)
+            self.streams.reader(Int32MultiArray, "board/inputs", self._on_board, qos)
         else:
-            timer = self.create_timer(channel_map.period, self._poll)
+            self.poll_timer = self.create_timer(channel_map.period, self.poll)
             if c["loop"] == "deadline":
                 # The board is this node's clock on hardware: its reads on absolute
                 # deadlines when it runs by itself (each command written the moment it
                 # comes, not at the next deadline); spun by another executor, on the timer.
-                self.deadline_task = DeadlineTask(channel_map.period, lambda _: self._poll(),
-                                                  timer, serve_between=True)
+                self.deadline_task = DeadlineTask(channel_map.period, lambda _: self.poll(),
+                                                  self.poll_timer, serve_between=True)
 
     def _safe(self) -> np.ndarray:
         """The device's safe state for the actuators (core.safe_state)."""
@@ -165,7 +168,8 @@ class BridgeNode(Node):
 
     # -- board side ------------------------------------------------------------------
     def _send_codes(self, codes: np.ndarray) -> None:
-        self._dac_pub.publish(Int32MultiArray(data=[int(c) for c in codes]))
+        self._dac_msg.data = int32_codes(codes)       # refilled: read at once (plant_node)
+        self._dac_pub.publish(self._dac_msg)
 
     def _output_state(self) -> str:
         return ("enabled" if self.guard.enabled
@@ -197,9 +201,11 @@ class BridgeNode(Node):
         if not result.ok:
             self._board_error(result.message)
             return
-        self._poll()
+        self.poll()
 
-    def _poll(self) -> None:
+    def poll(self) -> None:
+        """One board cycle: read a sample, publish it, write what the guard decides
+        (the comedi backend's period; ``poll_timer`` runs it when nothing else does)."""
         result, sample = self.backend.read()
         if not result.ok:
             self._board_error(result.message)
@@ -212,7 +218,7 @@ class BridgeNode(Node):
         # publishes it on /clock); in realtime it counts from the plant's start, and a
         # stamp on it could not be compared with any other node's.
         stamp = (stamp_from_seconds(sample.time) if self._lockstep and sample.time is not None
-                 else self.get_clock().now().to_msg())
+                 else self.get_clock().now().to_msg() if self._lockstep else wall_stamp())
         verdict = self.guard.sample(stamp_seconds(stamp), sample.time)
         if not verdict.accepted:
             return
@@ -228,7 +234,7 @@ class BridgeNode(Node):
             self._write_safe()
         names, fields = self.backend.channel_map.joint_fields(sample.positions, sample.analog,
                                                               sample.slot)
-        self._state_pub.publish(joint_state(self, names, stamp=stamp, **fields))
+        self._state_pub.publish(self._state_msg.fill(names, stamp, **fields))
 
     # -- controller side -------------------------------------------------------------
     def _on_command(self, msg: JointState) -> None:

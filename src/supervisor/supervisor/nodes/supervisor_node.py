@@ -248,11 +248,12 @@ class SupervisorNode(Node):
             self.barrier.add(name, stamp, msg)
             self._judge_ready()
             return
-        self.watchdog.heard(name, stamp_seconds(msg.header.stamp), self._now())
+        now = self._now()           # one clock read a message: rclpy's costs ~15 us
+        self.watchdog.heard(name, stamp_seconds(msg.header.stamp), now)
         reason = self._limit_violation(name, msg)
-        self.watchdog.signal(name, not reason, reason, self._now())
+        self.watchdog.signal(name, not reason, reason, now)
         # At once, not at the next check: this message may make its stream late.
-        self.watchdog.check(self._now())
+        self.watchdog.check(now)
         self._publish_enable()
 
     # -- lockstep: judged sample by sample, on stamps --------------------------------

@@ -82,6 +82,16 @@ class VirtualBoard:
         # Sample tick at which each actuator last took a value (-1: never).
         self.latched_at = np.full(len(channel_map.actuators), -1, dtype=np.int64)
         self.stuck: dict[str, float] = {}
+        index = {name: i for i, name in enumerate(model.output_names)}
+        self._encoder_outputs = np.array([index[e.name] for e in channel_map.encoders],
+                                         dtype=np.int64)
+        self._analog_outputs = np.array([index[a.name] for a in channel_map.analog],
+                                        dtype=np.int64)
+        # The outputs of one state are read twice a period (the board's sensors and the
+        # plant's true state); a hand's cost ~0.2 ms each. Kept while ``x`` is the same
+        # array: a step replaces it (whoever edits it in place must assign it anew).
+        self._outputs_of: np.ndarray | None = None
+        self._outputs = np.zeros(len(index))
 
     @property
     def time(self) -> float:
@@ -108,7 +118,15 @@ class VirtualBoard:
 
     def outputs(self) -> dict[str, float]:
         """True (unquantized) outputs by name."""
-        return dict(zip(self.model.output_names, self.model.output(self.x)))
+        return dict(zip(self.model.output_names, self._output_values()))
+
+    def _output_values(self) -> np.ndarray:
+        """The model's outputs at the current state, shape (n_outputs,), computed once
+        per state (shared: copy to change)."""
+        if self._outputs_of is not self.x:
+            self._outputs = np.asarray(self.model.output(self.x), dtype=float)
+            self._outputs_of = self.x
+        return self._outputs
 
     def stick(self, signal: str, value: float) -> None:
         """Fault injection: the sensor of ``signal`` reads ``value`` from now on."""
@@ -119,7 +137,13 @@ class VirtualBoard:
     def read(self) -> np.ndarray:
         """Board input message: ADC codes (of the addressed slot's sensors), counter values
         and, with a multiplexer, that slot: shape (n_adc + n_counter [+ 1],)."""
-        adc, counters = self.channel_map.encode_inputs({**self.outputs(), **self.stuck},
-                                                       self.tick, self.input_select)
+        values = self._output_values()
+        if self.stuck:
+            values = values.copy()
+            for name, value in self.stuck.items():
+                values[self.model.output_names.index(name)] = value
+        adc, counters = self.channel_map.encode_input_values(
+            values[self._encoder_outputs], values[self._analog_outputs], self.tick,
+            self.input_select)
         tail = [] if self.channel_map.multiplexer is None else [self.input_select]
         return np.concatenate([adc, counters, np.array(tail, dtype=np.int64)])

@@ -30,9 +30,10 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
 from node_support.core.timing import LoopTiming
-from node_support import (ConfigError, DeadlineTask, Field, StatusReporter,
-                                     declare_validated, joint_state, next_deadline,
-                                     node_options, run_node, stamp_from_seconds, stream_qos)
+from node_support import (ConfigError, DeadlineTask, Field, StatusReporter, Streams,
+                          declare_validated, int32_codes, joint_state, next_deadline,
+                          node_options, run_node, stamp_from_seconds, stream_qos,
+                          wall_stamp)
 
 from ubhand_description.models.integrators import ExecutionStats
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
@@ -65,6 +66,10 @@ SCHEMA = {
     "end_time": Field("float", default=0.0, low=0.0,
                       doc="lockstep: simulated time at which the plant stops and its node "
                           "ends; 0 = never [s]"),
+    "state_decimation": Field("int", default=1, low=0, high=1000,
+                              doc="publish plant/state (the true, unquantized outputs) every "
+                                  "this many samples; 0 = never (a realtime graph saves one "
+                                  "publish a period)"),
     "initial_positions": Field("float_list", default=[0.0, 0.0, 0.0], length=3,
                                doc="dlr_joint: theta, alpha, beta; pendulum: alpha, "
                                    "theta (and one unused) at t = 0 [rad]"),
@@ -103,11 +108,12 @@ class PlantNode(Node):
             lambda: time.perf_counter() - self._step_started > budget) if budget else None)
         self.lockstep = self.config["mode"] == "lockstep"
         qos, writer = stream_qos(self.lockstep), stream_qos(self.lockstep, writer=True)
-        self._inputs_pub = self.create_publisher(Int32MultiArray, "board/inputs", writer)
+        self.streams = Streams(self)
+        self._inputs_pub = self.streams.writer(Int32MultiArray, "board/inputs", writer)
         self._truth_pub = self.create_publisher(JointState, "plant/state", writer)
         self._clock_pub = (self.create_publisher(ClockMsg, "/clock", writer) if self.lockstep
                            else None)
-        self.create_subscription(Int32MultiArray, "board/dac", self._on_dac, qos)
+        self.streams.reader(Int32MultiArray, "board/dac", self._on_dac, qos)
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         # Reported on the wall clock: in lockstep simulated time stops when the graph does.
         self.execution = ExecutionStats()
@@ -123,9 +129,10 @@ class PlantNode(Node):
                                      clock=self._wall, timing=self.timing)
         self._last_publish = -float("inf")
         board = self.board.channel_map.board
-        self._layout_adc = MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc)
-        self._layout_counter = MultiArrayDimension(label="counter", size=board.n_counter,
-                                                   stride=board.n_counter)
+        self._inputs_msg = Int32MultiArray()
+        self._inputs_msg.layout.dim = [
+            MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc),
+            MultiArrayDimension(label="counter", size=board.n_counter, stride=board.n_counter)]
         if self.lockstep:
             # The first sample goes out on the first watchdog tick, not from here, so that
             # nodes created after the plant (a recorder) can subscribe first.
@@ -147,8 +154,8 @@ class PlantNode(Node):
         n_dac, muxed = channel_map.board.n_dac, channel_map.multiplexer is not None
         codes = data[:n_dac]
         selects = [int(v) for v in data[n_dac:]] if muxed else [0, 0]
-        if (len(data) != n_dac + 2 * int(muxed) or np.any(codes < 0)
-                or np.any(codes > channel_map.board.dac.maxdata)
+        if (len(data) != n_dac + 2 * int(muxed) or codes.min() < 0
+                or codes.max() > channel_map.board.dac.maxdata
                 or not (0 <= selects[0] <= channel_map.slots and 0 <= selects[1] < channel_map.slots)):
             self.status.counters["rejected_writes"] += 1
             return
@@ -222,14 +229,16 @@ class PlantNode(Node):
             stamp = stamp_from_seconds(self.board.time)
             self._clock_pub.publish(ClockMsg(clock=stamp))
         else:
-            stamp = self.get_clock().now().to_msg()
-        msg = Int32MultiArray()
-        msg.layout.dim = [self._layout_adc, self._layout_counter]
-        msg.data = [int(v) for v in self.board.read()]
-        self._inputs_pub.publish(msg)
-        truth = self.board.outputs()
-        self._truth_pub.publish(joint_state(self, list(truth), position=list(truth.values()),
-                                            stamp=stamp))
+            stamp = wall_stamp()
+        # One message refilled: its readers take the values at once (DDS serializes
+        # them; the bridge in the same process decodes them before the next sample).
+        self._inputs_msg.data = int32_codes(self.board.read())
+        self._inputs_pub.publish(self._inputs_msg)
+        decimation = self.config["state_decimation"]
+        if decimation and self.board.tick % decimation == 0:
+            truth = self.board.outputs()
+            self._truth_pub.publish(joint_state(self, list(truth),
+                                                position=list(truth.values()), stamp=stamp))
         self._last_publish = time.monotonic()
 
     @property

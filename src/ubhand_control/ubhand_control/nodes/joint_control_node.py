@@ -25,8 +25,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from node_support.core.timing import LoopTiming
-from node_support import (ConfigError, StatusReporter, declare_validated, is_lockstep,
-                          joint_state, node_options, read_joint_state,
+from node_support import (ConfigError, JointStateBuffer, StatusReporter, Streams,
+                          declare_validated, is_lockstep, node_options, read_joint_state,
                           read_partial_joint_state, run_node, setpoint_qos, stamp_seconds,
                           stream_qos)
 
@@ -51,10 +51,12 @@ class JointControlNode(Node):
         self.actuators = self.controller.actuators
         self.torque_limit = self.controller.torque_limit
         lockstep = is_lockstep(self)
-        self._pub = self.create_publisher(JointState, "motor_command",
-                                          stream_qos(lockstep, writer=True))
-        self.create_subscription(JointState, "joint_states", self._on_measurement,
-                                 stream_qos(lockstep))
+        self.streams = Streams(self)
+        self._pub = self.streams.writer(JointState, "motor_command",
+                                        stream_qos(lockstep, writer=True))
+        self._command_msg = JointStateBuffer()
+        self.streams.reader(JointState, "joint_states", self._on_measurement,
+                            stream_qos(lockstep))
         self.create_subscription(JointState, self.controller.reference_topic,
                                  self._on_setpoint, setpoint_qos(lockstep))
         # Each cycle's computation, from the measurement taken in to its command sent.
@@ -142,8 +144,8 @@ class JointControlNode(Node):
                    else self._on_full_measurement(msg))
         self.status.counters["cycles"] += 1
         self.status.counters.update(self.controller.counters())
-        self._pub.publish(joint_state(self, self.actuators, effort=command,
-                                      stamp=msg.header.stamp))
+        self._pub.publish(self._command_msg.fill(self.actuators, msg.header.stamp,
+                                                 effort=command))
         self.timing.cycle(time.monotonic(), taken)
 
 

@@ -1,0 +1,163 @@
+"""The 1 ms chain as one loop (ubhand_bringup.chain): plant, bridge and joint control in one
+process, each period's read -> update -> write in one call, the streams still published
+for the readers outside, the supervisor's enable still gating the outputs.
+
+The loop's deadlines are not waited for here: each test runs the chain's period work
+directly, so nothing depends on the wall clock."""
+import subprocess
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.experimental import EventsExecutor
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+
+from conftest import CONFIG, ROOT
+from node_support import latched_qos, setpoint_qos, stream_qos
+from ubhand_bringup.chain import build_chain
+
+SETPOINT = 0.1          # [rad], both motors
+
+
+@pytest.fixture
+def chain(context, monkeypatch):
+    """The DLR chain built as the ``chain`` executable builds it, plus an outside node
+    (a supervisor's or a recorder's view) in the same executor; stopped whatever happens."""
+    monkeypatch.chdir(ROOT)
+    built = []
+    executor = EventsExecutor(context=context)
+
+    def build(bridge_overrides=()):
+        # Realtime rules on the wall clock (stale commands, the heartbeat) are off: the
+        # test runs the periods as fast as this machine does, not at 1 kHz.
+        bridge = {"command_timeout": 60.0, "heartbeat_timeout": 0.0, **dict(bridge_overrides)}
+        nodes = build_chain({"daq_bridge": bridge}, context=context,
+                            cli_args=["--ros-args", "--params-file", str(CONFIG)])
+        # The deadline loop cancels the plant's own timer; here the test is the loop.
+        nodes[0].deadline_task.timer.cancel()
+        outside = rclpy.create_node("outside", context=context)
+        for node in nodes + [outside]:
+            built.append(node)
+            executor.add_node(node)
+        return nodes, outside, executor
+
+    yield build
+    for node in built:
+        executor.remove_node(node)
+    executor.shutdown(timeout_sec=1.0)
+    for node in reversed(built):
+        node.destroy_node()
+
+
+class Command:
+    """What a motor_command said: the messages are refilled, so a reader copies."""
+
+    def __init__(self, msg):
+        self.stamp, self.effort = stamp(msg), np.array(msg.effort)
+
+
+def stamp(msg):
+    return msg.header.stamp.sec, msg.header.stamp.nanosec
+
+
+def capture(bridge, joint_control):
+    """Every sample's stamp, command and DAC codes, as the chain hands them on."""
+    samples, commands, dac = [], [], []
+    bridge.streams.writers["joint_states"].direct_readers.append(
+        lambda msg: samples.append(stamp(msg)))
+    joint_control.streams.writers["motor_command"].direct_readers.append(
+        lambda msg: commands.append(Command(msg)))
+    bridge.streams.writers["board/dac"].direct_readers.append(
+        lambda msg: dac.append(np.array(msg.data)))
+    return samples, commands, dac
+
+
+def spin_until(executor, predicate, rounds=2000):
+    for _ in range(rounds):
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()
+
+
+def publish_setpoint(outside, executor, joint_control):
+    publisher = outside.create_publisher(JointState, "actuator_setpoint", setpoint_qos(False))
+    msg = JointState(name=["alpha", "beta"], position=[SETPOINT] * 2, velocity=[0.0] * 2,
+                     effort=[0.0] * 2)
+    publisher.publish(msg)
+    assert spin_until(executor, lambda: joint_control._reference is not None)
+
+
+def test_each_period_reads_computes_and_writes_in_one_call(chain):
+    # Outputs enabled without a supervisor: the command itself is written.
+    (plant, bridge, joint_control), outside, executor = chain(
+        [("require_enable", False)])
+    publish_setpoint(outside, executor, joint_control)
+    seen = {"joint_states": [], "motor_command": []}
+    for topic in seen:
+        outside.create_subscription(JointState, topic,
+                                    lambda msg, topic=topic: seen[topic].append(msg),
+                                    stream_qos(False))
+    samples, commands, dac = capture(bridge, joint_control)
+    channel_map = bridge.backend.channel_map
+    periods = 400
+    for k in range(periods):
+        before = len(dac)
+        plant.deadline_task.run(float(k) * 1e-3)
+        # The sample's command is on the DAC before the period's work returns: no stage
+        # waited for a message from another.
+        assert len(dac) == before + 1 and len(commands) == k + 1
+        assert np.array_equal(dac[-1], channel_map.encode_outputs(commands[-1].effort))
+        executor.spin_once(timeout_sec=0.0)     # what comes over DDS meanwhile
+    counters = bridge.counters
+    assert plant.board.tick == periods
+    assert joint_control.status.counters["cycles"] == periods
+    # Served by DDS too, each command would come twice: the second would count late.
+    assert counters["writes"] == periods and counters["late_commands"] == 0
+    assert counters["missed_commands"] == 0
+    # A P loop of 20 N m/rad on motors that load nothing but the springs' balance:
+    # both motors at the set-point within a small fraction of it after 0.4 s.
+    outputs = plant.board.outputs()
+    assert abs(outputs["alpha"] - SETPOINT) < 0.1 * SETPOINT, outputs
+    assert abs(outputs["beta"] - SETPOINT) < 0.1 * SETPOINT, outputs
+    # The outside readers get the chain's streams, each command with its sample's stamp.
+    assert spin_until(executor, lambda: seen["joint_states"] and seen["motor_command"])
+    assert [c.stamp for c in commands] == samples
+    assert {stamp(m) for m in seen["motor_command"]} <= set(samples)
+    assert list(seen["motor_command"][-1].name) == ["alpha", "beta"]
+
+
+def test_the_supervisor_enable_gates_the_chain_outputs(chain):
+    (plant, bridge, joint_control), outside, executor = chain()
+    publish_setpoint(outside, executor, joint_control)
+    _, commands, dac = capture(bridge, joint_control)
+    channel_map = bridge.backend.channel_map
+    enable = outside.create_publisher(Bool, "enable", latched_qos())
+
+    def run(periods, start):
+        for k in range(start, start + periods):
+            plant.deadline_task.run(k * 1e-3)
+            executor.spin_once(timeout_sec=0.0)
+
+    def written_command():
+        return np.array_equal(dac[-1], channel_map.encode_outputs(commands[-1].effort))
+
+    run(20, 0)
+    assert not bridge.guard.enabled and not written_command()    # the safe state
+    enable.publish(Bool(data=True))
+    assert spin_until(executor, lambda: bridge.guard.enabled)
+    run(20, 20)
+    assert written_command()
+    enable.publish(Bool(data=False))
+    assert spin_until(executor, lambda: not bridge.guard.enabled)
+    run(1, 40)
+    assert not written_command()
+
+
+def test_the_script_runs_the_chain_in_realtime_only():
+    result = subprocess.run(["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode",
+                             "lockstep", "--layout", "chain", "--print-env"],
+                            capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert result.returncode == 2
+    assert "--layout chain is realtime only" in result.stderr

@@ -1,0 +1,31 @@
+"""bench/soak.py, the realtime run `make demo` ends with, runs the chain layout to the end
+and reports every process and its verdict. What it measures depends on the machine's
+load: only that the run completes and says what it saw is asserted."""
+import json
+import sys
+
+import pytest
+
+from conftest import ROOT
+from graph_helpers import run_to_end
+
+pytestmark = pytest.mark.skipif(not (ROOT / ".venv" / "bin" / "chain").exists(),
+                                reason="needs the .venv made by 'make setup'")
+
+
+def test_the_realtime_soak_runs_the_chain_and_reports_each_process(tmp_path):
+    report = tmp_path / "soak.json"
+    before = set((ROOT / "runs").glob("soak-*"))
+    result = run_to_end([sys.executable, str(ROOT / "bench" / "soak.py"), "--config",
+                         "config/dlr_joint.yaml", "--minutes", "0.15", "--json", str(report)],
+                        timeout=300, cwd=ROOT)
+    assert result.returncode == 0, result.stderr[-3000:]
+    results = json.loads(report.read_text())
+    assert results["layout"] == "chain"
+    # One process for the chain, one for each other node; the machine's total beside them.
+    assert {"chain", "supervisor", "recorder", "trajectory", "kinematics",
+            "machine (all processes)"} <= set(results["cpu"])
+    assert "daq_bridge" not in results["cpu"] and "plant" not in results["cpu"]
+    assert set(results["after_first_enable"]) == {"first_enable_s", "faults", "disables"}
+    assert "joint_states" in result.stdout and "after the first enable" in result.stdout
+    assert set((ROOT / "runs").glob("soak-*")) == before      # its bag is not left behind
