@@ -122,17 +122,16 @@ def reality_check(recording: Path, split: float | None = None) -> tuple[dict, Pa
     return result, out
 
 
-def _comedi_stub_setup(config: Path):
-    """Build the comedilib stand-in, back it with the config's plant, and return the
-    board and the bridge's overrides."""
+def _comedi_stub_setup(config: Path, directory: Path, plant_overrides: dict):
+    """Build the comedilib stand-in in ``directory``, back it with the config's plant
+    (with ``plant_overrides``), and return the board and the bridge's overrides."""
     from daq_bridge import stub
     from tendon_sim.nodes.plant_node import board_from_params_file
 
-    directory = Path("runs") / ".comedi-stub"
     stand_in = stub.Stub(stub.build(directory))
     device = directory / "comedi0"
     device.touch()
-    board = board_from_params_file(config)
+    board = board_from_params_file(config, plant_overrides)
     stand_in.attach(board)
     return stand_in, board, {"backend": "comedi", "device": str(device),
                              "comedi_library": stand_in.path}
@@ -179,11 +178,93 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
             "gaps": int(np.sum(np.abs(np.diff(measured[:, 0]) - 1e-3) > 1e-6))}
 
 
+
+def _read_streams(path: Path) -> dict[str, tuple[np.ndarray, list[str], dict]]:
+    """Per topic of ``joint_states`` and ``setpoint``: stamps [s], the names (of the
+    first message) and each field as an array (messages x names)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from node_support import stamp_seconds
+
+    rows: dict[str, list] = {"/joint_states": [], "/setpoint": []}
+    with open(bag_file(path), "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(topics=list(rows)):
+            rows[channel.topic].append(msg)
+    streams = {}
+    for topic, messages in rows.items():
+        if not messages:
+            continue
+        names = list(messages[0].name)
+        same = [m for m in messages if list(m.name) == names]
+        fields = {f: np.array([list(getattr(m, f)) for m in same])
+                  for f in ("position", "effort") if len(getattr(same[0], f)) == len(names)}
+        streams[topic[1:]] = (np.array([stamp_seconds(m.header.stamp) for m in same]), names,
+                              fields)
+    return streams
+
+
+def _sample_gaps(stamps: np.ndarray) -> int:
+    return int(np.sum(np.abs(np.diff(stamps) - 1e-3) > 1e-6))
+
+
+def rig_summary(path: Path, settle: float = 0.5) -> tuple[dict, list[str]]:
+    """The tendon rig: the load-side tension T_out (``joint_states`` effort of
+    ``x_load``) against the ``tension`` set-point (the latest at each sample)."""
+    streams = _read_streams(path)
+    t, names, fields = streams["joint_states"]
+    t_set, set_names, set_fields = streams["setpoint"]
+    index = np.searchsorted(t_set, t, side="right") - 1
+    valid = index >= 0
+    t_out = fields["effort"][valid, names.index("x_load")]
+    target = set_fields["position"][index[valid], set_names.index("tension")]
+    error, tail = t_out - target, t[valid] >= t[valid][-1] - settle
+    summary = {"duration": float(t[-1] - t[0]), "gaps": _sample_gaps(t)}
+    return summary, [
+        f"  tension tracking    T_out against the set-point: RMS {np.sqrt(np.mean(error ** 2)):.3f} N, "
+        f"max {np.max(np.abs(error)):.3f} N, final {np.mean(np.abs(error[tail])):.4f} N"]
+
+
+def pendulum_summary(path: Path, caught: float = 0.2, settle: float = 0.5
+                     ) -> tuple[dict, list[str]]:
+    """The rotary pendulum (theta = 0 upright): when it was caught (from then on within
+    ``caught`` rad of upright, to the end) and its final angle; the arm's excursion."""
+    t, names, fields = _read_streams(path)["joint_states"]
+    theta = np.angle(np.exp(1j * fields["position"][:, names.index("theta")]))
+    alpha = fields["position"][:, names.index("alpha")]
+    outside = np.flatnonzero(np.abs(theta) >= caught)
+    if outside.size == 0:
+        caught_at = f"upright throughout (within {caught} rad)"
+    elif outside[-1] + 1 < len(t):
+        caught_at = f"caught at {t[outside[-1] + 1] - t[0]:.2f} s (within {caught} rad from then on)"
+    else:
+        caught_at = f"not caught (|theta| {abs(theta[-1]):.2f} rad at the end)"
+    tail = t >= t[-1] - settle
+    summary = {"duration": float(t[-1] - t[0]), "gaps": _sample_gaps(t)}
+    return summary, [
+        f"  pendulum            {caught_at}; final |theta| {np.mean(np.abs(theta[tail])):.4f} rad",
+        f"  arm                 largest |alpha| {np.max(np.abs(alpha)):.2f} rad"]
+
+
+def dlr_summary(path: Path) -> tuple[dict, list[str]]:
+    """The DLR joint: :func:`tracking_summary` as summary lines."""
+    from ubhand_description.core.dlr_joint import load_dlr_joint
+
+    summary = tracking_summary(path, load_dlr_joint())
+    return summary, [
+        f"  position tracking   RMS {1e3 * summary['theta_rms']:.2f} mrad, max {1e3 * summary['theta_max']:.1f} mrad, final {1e3 * summary['theta_final']:.3f} mrad",
+        f"  stiffness tracking  RMS {100 * summary['stiffness_rms']:.2f} %, final {100 * summary['stiffness_final']:.3f} % of the commanded stiffness"]
+
+
+SUMMARIES = {"dlr_joint": dlr_summary, "tendon_rig": rig_summary, "pendulum": pendulum_summary}
+TITLES = {"dlr_joint": "DLR antagonistic joint", "tendon_rig": "tendon-sheath rig",
+          "pendulum": "rotary inverted pendulum"}
+
 def main(argv=None) -> int:
     args = _parse(argv)
     domain = isolate(keep_user_domain=True)
     from ubhand_control.core.trajectory import load_trajectory
-    from ubhand_description.core.dlr_joint import load_dlr_joint
     from ubhand_description.core.validation import ConfigError
 
     from .lockstep_graph import START_ORDER, LockstepGraph
@@ -194,17 +275,25 @@ def main(argv=None) -> int:
     output = recording_path(args.name, "dlr")
     try:
         import yaml
-        traj_file = yaml.safe_load(config.read_text())["trajectory"]["ros__parameters"][
-            "trajectory_file"]
+        sections = yaml.safe_load(config.read_text())
+        traj_file = sections["trajectory"]["ros__parameters"]["trajectory_file"]
+        device = sections.get("plant", {}).get("ros__parameters", {}).get("device", "dlr_joint")
+        if device not in SUMMARIES:
+            raise ConfigError(f"{config}: plant device {device!r} has no demo summary here "
+                              f"(devices: {', '.join(SUMMARIES)}). Fix: use hand_demo for "
+                              f"ub_hand.")
         duration = args.duration or load_trajectory(traj_file).duration
         overrides = {"recorder": {"output": str(output)}}
-        reality = args.board == "sim" and args.reality_friction > 0.0
+        reality = args.reality_friction > 0.0 and device == "dlr_joint"
         if reality:
             overrides["plant"] = {"reality": "link_friction",
                                   "reality_friction": args.reality_friction}
         options = {}
         if args.board == "comedi-stub":
-            stand_in, board, overrides["daq_bridge"] = _comedi_stub_setup(config)
+            # Beside the bag, as the diagnosis is: the stand-in library and its device file.
+            stand_in, board, overrides["daq_bridge"] = _comedi_stub_setup(
+                config, output.with_name(output.name + "-comedi-stub"),
+                overrides.pop("plant", {}))
             options = {"board": board, "nodes": [n for n in START_ORDER if n != "plant"]}
         graph = LockstepGraph(config, overrides=overrides, **options)
     except (ConfigError, KeyError, TypeError, RuntimeError) as error:
@@ -213,13 +302,14 @@ def main(argv=None) -> int:
     print(f"DLR joint graph, lockstep, board {args.board}, ROS_DOMAIN_ID={domain} (localhost only): "
           f"{duration:.1f} s of simulated time ...", file=sys.stderr)
     run = run_graph(graph, duration)
-    summary = tracking_summary(output, load_dlr_joint())
+    summary, lines = SUMMARIES[device](output)
     print(f"""
-DLR antagonistic joint, lockstep simulation ({args.board} board): {summary['duration']:.2f} s simulated in {run.wall:.1f} s wall ({summary['duration'] / run.wall:.2f}x realtime)
-  position tracking   RMS {1e3 * summary['theta_rms']:.2f} mrad, max {1e3 * summary['theta_max']:.1f} mrad, final {1e3 * summary['theta_final']:.3f} mrad
-  stiffness tracking  RMS {100 * summary['stiffness_rms']:.2f} %, final {100 * summary['stiffness_final']:.3f} % of the commanded stiffness
+{TITLES[device]}, lockstep simulation ({args.board} board): {summary['duration']:.2f} s simulated in {run.wall:.1f} s wall ({summary['duration'] / run.wall:.2f}x realtime)
+""" + "\n".join(lines) + f"""
 {run.report(output, summary['gaps'])}""")
-    if run.fault is None:
+    if device != "dlr_joint":
+        print("  diagnosis           (the demo's sim-to-real check is the DLR joint's)")
+    elif run.fault is None:
         print("sim-to-real diagnosis of the recording against the nominal model ...",
               file=sys.stderr)
         diagnosis, folder = reality_check(output)

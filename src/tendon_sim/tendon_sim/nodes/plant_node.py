@@ -251,9 +251,10 @@ def main(args=None):
     run_node(PlantNode, args)
 
 
-def board_from_params_file(path) -> VirtualBoard:
-    """The virtual board the ``plant`` section of a ros__parameters file describes (for a
-    plant run in-process behind the comedilib stand-in instead of as a node)."""
+def board_from_params_file(path, overrides: dict | None = None) -> VirtualBoard:
+    """The virtual board the ``plant`` section of a ros__parameters file describes, with
+    ``overrides`` (parameter -> value) in place of its values (for a plant run in-process
+    behind the comedilib stand-in instead of as a node)."""
     from ubhand_description.core.validation import load_yaml_file, validate
 
     data = load_yaml_file(path, "parameters file", "give the graph's ros__parameters YAML")
@@ -262,4 +263,5 @@ def board_from_params_file(path) -> VirtualBoard:
     except (KeyError, TypeError):
         raise ConfigError(f"{path}: no 'plant: ros__parameters:' section. Fix: add one.") from None
     given.pop("use_sim_time", None)
+    given.update(overrides or {})
     return build_board(validate(f"{path} [plant]", given, SCHEMA))
