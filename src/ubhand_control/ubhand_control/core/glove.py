@@ -16,7 +16,7 @@ Calibration (YAML, per user)::
     sensors: 18                        # bytes per record
     timeout: 0.1                       # s without a good record -> safe stop
     joints:                            # joint angle [rad] = gain * raw + offset
-      - {name: index_mcp, sensor: 5, gain: 0.0123, offset: -0.2, min: 0.0, max: 1.57}
+      - {name: index_proximal, sensor: 5, gain: 0.0123, offset: -0.2, min: 0.0, max: 1.57}
 
 A calibrated angle outside [min, max] is refused for that joint, which keeps its last good
 value (never a jump to a bad reading).
