@@ -106,6 +106,9 @@ def test_a_supervisor_that_stops_leaves_the_outputs_safe_not_enabled(make_graph)
     last_beat = bridge.guard.heartbeat_time
     run = record(graph, 0.45)
     assert bridge.counters["heartbeat_timeouts"] == 1 and not bridge.guard.enabled
+    # ERROR, and it stays so: the safe state written on every sample since is no
+    # "recovery" (it once reset the status to OK on the next good write).
+    assert bridge.status.error and "supervisor" in bridge.status.message, bridge.status.message
     detectable = last_beat + bridge.config["heartbeat_timeout"]
     assert first_safe_time(run, detectable) - detectable <= SAFE_WITHIN
     assert stays_safe(run)

@@ -57,3 +57,42 @@ def test_a_glove_session_drives_the_hands_kinematics_task(context, tmp_path, mon
             executor.remove_node(node)
             node.destroy_node()
         executor.shutdown()
+
+
+def test_a_glove_port_that_cannot_be_opened_is_an_error(context, tmp_path):
+    glove = GloveNode(context=context, parameter_overrides=[
+        Parameter("calibration_file", value=str(CALIBRATION)),
+        Parameter("port", value=str(tmp_path / "ttyNOPE"))])
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(glove)
+    try:
+        for _ in range(500):
+            if "cannot open" in glove.status.message:
+                break
+            executor.spin_once(timeout_sec=0.01)
+        assert "cannot open" in glove.status.message and glove.status.error
+    finally:
+        executor.remove_node(glove)
+        glove.destroy_node()
+        executor.shutdown()
+
+
+def test_a_warning_says_which_counters_it_warns_of(context):
+    import rclpy
+
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from node_support import StatusReporter
+
+    node = rclpy.create_node("counting", context=context)
+    try:
+        status = StatusReporter(node, "plant", {"writes": 5, "late_commands": 2,
+                                                "rejected_writes": 0},
+                                warn_prefixes=("late", "rejected"))
+        sent = []
+        status._pub.publish = sent.append
+        status.publish()
+        (report,) = sent[0].status
+        assert report.level == DiagnosticStatus.WARN
+        assert report.message == "counted: late_commands 2"
+    finally:
+        node.destroy_node()

@@ -10,7 +10,8 @@ class StatusReporter:
     """Publishes a node's counters on ``diagnostics`` once a second.
 
     The level is ERROR while ``error`` is true, WARN while a counter whose name starts
-    with one of ``warn_prefixes`` is non-zero, OK otherwise; :meth:`publish` may also be
+    with one of ``warn_prefixes`` is non-zero (the message, when none is set, names those
+    counters), OK otherwise; :meth:`publish` may also be
     called at once to report a change. ``clock`` times the period (default: the node's
     clock; a node that owns simulated time reports on the wall clock). ``timing``, a
     :class:`.core.timing.LoopTiming`, adds its summary (``latency_p50_us`` ...
@@ -34,7 +35,12 @@ class StatusReporter:
         warned = any(v for k, v in self.counters.items() if k.startswith(self.warn_prefixes))
         level = (DiagnosticStatus.ERROR if self.error else
                  DiagnosticStatus.WARN if warned else DiagnosticStatus.OK)
-        status = DiagnosticStatus(level=level, name=self._name, message=self.message,
+        message = self.message
+        if warned and not message:          # a WARN says what it warns of
+            message = "counted: " + ", ".join(
+                f"{k} {v}" for k, v in self.counters.items()
+                if v and k.startswith(self.warn_prefixes))
+        status = DiagnosticStatus(level=level, name=self._name, message=message,
                                   hardware_id=self.hardware_id)
         values = dict(self.counters)
         if self.timing is not None:

@@ -146,6 +146,7 @@ class BridgeNode(Node):
         self.status = StatusReporter(self, "bridge", self.counters,
                                      hardware_id=channel_map.board.name, timing=self.timing)
         self.status.message = self._output_state()
+        self._board_failed = self._supervisor_failed = False
         if c["backend"] == "sim":
             self.streams.reader(Int32MultiArray, "board/inputs", self._on_board, qos)
         else:
@@ -175,10 +176,22 @@ class BridgeNode(Node):
         return ("enabled" if self.guard.enabled
                 else f"outputs disabled ({self.config['safe_state']})")
 
+    def _report(self, board: bool | None = None, supervisor: bool | None = None,
+                message: str = "") -> None:
+        """Set (True) or clear (False) the board's or the supervisor's failure: the status
+        is ERROR while either holds, and a recovery of one never hides the other."""
+        if board is not None:
+            self._board_failed = board
+        if supervisor is not None:
+            self._supervisor_failed = supervisor
+        self.status.error = self._board_failed or self._supervisor_failed
+        if message or not self.status.error:
+            self.status.message = message or self._output_state()
+        self.status.publish()
+
     def _board_error(self, message: str) -> None:
         self.counters["board_errors"] += 1
-        self.status.error, self.status.message = True, f"board error: {message}"
-        self.status.publish()
+        self._report(board=True, message=f"board error: {message}")
 
     def _write(self, values: np.ndarray, safe: bool = False) -> None:
         # The safe state of a multiplexed board goes to every slot in this cycle (zero
@@ -188,9 +201,8 @@ class BridgeNode(Node):
             values)
         if result.ok:
             self.counters["writes"] += 1
-            if self.status.error:                   # a good cycle again: report recovery
-                self.status.error, self.status.message = False, self._output_state()
-                self.status.publish()
+            if self._board_failed:                  # a good cycle again: report recovery
+                self._report(board=False)
             return
         self._board_error(result.message)
         if np.any(values != 0.0):
@@ -266,7 +278,7 @@ class BridgeNode(Node):
         was_gone = self.guard.supervisor_gone
         write = self.guard.verdict(stamp_seconds(msg.stamp), enabled)
         if was_gone:
-            self.status.error = False
+            self._report(supervisor=False)
         if not self.status.error:
             self.status.message = self._output_state()
         if write is Write.SAFE:
@@ -288,24 +300,23 @@ class BridgeNode(Node):
         waited = time.monotonic() - self._sample_wall
         if waited < self.config["verdict_timeout"]:
             return
+        self._report(supervisor=True, message=(
+            f"no verdict from the supervisor on the sample at t = "
+            f"{self.guard.sample_time:.3f} s within {self.config['verdict_timeout']:.1f} s "
+            f"(wall): it has stopped; safe state until its next verdict"))
         if self.guard.supervisor_lost() is Write.SAFE:
             self._write_safe()
-        self.status.error = True
-        self.status.message = (f"no verdict from the supervisor on the sample at t = "
-                               f"{self.guard.sample_time:.3f} s within "
-                               f"{self.config['verdict_timeout']:.1f} s (wall): it has "
-                               f"stopped; safe state until its next verdict")
-        self.status.publish()
 
     def _supervisor_lost(self, silent: float) -> None:
-        self.status.error = True
-        self.status.message = (f"supervisor heartbeat silent for {1e3 * silent:.1f} ms (limit "
-                               f"{1e3 * self.guard.heartbeat_timeout:.1f} ms): safe state "
-                               f"until enable is published again")
-        self.status.publish()
+        self._report(supervisor=True, message=(
+            f"supervisor heartbeat silent for {1e3 * silent:.1f} ms (limit "
+            f"{1e3 * self.guard.heartbeat_timeout:.1f} ms): safe state until enable is "
+            f"published again"))
 
     def _on_enable(self, msg: Bool) -> None:
         write = self.guard.enable(bool(msg.data), self._clock_seconds())
+        if msg.data and self._supervisor_failed and not self.guard.gate_on_verdicts:
+            self._report(supervisor=False)              # enabled again: the heartbeat is back
         if not self.status.error:
             self.status.message = self._output_state()
         if write is Write.SAFE:

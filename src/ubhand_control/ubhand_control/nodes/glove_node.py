@@ -70,8 +70,11 @@ class GloveNode(Node):
             self._serial = serial.Serial(self.config["port"], self.config["baudrate"],
                                          timeout=0, write_timeout=0)
             self.status.message = f"glove on {self.config['port']}"
+            self.status.error = self.stopped       # records, not the port, clear a stop
         except (serial.SerialException, OSError) as error:
             self._serial = None
+            # No glove, no set-points: an error, whatever the record timeout says yet.
+            self.status.error = True
             self.status.message = f"cannot open {self.config['port']}: {error}"
 
     def _serial_records(self, now: float) -> list[np.ndarray]:
