@@ -131,3 +131,26 @@ def test_a_supervisor_stream_that_is_not_a_topic_name_is_refused(context):
     """Found by the property test: empty stream names reached create_subscription."""
     with pytest.raises(ConfigError, match="'streams' entry '' is not a topic name"):
         start(SupervisorNode, context, streams=["", "", "", ""])
+
+
+@pytest.mark.parametrize("node_class", list(VALID))
+def test_a_runtime_change_is_refused_with_the_reason_not_accepted_and_ignored(node_class,
+                                                                               context):
+    node = node_class(context=context, parameter_overrides=[
+        Parameter(k, value=v) for k, v in VALID[node_class].items()])
+    try:
+        name = "period" if node.has_parameter("period") else next(
+            n for n in sorted(node.get_parameters_by_prefix(""))
+            if n not in ("use_sim_time", "start_type_description_service")
+            and not n.startswith("qos_overrides"))
+        before = node.get_parameter(name).value
+        changed = not before if isinstance(before, bool) else (
+            before * 2 if isinstance(before, (int, float)) else before)
+        (result,) = node.set_parameters([Parameter(name, value=changed)])
+        assert not result.successful
+        assert name in result.reason and "restart" in result.reason
+        assert node.get_parameter(name).value == before
+        (sim_time,) = node.set_parameters([Parameter("use_sim_time", value=False)])
+        assert sim_time.successful                 # rclpy's own parameter stays settable
+    finally:
+        node.destroy_node()

@@ -1,8 +1,10 @@
-"""Node parameters declared from a schema and validated when the node starts."""
+"""Node parameters declared from a schema and validated when the node starts; changing
+one at runtime is refused with the reason."""
 from __future__ import annotations
 
 from typing import Any, Callable, Mapping
 
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
 from ubhand_description.core.validation import Field, validate
@@ -39,7 +41,22 @@ def declare_validated(node: Node, schema: Mapping[str, Field],
         if name not in given and value is not None and (declare is None
                                                         or declare(name, values)):
             node.declare_parameter(name, value)
+    node.add_on_set_parameters_callback(
+        lambda changes: refuse_runtime_changes(node.get_name(), set(values) | set(given),
+                                               changes))
     return values
+
+
+def refuse_runtime_changes(node_name: str, read_at_start: set, changes) -> SetParametersResult:
+    """The answer to a runtime ``SetParameters`` on a node that reads its parameters once,
+    validated, when it starts: any change to one of them is refused, with the reason
+    (it was accepted, ``successful = True``, and never read)."""
+    refused = sorted(p.name for p in changes if p.name in read_at_start)
+    if not refused:
+        return SetParametersResult(successful=True)
+    return SetParametersResult(successful=False, reason=(
+        f"node '{node_name}' reads {', '.join(refused)} when it starts, validated, and not "
+        f"after. Fix: restart the node with the new value (-p {node_name}:{refused[0]}:=...)"))
 
 
 def is_lockstep(node: Node) -> bool:
