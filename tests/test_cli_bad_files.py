@@ -55,3 +55,23 @@ def test_a_demos_help_says_what_it_does_in_whole_sentences(command, capsys):
     description = " ".join(text.split("\n\n")[1].split())
     assert description.endswith("."), description
     assert "from the recording itself." in description
+
+
+@pytest.mark.parametrize("content, words", [
+    (None, "cannot be read"),
+    ("plant:\n  ros__parameters: {a: [1, 2\n", "not valid YAML at line 3"),
+    ("- just\n- a list\n", "expected node sections"),
+])
+def test_a_bad_params_file_stops_a_node_in_one_line(content, words, tmp_path):
+    import subprocess
+    import sys
+
+    path = tmp_path / "params.yaml"
+    if content is not None:
+        path.write_text(content)
+    result = subprocess.run(
+        [sys.executable, "-c", "from ubhand_control.nodes.trajectory_node import main; main()",
+         "--ros-args", "--params-file", str(path)], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0] and str(path) in lines[0], result.stderr

@@ -113,6 +113,39 @@ def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], boo
         deadline = next_deadline(deadline, time.perf_counter(), task.period)
 
 
+def check_params_files(argv) -> None:
+    """Every ``--params-file`` of the command line exists and is YAML of mappings: rcl
+    would otherwise refuse it inside ``rclpy.init`` with a traceback.
+
+    Raises
+    ------
+    ConfigError
+        Naming the file and the fix.
+    """
+    import yaml
+
+    argv = list(argv)
+    for flag, path in zip(argv, argv[1:]):
+        if flag != "--params-file":
+            continue
+        try:
+            with open(path, encoding="utf-8") as stream:
+                data = yaml.safe_load(stream)
+        except OSError as error:
+            raise ConfigError(f"--params-file {path}: cannot be read ({error.strerror}). "
+                              f"Fix: give the graph's ros__parameters YAML, e.g. "
+                              f"config/dlr_joint.yaml.") from None
+        except yaml.YAMLError as error:
+            where = getattr(error, "problem_mark", None)
+            line = f" at line {where.line + 1}" if where is not None else ""
+            raise ConfigError(f"--params-file {path}: not valid YAML{line}. Fix: correct the "
+                              f"file (node: ros__parameters: key: value).") from None
+        if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+            raise ConfigError(f"--params-file {path}: expected node sections, each with "
+                              f"'ros__parameters:'. Fix: write 'node_name: ros__parameters: "
+                              f"key: value'.")
+
+
 def run_node(node_class, args=None) -> None:
     """Entry point of every node: start, spin until Ctrl-C or SIGTERM, stop cleanly
     (:func:`run_nodes` with the one node ``node_class()``)."""
@@ -149,6 +182,11 @@ def run_nodes(build: Callable[[], list], args=None) -> None:
     # SIGINT too: a shell script's background jobs start with SIGINT ignored.
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
+    try:
+        check_params_files(sys.argv if args is None else args)
+    except ConfigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        sys.exit(2)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     nodes, executor = [], None
     try:
