@@ -244,10 +244,12 @@ def test_a_bridge_that_stops_is_caught_by_the_streams_it_feeds(make_graph):
                                         "supervisor": {"stall_timeout": 0.2}})
     record(graph, 0.3)
     graph.remove("daq_bridge")
-    stopped_at = graph.nodes["supervisor"].watchdog.streams["joint_states"].last
+    # The bridge's own last sample, not the supervisor's newest judged one: how far the
+    # supervisor has caught up when the bridge stops depends on the machine's load.
+    stopped_at = graph.nodes["daq_bridge"].guard.sample_time
     graph.spin_until(lambda: graph.nodes["supervisor"].watchdog.fault is not None, 10.0)
     fault = graph.nodes["supervisor"].watchdog.fault
     assert fault is not None and fault.source in ("joint_states", "motor_command")
-    # Judged at the first sample it no longer delivered (one may have been in flight when
-    # it stopped), once a set-point has shown that the graph went on.
+    # Judged at the first sample it no longer delivered (its command may have been in
+    # flight when it stopped), once a set-point has shown that the graph went on.
     assert fault.time - stopped_at <= 2e-3 + 1e-9 and "stalled" in fault.reason
