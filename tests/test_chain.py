@@ -1,6 +1,6 @@
 """The 1 ms chain as one loop (ubhand_bringup.chain): plant, bridge and joint control in one
 process, each period's read -> update -> write in one call, the streams still published
-for the readers outside, the supervisor's enable still gating the outputs.
+for the readers outside, the supervisor's verdicts still gating the outputs.
 
 The loop's deadlines are not waited for here: each test runs the chain's period work
 directly, so nothing depends on the wall clock."""
@@ -11,10 +11,11 @@ import pytest
 import rclpy
 from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool
+from std_msgs.msg import Bool, Header
 
 from conftest import CONFIG, ROOT
 from node_support import latched_qos, setpoint_qos, stream_qos
+from node_support.core.verdicts import new_token, verdict_frame
 from ubhand_bringup.chain import build_chain
 
 SETPOINT = 0.1          # [rad], both motors
@@ -28,11 +29,14 @@ def chain(context, monkeypatch):
     built = []
     executor = EventsExecutor(context=context)
 
-    def build(bridge_overrides=()):
+    def build(bridge_overrides=(), joint_control_overrides=()):
         # Realtime rules on the wall clock (stale commands, the heartbeat) are off: the
-        # test runs the periods as fast as this machine does, not at 1 kHz.
-        bridge = {"command_timeout": 60.0, "heartbeat_timeout": 0.0, **dict(bridge_overrides)}
-        nodes = build_chain({"daq_bridge": bridge}, context=context,
+        # test runs the periods as fast as this machine does, not at 1 kHz. No fade-in
+        # after an enable: the DAC is compared with the command itself.
+        bridge = {"command_timeout": 60.0, "heartbeat_timeout": 0.0, "enable_ramp": 0.0,
+                  **dict(bridge_overrides)}
+        nodes = build_chain({"daq_bridge": bridge,
+                             "joint_control": dict(joint_control_overrides)}, context=context,
                             cli_args=["--ros-args", "--params-file", str(CONFIG)])
         # The deadline loop cancels the plant's own timer; here the test is the loop.
         nodes[0].deadline_task.timer.cancel()
@@ -92,7 +96,7 @@ def publish_setpoint(outside, executor, joint_control):
 def test_each_period_reads_computes_and_writes_in_one_call(chain):
     # Outputs enabled without a supervisor: the command itself is written.
     (plant, bridge, joint_control), outside, executor = chain(
-        [("require_enable", False)])
+        [("require_enable", False)], [("follow_verdicts", False)])
     publish_setpoint(outside, executor, joint_control)
     seen = {"joint_states": [], "motor_command": []}
     for topic in seen:
@@ -128,12 +132,17 @@ def test_each_period_reads_computes_and_writes_in_one_call(chain):
     assert list(seen["motor_command"][-1].name) == ["alpha", "beta"]
 
 
-def test_the_supervisor_enable_gates_the_chain_outputs(chain):
+def test_only_the_supervisors_verdicts_switch_the_chain_outputs(chain):
+    """The outside node plays the supervisor (its token) and a careless user: an
+    ``enable: true`` on the topic and a verdict with another token leave the safe state."""
     (plant, bridge, joint_control), outside, executor = chain()
     publish_setpoint(outside, executor, joint_control)
     _, commands, dac = capture(bridge, joint_control)
     channel_map = bridge.backend.channel_map
+    heartbeat = outside.create_publisher(Header, "supervisor/heartbeat", 10)
     enable = outside.create_publisher(Bool, "enable", latched_qos())
+    assert spin_until(executor, lambda: heartbeat.get_subscription_count() > 0)
+    supervisor, stranger = new_token(), new_token()
 
     def run(periods, start):
         for k in range(start, start + periods):
@@ -141,18 +150,31 @@ def test_the_supervisor_enable_gates_the_chain_outputs(chain):
             executor.spin_once(timeout_sec=0.0)
 
     def written_command():
-        return np.array_equal(dac[-1], channel_map.encode_outputs(commands[-1].effort))
+        # A command of the P loop toward the set-point, not the safe state's value.
+        return (np.array_equal(dac[-1], channel_map.encode_outputs(commands[-1].effort))
+                and not written_safe())
 
+    def written_safe():
+        return np.array_equal(dac[-1], channel_map.encode_outputs(bridge._safe()))
+
+    heartbeat.publish(Header(frame_id=verdict_frame(False, supervisor)))
+    assert spin_until(executor, lambda: bridge.binding.token == supervisor)
     run(20, 0)
-    assert not bridge.guard.enabled and not written_command()    # the safe state
+    assert not bridge.guard.enabled and written_safe()
     enable.publish(Bool(data=True))
-    assert spin_until(executor, lambda: bridge.guard.enabled)
+    heartbeat.publish(Header(frame_id=verdict_frame(True, stranger)))
+    assert spin_until(executor, lambda: bridge.counters["refused_verdicts"] == 1)
     run(20, 20)
+    assert not bridge.guard.enabled and written_safe()
+    assert bridge.status.error and stranger in bridge.status.message
+    heartbeat.publish(Header(frame_id=verdict_frame(True, supervisor)))
+    assert spin_until(executor, lambda: bridge.guard.enabled)
+    run(20, 40)
     assert written_command()
-    enable.publish(Bool(data=False))
+    heartbeat.publish(Header(frame_id=verdict_frame(False, supervisor)))
     assert spin_until(executor, lambda: not bridge.guard.enabled)
-    run(1, 40)
-    assert not written_command()
+    run(1, 60)
+    assert written_safe()
 
 
 def test_the_script_runs_the_chain_in_realtime_only():

@@ -3,8 +3,6 @@ tendon rig's tension tracking, the pendulum's swing-up (issue: both ended in a t
 in the DLR joint's tracking summary)."""
 import re
 
-import pytest
-
 from conftest import ROOT
 from ubhand_bringup.demo import main as dlr_demo
 

@@ -197,3 +197,39 @@ def test_bad_hand_parameters_are_refused_by_name(overrides, words):
             assert word in str(error.value)
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_after_a_reset_the_hand_starts_without_a_kick_and_within_70_n(make_graph):
+    """The index finger's set-point steps to 90 degrees while a fault holds the outputs
+    off; after the reset, within 20 ms no tendon torque changes by more than 5 % of its
+    range (2 x 70 N x R) from one step to the next, and no tension reaches 70 N."""
+    from rclpy.node import Node
+    from std_srvs.srv import Trigger
+
+    from test_supervisor_faults import _steps_after_enables
+
+    graph = make_graph(CLOSE, config=HAND_CONFIG)
+    supervisor, board = graph.nodes["supervisor"], graph.board
+    injector = Node("fault_injector", context=graph.context)
+    graph.executor.add_node(injector)
+    setpoints = injector.create_publisher(JointState, "setpoint", setpoint_qos(True))
+
+    def inject():
+        setpoints.publish(JointState(name=["index_proximal"], position=[math.nan],
+                                     velocity=[0.0]))
+
+    def reset():
+        answer = supervisor._on_reset(Trigger.Request(), Trigger.Response())
+        assert answer.success, answer.message
+
+    tensions = [f"{t}_tension" for t in DESCRIPTION.actuator_names]
+    largest = _steps_after_enables(graph, 0.16, {0.06: inject, 0.13: reset})
+    highest = 0.0
+    while board.time < 0.3 - 1e-9:
+        graph.run_until(board.time + 1e-3, wall_timeout=60.0)
+        highest = max(highest, max(board.outputs()[t] for t in tensions))
+    torque_range = 2 * FORCE_MAX * DESCRIPTION.actuation["pulley_radius"]
+    assert len(largest) == 2, largest                 # the start-up and the reset
+    assert max(largest) <= 0.05 * torque_range, largest
+    assert highest < FORCE_MAX
+    injector.destroy_node()

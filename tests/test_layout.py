@@ -101,8 +101,9 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "pyth
                "sympy": "python3-sympy", "serial": "python3-serial",
                "matplotlib": "python3-matplotlib", "numba": "python3-numba-pip",
                "mcap": "python3-mcap-pip", "mcap_ros2": "python3-mcap-ros2-support-pip"}
-ROS_PACKAGES = {"rclpy", "builtin_interfaces", "rcl_interfaces", "std_msgs", "sensor_msgs",
-                "diagnostic_msgs", "rosgraph_msgs", "geometry_msgs", "trajectory_msgs"}
+ROS_PACKAGES = {"rclpy", "builtin_interfaces", "rcl_interfaces", "std_msgs", "std_srvs",
+                "sensor_msgs", "diagnostic_msgs", "rosgraph_msgs", "geometry_msgs",
+                "trajectory_msgs"}
 
 
 @pytest.mark.parametrize("package", PACKAGES)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Empty
+from std_srvs.srv import Trigger
 
 from daq_bridge.core.safe_state import dlr_safe_torques, pretension_torque
 from graph_helpers import PERIOD, record
@@ -85,15 +85,15 @@ def test_fault_latches_and_reset_is_refused_while_the_task_is_still_down(make_gr
     graph.remove("joint_control")
     record(graph, 0.41)
     supervisor_node = graph.nodes["supervisor"]
-    supervisor_node._on_reset(Empty())
-    assert "refused" in supervisor_node.last_reset_answer
-    assert "motor_command" in supervisor_node.last_reset_answer
+    answer = supervisor_node._on_reset(Trigger.Request(), Trigger.Response())
+    assert not answer.success and "refused" in answer.message
+    assert "motor_command" in answer.message
     assert not supervisor_node.watchdog.enabled
     graph.executor.add_node(graph.nodes["joint_control"])
     record(graph, 0.45)
     assert not supervisor_node.watchdog.enabled          # latched though the task is back
-    supervisor_node._on_reset(Empty())
-    assert supervisor_node.last_reset_answer == "reset accepted"
+    answer = supervisor_node._on_reset(Trigger.Request(), Trigger.Response())
+    assert answer.success and answer.message == "reset accepted"
     record(graph, 0.5)
     assert supervisor_node.watchdog.enabled
     assert not is_safe(graph.board.x, graph.board.applied)
@@ -116,4 +116,103 @@ def test_non_finite_setpoint_disables_outputs_within_3ms(make_graph, bad_value):
     assert first_safe_time(run, injected_at) - injected_at <= 3e-3 + 1e-9
     assert graph.nodes["kinematics"].status.counters["rejected_setpoints"] == 1
     assert stays_safe(run)
+    injector.destroy_node()
+
+
+def test_a_foreign_enable_or_verdict_leaves_the_outputs_safe(make_graph):
+    """With the outputs held off by a latched fault, a careless node publishes ``enable:
+    true`` and a verdict "enabled" with a token of its own: every later step applies the
+    safe state, the supervisor says ``false`` again, and the bridge reports the forgery."""
+    from std_msgs.msg import Bool, Header
+
+    from node_support import latched_qos, stamp_from_seconds, stream_qos
+    from node_support.core.verdicts import new_token, verdict_frame
+
+    graph = make_graph(HOLD, overrides=AT_REST)
+    record(graph, 0.3)
+    injector = Node("careless_user", context=graph.context)
+    graph.executor.add_node(injector)
+    setpoints = injector.create_publisher(JointState, "setpoint", setpoint_qos(True))
+    setpoints.publish(JointState(name=["theta", "stiffness"], position=[math.nan, 100.0],
+                                 velocity=[0.0, 0.0]))
+    record(graph, 0.31)
+    supervisor, bridge = graph.nodes["supervisor"], graph.nodes["daq_bridge"]
+    assert supervisor.watchdog.fault.source == "setpoint"
+    enable = injector.create_publisher(Bool, "enable", latched_qos())
+    verdicts = injector.create_publisher(Header, "supervisor/heartbeat",
+                                         stream_qos(True, writer=True))
+    announced = []
+    injector.create_subscription(Bool, "enable", lambda m: announced.append(m.data),
+                                 latched_qos(depth=10))
+    enable.publish(Bool(data=True))
+    for k in range(311, 340):
+        # Stamped with the sample the bridge waits on, as the supervisor's would be.
+        verdicts.publish(Header(stamp=stamp_from_seconds(graph.board.time),
+                                frame_id=verdict_frame(True, new_token())))
+        run = record(graph, k * 1e-3 + 1e-3)
+        assert all(is_safe(x, u) for x, u in zip(run["x"], run["applied"])), k
+    run = record(graph, 0.4)
+    assert all(is_safe(x, u) for x, u in zip(run["x"], run["applied"]))
+    assert supervisor.foreign_enables == 1 and not supervisor.watchdog.enabled
+    assert announced[-1] is False                  # said again after the foreign true
+    assert bridge.counters["refused_verdicts"] >= 29
+    assert bridge.status.error and "refused a verdict" in bridge.status.message
+    injector.destroy_node()
+
+
+STEP_WHILE_OFF = """
+initial: {theta: 0.05, stiffness: 100.0}
+segments:
+  - duration: 0.33
+  - duration: 2.0
+    theta: {shape: step, to: 0.3, tau: 0.005}
+"""
+
+
+def _steps_after_enables(graph, until, actions):
+    """Step to ``until`` [s]; ``actions``: {time: callable} run once that time is reached.
+    The largest change of an applied torque from one step to the next within 20 ms of
+    each enable (the bridge's outputs switching on) [N m], one per enable."""
+    board, bridge = graph.board, graph.nodes["daq_bridge"]
+    previous, was_enabled, enabled_at, largest = board.applied.copy(), False, None, []
+    pending = dict(actions)
+    while board.time < until - 1e-9:
+        for at in [t for t in pending if board.time >= t - 1e-9]:
+            pending.pop(at)()
+        graph.run_until(board.time + PERIOD, wall_timeout=60.0)
+        if bridge.guard.enabled and not was_enabled:
+            enabled_at = board.time
+            largest.append(0.0)
+        was_enabled = bridge.guard.enabled
+        if enabled_at is not None and board.time - enabled_at <= 0.020 + 1e-9:
+            largest[-1] = max(largest[-1], float(np.max(np.abs(board.applied - previous))))
+        previous = board.applied.copy()
+    return largest
+
+
+def test_each_enable_starts_the_dlr_motors_without_a_kick(make_graph):
+    """At start-up and after a reset, with the set-point moved 0.25 rad while the outputs
+    were off: within 20 ms of each enable no motor torque changes by more than 5 % of
+    its range (2 x 1 N m) from one 1 ms step to the next. Without the bumpless transfer
+    the first step after the reset jumps to the 1 N m clip."""
+    graph = make_graph(STEP_WHILE_OFF, overrides=AT_REST)
+    supervisor = graph.nodes["supervisor"]
+    injector = Node("fault_injector", context=graph.context)
+    graph.executor.add_node(injector)
+    setpoints = injector.create_publisher(JointState, "setpoint", setpoint_qos(True))
+
+    def inject():
+        setpoints.publish(JointState(name=["theta", "stiffness"], position=[math.nan, 100.0],
+                                     velocity=[0.0, 0.0]))
+
+    def reset():
+        answer = supervisor._on_reset(Trigger.Request(), Trigger.Response())
+        assert answer.success, answer.message
+
+    largest = _steps_after_enables(graph, 0.6, {0.31: inject, 0.45: reset})
+    torque_range = 2 * DLR.limits.motor_torque_max
+    assert len(largest) == 2, largest                 # the start-up and the reset
+    assert max(largest) <= 0.05 * torque_range, largest
+    # The motors do move after the reset: toward the new set-point, not held.
+    assert supervisor.watchdog.enabled and not is_safe(graph.board.x, graph.board.applied)
     injector.destroy_node()

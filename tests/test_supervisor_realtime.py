@@ -19,7 +19,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Empty
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
 
 from node_support import latched_qos, setpoint_qos, stream_qos
 from supervisor.nodes.supervisor_node import SupervisorNode
@@ -56,7 +57,7 @@ class Tasks:
                                              ("motor_command", stream_qos(False)),
                                              ("setpoint", setpoint_qos(False)),
                                              ("actuator_setpoint", setpoint_qos(False)))}
-        self.reset = self.node.create_publisher(Empty, "supervisor/reset", 10)
+        self.reset_client = self.node.create_client(Trigger, "supervisor/reset")
         self.enable = []
         self.node.create_subscription(Bool, "enable", lambda m: self.enable.append(m.data),
                                       latched_qos())
@@ -67,6 +68,13 @@ class Tasks:
         self.next_sample = time.monotonic()
         assert self.spin_until(lambda: all(p.get_subscription_count() for p in
                                            self.publishers.values()), 10.0)
+
+    def reset(self) -> Trigger.Response:
+        """Call the supervisor's reset service; its response."""
+        assert self.spin_until(lambda: self.reset_client.service_is_ready(), 10.0)
+        future = self.reset_client.call_async(Trigger.Request())
+        assert self.spin_until(future.done, 10.0)
+        return future.result()
 
     def spin_until(self, condition, timeout: float) -> bool:
         end = time.monotonic() + timeout
@@ -138,14 +146,14 @@ def test_a_joint_control_task_that_runs_late_disables_the_outputs(tasks):
     assert tasks.spin_until(lambda: tasks.enable[-1] is False, 2.0)
     # Refused while the task is still late ...
     tasks.sample(answer_delay=ANSWER_DELAY)
-    tasks.reset.publish(Empty())
-    assert tasks.spin_until(lambda: "refused" in tasks.supervisor.last_reset_answer, 2.0)
-    assert "motor_command: late" in tasks.supervisor.last_reset_answer
+    answer = tasks.reset()
+    assert not answer.success and answer.message.startswith("reset refused")
+    assert "motor_command: late" in answer.message
     # ... accepted once it answers on time again.
     for _ in range(5):
         tasks.sample()
-    tasks.reset.publish(Empty())
-    assert tasks.spin_until(lambda: tasks.supervisor.last_reset_answer == "reset accepted", 2.0)
+    answer = tasks.reset()
+    assert answer.success and answer.message == "reset accepted"
     assert tasks.spin_until(lambda: tasks.enable[-1] is True, 2.0)
 
 
@@ -178,5 +186,4 @@ def test_a_bridge_that_reports_late_cycles_disables_the_outputs(tasks):
     reports.publish(_timing_report(0.01))
     for _ in range(5):
         tasks.sample()
-    tasks.reset.publish(Empty())
-    assert tasks.spin_until(lambda: tasks.supervisor.last_reset_answer == "reset accepted", 2.0)
+    assert tasks.reset().success

@@ -151,3 +151,31 @@ def test_gated_a_lost_supervisor_leaves_the_safe_state_until_its_next_verdict():
     assert guard.sample(0.005, board_time=0.005).write is Write.NOTHING   # waits again
     guard.command(0.005)
     assert guard.verdict(0.005, enabled=True) is Write.COMMAND
+
+
+def test_after_each_enable_the_command_fades_in_from_the_safe_state():
+    """Bumpless start: the k-th command written after an enable carries k/n of itself
+    (n = ramp_samples); a disable and a new enable start the ramp again."""
+    guard = OutputGuard(require_enable=True, command_timeout=1.0, ramp_samples=4)
+    shares = []
+    for cycle in range(2):
+        guard.enable(True, 0.0)
+        for k in range(6):
+            t = cycle * 0.1 + k * 1e-3
+            guard.sample(t)
+            assert guard.command(t) is Write.COMMAND
+            shares.append(guard.command_share())
+        guard.enable(False, 0.0)
+    assert shares == [0.25, 0.5, 0.75, 1.0, 1.0, 1.0] * 2
+
+
+def test_gated_verdicts_fade_in_too():
+    guard = OutputGuard(require_enable=True, gate_on_verdicts=True, ramp_samples=2)
+    shares = []
+    for k in range(3):
+        t = k * 1e-3
+        guard.sample(t)
+        guard.command(t)
+        assert guard.verdict(t, True) is Write.COMMAND
+        shares.append(guard.command_share())
+    assert shares == [0.5, 1.0, 1.0]

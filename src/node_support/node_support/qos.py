@@ -31,9 +31,10 @@ def stream_qos(lockstep: bool, writer: bool = False) -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
-def latched_qos() -> QoSProfile:
-    """QoS of set-points and the enable signal: reliable, transient-local, depth 1."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+def latched_qos(depth: int = 1) -> QoSProfile:
+    """QoS of set-points and the enable signal: reliable, transient-local, ``depth`` 1
+    (a reader that must see every message of a burst asks for more)."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 

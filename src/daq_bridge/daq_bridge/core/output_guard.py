@@ -26,6 +26,11 @@ supervisor that gives no verdict for long once it has given one (the caller's
 wall-clock guard calls :meth:`supervisor_lost`) leaves the safe state on every sample
 until its next verdict.
 
+Bumpless start: over the first ``ramp_samples`` commands written after each enable the
+command's share of the write ramps 1/n, 2/n, ... 1 (:meth:`command_share`), the rest
+being the safe state, so the outputs leave the safe state continuously however far the
+first command is from it.
+
 Counters (``counters``, monotonic): ``samples``, ``missed_commands`` (a sample whose
 command never came), ``stale_commands``, ``late_commands``, ``repeated_samples``,
 ``heartbeat_timeouts``.
@@ -73,12 +78,14 @@ class OutputGuard:
     heartbeat_timeout: float = 0.0
     drop_repeated: bool = False
     gate_on_verdicts: bool = False
+    ramp_samples: int = 0
     counters: dict = field(default_factory=lambda: {
         "samples": 0, "missed_commands": 0, "stale_commands": 0, "late_commands": 0,
         "repeated_samples": 0, "heartbeat_timeouts": 0})
 
     def __post_init__(self):
         self.enabled = not self.require_enable
+        self._commands_since_enable = 0
         self.sample_time: float | None = None
         self._board_time: float | None = None
         self.heartbeat_time = -float("inf")
@@ -87,6 +94,22 @@ class OutputGuard:
         self._verdict_time: float | None = None      # the newest verdict's sample
         self._command_waiting = False                 # the sample's command, unwritten
         self.supervisor_gone = False
+
+    def _set_enabled(self, enabled: bool) -> None:
+        if enabled and not self.enabled:
+            self._commands_since_enable = 0
+        self.enabled = bool(enabled)
+
+    def _command_written(self) -> Write:
+        self._commands_since_enable += 1
+        return Write.COMMAND
+
+    def command_share(self) -> float:
+        """The share of the command in the write just decided (``Write.COMMAND``), in
+        (0, 1]: the rest of the write is the safe state."""
+        if self.ramp_samples <= 0:
+            return 1.0
+        return min(1.0, self._commands_since_enable / self.ramp_samples)
 
     def waiting_for_verdict(self) -> bool:
         """Gated: the current sample is not written yet for want of its verdict."""
@@ -116,7 +139,7 @@ class OutputGuard:
         if (self.enabled and self.heartbeat_timeout > 0.0 and self.require_enable
                 and sample_time - self.heartbeat_time > self.heartbeat_timeout):
             silent = sample_time - self.heartbeat_time
-            self.enabled = False
+            self._set_enabled(False)
             self.counters["heartbeat_timeouts"] += 1
         self._written = False
         stale = (self.last_command_time is not None
@@ -141,14 +164,14 @@ class OutputGuard:
             self._command_waiting = True                  # written with its verdict
             return Write.NOTHING
         self._written = True
-        return Write.COMMAND if self.enabled else Write.SAFE
+        return self._command_written() if self.enabled else Write.SAFE
 
     def verdict(self, sample_time: float, enabled: bool) -> Write:
         """Gated: the supervisor's verdict on the sample taken at ``sample_time``. Written
         now: the safe state when it is not ``enabled``; the command when it is and the
         command has come (else the command is written when it comes)."""
         self.heartbeat_time = sample_time
-        self.enabled = bool(enabled)
+        self._set_enabled(enabled)
         self.supervisor_gone = False
         self._verdict_time = sample_time
         if self._written or not self._has_verdict():
@@ -158,14 +181,14 @@ class OutputGuard:
             return Write.SAFE
         if self._command_waiting:
             self._written = True
-            return Write.COMMAND
+            return self._command_written()
         return Write.NOTHING
 
     def supervisor_lost(self) -> Write:
         """Gated: the supervisor gave no verdict for too long. The safe state now and on
         every sample until its next verdict."""
         self.supervisor_gone = True
-        self.enabled = False
+        self._set_enabled(False)
         self.counters["heartbeat_timeouts"] += 1
         if self._written:
             return Write.NOTHING
@@ -177,7 +200,7 @@ class OutputGuard:
         Disabling while a sample waits for its command writes the safe state at once."""
         if self.gate_on_verdicts:
             return Write.NOTHING               # only the verdicts decide
-        self.enabled = bool(enabled)
+        self._set_enabled(enabled)
         if self.enabled:
             self.heartbeat_time = now
             return Write.NOTHING

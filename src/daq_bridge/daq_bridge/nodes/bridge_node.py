@@ -14,14 +14,23 @@ What is written, sample by sample, is the output guard's decision
 has enabled the outputs, else the device's safe state (``safe_state``: zero, or the DLR
 joint's least pretension, :mod:`..core.safe_state`); the safe state as well when commands
 have gone stale (``command_timeout``) or the supervisor's heartbeat has been silent for
-``heartbeat_timeout`` (then an ERROR on ``diagnostics`` until the next enable). A sample
-whose command never comes is counted; the DAC holds its last value, as hardware does.
-In lockstep (with ``require_enable``) the supervisor's verdict on each sample
-(``supervisor/heartbeat``: ``frame_id`` ``enabled`` or ``disabled``, stamped with the
-sample) decides it instead: the sample is written once its verdict has come, so what is
-written follows from the stamps alone; a supervisor that has judged once and then gives
-no verdict for ``verdict_timeout`` wall seconds leaves the safe state (an ERROR) until
-its next verdict.
+``heartbeat_timeout`` (then an ERROR on ``diagnostics`` until the supervisor enables
+again). After each enable the written command fades in from the safe state over
+``enable_ramp`` (a bumpless start). A sample whose command never comes is counted; the DAC holds its last value, as
+hardware does.
+Only the supervisor's word switches the outputs on: its verdicts on
+``supervisor/heartbeat`` (``frame_id`` ``"enabled <token>"`` or ``"disabled <token>"``),
+from the supervisor whose token the bridge heard first
+(:mod:`node_support.core.verdicts`). A verdict with another token, or none, is refused,
+counted (``refused_verdicts``) and reported as an ERROR naming it, which the supervisor
+takes as a fault; the ERROR clears one second after the last refused one. The ``enable``
+topic is the supervisor's announcement, not an input here. In realtime an ``enabled``
+verdict enables the outputs when the previous one did not (after a heartbeat timeout the
+supervisor must disable and enable again); in lockstep (with ``require_enable``) the
+verdict on each sample, stamped with the sample, decides it: the sample is written once
+its verdict has come, so what is written follows from the stamps alone; a supervisor
+that has judged once and then gives no verdict for ``verdict_timeout`` wall seconds
+leaves the safe state (an ERROR) until its next verdict.
 
 Backends (switching is the only change, thesis 7.4.3): ``sim`` reaches the simulated
 plant's virtual board over the ``board/*`` topics and follows its samples; ``comedi``
@@ -38,12 +47,12 @@ import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Header, Int32MultiArray
+from std_msgs.msg import Header, Int32MultiArray
 
 from node_support.core.timing import LoopTiming
+from node_support.core.verdicts import SupervisorBinding
 from node_support import (ConfigError, DeadlineTask, Field, JointStateBuffer, StatusReporter,
-                          Streams, declare_validated, int32_codes, is_lockstep, latched_qos,
-                          node_options, read_joint_state, run_node, stamp_from_seconds,
+                          Streams, declare_validated, int32_codes, is_lockstep, node_options, read_joint_state, run_node, stamp_from_seconds,
                           stamp_seconds, stream_qos, wall_stamp)
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
@@ -62,8 +71,8 @@ SCHEMA = {
     "command_timeout": Field("float", default=0.005, positive=True,
                              doc="zero the outputs when the newest command is older [s]"),
     "require_enable": Field("bool", default=True,
-                            doc="output the safe state until the supervisor publishes "
-                                "enable = true"),
+                            doc="output the safe state until the supervisor's verdict "
+                                "enables the outputs"),
     "heartbeat_timeout": Field("float", default=0.05, low=0.0,
                                doc="with require_enable: the safe state when the supervisor's "
                                    "heartbeat has been silent this long while enabled [s] "
@@ -72,6 +81,9 @@ SCHEMA = {
                              doc="lockstep, with require_enable: wall seconds a sample may "
                                  "wait for the supervisor's verdict before the supervisor "
                                  "counts as stopped [s]"),
+    "enable_ramp": Field("float", default=0.05, low=0.0,
+                         doc="after each enable the command's share of the write ramps "
+                             "from the safe state to 1 over this time [s]; 0 = at once"),
     "safe_state": Field("str", default="zero", choices=SAFE_STATES,
                         doc="what is written while outputs are not enabled (core.safe_state)"),
     "description_file": Field("str", default="",
@@ -125,20 +137,26 @@ class BridgeNode(Node):
         self._state_pub = self.streams.writer(JointState, "joint_states", writer)
         self._state_msg = JointStateBuffer()
         self.streams.reader(JointState, "motor_command", self._on_command, qos)
-        self.create_subscription(Bool, "enable", self._on_enable, latched_qos())
         gated = self._lockstep and c["require_enable"]
         self.create_subscription(Header, "supervisor/heartbeat", self._on_heartbeat,
                                  stream_qos(True, writer=True) if gated else 10)
         self.guard = OutputGuard(c["require_enable"], c["command_timeout"],
                                  c["heartbeat_timeout"], drop_repeated=self._lockstep,
-                                 gate_on_verdicts=gated)
+                                 gate_on_verdicts=gated,
+                                 ramp_samples=round(c["enable_ramp"] / channel_map.period))
         self._waiting_command = None
         self._sample_wall = 0.0
         if gated:
             self.create_timer(0.05, self._guard_verdicts,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
+        # Another supervisor is obeyed only once the bound one has been silent longer
+        # than the bridge waits for it anyway.
+        self.binding = SupervisorBinding(c["verdict_timeout"] if gated else
+                                         c["heartbeat_timeout"] or c["command_timeout"])
+        self._refused_wall = -float("inf")
         self.counters = self.guard.counters
-        self.counters.update({"writes": 0, "rejected_commands": 0, "board_errors": 0})
+        self.counters.update({"writes": 0, "rejected_commands": 0, "board_errors": 0,
+                              "refused_verdicts": 0})
         # Sense to actuate: a sample's reading to the DAC write of its command, on the
         # wall clock; late beyond one sample period.
         self.timing = LoopTiming(channel_map.period)
@@ -146,7 +164,7 @@ class BridgeNode(Node):
         self.status = StatusReporter(self, "bridge", self.counters,
                                      hardware_id=channel_map.board.name, timing=self.timing)
         self.status.message = self._output_state()
-        self._board_failed = self._supervisor_failed = False
+        self._failures = {"board": False, "supervisor": False, "foreign": False}
         if c["backend"] == "sim":
             self.streams.reader(Int32MultiArray, "board/inputs", self._on_board, qos)
         else:
@@ -167,6 +185,13 @@ class BridgeNode(Node):
     def _write_safe(self) -> None:
         self._write(self._safe(), safe=True)
 
+    def _write_command(self, values: np.ndarray) -> None:
+        share = self.guard.command_share()
+        if share < 1.0:                         # fading in after an enable
+            safe = self._safe()
+            values = safe + share * (values - safe)
+        self._write(values)
+
     # -- board side ------------------------------------------------------------------
     def _send_codes(self, codes: np.ndarray) -> None:
         self._dac_msg.data = int32_codes(codes)       # refilled: read at once (plant_node)
@@ -176,15 +201,12 @@ class BridgeNode(Node):
         return ("enabled" if self.guard.enabled
                 else f"outputs disabled ({self.config['safe_state']})")
 
-    def _report(self, board: bool | None = None, supervisor: bool | None = None,
-                message: str = "") -> None:
-        """Set (True) or clear (False) the board's or the supervisor's failure: the status
-        is ERROR while either holds, and a recovery of one never hides the other."""
-        if board is not None:
-            self._board_failed = board
-        if supervisor is not None:
-            self._supervisor_failed = supervisor
-        self.status.error = self._board_failed or self._supervisor_failed
+    def _report(self, message: str = "", **failures: bool) -> None:
+        """Set (True) or clear (False) a failure: ``board``, ``supervisor`` (lost) or
+        ``foreign`` (a verdict refused). The status is ERROR while any holds, and a
+        recovery of one never hides another."""
+        self._failures.update(failures)
+        self.status.error = any(self._failures.values())
         if message or not self.status.error:
             self.status.message = message or self._output_state()
         self.status.publish()
@@ -201,7 +223,7 @@ class BridgeNode(Node):
             values)
         if result.ok:
             self.counters["writes"] += 1
-            if self._board_failed:                  # a good cycle again: report recovery
+            if self._failures["board"]:             # a good cycle again: report recovery
                 self._report(board=False)
             return
         self._board_error(result.message)
@@ -260,7 +282,7 @@ class BridgeNode(Node):
                 self._waiting_command = values["effort"]
             return
         if write is Write.COMMAND:
-            self._write(values["effort"])
+            self._write_command(values["effort"])
         else:
             self._write_safe()
         self.timing.cycle(time.monotonic(), self._read_wall)
@@ -269,14 +291,25 @@ class BridgeNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_heartbeat(self, msg: Header) -> None:
-        enabled = msg.frame_id == "enabled"
-        if not self.guard.gate_on_verdicts:
+        gated = self.guard.gate_on_verdicts
+        wall = time.monotonic()
+        heard = self.binding.hear(msg.frame_id, wall if gated else self._clock_seconds())
+        if not heard.accepted:
+            self.counters["refused_verdicts"] = self.binding.refused
+            self._refused_wall = wall
+            self._report(foreign=True, message=(
+                f"refused a verdict on supervisor/heartbeat: {heard.reason}; only the "
+                f"supervisor's word switches the outputs"))
+            return
+        if self._failures["foreign"] and wall - self._refused_wall > 1.0:
+            self._report(foreign=False)
+        if not gated:
             self.guard.heartbeat(self._clock_seconds())
-            if not enabled and self.guard.enabled:
-                self._on_enable(Bool(data=False))   # the supervisor's verdict: disabled
+            if heard.rising or not heard.enabled:
+                self._enable(heard.enabled)
             return
         was_gone = self.guard.supervisor_gone
-        write = self.guard.verdict(stamp_seconds(msg.stamp), enabled)
+        write = self.guard.verdict(stamp_seconds(msg.stamp), heard.enabled)
         if was_gone:
             self._report(supervisor=False)
         if not self.status.error:
@@ -284,7 +317,7 @@ class BridgeNode(Node):
         if write is Write.SAFE:
             self._write_safe()
         elif write is Write.COMMAND:
-            self._write(self._waiting_command)
+            self._write_command(self._waiting_command)
             self.timing.cycle(time.monotonic(), self._read_wall)
 
     def _guard_verdicts(self) -> None:
@@ -310,12 +343,13 @@ class BridgeNode(Node):
     def _supervisor_lost(self, silent: float) -> None:
         self._report(supervisor=True, message=(
             f"supervisor heartbeat silent for {1e3 * silent:.1f} ms (limit "
-            f"{1e3 * self.guard.heartbeat_timeout:.1f} ms): safe state until enable is "
-            f"published again"))
+            f"{1e3 * self.guard.heartbeat_timeout:.1f} ms): safe state until the "
+            f"supervisor enables again"))
 
-    def _on_enable(self, msg: Bool) -> None:
-        write = self.guard.enable(bool(msg.data), self._clock_seconds())
-        if msg.data and self._supervisor_failed and not self.guard.gate_on_verdicts:
+    def _enable(self, enabled: bool) -> None:
+        """Realtime: the bound supervisor's verdict changed (or first heard)."""
+        write = self.guard.enable(enabled, self._clock_seconds())
+        if enabled and self._failures["supervisor"]:
             self._report(supervisor=False)              # enabled again: the heartbeat is back
         if not self.status.error:
             self.status.message = self._output_state()

@@ -4,14 +4,19 @@ Streams (default: ``joint_states``, ``motor_command`` at 1 ms, ``actuator_setpoi
 ``setpoint`` at 4 ms) have their contents checked by the ``device``'s limits
 (:mod:`..core.limits`: lengths, finite values, joint range, motor torque, stiffness,
 tension, slack elements and tendons, stuck encoders). A fault publishes ``enable =
-false`` at once, is latched, and is reported on ``diagnostics``; ``supervisor/reset``
-(std_msgs/Empty) clears it unless the condition persists. An ERROR on ``diagnostics``
-from a node in ``fault_reporters`` (the DAQ bridge's board errors) is a fault too.
+false`` at once, is latched, and is reported on ``diagnostics``; the service
+``supervisor/reset`` (std_srvs/Trigger) clears it unless the condition persists, and its
+response says which condition refused it. An ERROR on ``diagnostics`` from a node in
+``fault_reporters`` (the DAQ bridge's board errors) is a fault too.
 
 The verdict goes to the bridge on ``supervisor/heartbeat`` (std_msgs/Header): the stamp
-is the time judged through, ``frame_id`` the outputs' state, ``enabled`` or
-``disabled``. The bridge drives the outputs only on an ``enabled`` verdict, and writes the
-safe state when the verdicts stop (a supervisor that dies).
+is the time judged through, ``frame_id`` the outputs' state and this supervisor's token,
+``"enabled <token>"`` or ``"disabled <token>"`` (:mod:`node_support.core.verdicts`). The
+bridge drives the outputs only on this supervisor's ``enabled`` verdict, and writes the
+safe state when the verdicts stop (a supervisor that dies). ``enable`` (std_msgs/Bool,
+latched) announces the state to everyone else; it switches nothing. An ``enable`` this
+supervisor did not send is a fault ("enable: ... foreign"), and ``false`` is published
+again at once.
 
 Realtime: each stream has a timeout (silence judged at the supervisor's clock); a stream
 whose messages come ``late_count`` times in a row more than ``late_tolerance`` after
@@ -35,13 +40,15 @@ samples, is a fault. Each judged sample's verdict is published at once.
 from __future__ import annotations
 
 import time
+from collections import deque
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.exceptions import InvalidTopicNameException
 from rclpy.node import Node
 from rclpy.validate_topic_name import validate_topic_name
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Empty, Header
+from std_msgs.msg import Bool, Header
+from std_srvs.srv import Trigger
 
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
@@ -52,6 +59,7 @@ from ubhand_description.core.ub_hand import load_hand
 from ..core.limits import DlrLimits, HandLimits, Message, PendulumLimits, StuckReadings
 from ..core.sample_barrier import SampleBarrier
 from ..core.watchdog import Lateness, Watchdog
+from node_support.core.verdicts import new_token, verdict_frame
 from node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
                           node_options, run_node, setpoint_qos, stamp_seconds, stream_qos)
 
@@ -182,9 +190,16 @@ class SupervisorNode(Node):
             self._waiting_since: tuple[int, float] | None = None
             self.create_timer(0.05, self._guard_stalls,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.create_subscription(Empty, "supervisor/reset", self._on_reset, 10)
+        self.create_service(Trigger, "supervisor/reset", self._on_reset)
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 100)
+        self.token = new_token()
         self._enable_pub = self.create_publisher(Bool, "enable", latched_qos())
+        # Every enable on the topic comes back here, this supervisor's own in the order it
+        # sent them: one that does not match the oldest unanswered is someone else's.
+        self._sent_enables: deque[bool] = deque()
+        self.foreign_enables = 0
+        self.create_subscription(Bool, "enable", self._on_enable_topic,
+                                 latched_qos(depth=10))
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self._published_enable: bool | None = None
         self._reported_fault = None
@@ -205,12 +220,26 @@ class SupervisorNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_enable()
 
-    def _state(self) -> str:
-        return "enabled" if self.watchdog.enabled else "disabled"
-
     def _beat(self) -> None:
         self._heartbeat_pub.publish(Header(stamp=self.get_clock().now().to_msg(),
-                                           frame_id=self._state()))
+                                           frame_id=self._verdict()))
+
+    def _verdict(self) -> str:
+        return verdict_frame(self.watchdog.enabled, self.token)
+
+    def _on_enable_topic(self, msg: Bool) -> None:
+        if self._sent_enables and self._sent_enables[0] == msg.data:
+            self._sent_enables.popleft()
+            return
+        self.foreign_enables += 1
+        # Not a condition that persists (the message is gone): latched until a reset.
+        self.watchdog.signal("enable", False, f"enable = {str(msg.data).lower()} from a "
+                                              f"publisher other than this supervisor "
+                                              f"(foreign enables: {self.foreign_enables})",
+                             self._now())
+        self.watchdog.signal("enable", True, "", self._now())
+        self._published_enable = None           # said again, whatever the state
+        self._publish_enable()
 
     def _now(self) -> float:
         """The time faults are stamped with: in lockstep the newest judged sample's."""
@@ -281,7 +310,7 @@ class SupervisorNode(Node):
             self.watchdog.signal("clock", True, "", now)
         self.watchdog.check(now)
         self._publish_enable()
-        self._heartbeat_pub.publish(Header(stamp=msg_time(sample), frame_id=self._state()))
+        self._heartbeat_pub.publish(Header(stamp=msg_time(sample), frame_id=self._verdict()))
 
     def _guard_stalls(self) -> None:
         """Wall clock, lockstep: a stream that has owed a sample's message for
@@ -349,11 +378,14 @@ class SupervisorNode(Node):
         self.watchdog.check(self._now())
         self._publish_enable()
 
-    def _on_reset(self, _msg: Empty) -> None:
-        _, self.last_reset_answer = self.watchdog.reset(self._now())
+    def _on_reset(self, _request: Trigger.Request, response: Trigger.Response
+                  ) -> Trigger.Response:
+        response.success, self.last_reset_answer = self.watchdog.reset(self._now())
+        response.message = self.last_reset_answer
         self.get_logger().info(self.last_reset_answer)
         self._publish_enable()
         self._publish_diagnostics()
+        return response
 
     def _publish_enable(self) -> None:
         enabled = self.watchdog.enabled
@@ -368,7 +400,10 @@ class SupervisorNode(Node):
             return
         self._reported_fault = fault
         self._published_enable = enabled
+        self._sent_enables.append(enabled)
         self._enable_pub.publish(Bool(data=enabled))
+        if not self._lockstep:
+            self._beat()            # the bridge acts on the verdict, not on the announcement
         fault = self.watchdog.fault
         if fault is not None:
             self.get_logger().error(f"outputs disabled at t = {fault.time:.3f} s: "

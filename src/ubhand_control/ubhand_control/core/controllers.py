@@ -55,6 +55,12 @@ COMMON_SCHEMA = {
                              doc="lockstep: the set-points' grid [s]; a sample is answered "
                                  "once the set-point of its grid point has come; 0 = "
                                  "answer at once with the newest"),
+    "follow_verdicts": Field("bool", default=True,
+                             doc="while the supervisor's verdict holds the outputs off, "
+                                 "restart the controller every sample (no integrator "
+                                 "winds up) and send the held command; lockstep: a sample "
+                                 "is answered once the verdict on the one before has come. "
+                                 "false: control whatever (a graph without supervisor)"),
 }
 
 _PID_FIELDS = {

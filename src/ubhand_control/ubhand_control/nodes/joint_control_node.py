@@ -15,6 +15,16 @@ reading, and every command names all motors.
 Lockstep: a sample at t is answered once the set-point of t's grid point (``setpoint_period``)
 has come, with it: the set-point sources publish on that grid, and so the command for a
 sample does not depend on when the set-point reached this process.
+
+Bumpless transfer (``follow_verdicts``): the task follows the supervisor's verdicts on
+``supervisor/heartbeat`` (the supervisor whose token it heard first, as the bridge does,
+:mod:`node_support.core.verdicts`; others are counted as ``rejected_verdicts``). While
+they hold the outputs off, every sample restarts the controller and is answered with the
+held command, so nothing integrates against a device that is not driven; the first
+sample after an enable starts the controller afresh from the measured state, and the
+bridge fades its command in from the safe state. In lockstep a sample is answered once
+the verdict on the sample before it has come (the bridge wrote that sample only after
+it), so the verdict a command follows does not depend on delivery order either.
 """
 from __future__ import annotations
 
@@ -23,8 +33,10 @@ import time
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 from node_support.core.timing import LoopTiming
+from node_support.core.verdicts import SupervisorBinding
 from node_support import (ConfigError, JointStateBuffer, StatusReporter, Streams,
                           declare_validated, is_lockstep, node_options, read_joint_state,
                           read_partial_joint_state, run_node, setpoint_qos, stamp_seconds,
@@ -62,7 +74,8 @@ class JointControlNode(Node):
         # Each cycle's computation, from the measurement taken in to its command sent.
         self.timing = LoopTiming(c["period"])
         counters = {"cycles": 0, "rejected_measurements": 0, "rejected_setpoints": 0,
-                    "restarts": 0, **self.controller.counters()}
+                    "rejected_verdicts": 0, "restarts": 0, "held_while_disabled": 0,
+                    **self.controller.counters()}
         self.status = StatusReporter(self, "joint control", counters, timing=self.timing)
         self._reference = None
         self._reference_stamp: int | None = None        # [ns]
@@ -70,6 +83,39 @@ class JointControlNode(Node):
         self._waiting: JointState | None = None
         self._last_time: float | None = None
         self._fresh_times = np.full(len(self.actuators), np.nan)   # partial: per actuator
+        self._lockstep = lockstep
+        self._follow = c["follow_verdicts"]
+        self.outputs_enabled = not self._follow
+        self._verdict_stamp: int | None = None          # [ns] the newest verdict's sample
+        self._answered: int | None = None               # [ns] the newest sample answered
+        if self._follow:
+            # Another supervisor is obeyed once the bound one has been silent as long as
+            # the bridge waits for it (its verdict_timeout, wall; realtime its heartbeat
+            # timeout).
+            self.binding = SupervisorBinding(3.0 if lockstep else 0.05)
+            self.create_subscription(Header, "supervisor/heartbeat", self._on_verdict,
+                                     stream_qos(True, writer=True) if lockstep else 10)
+
+    def _on_verdict(self, msg: Header) -> None:
+        heard = self.binding.hear(msg.frame_id, time.monotonic())
+        if not heard.accepted:
+            self.status.counters["rejected_verdicts"] += 1
+            self.status.message = f"refused a verdict on supervisor/heartbeat: {heard.reason}"
+            return
+        self.outputs_enabled = heard.enabled
+        self._verdict_stamp = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        if self._waiting is not None and self._ready(self._waiting):
+            waiting, self._waiting = self._waiting, None
+            self._on_measurement(waiting)
+
+    def _ready(self, msg: JointState) -> bool:
+        return self._has_setpoint_for(msg) and self._has_verdict_for(msg)
+
+    def _has_verdict_for(self, msg: JointState) -> bool:
+        """Lockstep: the verdict on the sample answered before this one has come."""
+        if not (self._follow and self._lockstep) or self._answered is None:
+            return True
+        return self._verdict_stamp is not None and self._verdict_stamp >= self._answered
 
     def _on_setpoint(self, msg: JointState) -> None:
         values, reason = read_joint_state(msg, self.controller.reference_names,
@@ -81,7 +127,7 @@ class JointControlNode(Node):
             return
         self._reference = self.controller.reference(values)
         self._reference_stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self._waiting is not None and self._has_setpoint_for(self._waiting):
+        if self._waiting is not None and self._ready(self._waiting):
             waiting, self._waiting = self._waiting, None
             self._on_measurement(waiting)
 
@@ -135,13 +181,25 @@ class JointControlNode(Node):
         self._last_time = now
         return self.controller.update(values, self._reference, dt)
 
+    def _hold_while_disabled(self) -> np.ndarray:
+        """The outputs are off: the controller restarts from the next sample on."""
+        self.controller.reset()
+        self._last_time = None
+        self._fresh_times[:] = np.nan
+        self.status.counters["held_while_disabled"] += 1
+        return self.controller.held()
+
     def _on_measurement(self, msg: JointState) -> None:
-        if not self._has_setpoint_for(msg):
-            self._waiting = msg            # answered when its grid point's set-point comes
+        if not self._ready(msg):
+            self._waiting = msg            # answered when its set-point and verdict come
             return
         taken = time.monotonic()
-        command = (self._on_partial_measurement(msg) if self.controller.partial
-                   else self._on_full_measurement(msg))
+        if not self.outputs_enabled:
+            command = self._hold_while_disabled()
+        else:
+            command = (self._on_partial_measurement(msg) if self.controller.partial
+                       else self._on_full_measurement(msg))
+        self._answered = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         self.status.counters["cycles"] += 1
         self.status.counters.update(self.controller.counters())
         self._pub.publish(self._command_msg.fill(self.actuators, msg.header.stamp,
