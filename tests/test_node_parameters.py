@@ -154,3 +154,71 @@ def test_a_runtime_change_is_refused_with_the_reason_not_accepted_and_ignored(no
         assert sim_time.successful                 # rclpy's own parameter stays settable
     finally:
         node.destroy_node()
+
+
+def test_kp_set_at_runtime_drives_the_next_commands_and_a_bad_one_is_refused(make_graph):
+    """Live tuning through the standard SetParameters service on a running lockstep DLR
+    graph. With K_i = K_d = 0 the actuator PID with the set-point compensation (5.39) is
+    tau = K_p (alpha_d - alpha) + tau_static (below the 1 N m clip): every command before
+    the change satisfies it with K_p = 20, every command after it with K_p = 40."""
+    import numpy as np
+    from rclpy.node import Node
+    from rclpy.parameter_client import AsyncParameterClient
+    from sensor_msgs.msg import JointState
+
+    from graph_helpers import record
+    from node_support import stream_qos
+    from test_supervisor_faults import HOLD
+
+    graph = make_graph(HOLD, overrides={"joint_control": {"actuator_pid.kd": 0.0}})
+    observer = Node("tuner", context=graph.context)
+    graph.executor.add_node(observer)
+    positions, efforts = {}, {}
+
+    def stamp(msg):
+        return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+    observer.create_subscription(
+        JointState, "joint_states",
+        lambda m: positions.__setitem__(stamp(m), dict(zip(m.name, m.position))),
+        stream_qos(True))
+    observer.create_subscription(JointState, "motor_command",
+                                 lambda m: efforts.__setitem__(stamp(m), list(m.effort)),
+                                 stream_qos(True))
+    joint_control = graph.nodes["joint_control"]
+    client = AsyncParameterClient(observer, "joint_control")
+
+    def set_kp(value):
+        assert client.wait_for_services(timeout_sec=10.0)
+        future = client.set_parameters([Parameter("actuator_pid.kp", value=value)])
+        for _ in range(2000):
+            if future.done():
+                break
+            graph.executor.spin_once(timeout_sec=0.01)
+        (result,) = future.result().results
+        return result
+
+    def kp_in_commands(after_ns):
+        reference = joint_control._reference
+        ratios = []
+        for t, tau in efforts.items():
+            if t <= after_ns or t not in positions:
+                continue
+            q = np.array([positions[t]["alpha"], positions[t]["beta"]])
+            error = reference.position - q
+            if np.all(np.abs(error) > 1e-6) and np.all(np.abs(tau) < 1.0):
+                ratios.append((np.array(tau) - reference.static_torque) / error)
+        return np.array(ratios)
+
+    record(graph, 0.3)
+    refused = set_kp(-100.0)
+    assert not refused.successful and "'actuator_pid.kp' = -100.0 is out of range" in refused.reason
+    changed_at = round(graph.board.time * 1e9)
+    before = kp_in_commands(round(0.2e9))
+    assert len(before) > 10 and np.allclose(before, 20.0, rtol=1e-6)
+    assert set_kp(40.0).successful
+    assert joint_control.get_parameter("actuator_pid.kp").value == 40.0
+    record(graph, 0.4)
+    after = kp_in_commands(changed_at)
+    assert len(after) > 10 and np.allclose(after, 40.0, rtol=1e-6)
+    observer.destroy_node()

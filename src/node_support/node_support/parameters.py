@@ -1,5 +1,6 @@
-"""Node parameters declared from a schema and validated when the node starts; changing
-one at runtime is refused with the reason."""
+"""Node parameters declared from a schema and validated when the node starts. At runtime
+(the standard ``SetParameters`` service) a node's live parameters are checked by the same
+schema and handed to the node; any other change is refused with the reason."""
 from __future__ import annotations
 
 from typing import Any, Callable, Mapping
@@ -7,7 +8,7 @@ from typing import Any, Callable, Mapping
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 
-from ubhand_description.core.validation import Field, validate
+from ubhand_description.core.validation import ConfigError, Field, validate
 
 # Parameters rclpy declares on every node; they are not part of a node's schema.
 ROS_PARAMETERS = ("use_sim_time", "start_type_description_service")
@@ -20,7 +21,9 @@ def node_options() -> dict:
 
 
 def declare_validated(node: Node, schema: Mapping[str, Field],
-                      declare: Callable[[str, dict], bool] | None = None) -> dict[str, Any]:
+                      declare: Callable[[str, dict], bool] | None = None,
+                      live: Callable[[str], bool] | None = None,
+                      retune: Callable[[dict], None] | None = None) -> dict[str, Any]:
     """Declare the node's parameters from ``schema`` and validate what the user passed.
 
     The node must have been created with :func:`node_options`, so that every override
@@ -28,6 +31,12 @@ def declare_validated(node: Node, schema: Mapping[str, Field],
     parameter not given is declared with its default, or only those for which
     ``declare(name, values)`` is true (a node whose parameters come in groups of which
     one applies).
+
+    At runtime a change of parameters for which ``live(name)`` is true is validated
+    against ``schema`` together with every other value; if it passes, ``retune(values)``
+    gets the whole new configuration (it may refuse by raising ConfigError) and the
+    change is accepted. A change that fails, or that touches any other parameter, is
+    refused with the reason and changes nothing.
 
     Raises
     ------
@@ -41,16 +50,31 @@ def declare_validated(node: Node, schema: Mapping[str, Field],
         if name not in given and value is not None and (declare is None
                                                         or declare(name, values)):
             node.declare_parameter(name, value)
-    node.add_on_set_parameters_callback(
-        lambda changes: refuse_runtime_changes(node.get_name(), set(values) | set(given),
-                                               changes))
+    read_at_start = set(values) | set(given)
+    current = dict(given)
+
+    def on_set(changes) -> SetParametersResult:
+        changed = {p.name: p.value for p in changes if p.name in read_at_start}
+        fixed = [name for name in changed if live is None or not live(name)]
+        if fixed or not changed:
+            return refuse_runtime_changes(node.get_name(), set(fixed), changes)
+        try:
+            checked = validate(f"node '{node.get_name()}' parameters (runtime change)",
+                               {**current, **changed}, schema)
+            retune(checked)
+        except ConfigError as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        current.update(changed)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
     return values
 
 
 def refuse_runtime_changes(node_name: str, read_at_start: set, changes) -> SetParametersResult:
-    """The answer to a runtime ``SetParameters`` on a node that reads its parameters once,
-    validated, when it starts: any change to one of them is refused, with the reason
-    (it was accepted, ``successful = True``, and never read)."""
+    """The answer to a runtime ``SetParameters`` that touches parameters the node reads
+    once, validated, when it starts: refused, with the reason (it was once accepted,
+    ``successful = True``, and never read)."""
     refused = sorted(p.name for p in changes if p.name in read_at_start)
     if not refused:
         return SetParametersResult(successful=True)

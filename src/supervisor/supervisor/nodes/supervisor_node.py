@@ -232,13 +232,18 @@ class SupervisorNode(Node):
             self._sent_enables.popleft()
             return
         self.foreign_enables += 1
+        reason = (f"enable = {str(msg.data).lower()} from a publisher other than this "
+                  f"supervisor (foreign enables: {self.foreign_enables})")
         # Not a condition that persists (the message is gone): latched until a reset.
-        self.watchdog.signal("enable", False, f"enable = {str(msg.data).lower()} from a "
-                                              f"publisher other than this supervisor "
-                                              f"(foreign enables: {self.foreign_enables})",
-                             self._now())
+        self.watchdog.signal("enable", False, reason, self._now())
         self.watchdog.signal("enable", True, "", self._now())
-        self._published_enable = None           # said again, whatever the state
+        if self.watchdog.enabled == self._published_enable:
+            # No change of state to publish: its own word goes out again all the same,
+            # for every reader that took the foreign one.
+            self.get_logger().error(f"{reason}: enable = "
+                                    f"{str(self._published_enable).lower()} published again")
+            self._sent_enables.append(self._published_enable)
+            self._enable_pub.publish(Bool(data=self._published_enable))
         self._publish_enable()
 
     def _now(self) -> float:

@@ -16,6 +16,12 @@ Lockstep: a sample at t is answered once the set-point of t's grid point (``setp
 has come, with it: the set-point sources publish on that grid, and so the command for a
 sample does not depend on when the set-point reached this process.
 
+Live tuning, as the thesis's xrtailab: the running controller's own parameters (its group,
+``<controller>.<name>``: gains, limits, filters) may be set at runtime through the
+standard parameter services, checked by the same schema as at start-up; an accepted set
+builds the controller anew, which takes over at the next sample. Every other parameter is
+read at start-up only and a change is refused with the reason.
+
 Bumpless transfer (``follow_verdicts``): the task follows the supervisor's verdicts on
 ``supervisor/heartbeat`` (the supervisor whose token it heard first, as the bridge does,
 :mod:`node_support.core.verdicts`; others are counted as ``rejected_verdicts``). While
@@ -54,12 +60,14 @@ class JointControlNode(Node):
         check_group_names(source, self.get_parameters_by_prefix(""))
         self.config = c = declare_validated(
             self, SCHEMA, declare=lambda name, values: name in COMMON_SCHEMA
-            or name.startswith(values["controller"] + "."))
+            or name.startswith(values["controller"] + "."),
+            live=lambda name: name.startswith(self.kind + "."), retune=self._retune)
         self.kind = c["controller"]
         try:
             self.controller = build(c)
         except ValueError as error:
             raise ConfigError(f"{source}: {error}") from None
+        self._retuned = None              # built from a runtime change, for the next sample
         self.actuators = self.controller.actuators
         self.torque_limit = self.controller.torque_limit
         lockstep = is_lockstep(self)
@@ -95,6 +103,15 @@ class JointControlNode(Node):
             self.binding = SupervisorBinding(3.0 if lockstep else 0.05)
             self.create_subscription(Header, "supervisor/heartbeat", self._on_verdict,
                                      stream_qos(True, writer=True) if lockstep else 10)
+
+    def _retune(self, values: dict) -> None:
+        """A runtime change of the controller's parameters, validated: built here, in
+        the parameter service's callback, and swapped in at the next sample."""
+        try:
+            controller = build(values)
+        except ValueError as error:
+            raise ConfigError(f"node '{self.get_name()}' parameters: {error}") from None
+        self._retuned = (controller, values)
 
     def _on_verdict(self, msg: Header) -> None:
         heard = self.binding.hear(msg.frame_id, time.monotonic())
@@ -194,6 +211,8 @@ class JointControlNode(Node):
             self._waiting = msg            # answered when its set-point and verdict come
             return
         taken = time.monotonic()
+        if self._retuned is not None:
+            (self.controller, self.config), self._retuned = self._retuned, None
         if not self.outputs_enabled:
             command = self._hold_while_disabled()
         else:

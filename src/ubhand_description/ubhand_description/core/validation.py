@@ -220,6 +220,8 @@ def load_yaml_file(path, what: str, fix: str):
                           f"Fix: {fix}")
     with open(path, encoding="utf-8") as stream:
         try:
-            return yaml.safe_load(stream)
+            # libyaml's parser where PyYAML has it: the hand's description takes 0.27 s
+            # in the pure-Python one, and a live retune of its controllers reloads it.
+            return yaml.load(stream, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
         except yaml.YAMLError as error:
             raise ConfigError(f"{path}: not valid YAML ({error}). Fix the syntax.") from None
