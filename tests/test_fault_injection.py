@@ -13,6 +13,7 @@ import pytest
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
 
 from conftest import ROOT
 from graph_helpers import PERIOD, record
@@ -253,3 +254,26 @@ def test_a_bridge_that_stops_is_caught_by_the_streams_it_feeds(make_graph):
     # Judged at the first sample it no longer delivered (its command may have been in
     # flight when it stopped), once a set-point has shown that the graph went on.
     assert fault.time - stopped_at <= 2e-3 + 1e-9 and "stalled" in fault.reason
+
+
+def test_a_sample_stamped_1000_s_ahead_is_its_own_fault_not_another_streams_silence(
+        make_graph):
+    """Judged as a sample, a joint_states stamped 1000 s ahead made every other stream
+    look silent for 1000 s, and the fault blamed motor_command. It is refused, counted and
+    blamed on itself, and the outputs reach the safe state."""
+    graph = make_graph(HOLD, overrides=AT_REST)
+    record(graph, 0.3)
+    supervisor = graph.nodes["supervisor"]
+    publisher = _injector(graph).create_publisher(JointState, "joint_states",
+                                                  stream_qos(True, writer=True))
+    assert graph.spin_until(lambda: publisher.get_subscription_count() >= 2, 5.0)
+    injected_at = graph.board.time
+    publisher.publish(JointState(
+        header=Header(stamp=stamp_from_seconds(injected_at + 1000.0)),
+        name=["theta", "alpha", "beta"], position=[0.05, 0.0, 0.0]))
+    assert graph.spin_until(lambda: supervisor.future_stamps == 1, 5.0)
+    run = record(graph, 0.32)
+    fault = supervisor.watchdog.fault
+    assert fault.source == "joint_states" and "1000.0" in fault.reason and "ahead" in fault.reason
+    assert first_safe_time(run, injected_at) - injected_at <= SAFE_WITHIN
+    assert stays_safe(run)

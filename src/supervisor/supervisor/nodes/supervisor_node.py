@@ -36,6 +36,10 @@ it is a fault named after the stream (the one furthest upstream when several wai
 Simulated
 time that steps back, or forward by more than ``clock_jump_limit`` between judged
 samples, is a fault. Each judged sample's verdict is published at once.
+
+Both clocks: a message stamped more than ``FUTURE_LIMIT`` ahead of this supervisor's
+clock (once it has one) is a fault of its own stream, counted (``future_stamps``) and not
+used: judged, it would make every other stream look silent for as long.
 """
 from __future__ import annotations
 
@@ -71,6 +75,9 @@ def msg_time(nanoseconds: int):
     return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
+# [s] Far above any lag between /clock and the streams under load, far below a stamp
+# that is wrong.
+FUTURE_LIMIT = 1.0
 SCHEMA = {
     "device": Field("str", default="dlr_joint", choices=("dlr_joint", "ub_hand", "pendulum"),
                     doc="whose limits the streams are checked against"),
@@ -198,6 +205,7 @@ class SupervisorNode(Node):
         # sent them: one that does not match the oldest unanswered is someone else's.
         self._sent_enables: deque[bool] = deque()
         self.foreign_enables = 0
+        self.future_stamps = 0
         self.create_subscription(Bool, "enable", self._on_enable_topic,
                                  latched_qos(depth=10))
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
@@ -273,9 +281,24 @@ class SupervisorNode(Node):
         self.watchdog.signal("clock", True, "", self._now())
         self._publish_enable()
 
+    def _from_the_future(self, name: str, stamp: int, clock: int) -> bool:
+        """Whether ``stamp`` [ns] is beyond ``FUTURE_LIMIT`` ahead of ``clock`` [ns]
+        (no clock yet, 0: nothing to compare with); such a message is a fault."""
+        ahead = (stamp - clock) * 1e-9
+        if clock <= 0 or ahead <= FUTURE_LIMIT:
+            return False
+        self.future_stamps += 1
+        self.watchdog.signal(name, False, f"stamped {ahead:.3f} s ahead of the clock "
+                                          f"(limit {FUTURE_LIMIT:.1f} s; future stamps: "
+                                          f"{self.future_stamps}): not used", self._now())
+        self._publish_enable()
+        return True
+
     def _on_stream(self, name: str, msg: JointState) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         if self._lockstep:
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            if self._from_the_future(name, stamp, self.get_clock().now().nanoseconds):
+                return
             if name in self.barrier.stalled and (self.barrier.judged is None
                                                  or stamp > self.barrier.judged):
                 self.watchdog.signal(name, True, "", self._now())    # its task is back
@@ -283,7 +306,9 @@ class SupervisorNode(Node):
             self._judge_ready()
             return
         now = self._now()           # one clock read a message: rclpy's costs ~15 us
-        self.watchdog.heard(name, stamp_seconds(msg.header.stamp), now)
+        if self._from_the_future(name, stamp, round(now * 1e9)):
+            return
+        self.watchdog.heard(name, stamp * 1e-9, now)
         reason = self._limit_violation(name, msg)
         self.watchdog.signal(name, not reason, reason, now)
         # At once, not at the next check: this message may make its stream late.
