@@ -22,7 +22,7 @@ EXECUTABLES = {
     "supervisor": {"supervisor", "recorder"},
     "daq_bridge": {"daq_bridge"},
     "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_identify"},
-    "ubhand_bringup": {"chain", "dlr_demo", "hand_demo"},
+    "ubhand_bringup": {"chain", "demo", "dlr_demo", "hand_demo"},
     "node_support": set(),
     "tendon_sim": {"plant", "sim2real"},
     "ubhand_description": {"ubhand_urdf"},

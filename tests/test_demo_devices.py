@@ -40,3 +40,18 @@ def test_a_config_without_a_summary_is_refused_in_one_line(tmp_path, capfd, monk
     assert dlr_demo(["--config", "config/ub_hand.yaml", "--name", str(tmp_path / "x")]) == 2
     err = capfd.readouterr().err
     assert "has no demo summary" in err and "hand_demo" in err and "Traceback" not in err
+
+
+def test_one_command_runs_a_device_by_name_and_says_which_it_cannot(tmp_path, capfd,
+                                                                    monkeypatch):
+    from ubhand_bringup.device_demo import main as demo
+
+    monkeypatch.chdir(ROOT)
+    out = tmp_path / "rig"
+    assert demo(["rig", "--duration", "0.3", "--out", str(out)]) == 0
+    captured = capfd.readouterr()
+    assert "tendon-sheath rig, lockstep simulation" in captured.out
+    assert (out / "metadata.yaml").is_file()                  # the bag where --out says
+    assert demo(["two_link"]) == 2
+    err = capfd.readouterr().err
+    assert "not runnable yet" in err and "Runnable: hand, dlr, rig, pendulum" in err

@@ -30,7 +30,9 @@ def demo_arguments(prog: str, description: str, config: str) -> argparse.Argumen
                         help="ros__parameters file of the graph (default: %(default)s)")
     parser.add_argument("--duration", type=float, default=None,
                         help="simulated seconds (default: the trajectory's length)")
-    parser.add_argument("--name", default=None, help="recording name: the bag folder runs/<name>")
+    parser.add_argument("--out", "--name", dest="name", default=None,
+                        help="the bag folder: a path, or a name for runs/<name> (default: "
+                             "runs/<device>-<date-time>)")
     return parser
 
 

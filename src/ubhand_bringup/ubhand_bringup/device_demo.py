@@ -1,0 +1,61 @@
+"""One command for every device's demo: ``demo DEVICE [options]``.
+
+Each runs its graph in lockstep in this process, records a bag, and prints a summary
+computed from the recording: ``hand`` (the grasp sequence, ``hand_demo``), ``dlr``
+(position and stiffness tracking, then the sim-to-real diagnosis of the recording,
+``dlr_demo``), ``rig`` (the tendon-sheath rig's tension tracking), ``pendulum`` (the
+rotary pendulum swung up and balanced). The options after DEVICE are that demo's own
+(``demo dlr --help``): ``--duration S``, ``--out DIR`` (the bag folder), ``--config
+FILE``, and for the DLR joint ``--board sim|comedi-stub``.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+# device -> (the demo that runs it, the arguments it starts from)
+DEVICES = {
+    "hand": ("hand", []),
+    "dlr": ("dlr", ["--config", "config/dlr_joint.yaml"]),
+    "rig": ("dlr", ["--config", "config/tendon_rig.yaml", "--reality-friction", "0"]),
+    "pendulum": ("dlr", ["--config", "config/pendulum_swing_up.yaml",
+                         "--reality-friction", "0"]),
+}
+# Named by the thesis, not runnable as a graph here: what there is instead.
+NOT_YET = {
+    "two_link": "the two-link antagonistic arm of chapter 4 is library code "
+                "(ubhand_description.models.antagonistic_arm, "
+                "ubhand_control.core.antagonistic) with its tests, no graph",
+    "identification": "the DLR identification runs on a recording: dlr_identify BAG "
+                      "(chapter 5.6.1); no pull-up experiment config yet",
+    "glove": "the glove drives the hand through the kinematics task in the node-by-node "
+             "graph (ros2 run ubhand_control glove); the demo has no glove emulator yet",
+}
+
+
+def _parse(argv):
+    parser = argparse.ArgumentParser(
+        prog="demo", description=" ".join(__doc__.split("\n\n")[1].split()),
+        epilog="not runnable yet: " + "; ".join(f"{d}: {why}" for d, why in NOT_YET.items()))
+    parser.add_argument("device", choices=[*DEVICES, *NOT_YET], help="the device to run")
+    parser.add_argument("options", nargs=argparse.REMAINDER,
+                        help="the device demo's own options (demo DEVICE --help)")
+    return parser.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = _parse(argv)
+    if args.device in NOT_YET:
+        print(f"error: demo {args.device}: not runnable yet: {NOT_YET[args.device]}. "
+              f"Runnable: {', '.join(DEVICES)}.", file=sys.stderr)
+        return 2
+    runner, start = DEVICES[args.device]
+    if runner == "hand":
+        from .hand_demo import main as run
+    else:
+        from .demo import main as run
+    return run(start + args.options)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
