@@ -113,6 +113,8 @@ def test_non_finite_setpoint_disables_outputs_within_3ms(make_graph, bad_value):
     run = record(graph, 0.32)
     supervisor = graph.nodes["supervisor"].watchdog
     assert supervisor.fault is not None and supervisor.fault.source == "setpoint"
+    # The message carries no stamp (0): the fault is dated when it was seen, not at 0 s.
+    assert abs(supervisor.fault.time - injected_at) <= 3e-3 + 1e-9, supervisor.fault
     assert first_safe_time(run, injected_at) - injected_at <= 3e-3 + 1e-9
     assert graph.nodes["kinematics"].status.counters["rejected_setpoints"] == 1
     assert stays_safe(run)

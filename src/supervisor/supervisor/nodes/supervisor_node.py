@@ -329,7 +329,10 @@ class SupervisorNode(Node):
             seconds = stamp * 1e-9
             self.watchdog.heard(name, seconds)
             reason = self._limit_violation(name, msg)
-            self.watchdog.signal(name, not reason, reason, seconds)
+            # A message stamped before the samples already judged (unstamped: 0) is
+            # judged now: its fault is stamped with the time it was seen, not its own.
+            seen = seconds if previous is None else max(seconds, previous * 1e-9)
+            self.watchdog.signal(name, not reason, reason, seen)
         self._waiting_since = None
         now = sample * 1e-9
         limit = self.config["clock_jump_limit"]
