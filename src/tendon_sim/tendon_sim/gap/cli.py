@@ -21,7 +21,7 @@ from ubhand_description.core.validation import ConfigError
 from .benchmark import SCENARIOS, benchmark
 from .data import DataError, load_csv, load_mcap
 from .diagnose import diagnose
-from .models import resolve_model
+from .models import MODELS, resolve_model
 from .replay import METHODS, pid_from_mapping
 from .report import write_diagnosis
 
@@ -145,10 +145,18 @@ def _benchmark(args) -> int:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="sim2real", description="Sim-to-real gap diagnosis.")
     commands = parser.add_subparsers(dest="command", required=True)
-    run = commands.add_parser("diagnose", help="diagnose TRAIN against its nominal model")
-    run.add_argument("train")
-    run.add_argument("--holdout", required=True)
-    run.add_argument("--model", required=True)
+    run = commands.add_parser(
+        "diagnose", help="diagnose TRAIN against its nominal model",
+        description="Replays TRAIN and HOLDOUT through the nominal model and looks for the "
+                    "unmodelled effect that closes the gap: each candidate is fitted on "
+                    "TRAIN and scored on HOLDOUT, another run.")
+    run.add_argument("train", help="CSV table or recorder MCAP: the data effects are fitted on")
+    run.add_argument("--holdout", required=True,
+                     help="CSV table or recorder MCAP of another run: the data they are "
+                          "scored on")
+    run.add_argument("--model", required=True,
+                     help="nominal model: one of the built-in ones (" + ", ".join(MODELS)
+                          + ") or package.module:attr of your own")
     run.add_argument("--params", default=None, help="YAML {model, params: {...}, controller}")
     run.add_argument("--out", default="diagnosis", help="output folder (default: %(default)s)")
     run.add_argument("--columns", default="",
