@@ -240,10 +240,12 @@ def test_a_bridge_that_stops_is_caught_by_the_streams_it_feeds(make_graph):
     it, motor_command fall silent against the streams that go on (the set-points), and
     the supervisor latches the fault. Nothing in the graph can then drive the DAC:
     a real board needs its amplifiers' own watchdog for this case."""
-    graph = make_graph(HOLD, overrides={"plant": {"lockstep_timeout": 0.02,
-                                                  **AT_REST["plant"]},
-                                        "supervisor": {"stall_timeout": 0.2}})
+    graph = make_graph(HOLD, overrides=AT_REST)
     record(graph, 0.3)
+    # The wall-clock guards made short only now: set so from the start, a machine that is
+    # busy stalls the running graph for longer than them (the plant stepped on its own).
+    graph.plant.config["lockstep_timeout"] = 0.02
+    graph.nodes["supervisor"].config["stall_timeout"] = 0.2
     graph.remove("daq_bridge")
     # The bridge's own last sample, not the supervisor's newest judged one: how far the
     # supervisor has caught up when the bridge stops depends on the machine's load.
