@@ -155,6 +155,11 @@ def stamp_seconds(stamp) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
 
+def stamp_nanoseconds(stamp) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds (exact, for comparing stamps)."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
 def stamp_from_seconds(seconds: float) -> Time:
     """A builtin_interfaces/Time for ``seconds`` (rounded to the nanosecond)."""
     return stamp_from_nanoseconds(round(seconds * 1e9))

@@ -108,3 +108,14 @@ def test_lockstep_streams_are_never_late():
         w.heard("a", stamp, stamp + 0.5)
     w.check(0.02)
     assert w.enabled
+
+
+def test_a_fault_of_an_instant_latches_and_leaves_nothing_to_refuse_a_reset():
+    w = Watchdog({"a": 0.01})
+    w.heard("a", 0.0)
+    w.check(0.0)
+    w.latch("clock", "simulated time jumped back by 2.0 ms", 0.001)
+    assert not w.enabled and w.fault.source == "clock" and w.fault.time == 0.001
+    assert w.active_conditions(0.002) == []
+    ok, why = w.reset(0.002)
+    assert ok and w.enabled, why

@@ -16,8 +16,8 @@ joint's least pretension, :mod:`..core.safe_state`); the safe state as well when
 have gone stale (``command_timeout``) or the supervisor's heartbeat has been silent for
 ``heartbeat_timeout`` (then an ERROR on ``diagnostics`` until the supervisor enables
 again). After each enable the written command fades in from the safe state over
-``enable_ramp`` (a bumpless start). A sample whose command never comes is counted; the DAC holds its last value, as
-hardware does.
+``enable_ramp`` (a bumpless start). A sample whose command never comes is counted; the
+DAC holds its last value, as hardware does.
 Only the supervisor's word switches the outputs on: its verdicts on
 ``supervisor/heartbeat`` (``frame_id`` ``"enabled <token>"`` or ``"disabled <token>"``),
 from the supervisor whose token the bridge heard first
@@ -52,8 +52,9 @@ from std_msgs.msg import Header, Int32MultiArray
 from node_support.core.timing import LoopTiming
 from node_support.core.verdicts import SupervisorBinding
 from node_support import (ConfigError, DeadlineTask, Field, JointStateBuffer, StatusReporter,
-                          Streams, declare_validated, int32_codes, is_lockstep, node_options, read_joint_state, run_node, stamp_from_seconds,
-                          stamp_seconds, stream_qos, wall_stamp)
+                          Streams, declare_validated, int32_codes, is_lockstep, node_options,
+                          read_joint_state, run_node, stamp_from_seconds, stamp_seconds,
+                          stream_qos, wall_stamp)
 
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
@@ -293,7 +294,8 @@ class BridgeNode(Node):
     def _on_heartbeat(self, msg: Header) -> None:
         gated = self.guard.gate_on_verdicts
         wall = time.monotonic()
-        heard = self.binding.hear(msg.frame_id, wall if gated else self._clock_seconds())
+        now = wall if gated else self._clock_seconds()
+        heard = self.binding.hear(msg.frame_id, now)
         if not heard.accepted:
             self.counters["refused_verdicts"] = self.binding.refused
             self._refused_wall = wall
@@ -304,9 +306,9 @@ class BridgeNode(Node):
         if self._failures["foreign"] and wall - self._refused_wall > 1.0:
             self._report(foreign=False)
         if not gated:
-            self.guard.heartbeat(self._clock_seconds())
+            self.guard.heartbeat(now)
             if heard.rising or not heard.enabled:
-                self._enable(heard.enabled)
+                self._enable(heard.enabled, now)
             return
         was_gone = self.guard.supervisor_gone
         write = self.guard.verdict(stamp_seconds(msg.stamp), heard.enabled)
@@ -346,9 +348,9 @@ class BridgeNode(Node):
             f"{1e3 * self.guard.heartbeat_timeout:.1f} ms): safe state until the "
             f"supervisor enables again"))
 
-    def _enable(self, enabled: bool) -> None:
-        """Realtime: the bound supervisor's verdict changed (or first heard)."""
-        write = self.guard.enable(enabled, self._clock_seconds())
+    def _enable(self, enabled: bool, now: float) -> None:
+        """Realtime: the bound supervisor's verdict changed (or first heard) at ``now``."""
+        write = self.guard.enable(enabled, now)
         if enabled and self._failures["supervisor"]:
             self._report(supervisor=False)              # enabled again: the heartbeat is back
         if not self.status.error:

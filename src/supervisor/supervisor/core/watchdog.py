@@ -107,6 +107,12 @@ class Watchdog:
             self._signal_faults[source] = reason
             self._latch(now, source, reason)
 
+    def latch(self, source: str, reason: str, now: float) -> None:
+        """A fault of an instant (a clock jump, a foreign enable): latched, with no
+        condition left that would refuse a reset."""
+        self._signal_faults.pop(source, None)
+        self._latch(now, source, reason)
+
     def active_conditions(self, now: float) -> list[tuple[str, str]]:
         """Fault conditions that hold at ``now``: (source, reason) pairs."""
         conditions = list(self._signal_faults.items())

@@ -65,14 +65,9 @@ from ..core.sample_barrier import SampleBarrier
 from ..core.watchdog import Lateness, Watchdog
 from node_support.core.verdicts import new_token, verdict_frame
 from node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
-                          node_options, run_node, setpoint_qos, stamp_seconds, stream_qos)
+                          node_options, run_node, setpoint_qos, stamp_from_nanoseconds,
+                          stamp_nanoseconds, stamp_seconds, stream_qos)
 
-
-def msg_time(nanoseconds: int):
-    """A builtin_interfaces/Time for ``nanoseconds``."""
-    from builtin_interfaces.msg import Time
-
-    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
 # [s] Far above any lag between /clock and the streams under load, far below a stamp
@@ -242,17 +237,19 @@ class SupervisorNode(Node):
         self.foreign_enables += 1
         reason = (f"enable = {str(msg.data).lower()} from a publisher other than this "
                   f"supervisor (foreign enables: {self.foreign_enables})")
-        # Not a condition that persists (the message is gone): latched until a reset.
-        self.watchdog.signal("enable", False, reason, self._now())
-        self.watchdog.signal("enable", True, "", self._now())
+        self.watchdog.latch("enable", reason, self._now())
         if self.watchdog.enabled == self._published_enable:
             # No change of state to publish: its own word goes out again all the same,
             # for every reader that took the foreign one.
             self.get_logger().error(f"{reason}: enable = "
                                     f"{str(self._published_enable).lower()} published again")
-            self._sent_enables.append(self._published_enable)
-            self._enable_pub.publish(Bool(data=self._published_enable))
+            self._announce(self._published_enable)
         self._publish_enable()
+
+    def _announce(self, enabled: bool) -> None:
+        """Publish ``enable``, remembered so that its echo is told from a foreign one."""
+        self._sent_enables.append(enabled)
+        self._enable_pub.publish(Bool(data=enabled))
 
     def _now(self) -> float:
         """The time faults are stamped with: in lockstep the newest judged sample's."""
@@ -275,10 +272,8 @@ class SupervisorNode(Node):
             return
         delta = jump.delta.nanoseconds * 1e-9
         direction = "back" if delta < 0 else "forward"
-        # The jump is a condition of an instant: latch it, nothing persists to clear.
-        self.watchdog.signal("clock", False, f"simulated time jumped {direction} by "
-                                             f"{1e3 * abs(delta):.1f} ms", self._now())
-        self.watchdog.signal("clock", True, "", self._now())
+        self.watchdog.latch("clock", f"simulated time jumped {direction} by "
+                                     f"{1e3 * abs(delta):.1f} ms", self._now())
         self._publish_enable()
 
     def _from_the_future(self, name: str, stamp: int, clock: int) -> bool:
@@ -295,7 +290,7 @@ class SupervisorNode(Node):
         return True
 
     def _on_stream(self, name: str, msg: JointState) -> None:
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        stamp = stamp_nanoseconds(msg.header.stamp)
         if self._lockstep:
             if self._from_the_future(name, stamp, self.get_clock().now().nanoseconds):
                 return
@@ -337,13 +332,12 @@ class SupervisorNode(Node):
         now = sample * 1e-9
         limit = self.config["clock_jump_limit"]
         if previous is not None and (sample - previous) * 1e-9 > limit + 1e-9:
-            # A condition of an instant: latched, nothing persists to clear.
-            self.watchdog.signal("clock", False, f"simulated time jumped forward by "
-                                                 f"{(sample - previous) * 1e-6:.1f} ms", now)
-            self.watchdog.signal("clock", True, "", now)
+            self.watchdog.latch("clock", f"simulated time jumped forward by "
+                                         f"{(sample - previous) * 1e-6:.1f} ms", now)
         self.watchdog.check(now)
         self._publish_enable()
-        self._heartbeat_pub.publish(Header(stamp=msg_time(sample), frame_id=self._verdict()))
+        self._heartbeat_pub.publish(Header(stamp=stamp_from_nanoseconds(sample),
+                                           frame_id=self._verdict()))
 
     def _guard_stalls(self) -> None:
         """Wall clock, lockstep: a stream that has owed a sample's message for
@@ -433,8 +427,7 @@ class SupervisorNode(Node):
             return
         self._reported_fault = fault
         self._published_enable = enabled
-        self._sent_enables.append(enabled)
-        self._enable_pub.publish(Bool(data=enabled))
+        self._announce(enabled)
         if not self._lockstep:
             self._beat()            # the bridge acts on the verdict, not on the announcement
         fault = self.watchdog.fault

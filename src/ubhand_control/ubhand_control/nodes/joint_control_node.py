@@ -45,8 +45,8 @@ from node_support.core.timing import LoopTiming
 from node_support.core.verdicts import SupervisorBinding
 from node_support import (ConfigError, JointStateBuffer, StatusReporter, Streams,
                           declare_validated, is_lockstep, node_options, read_joint_state,
-                          read_partial_joint_state, run_node, setpoint_qos, stamp_seconds,
-                          stream_qos)
+                          read_partial_joint_state, run_node, setpoint_qos,
+                          stamp_nanoseconds, stamp_seconds, stream_qos)
 
 from ..core.controllers import COMMON_SCHEMA, build, check_group_names, parameter_schema
 
@@ -116,11 +116,11 @@ class JointControlNode(Node):
     def _on_verdict(self, msg: Header) -> None:
         heard = self.binding.hear(msg.frame_id, time.monotonic())
         if not heard.accepted:
-            self.status.counters["rejected_verdicts"] += 1
+            self.status.counters["rejected_verdicts"] = self.binding.refused
             self.status.message = f"refused a verdict on supervisor/heartbeat: {heard.reason}"
             return
         self.outputs_enabled = heard.enabled
-        self._verdict_stamp = msg.stamp.sec * 1_000_000_000 + msg.stamp.nanosec
+        self._verdict_stamp = stamp_nanoseconds(msg.stamp)
         if self._waiting is not None and self._ready(self._waiting):
             waiting, self._waiting = self._waiting, None
             self._on_measurement(waiting)
@@ -143,7 +143,7 @@ class JointControlNode(Node):
                                    f"{reason}")
             return
         self._reference = self.controller.reference(values)
-        self._reference_stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._reference_stamp = stamp_nanoseconds(msg.header.stamp)
         if self._waiting is not None and self._ready(self._waiting):
             waiting, self._waiting = self._waiting, None
             self._on_measurement(waiting)
@@ -151,7 +151,7 @@ class JointControlNode(Node):
     def _has_setpoint_for(self, msg: JointState) -> bool:
         if not self._grid:
             return True
-        sample = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        sample = stamp_nanoseconds(msg.header.stamp)
         return (self._reference_stamp is not None
                 and self._reference_stamp >= sample // self._grid * self._grid)
 
@@ -218,7 +218,7 @@ class JointControlNode(Node):
         else:
             command = (self._on_partial_measurement(msg) if self.controller.partial
                        else self._on_full_measurement(msg))
-        self._answered = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self._answered = stamp_nanoseconds(msg.header.stamp)
         self.status.counters["cycles"] += 1
         self.status.counters.update(self.controller.counters())
         self._pub.publish(self._command_msg.fill(self.actuators, msg.header.stamp,
