@@ -14,7 +14,9 @@ from scipy.optimize import brentq
 
 from ubhand_description.models import hand as plant
 from ubhand_control.core.actuator_pid import PidGains
-from ubhand_control.core.hand_control import TendonActuatorControl, TendonReference
+from ubhand_control.core.filters import StateVariableFilter
+from ubhand_control.core.hand_control import (TendonActuatorControl, TendonReference,
+                                              TendonReferences)
 from ubhand_control.core.hand_kinematics import HandModel
 from ubhand_description.core.ub_hand import load_hand
 
@@ -54,8 +56,8 @@ def _joint_tension(kind: str, schedule) -> list[float]:
         t = k * 0.004
         target = next(ts for start, end, ts in schedule if t < end)
         y = plant.output(x, PARAMS)
-        u[i] = control.update(np.array([True]), y[[i]], y[[T + i]], [references[target]],
-                              np.array([0.004]))[0]
+        u[i] = control.update(np.array([True]), y[[i]], y[[T + i]],
+                              TendonReferences.of([references[target]]), np.array([0.004]))[0]
         for _ in range(4):
             x = plant.advance(x, u, PARAMS, 1e-3)
         samples.append((t, plant.output(x, PARAMS)[2 * T + i]))
@@ -78,7 +80,7 @@ def test_only_fresh_actuators_run_and_the_others_hold_their_torque():
     names = DESCRIPTION.actuator_names[:3]
     control = TendonActuatorControl(DESCRIPTION, names, ["pid", "friction_compensation",
                                                          "pid"], GAINS, 0.002, 0.2, 0.004)
-    references = [TendonReference(1.0, 0.0, 5.0)] * 3
+    references = TendonReferences.of([TendonReference(1.0, 0.0, 5.0)] * 3)
     first = control.update(np.array([True, True, True]), np.zeros(3), np.zeros(3), references,
                            np.full(3, 0.004))
     assert np.all(first != 0.0)
@@ -86,6 +88,62 @@ def test_only_fresh_actuators_run_and_the_others_hold_their_torque():
                             references, np.full(3, 0.004))
     assert second[0] == first[0] and second[2] == first[2]
     assert second[1] != 0.0
+
+
+class _OneTendonPid:
+    """Eq. (5.26) + (5.39) for one tendon written out from the thesis, its derivative
+    through the state-variable filter (6.6)-(6.9), conditional integration."""
+
+    def __init__(self, gains: PidGains):
+        self.g, self.velocity, self.integral = gains, StateVariableFilter(
+            1.0 / gains.derivative_time, 1), 0.0
+
+    def reset(self):
+        self.velocity.reset()
+        self.integral = 0.0
+
+    def update(self, angle, ref: TendonReference, dt):
+        g = self.g
+        rate = self.velocity.update(np.array([angle]), dt)[0]
+        error = ref.angle + RADIUS * ref.tension / g.kp - angle
+        unclipped = g.kp * error + g.ki * (self.integral + error * dt) + g.kd * (ref.rate - rate)
+        command = min(max(unclipped, -g.torque_limit), g.torque_limit)
+        if not (command != unclipped and np.sign(error) == np.sign(unclipped)):
+            self.integral += error * dt
+        return command
+
+
+def test_each_pid_tendon_follows_eq_5_26_with_its_own_readings():
+    """The hand's pid tendons, run as one compiled vector, give each tendon the torque of
+    eq. (5.26) + (5.39) on its own fresh readings and intervals, through restarts of the
+    filter (dt 0, reset) and saturation (+-1 rad errors on a 0.42 N m clip)."""
+    names = DESCRIPTION.actuator_names[:4]
+    control = TendonActuatorControl(DESCRIPTION, names, ["pid"] * 4, GAINS, 0.002, 0.2, 0.004)
+    alone = [_OneTendonPid(GAINS) for _ in names]
+    rng = np.random.default_rng(7)
+    held = np.zeros(4)
+    for step in range(400):
+        fresh = rng.random(4) < 0.5
+        angles = rng.normal(0.0, 1.0, 4)
+        dt = rng.choice([0.001, 0.004, 0.0], 4)
+        references = TendonReferences(rng.normal(0, 1, 4), rng.normal(0, 5, 4),
+                                      rng.uniform(0, 20, 4))
+        if step % 97 == 0:
+            control.restart(fresh)
+            for pid, restarted in zip(alone, fresh):
+                if restarted:
+                    pid.reset()
+        torques = control.update(fresh, angles, np.zeros(4), references, dt)
+        for i in np.flatnonzero(fresh):
+            held[i] = alone[i].update(angles[i], references[i], float(dt[i]))
+        np.testing.assert_allclose(torques, held, rtol=1e-12, atol=1e-15)
+    assert np.any(np.abs(held) == GAINS.torque_limit)        # saturation was reached
+
+
+def test_the_hand_refuses_a_compensation_it_cannot_measure():
+    gains = PidGains(0.5, 0.0, 0.01, 0.008, 0.42, "feedforward")
+    with pytest.raises(ValueError, match="element torque"):
+        TendonActuatorControl(DESCRIPTION, [TENDON], ["pid"], gains, 0.002, 0.2, 0.004)
 
 
 @pytest.mark.parametrize("actuators, kinds, words", [

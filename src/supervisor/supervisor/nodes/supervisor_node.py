@@ -256,7 +256,10 @@ class SupervisorNode(Node):
         if self._lockstep:
             judged = self.barrier.judged
             return 0.0 if judged is None else judged * 1e-9
-        return self.get_clock().now().nanoseconds * 1e-9
+        # Realtime the node's clock is the system clock (use_sim_time false); read
+        # directly it costs a tenth of a microsecond, through rclpy's Clock 15-20 us, and
+        # it is read for every 1 kHz message.
+        return time.time_ns() * 1e-9
 
     def _limit_violation(self, name: str, msg: JointState) -> str:
         """Why ``msg`` on stream ``name`` is unacceptable ('' when it is fine)."""
@@ -300,7 +303,7 @@ class SupervisorNode(Node):
             self.barrier.add(name, stamp, msg)
             self._judge_ready()
             return
-        now = self._now()           # one clock read a message: rclpy's costs ~15 us
+        now = self._now()
         if self._from_the_future(name, stamp, round(now * 1e9)):
             return
         self.watchdog.heard(name, stamp * 1e-9, now)

@@ -25,11 +25,12 @@ refused.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .filters import StateVariableFilter
+from ubhand_description.models.jit import njit
 
 COMPENSATIONS = ("none", "setpoint", "feedforward")
 
@@ -93,41 +94,101 @@ class ActuatorReference:
     static_torque: np.ndarray
 
 
+@njit(cache=True)
+def _sign(x: float) -> int:
+    """np.sign's -1, 0 or 1 of a scalar."""
+    return 1 if x > 0.0 else (-1 if x < 0.0 else 0)
+
+
+@njit(cache=True)
+def _pid_kernel(fresh, measured, dt, position, rate_ref, static, static_scale, feedforward,
+                indices, zeta, previous, primed, integral, kp, ki, kd, bandwidth, limit,
+                setpoint, out):
+    for j in range(indices.shape[0]):
+        i = indices[j]
+        if not fresh[i]:
+            continue
+        q, interval = measured[i], dt[i]
+        # The state-variable filter of eq. (6.6)-(6.9), first-order hold (filters.py).
+        if not primed[j] or interval <= 0.0:
+            rate = 0.0
+        else:
+            decay = math.exp(-bandwidth * interval)
+            rate = decay * zeta[j] + (1.0 - decay) * (q - previous[j]) / interval
+        zeta[j], previous[j], primed[j] = rate, q, True
+        target = position[i]
+        if setpoint:
+            target = target + static_scale * static[i] / kp
+        error = target - q
+        unclipped = kp * error + ki * (integral[j] + error * interval) + kd * (rate_ref[i] - rate)
+        if feedforward.shape[0] > 0:
+            unclipped = unclipped + feedforward[i]
+        command = min(max(unclipped, -limit), limit)
+        # Conditional integration: the integral grows only while it does not push
+        # further into saturation.
+        if not (command != unclipped and _sign(error) == _sign(unclipped)):
+            integral[j] = integral[j] + error * interval
+        out[i] = command
+
+
+_NO_FEEDFORWARD = np.zeros(0)
+
+
+def pid_step(gains: PidGains, fresh, measured, dt, position, rate, static, static_scale,
+             feedforward, indices, zeta, previous, primed, integral, out) -> None:
+    """Eq. (5.26) + (5.39) for the actuators ``indices`` that are ``fresh``, in place, in
+    one compiled call: ``out[i]`` [N m] from the measured angle [rad], the interval
+    ``dt[i]`` [s] since that actuator's previous reading, the set-point ``position[i]``
+    [rad], its ``rate[i]`` [rad/s] and static torque ``static_scale * static[i]`` [N m],
+    plus ``feedforward[i]`` [N m] (None: none). Arrays over actuators have shape (n,),
+    ``fresh`` bool; the state ``zeta`` [rad/s] (filtered rate), ``previous`` [rad],
+    ``primed`` (bool) and ``integral`` [rad s] has one slot per entry of ``indices``. A
+    slot not primed, or with dt <= 0, starts its filter at rest."""
+    g = gains
+    _pid_kernel(fresh, measured, dt, position, rate, static, static_scale,
+                _NO_FEEDFORWARD if feedforward is None else feedforward, indices, zeta,
+                previous, primed, integral, g.kp, g.ki, g.kd, 1.0 / g.derivative_time,
+                g.torque_limit, g.compensation == "setpoint", out)
+
+
 class ActuatorPid:
-    """PID position control of ``n`` actuators, eq. (5.26) + (5.39)."""
+    """PID position control of ``n`` actuators, eq. (5.26) + (5.39), sampled together."""
 
     def __init__(self, gains: PidGains, n: int):
         self.gains = gains
-        self._filter = StateVariableFilter(1.0 / gains.derivative_time, n)
+        self._all = np.ones(n, dtype=np.bool_)
+        self._indices = np.arange(n)
+        self._zeta = np.zeros(n)
+        self._previous = np.zeros(n)
+        self._primed = np.zeros(n, dtype=np.bool_)
         self._integral = np.zeros(n)
+        self._dt = np.zeros(n)
 
     def reset(self) -> None:
         """Clear the integral and the velocity filter."""
-        self._filter.reset()
+        self._primed[:] = False
         self._integral[:] = 0.0
 
     def update(self, measured: np.ndarray, reference: ActuatorReference, dt: float,
                element_torque: np.ndarray | None = None) -> np.ndarray:
-        """Motor torques [N m], shape (n,), for measured positions [rad], shape (n,).
+        """Motor torques [N m], shape (n,), for measured positions [rad], shape (n,),
+        ``dt`` [s] after the previous sample (the first after :meth:`reset`, or dt <= 0,
+        starts the derivative filter at rest).
 
         ``element_torque`` [N m], shape (n,): the elements' present torque on each motor,
         required by the ``"feedforward"`` compensation and ignored by the others.
         """
-        g = self.gains
-        velocity = self._filter.update(measured, dt)
-        target = reference.position
-        if g.compensation == "setpoint":
-            target = target + reference.static_torque / g.kp
-        error = target - measured
-        unclipped = (g.kp * error + g.ki * (self._integral + error * dt)
-                     + g.kd * (reference.velocity - velocity))
-        if g.compensation == "feedforward":
+        feedforward = None
+        if self.gains.compensation == "feedforward":
             if element_torque is None:
                 raise ValueError("the feedforward compensation needs the measured element torque")
-            unclipped = unclipped + element_torque
-        command = np.clip(unclipped, -g.torque_limit, g.torque_limit)
-        # Conditional integration: grow the integral only while it does not push further
-        # into saturation.
-        saturated = (command != unclipped) & (np.sign(error) == np.sign(unclipped))
-        self._integral = np.where(saturated, self._integral, self._integral + error * dt)
+            feedforward = np.asarray(element_torque, dtype=float)
+        self._dt[:] = dt
+        command = np.empty(len(self._all))
+        pid_step(self.gains, self._all, np.asarray(measured, dtype=float), self._dt,
+                 np.asarray(reference.position, dtype=float),
+                 np.asarray(reference.velocity, dtype=float),
+                 np.asarray(reference.static_torque, dtype=float), 1.0, feedforward,
+                 self._indices, self._zeta, self._previous, self._primed, self._integral,
+                 command)
         return command

@@ -32,7 +32,7 @@ from .dlr_inverse import minimum_stiffness
 from .dlr_linearization import LAWS, DlrFeedbackLinearization, LinearizationReference
 from .filters import ReferenceFilter
 from .hand_control import KINDS as TENDON_KINDS
-from .hand_control import TendonActuatorControl, TendonReference
+from .hand_control import TendonActuatorControl, TendonReferences
 from .pendulum_control import BalanceController, SwingUpController, lqr_gain
 from .tension_control import FrictionCompensator, OptimalTensionController
 
@@ -396,8 +396,8 @@ class HandKind(JointController):
         return self._hand.actuation["tendon_force_max"] * self._hand.actuation["pulley_radius"]
 
     def reference(self, values):
-        return [TendonReference(*v) for v in zip(values["position"], values["velocity"],
-                                                 values["effort"])]
+        return TendonReferences(*(np.array(values[field], dtype=float)
+                                  for field in ("position", "velocity", "effort")))
 
     def reset(self):
         self.controller.reset()
@@ -407,9 +407,7 @@ class HandKind(JointController):
 
     def update(self, measured, reference, dt):
         dt = np.array(dt, dtype=float)
-        restart = np.isnan(dt) & measured.present
-        for i in np.flatnonzero(restart):
-            self.controller.controllers[i].reset()
+        self.controller.restart(np.isnan(dt) & measured.present)
         dt[np.isnan(dt)] = self.refresh_period
         return self.controller.update(measured.present, measured.values["position"],
                                       measured.values["effort"], reference, dt)

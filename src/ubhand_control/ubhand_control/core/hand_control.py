@@ -37,7 +37,7 @@ from ubhand_description.models import three_mass
 from ubhand_description.core.ub_hand import (HandDescription, moment_arm, tendon_bending_angle,
                                              tendon_displacement)
 
-from .actuator_pid import ActuatorPid, ActuatorReference, PidGains
+from .actuator_pid import PidGains, pid_step
 from .filters import StateVariableFilter
 from .tension_control import OptimalTensionController
 
@@ -105,18 +105,76 @@ class TendonReference:
     tension: float
 
 
-class _PidTendon:
-    def __init__(self, gains: PidGains, radius: float):
-        self._pid = ActuatorPid(gains, 1)
-        self._radius = radius
+@dataclass(frozen=True)
+class TendonReferences:
+    """The references of ``n`` tendons, each an array of shape (n,): motor angle [rad],
+    its rate [rad/s], tension T_s [N]; ``references[i]`` is tendon i's."""
 
-    def reset(self) -> None:
-        self._pid.reset()
+    angle: np.ndarray
+    rate: np.ndarray
+    tension: np.ndarray
 
-    def update(self, angle, tension, ref: TendonReference, dt) -> float:
-        reference = ActuatorReference(np.array([ref.angle]), np.array([ref.rate]),
-                                      np.array([self._radius * ref.tension]))
-        return float(self._pid.update(np.array([angle]), reference, dt)[0])
+    @classmethod
+    def of(cls, references) -> "TendonReferences":
+        """From a sequence of :class:`TendonReference`."""
+        return cls(*(np.array(column, dtype=float) for column in
+                     zip(*((r.angle, r.rate, r.tension) for r in references))))
+
+    def __len__(self) -> int:
+        return len(self.angle)
+
+    def __getitem__(self, i: int) -> TendonReference:
+        return TendonReference(float(self.angle[i]), float(self.rate[i]),
+                               float(self.tension[i]))
+
+
+class _PidBank:
+    """The ``pid`` tendons as one vector: per tendon the law of
+    :class:`.actuator_pid.ActuatorPid` (eq. (5.26), its derivative through the filter
+    of eq. (6.6)-(6.9), the set-point compensation of eq. (5.39) with the static torque
+    R T_s, conditional integration), each run on its own fresh readings with its own
+    interval, in one compiled call (:func:`.actuator_pid.pid_step`) for all of them
+    each sample.
+
+    Parameters
+    ----------
+    gains : PidGains
+        Compensation ``"none"`` or ``"setpoint"``: the hand measures no element torque
+        for ``"feedforward"``.
+    radius : float
+        R [m], the motors' pulley radius.
+    indices : ndarray of int
+        The actuators (indices into the task's arrays) that are pid tendons.
+    """
+
+    def __init__(self, gains: PidGains, radius: float, indices: np.ndarray):
+        if gains.compensation == "feedforward":
+            raise ValueError("the hand's pid tendons take compensation 'setpoint' or 'none': "
+                             "'feedforward' needs an element torque the hand does not "
+                             "measure")
+        self.gains, self._radius = gains, radius
+        self.indices = np.asarray(indices, dtype=np.int64)
+        n = len(self.indices)
+        self._zeta = np.zeros(n)             # filtered motor rate [rad/s]
+        self._previous = np.zeros(n)         # the angle of the last fresh reading [rad]
+        self._primed = np.zeros(n, dtype=np.bool_)
+        self._integral = np.zeros(n)         # [rad s]
+
+    def reset(self, which: np.ndarray) -> None:
+        """Clear the filter and the integral of the actuators ``which`` (bool over all
+        the task's actuators, shape (n,))."""
+        restarted = which[self.indices]
+        self._primed[restarted] = False
+        self._integral[restarted] = 0.0
+
+    def update(self, fresh: np.ndarray, angles: np.ndarray, references: TendonReferences,
+               dt: np.ndarray, torques: np.ndarray) -> None:
+        """Write the torques [N m] of the fresh pid tendons into ``torques``; every array
+        has shape (n,) over the task's actuators (angles [rad], dt [s], ``fresh`` bool).
+        A tendon not primed, or with dt <= 0, starts its filter at rest."""
+        pid_step(self.gains, fresh, angles, dt, references.angle, references.rate,
+                 references.tension, self._radius, None, self.indices, self._zeta,
+                 self._previous, self._primed, self._integral, torques)
 
 
 class _FrictionTendon:
@@ -209,14 +267,17 @@ class TendonActuatorControl:
         radius = hand.actuation["pulley_radius"]
         limit = gains.torque_limit
         self.kinds = kinds
-        self.controllers = []
-        for name, kind in zip(actuators, kinds):
+        self._pid_bank = _PidBank(gains, radius,
+                                  np.flatnonzero([kind == "pid" for kind in kinds]))
+        # (index, controller) of every actuator that is not a pid one.
+        self._others = []
+        for i, (name, kind) in enumerate(zip(actuators, kinds)):
             if kind == "pid":
-                self.controllers.append(_PidTendon(gains, radius))
-            elif kind == "friction_compensation":
+                continue
+            if kind == "friction_compensation":
                 nu = hand.tendon["friction"] * tendons[name].sheath_angle
-                self.controllers.append(_FrictionTendon(nu, radius, velocity_band,
-                                                        gains.derivative_time, limit))
+                self._others.append((i, _FrictionTendon(nu, radius, velocity_band,
+                                                        gains.derivative_time, limit)))
             else:
                 points = np.linspace(*tendon_bending_range(hand, name), SCHEDULE_POINTS)
                 controllers = []
@@ -226,24 +287,33 @@ class TendonActuatorControl:
                         lin.A, lin.B, lin.H, lin.C, lin.E, control_weight,
                         measurement_weights=[1e-8, 1e-2], disturbance_weights=[1.0],
                         dt=refresh_period, force_limit=limit / radius))
-                self.controllers.append(_OptimalTendon(points, controllers, tendons[name],
-                                                       radius, hand.tendon["stiffness"] / 2))
+                self._others.append((i, _OptimalTendon(points, controllers, tendons[name],
+                                                       radius, hand.tendon["stiffness"] / 2)))
         self.torques = np.zeros(len(actuators))
 
     def reset(self) -> None:
         """Clear every controller's state; commands restart at zero."""
-        for controller in self.controllers:
-            controller.reset()
+        self.restart(np.ones(len(self.torques), dtype=bool))
         self.torques[:] = 0.0
 
+    def restart(self, which: np.ndarray) -> None:
+        """Clear the state of the controllers ``which`` (bool, shape (n,)); their next
+        reading starts them afresh (their torque holds until then)."""
+        self._pid_bank.reset(which)
+        for i, controller in self._others:
+            if which[i]:
+                controller.reset()
+
     def update(self, fresh: np.ndarray, angles: np.ndarray, tensions: np.ndarray,
-               references, dt: np.ndarray) -> np.ndarray:
+               references: TendonReferences, dt: np.ndarray) -> np.ndarray:
         """Motor torques [N m], shape (n,): the controllers of the ``fresh`` actuators
         (bool, shape (n,)) run on their readings (angles [rad], tensions [N]) with their
-        own intervals ``dt`` [s]; the others hold their last torque.
-
-        ``references``: one :class:`TendonReference` per actuator."""
-        for i in np.flatnonzero(fresh):
-            self.torques[i] = self.controllers[i].update(float(angles[i]), float(tensions[i]),
-                                                         references[i], float(dt[i]))
+        own intervals ``dt`` [s]; the others hold their last torque."""
+        self._pid_bank.update(np.asarray(fresh, dtype=np.bool_),
+                              np.asarray(angles, dtype=float), references,
+                              np.asarray(dt, dtype=float), self.torques)
+        for i, controller in self._others:
+            if fresh[i]:
+                self.torques[i] = controller.update(float(angles[i]), float(tensions[i]),
+                                                    references[i], float(dt[i]))
         return self.torques.copy()
