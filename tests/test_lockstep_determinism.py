@@ -22,15 +22,18 @@ SCRIPT = ROOT / "scripts" / "dlr_graph.sh"
 def control_signals(bag) -> dict:
     """Per topic of SIGNALS: stamp [ns] -> the values it carried (the commands' efforts,
     the bridge's readings, the plant's true state: what the DAC codes did); the enable
-    values in order."""
+    values in order; every ERROR reported on diagnostics (a plant that stepped on its
+    wall-clock guard says so there)."""
     out = {topic: {} for topic in SIGNALS}
-    enables = []
+    enables, errors = [], set()
     with open(bag_file(bag), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, message, msg in reader.iter_decoded_messages(
-                topics=[*SIGNALS, "/enable"]):
+                topics=[*SIGNALS, "/enable", "/diagnostics"]):
             if channel.topic == "/enable":
                 enables.append(msg.data)
+            elif channel.topic == "/diagnostics":
+                errors |= {f"{s.name}: {s.message}" for s in msg.status if s.level == 2}
             else:
                 stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
                 values = tuple(msg.effort) if channel.topic == "/motor_command" else (
@@ -38,7 +41,7 @@ def control_signals(bag) -> dict:
                 out[channel.topic].setdefault(stamp, set()).add(values)
     # A message offered again (the plant's first sample, until the first write) counts
     # once: what is compared is what each stamp carried.
-    return {"signals": out, "enables": enables}
+    return {"signals": out, "enables": enables, "errors": errors}
 
 
 def assert_same_run(first: dict, second: dict, least: int) -> None:
@@ -52,6 +55,9 @@ def assert_same_run(first: dict, second: dict, least: int) -> None:
     # newest. What must hold in both runs: enabled, and never disabled after (no trip).
     for enables in (first["enables"], second["enables"]):
         assert True in enables and False not in enables[enables.index(True):], enables
+    # No step taken on the wall clock (the plant's stall guard) in either run: the same
+    # signals would then be luck.
+    assert not first["errors"] and not second["errors"], (first["errors"], second["errors"])
 
 
 def _slowed(method, seconds):

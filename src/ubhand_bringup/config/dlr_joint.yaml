@@ -11,7 +11,6 @@ plant:
     channel_map: config/dlr_joint_channels.yaml
     mode: lockstep                # lockstep | realtime
     substeps: 4                   # RK4 steps per 1 ms (fastest mode ~600 1/s: h*lambda < 0.2)
-    lockstep_timeout: 0.5         # wall s to wait for a DAC write before stepping anyway
     initial_positions: [0.0, 0.0, 0.0]
 
 daq_bridge:
