@@ -134,40 +134,57 @@ def _pid_kernel(fresh, measured, dt, position, rate_ref, static, static_scale, f
 _NO_FEEDFORWARD = np.zeros(0)
 
 
-def pid_step(gains: PidGains, fresh, measured, dt, position, rate, static, static_scale,
-             feedforward, indices, zeta, previous, primed, integral, out) -> None:
-    """Eq. (5.26) + (5.39) for the actuators ``indices`` that are ``fresh``, in place, in
-    one compiled call: ``out[i]`` [N m] from the measured angle [rad], the interval
-    ``dt[i]`` [s] since that actuator's previous reading, the set-point ``position[i]``
-    [rad], its ``rate[i]`` [rad/s] and static torque ``static_scale * static[i]`` [N m],
-    plus ``feedforward[i]`` [N m] (None: none). Arrays over actuators have shape (n,),
-    ``fresh`` bool; the state ``zeta`` [rad/s] (filtered rate), ``previous`` [rad],
-    ``primed`` (bool) and ``integral`` [rad s] has one slot per entry of ``indices``. A
-    slot not primed, or with dt <= 0, starts its filter at rest."""
-    g = gains
-    _pid_kernel(fresh, measured, dt, position, rate, static, static_scale,
-                _NO_FEEDFORWARD if feedforward is None else feedforward, indices, zeta,
-                previous, primed, integral, g.kp, g.ki, g.kd, 1.0 / g.derivative_time,
-                g.torque_limit, g.compensation == "setpoint", out)
-
-
 class ActuatorPid:
-    """PID position control of ``n`` actuators, eq. (5.26) + (5.39), sampled together."""
+    """PID position control of ``n`` actuators, eq. (5.26) + (5.39), compiled
+    (:func:`_pid_kernel`): all sampled together (:meth:`update`), or each on its own fresh
+    readings and interval (:meth:`step`).
 
-    def __init__(self, gains: PidGains, n: int):
+    Parameters
+    ----------
+    gains : PidGains
+        The same for each actuator.
+    n : int
+        Number of actuators.
+    indices : ndarray of int, optional
+        Where the actuators sit in the arrays :meth:`step` and :meth:`reset` take (a
+        task whose other actuators run other controllers); default ``0 .. n - 1``.
+    """
+
+    def __init__(self, gains: PidGains, n: int, indices: np.ndarray | None = None):
         self.gains = gains
+        self._indices = np.arange(n) if indices is None else np.asarray(indices, dtype=np.int64)
+        if len(self._indices) != n:
+            raise ValueError(f"{len(self._indices)} indices for {n} actuators")
         self._all = np.ones(n, dtype=np.bool_)
-        self._indices = np.arange(n)
-        self._zeta = np.zeros(n)
-        self._previous = np.zeros(n)
+        self._zeta = np.zeros(n)              # filtered rate [rad/s]
+        self._previous = np.zeros(n)          # the angle of the last reading [rad]
         self._primed = np.zeros(n, dtype=np.bool_)
-        self._integral = np.zeros(n)
+        self._integral = np.zeros(n)          # [rad s]
         self._dt = np.zeros(n)
 
-    def reset(self) -> None:
-        """Clear the integral and the velocity filter."""
-        self._primed[:] = False
-        self._integral[:] = 0.0
+    def reset(self, which: np.ndarray | None = None) -> None:
+        """Clear the integral and the velocity filter of every actuator, or of those
+        ``which`` marks (bool, indexed like :meth:`step`'s arrays)."""
+        restarted = slice(None) if which is None else which[self._indices]
+        self._primed[restarted] = False
+        self._integral[restarted] = 0.0
+
+    def step(self, fresh: np.ndarray, measured: np.ndarray, dt: np.ndarray,
+             position: np.ndarray, rate: np.ndarray, static: np.ndarray, out: np.ndarray,
+             static_scale: float = 1.0, feedforward: np.ndarray | None = None) -> None:
+        """Eq. (5.26) + (5.39) for the actuators that are ``fresh``, in place:
+        ``out[i]`` [N m] from the measured angle [rad], the interval ``dt[i]`` [s] since
+        that actuator's previous reading, the set-point ``position[i]`` [rad], its
+        ``rate[i]`` [rad/s] and static torque ``static_scale * static[i]`` [N m], plus
+        ``feedforward[i]`` [N m] (None: none). Float arrays, ``fresh`` bool, indexed
+        through ``indices``. An actuator not primed, or with dt <= 0, starts its filter
+        at rest."""
+        g = self.gains
+        _pid_kernel(fresh, measured, dt, position, rate, static, static_scale,
+                    _NO_FEEDFORWARD if feedforward is None else feedforward, self._indices,
+                    self._zeta, self._previous, self._primed, self._integral, g.kp, g.ki,
+                    g.kd, 1.0 / g.derivative_time, g.torque_limit,
+                    g.compensation == "setpoint", out)
 
     def update(self, measured: np.ndarray, reference: ActuatorReference, dt: float,
                element_torque: np.ndarray | None = None) -> np.ndarray:
@@ -185,10 +202,9 @@ class ActuatorPid:
             feedforward = np.asarray(element_torque, dtype=float)
         self._dt[:] = dt
         command = np.empty(len(self._all))
-        pid_step(self.gains, self._all, np.asarray(measured, dtype=float), self._dt,
-                 np.asarray(reference.position, dtype=float),
-                 np.asarray(reference.velocity, dtype=float),
-                 np.asarray(reference.static_torque, dtype=float), 1.0, feedforward,
-                 self._indices, self._zeta, self._previous, self._primed, self._integral,
-                 command)
+        self.step(self._all, np.asarray(measured, dtype=float), self._dt,
+                  np.asarray(reference.position, dtype=float),
+                  np.asarray(reference.velocity, dtype=float),
+                  np.asarray(reference.static_torque, dtype=float), command,
+                  feedforward=feedforward)
         return command

@@ -37,7 +37,7 @@ from ubhand_description.models import three_mass
 from ubhand_description.core.ub_hand import (HandDescription, moment_arm, tendon_bending_angle,
                                              tendon_displacement)
 
-from .actuator_pid import PidGains, pid_step
+from .actuator_pid import ActuatorPid, PidGains
 from .filters import StateVariableFilter
 from .tension_control import OptimalTensionController
 
@@ -120,61 +120,9 @@ class TendonReferences:
         return cls(*(np.array(column, dtype=float) for column in
                      zip(*((r.angle, r.rate, r.tension) for r in references))))
 
-    def __len__(self) -> int:
-        return len(self.angle)
-
     def __getitem__(self, i: int) -> TendonReference:
         return TendonReference(float(self.angle[i]), float(self.rate[i]),
                                float(self.tension[i]))
-
-
-class _PidBank:
-    """The ``pid`` tendons as one vector: per tendon the law of
-    :class:`.actuator_pid.ActuatorPid` (eq. (5.26), its derivative through the filter
-    of eq. (6.6)-(6.9), the set-point compensation of eq. (5.39) with the static torque
-    R T_s, conditional integration), each run on its own fresh readings with its own
-    interval, in one compiled call (:func:`.actuator_pid.pid_step`) for all of them
-    each sample.
-
-    Parameters
-    ----------
-    gains : PidGains
-        Compensation ``"none"`` or ``"setpoint"``: the hand measures no element torque
-        for ``"feedforward"``.
-    radius : float
-        R [m], the motors' pulley radius.
-    indices : ndarray of int
-        The actuators (indices into the task's arrays) that are pid tendons.
-    """
-
-    def __init__(self, gains: PidGains, radius: float, indices: np.ndarray):
-        if gains.compensation == "feedforward":
-            raise ValueError("the hand's pid tendons take compensation 'setpoint' or 'none': "
-                             "'feedforward' needs an element torque the hand does not "
-                             "measure")
-        self.gains, self._radius = gains, radius
-        self.indices = np.asarray(indices, dtype=np.int64)
-        n = len(self.indices)
-        self._zeta = np.zeros(n)             # filtered motor rate [rad/s]
-        self._previous = np.zeros(n)         # the angle of the last fresh reading [rad]
-        self._primed = np.zeros(n, dtype=np.bool_)
-        self._integral = np.zeros(n)         # [rad s]
-
-    def reset(self, which: np.ndarray) -> None:
-        """Clear the filter and the integral of the actuators ``which`` (bool over all
-        the task's actuators, shape (n,))."""
-        restarted = which[self.indices]
-        self._primed[restarted] = False
-        self._integral[restarted] = 0.0
-
-    def update(self, fresh: np.ndarray, angles: np.ndarray, references: TendonReferences,
-               dt: np.ndarray, torques: np.ndarray) -> None:
-        """Write the torques [N m] of the fresh pid tendons into ``torques``; every array
-        has shape (n,) over the task's actuators (angles [rad], dt [s], ``fresh`` bool).
-        A tendon not primed, or with dt <= 0, starts its filter at rest."""
-        pid_step(self.gains, fresh, angles, dt, references.angle, references.rate,
-                 references.tension, self._radius, None, self.indices, self._zeta,
-                 self._previous, self._primed, self._integral, torques)
 
 
 class _FrictionTendon:
@@ -267,8 +215,14 @@ class TendonActuatorControl:
         radius = hand.actuation["pulley_radius"]
         limit = gains.torque_limit
         self.kinds = kinds
-        self._pid_bank = _PidBank(gains, radius,
-                                  np.flatnonzero([kind == "pid" for kind in kinds]))
+        if gains.compensation == "feedforward":
+            raise ValueError("the hand's pid tendons take compensation 'setpoint' or 'none': "
+                             "'feedforward' needs an element torque the hand does not "
+                             "measure")
+        self._radius = radius
+        # Every pid tendon in one compiled call a sample, on its own readings and interval.
+        pid_indices = np.flatnonzero([kind == "pid" for kind in kinds])
+        self._pid = ActuatorPid(gains, len(pid_indices), pid_indices)
         # (index, controller) of every actuator that is not a pid one.
         self._others = []
         for i, (name, kind) in enumerate(zip(actuators, kinds)):
@@ -299,7 +253,7 @@ class TendonActuatorControl:
     def restart(self, which: np.ndarray) -> None:
         """Clear the state of the controllers ``which`` (bool, shape (n,)); their next
         reading starts them afresh (their torque holds until then)."""
-        self._pid_bank.reset(which)
+        self._pid.reset(which)
         for i, controller in self._others:
             if which[i]:
                 controller.reset()
@@ -309,9 +263,10 @@ class TendonActuatorControl:
         """Motor torques [N m], shape (n,): the controllers of the ``fresh`` actuators
         (bool, shape (n,)) run on their readings (angles [rad], tensions [N]) with their
         own intervals ``dt`` [s]; the others hold their last torque."""
-        self._pid_bank.update(np.asarray(fresh, dtype=np.bool_),
-                              np.asarray(angles, dtype=float), references,
-                              np.asarray(dt, dtype=float), self.torques)
+        # The static torque of eq. (5.39) is R T_s.
+        self._pid.step(np.asarray(fresh, dtype=np.bool_), np.asarray(angles, dtype=float),
+                       np.asarray(dt, dtype=float), references.angle, references.rate,
+                       references.tension, self.torques, static_scale=self._radius)
         for i, controller in self._others:
             if fresh[i]:
                 self.torques[i] = controller.update(float(angles[i]), float(tensions[i]),
