@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -114,7 +115,7 @@ def lockstep_throughput(seconds: float) -> dict:
                            "recorder_dropped": status["dropped"]}
         finally:
             graph.close()
-        output.unlink(missing_ok=True)
+        shutil.rmtree(output, ignore_errors=True)          # the bag folder
     return rows
 
 
