@@ -146,9 +146,10 @@ def test_a_runtime_change_is_refused_with_the_reason_not_accepted_and_ignored(no
         before = node.get_parameter(name).value
         changed = not before if isinstance(before, bool) else (
             before * 2 if isinstance(before, (int, float)) else before)
+        assert node.describe_parameter(name).read_only      # what tools show
         (result,) = node.set_parameters([Parameter(name, value=changed)])
         assert not result.successful
-        assert name in result.reason and "restart" in result.reason
+        assert name in result.reason and "read-only" in result.reason
         assert node.get_parameter(name).value == before
         (sim_time,) = node.set_parameters([Parameter("use_sim_time", value=False)])
         assert sim_time.successful                 # rclpy's own parameter stays settable
@@ -186,6 +187,9 @@ def test_kp_set_at_runtime_drives_the_next_commands_and_a_bad_one_is_refused(mak
                                  lambda m: efforts.__setitem__(stamp(m), list(m.effort)),
                                  stream_qos(True))
     joint_control = graph.nodes["joint_control"]
+    described = joint_control.describe_parameter("actuator_pid.kp")
+    assert not described.read_only and described.description     # live, and documented
+    assert joint_control.describe_parameter("controller").read_only
     client = AsyncParameterClient(observer, "joint_control")
 
     def set_kp(value):

@@ -1,11 +1,12 @@
 """Node parameters declared from a schema and validated when the node starts. At runtime
 (the standard ``SetParameters`` service) a node's live parameters are checked by the same
-schema and handed to the node; any other change is refused with the reason."""
+schema and handed to the node; every other one is read-only in its descriptor, and a
+change is refused."""
 from __future__ import annotations
 
 from typing import Any, Callable, Mapping
 
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 
 from ubhand_description.core.validation import ConfigError, Field, validate
@@ -22,7 +23,7 @@ def node_options() -> dict:
 
 def declare_validated(node: Node, schema: Mapping[str, Field],
                       declare: Callable[[str, dict], bool] | None = None,
-                      live: Callable[[str], bool] | None = None,
+                      live: Callable[[str, dict], bool] | None = None,
                       retune: Callable[[dict], None] | None = None) -> dict[str, Any]:
     """Declare the node's parameters from ``schema`` and validate what the user passed.
 
@@ -32,11 +33,12 @@ def declare_validated(node: Node, schema: Mapping[str, Field],
     ``declare(name, values)`` is true (a node whose parameters come in groups of which
     one applies).
 
-    At runtime a change of parameters for which ``live(name)`` is true is validated
+    At runtime a change of parameters for which ``live(name, values)`` is true is validated
     against ``schema`` together with every other value; if it passes, ``retune(values)``
     gets the whole new configuration (it may refuse by raising ConfigError) and the
-    change is accepted. A change that fails, or that touches any other parameter, is
-    refused with the reason and changes nothing.
+    change is accepted; one that fails is refused with the reason and changes nothing.
+    Every other parameter is read-only in its descriptor (rclpy refuses a change of it,
+    "Trying to set a read-only parameter"), and every descriptor carries the schema's doc.
 
     Raises
     ------
@@ -51,13 +53,21 @@ def declare_validated(node: Node, schema: Mapping[str, Field],
                                                         or declare(name, values)):
             node.declare_parameter(name, value)
     read_at_start = set(values) | set(given)
+    # What a restart needs is read-only in its descriptor, so that `ros2 param describe`,
+    # rqt and a SetParameters client see it (rclpy then refuses a change before asking
+    # this node); every descriptor carries the schema's doc.
+    for name in sorted(n for n in read_at_start if node.has_parameter(n)):
+        spec = schema.get(name)
+        node.set_descriptor(name, ParameterDescriptor(
+            description=spec.doc if spec is not None else "",
+            read_only=live is None or not live(name, values), dynamic_typing=True))
     current = dict(given)
 
     def on_set(changes) -> SetParametersResult:
+        # rclpy has refused the read-only ones: what reaches here is live or rclpy's own.
         changed = {p.name: p.value for p in changes if p.name in read_at_start}
-        fixed = [name for name in changed if live is None or not live(name)]
-        if fixed or not changed:
-            return refuse_runtime_changes(node.get_name(), set(fixed), changes)
+        if not changed:
+            return SetParametersResult(successful=True)
         try:
             checked = validate(f"node '{node.get_name()}' parameters (runtime change)",
                                {**current, **changed}, schema)
@@ -69,18 +79,6 @@ def declare_validated(node: Node, schema: Mapping[str, Field],
 
     node.add_on_set_parameters_callback(on_set)
     return values
-
-
-def refuse_runtime_changes(node_name: str, read_at_start: set, changes) -> SetParametersResult:
-    """The answer to a runtime ``SetParameters`` that touches parameters the node reads
-    once, validated, when it starts: refused, with the reason (it was once accepted,
-    ``successful = True``, and never read)."""
-    refused = sorted(p.name for p in changes if p.name in read_at_start)
-    if not refused:
-        return SetParametersResult(successful=True)
-    return SetParametersResult(successful=False, reason=(
-        f"node '{node_name}' reads {', '.join(refused)} when it starts, validated, and not "
-        f"after. Fix: restart the node with the new value (-p {node_name}:{refused[0]}:=...)"))
 
 
 def is_lockstep(node: Node) -> bool:

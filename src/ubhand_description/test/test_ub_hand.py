@@ -147,3 +147,17 @@ def test_urdf_command_writes_a_file_and_refuses_a_bad_description(tmp_path, caps
     assert URDF.from_xml_string(out.read_text()).name == "ub_hand3"
     assert urdf_main(["--description", str(tmp_path / "missing.yaml")]) == 2
     assert "not found" in capsys.readouterr().err
+
+
+def test_an_unchanged_description_is_read_once_and_an_edited_one_again(tmp_path):
+    copy = tmp_path / "hand.yaml"
+    copy.write_text(default_hand_file().read_text())
+    first = load_hand(copy)
+    assert load_hand(copy) is first                  # a live retune parses no YAML
+    assert load_hand(copy, "left_") is not first     # another prefix, another hand
+    data = yaml.safe_load(copy.read_text())
+    data["name"] = "edited_hand"
+    copy.write_text(yaml.safe_dump(data, sort_keys=False))
+    assert load_hand(copy).name == "edited_hand"
+    with pytest.raises(ValueError):
+        first.fingers[0].base[0, 0] = 2.0            # what is shared cannot be changed

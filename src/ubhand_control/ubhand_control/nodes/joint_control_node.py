@@ -61,7 +61,8 @@ class JointControlNode(Node):
         self.config = c = declare_validated(
             self, SCHEMA, declare=lambda name, values: name in COMMON_SCHEMA
             or name.startswith(values["controller"] + "."),
-            live=lambda name: name.startswith(self.kind + "."), retune=self._retune)
+            live=lambda name, values: name.startswith(values["controller"] + "."),
+            retune=self._retune)
         self.kind = c["controller"]
         try:
             self.controller = build(c)

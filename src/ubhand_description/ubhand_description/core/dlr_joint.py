@@ -6,12 +6,13 @@ into frozen dataclasses, refusing unknown keys, wrong types and non-physical val
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, Mapping
 
-from .validation import ConfigError, Field, load_yaml_file, validate
+from .validation import ConfigError, Field, file_identity, load_yaml_file, validate
 
 _POS = dict(kind="float", positive=True)
 _NONNEG = dict(kind="float", low=0.0)
@@ -152,7 +153,8 @@ def default_data_file() -> Path:
 
 
 def load_dlr_joint(path: str | Path | None = None) -> DlrJointDescription:
-    """Load and validate a DLR joint description.
+    """Load and validate a DLR joint description; an unchanged file gives the same
+    (immutable) object again without reading it (see :func:`.ub_hand.load_hand`).
 
     Parameters
     ----------
@@ -165,6 +167,18 @@ def load_dlr_joint(path: str | Path | None = None) -> DlrJointDescription:
         On a missing file, an unknown key, a wrong type or an out-of-range value.
     """
     path = Path(path) if path is not None else default_data_file()
+    identity = file_identity(path)
+    if identity is None:
+        return _read_dlr_joint(path)           # refused: no such file
+    return _cached_dlr_joint(identity, path)
+
+
+@functools.lru_cache(maxsize=16)
+def _cached_dlr_joint(identity: tuple, path: Path) -> DlrJointDescription:
+    return _read_dlr_joint(path)
+
+
+def _read_dlr_joint(path: Path) -> DlrJointDescription:
     data = load_yaml_file(path, "DLR joint description file",
                           f"give the path of a file laid out like {default_data_file()}.")
     if not isinstance(data, dict):

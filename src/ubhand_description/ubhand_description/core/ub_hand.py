@@ -28,6 +28,7 @@ code (``ubhand_description.models.hand``) that the kinematics task runs in numpy
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from importlib import resources
@@ -35,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .validation import ConfigError, Field, load_yaml_file, validate
+from .validation import ConfigError, Field, file_identity, load_yaml_file, validate
 
 MOBILITIES = ("A", "L", "C", "A3")
 FINGER_JOINTS = 4
@@ -401,6 +402,7 @@ def _load_finger(path, prefix: str, name: str, data, hinge_defaults, routing_def
     base = np.eye(4)
     base[:3, :3] = rpy_matrix(*base_values["rpy"])
     base[:3, 3] = base_values["xyz"]
+    base.flags.writeable = False           # a loaded description is shared (load_hand)
     raw_joints = data["joints"]
     if not isinstance(raw_joints, dict) or len(raw_joints) != FINGER_JOINTS:
         raise ConfigError(f"{where} [joints]: a finger has {FINGER_JOINTS} joints in chain "
@@ -490,7 +492,9 @@ def _check_actuation(where: str, finger: Finger) -> None:
 
 
 def load_hand(path: str | Path | None = None, prefix: str = "") -> HandDescription:
-    """Load and validate a hand description.
+    """Load and validate a hand description; an unchanged file gives the same (immutable)
+    object again without reading it, so that a controller rebuilt at runtime (a live
+    retune, between two 1 ms periods) does not parse YAML.
 
     Parameters
     ----------
@@ -506,6 +510,18 @@ def load_hand(path: str | Path | None = None, prefix: str = "") -> HandDescripti
         inconsistent actuation.
     """
     path = Path(path) if path is not None else default_hand_file()
+    identity = file_identity(path)
+    if identity is None:
+        return _read_hand(path, prefix)        # refused: no such file
+    return _cached_hand(identity, path, prefix)
+
+
+@functools.lru_cache(maxsize=16)
+def _cached_hand(identity: tuple, path: Path, prefix: str) -> HandDescription:
+    return _read_hand(path, prefix)
+
+
+def _read_hand(path: Path, prefix: str) -> HandDescription:
     data = load_yaml_file(path, "hand description file",
                           f"give the path of a file laid out like {default_hand_file()}.")
     if not isinstance(data, dict):

@@ -194,6 +194,19 @@ def resolve_config(path) -> Path:
     return path
 
 
+def file_identity(path) -> tuple[str, int, int] | None:
+    """What tells one version of a description file from another: its absolute path (a
+    relative one resolved as :func:`load_yaml_file` does), modification time [ns] and
+    size [bytes]; None when there is no such file. Loaders of immutable descriptions key
+    their caches on it, so an edited file is read again."""
+    resolved = resolve_config(path)
+    try:
+        status = resolved.stat()
+    except OSError:
+        return None
+    return str(resolved.resolve()), status.st_mtime_ns, status.st_size
+
+
 def load_yaml_file(path, what: str, fix: str):
     """Parse a YAML file, refusing a missing file or bad syntax with a clear message. A
     relative path not found from the working directory is looked up among the installed
