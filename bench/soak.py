@@ -10,7 +10,7 @@ every 10 s, stops the graph with SIGTERM (so the recorder finishes its file) and
 the recording:
 
 * CPU: each process's CPU time over the measured span (after the 5 s start-up), per
-  simulated ms (the plant's samples, ``joint_states``, count the simulated time), and
+  simulated ms (the plant's samples, ``motor_states``, count the simulated time), and
   the machine's total over the same span (all processes, this one's sleep loop too);
 * memory: each process's resident set after the first minute and at the end, and its
   growth rate over that span (least-squares slope) [MiB/min];
@@ -21,7 +21,7 @@ the recording:
   carries none, from the times the recorder logged it): rate, gap p50 / p99 / p99.9 /
   max, the share of gaps above 2 ms; sense-to-command latency (``motor_command`` stamp, which is
   its sample's, to the time the recorder logged it) p50 / p99;
-* the recorder: ``joint_states`` the bridge says it published (its ``samples`` counter
+* the recorder: ``motor_states`` the bridge says it published (its ``samples`` counter
   on diagnostics, first to last report) against those written in the same span;
 * each 1 kHz node's own timing (its last report on diagnostics, over its last 1000
   cycles): the plant's step against its deadline, the joint control task's computation,
@@ -50,7 +50,7 @@ import numpy as np
 from run import lateness_summary, sleep_lateness      # bench/run.py, beside this file
 
 ROOT = Path(__file__).resolve().parents[1]
-STREAMS = ("/joint_states", "/motor_command")      # stamped with their sample's time
+STREAMS = ("/motor_states", "/motor_command")      # stamped with their sample's time
 
 
 def _children(pid: int) -> dict[int, str]:
@@ -265,10 +265,10 @@ def recorder_summary(recording: dict, path: Path) -> dict:
            "messages_written": int(sum(recording["counts"].values()))}
     if len(reports) >= 2:
         (t0, n0), (t1, n1) = reports[0], reports[-1]
-        logged = recording["logged"].get("/joint_states", np.array([]))
+        logged = recording["logged"].get("/motor_states", np.array([]))
         written = int(np.sum((logged > t0) & (logged <= t1)))
-        row.update({"joint_states_published": n1 - n0, "joint_states_written": written,
-                    "joint_states_lost": (n1 - n0) - written,
+        row.update({"motor_states_published": n1 - n0, "motor_states_written": written,
+                    "motor_states_lost": (n1 - n0) - written,
                     "written_per_s": float(sum(recording["counts"].values())
                                            / (t1 - t0))})
     return row
@@ -301,7 +301,7 @@ def main(argv=None) -> int:
                                    plant_loop=args.plant_loop, layout=args.layout)
     recording = read_recording(output)
     timing = timing_summary(recording)
-    rate = timing.get("/joint_states", {}).get("rate_hz", float("nan"))
+    rate = timing.get("/motor_states", {}).get("rate_hz", float("nan"))
     results = {"command": command, "config": args.config, "minutes": args.minutes,
                "layout": args.layout, "fifo": args.fifo, "plant_loop": args.plant_loop,
                "cpu": cpu_summary(cpu, rate),
@@ -348,7 +348,7 @@ def main(argv=None) -> int:
     print(f"supervisor heartbeat (missed: gaps over the bridge's timeout): "
           f"{results['supervisor_heartbeat']}")
     after = results["after_first_enable"]
-    print(f"\njoint_states {rate:.1f} Hz; after the first enable: "
+    print(f"\nmotor_states {rate:.1f} Hz; after the first enable: "
           + ("never enabled" if after["first_enable_s"] is None else
              f"{after['faults']} fault reports, {after['disables']} disables"))
     if args.json:

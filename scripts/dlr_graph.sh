@@ -167,6 +167,9 @@ start supervisor recorder "output:=$output"
 start supervisor supervisor
 start ubhand_control trajectory
 start ubhand_control kinematics
+# robot_description and joint_states for rviz, for the devices that have a URDF (their
+# parameters file has a robot_state section).
+if grep -q '^robot_state:' "$config"; then start ubhand_control robot_state; fi
 if [ "$layout" = chain ]; then
   sleep 2 &        # let the other nodes discover each other before the chain starts;
   wait $!          # (waiting on a background sleep lets Ctrl-C run the trap at once)

@@ -27,7 +27,7 @@ def make_graph(tmp_path, monkeypatch):
     (left open, its latched set-points stay on the shared domain, and the next graph's
     supervisor takes their later stamps for the newest and judges its own streams
     silent), and the last is closed after the test."""
-    from ubhand_bringup.lockstep_graph import LockstepGraph
+    from ubhand_bringup.lockstep_graph import LockstepGraph, configured_nodes
 
     monkeypatch.chdir(ROOT)
     built = 0
@@ -44,8 +44,9 @@ def make_graph(tmp_path, monkeypatch):
         built += 1
         for name, values in (overrides or {}).items():
             merged.setdefault(name, {}).update(values)
-        options = {} if nodes is None else {"nodes": nodes}
-        graph = LockstepGraph(config, overrides=merged, **options, **kwargs)
+        if nodes is None:      # robot_state only where a test asks for it: it costs ~10 %
+            nodes = [n for n in configured_nodes(config) if n != "robot_state"]
+        graph = LockstepGraph(config, overrides=merged, nodes=nodes, **kwargs)
         open_graphs.append(graph)
         return graph
 

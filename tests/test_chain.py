@@ -68,7 +68,7 @@ def stamp(msg):
 def capture(bridge, joint_control):
     """Every sample's stamp, command and DAC codes, as the chain hands them on."""
     samples, commands, dac = [], [], []
-    bridge.streams.writers["joint_states"].direct_readers.append(
+    bridge.streams.writers["motor_states"].direct_readers.append(
         lambda msg: samples.append(stamp(msg)))
     joint_control.streams.writers["motor_command"].direct_readers.append(
         lambda msg: commands.append(Command(msg)))
@@ -98,7 +98,7 @@ def test_each_period_reads_computes_and_writes_in_one_call(chain):
     (plant, bridge, joint_control), outside, executor = chain(
         [("require_enable", False)], [("follow_verdicts", False)])
     publish_setpoint(outside, executor, joint_control)
-    seen = {"joint_states": [], "motor_command": []}
+    seen = {"motor_states": [], "motor_command": []}
     for topic in seen:
         outside.create_subscription(JointState, topic,
                                     lambda msg, topic=topic: seen[topic].append(msg),
@@ -126,7 +126,7 @@ def test_each_period_reads_computes_and_writes_in_one_call(chain):
     assert abs(outputs["alpha"] - SETPOINT) < 0.1 * SETPOINT, outputs
     assert abs(outputs["beta"] - SETPOINT) < 0.1 * SETPOINT, outputs
     # The outside readers get the chain's streams, each command with its sample's stamp.
-    assert spin_until(executor, lambda: seen["joint_states"] and seen["motor_command"])
+    assert spin_until(executor, lambda: seen["motor_states"] and seen["motor_command"])
     assert [c.stamp for c in commands] == samples
     assert {stamp(m) for m in seen["motor_command"]} <= set(samples)
     assert list(seen["motor_command"][-1].name) == ["alpha", "beta"]

@@ -202,7 +202,7 @@ def test_a_hand_tendon_beyond_70_n_reaches_zero_torque(make_graph):
     graph = make_graph(HAND_HOLD, config=HAND_CONFIG)
     _hand_run(graph, 0.4)
     assert graph.nodes["supervisor"].watchdog.enabled
-    publisher = _injector(graph).create_publisher(JointState, "joint_states",
+    publisher = _injector(graph).create_publisher(JointState, "motor_states",
                                                   stream_qos(True))
     injected_at = graph.board.time
     _inject(graph, publisher, joint_state(graph.nodes["supervisor"], ["index_medial_tendon"],
@@ -236,7 +236,7 @@ def test_a_broken_hand_tendon_is_caught_as_slack_and_zeroes_the_hand(make_graph)
 
 
 def test_a_bridge_that_stops_is_caught_by_the_streams_it_feeds(make_graph):
-    """The DAQ bridge (sensor messages and motor writes) stops: joint_states and, with
+    """The DAQ bridge (sensor messages and motor writes) stops: motor_states and, with
     it, motor_command fall silent against the streams that go on (the set-points), and
     the supervisor latches the fault. Nothing in the graph can then drive the DAC:
     a real board needs its amplifiers' own watchdog for this case."""
@@ -252,7 +252,7 @@ def test_a_bridge_that_stops_is_caught_by_the_streams_it_feeds(make_graph):
     stopped_at = graph.nodes["daq_bridge"].guard.sample_time
     graph.spin_until(lambda: graph.nodes["supervisor"].watchdog.fault is not None, 10.0)
     fault = graph.nodes["supervisor"].watchdog.fault
-    assert fault is not None and fault.source in ("joint_states", "motor_command")
+    assert fault is not None and fault.source in ("motor_states", "motor_command")
     # Judged at the first sample it no longer delivered (its command may have been in
     # flight when it stopped), once a set-point has shown that the graph went on.
     assert fault.time - stopped_at <= 2e-3 + 1e-9 and "stalled" in fault.reason
@@ -260,13 +260,13 @@ def test_a_bridge_that_stops_is_caught_by_the_streams_it_feeds(make_graph):
 
 def test_a_sample_stamped_1000_s_ahead_is_its_own_fault_not_another_streams_silence(
         make_graph):
-    """Judged as a sample, a joint_states stamped 1000 s ahead made every other stream
+    """Judged as a sample, a motor_states stamped 1000 s ahead made every other stream
     look silent for 1000 s, and the fault blamed motor_command. It is refused, counted and
     blamed on itself, and the outputs reach the safe state."""
     graph = make_graph(HOLD, overrides=AT_REST)
     record(graph, 0.3)
     supervisor = graph.nodes["supervisor"]
-    publisher = _injector(graph).create_publisher(JointState, "joint_states",
+    publisher = _injector(graph).create_publisher(JointState, "motor_states",
                                                   stream_qos(True, writer=True))
     assert graph.spin_until(lambda: publisher.get_subscription_count() >= 2, 5.0)
     injected_at = graph.board.time
@@ -276,6 +276,6 @@ def test_a_sample_stamped_1000_s_ahead_is_its_own_fault_not_another_streams_sile
     assert graph.spin_until(lambda: supervisor.future_stamps == 1, 5.0)
     run = record(graph, 0.32)
     fault = supervisor.watchdog.fault
-    assert fault.source == "joint_states" and "1000.0" in fault.reason and "ahead" in fault.reason
+    assert fault.source == "motor_states" and "1000.0" in fault.reason and "ahead" in fault.reason
     assert first_safe_time(run, injected_at) - injected_at <= SAFE_WITHIN
     assert stays_safe(run)

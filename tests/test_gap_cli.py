@@ -17,7 +17,7 @@ DT = 1e-3
 
 
 def _write_recording(path, t, positions, efforts):
-    """/joint_states (positions by name) and /motor_command (efforts by name), stamped
+    """/motor_states (positions by name) and /motor_command (efforts by name), stamped
     with t, as the recorder writes them."""
     with open(path, "wb") as stream:
         writer = Writer(stream)
@@ -26,7 +26,7 @@ def _write_recording(path, t, positions, efforts):
         for i, stamp in enumerate(t):
             header = {"stamp": {"sec": int(stamp), "nanosec": int(round((stamp % 1) * 1e9))},
                       "frame_id": ""}
-            for topic, field, values in (("/joint_states", "position", positions),
+            for topic, field, values in (("/motor_states", "position", positions),
                                          ("/motor_command", "effort", efforts)):
                 if values is None or (topic == "/motor_command" and i % 2):
                     continue                   # commands every other sample: held between
@@ -43,17 +43,17 @@ def test_a_recording_is_read_by_topic_field_and_name_with_commands_held(tmp_path
     path = tmp_path / "run.mcap"
     _write_recording(path, t, {"theta": np.sin(t), "alpha": np.cos(t)},
                      {"alpha": np.arange(50.0)})
-    run = load_mcap(path, ["theta", "tau"], {"theta": "/joint_states.position.theta",
+    run = load_mcap(path, ["theta", "tau"], {"theta": "/motor_states.position.theta",
                                              "tau": "/motor_command.effort.alpha"})
     assert run.t[0] == 0.0 and run.dt == pytest.approx(DT)
     assert run.signals["theta"] == pytest.approx(np.sin(t), abs=1e-12)
     # Commands came at even samples only: an odd sample holds the one before it.
     assert run.signals["tau"][:4] == pytest.approx([0.0, 0.0, 2.0, 2.0])
     with pytest.raises(DataError, match="'beta'.*never in the recording.*--columns"):
-        load_mcap(path, ["theta", "beta"], {"theta": "/joint_states.position.theta",
-                                            "beta": "/joint_states.position.beta"})
+        load_mcap(path, ["theta", "beta"], {"theta": "/motor_states.position.theta",
+                                            "beta": "/motor_states.position.beta"})
     with pytest.raises(DataError, match="no source for signal 'u'"):
-        load_mcap(path, ["theta", "u"], {"theta": "/joint_states.position.theta"})
+        load_mcap(path, ["theta", "u"], {"theta": "/motor_states.position.theta"})
 
 
 def _drive_run(seed, seconds=6.0, friction=0.15):

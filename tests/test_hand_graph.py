@@ -94,7 +94,8 @@ def test_fingertips_follow_a_cartesian_manipulation_sequence(make_graph):
     0.1 m/s: RMS < 5 mm, and back at rest within 2 mm."""
     path = ROOT / "config" / "ub_hand_fingertip.yaml"
     graph = make_graph(path.read_text(), config=HAND_CONFIG,
-                       overrides={"kinematics": {"mode": "fingertip"}})
+                       overrides={"kinematics": {"mode": "fingertip"},
+                                  "trajectory": {"frame_id": "ub_hand3_palm"}})
     graph.run_until(3.75)
     recording, enabled = graph.nodes["recorder"].path, graph.nodes["supervisor"].watchdog.enabled
     unreachable = graph.nodes["kinematics"].status.counters["unreachable_targets"]
@@ -174,6 +175,26 @@ def test_one_kinematics_task_drives_two_hands_of_different_sizes(tmp_path):
         executor.shutdown()
         node.destroy_node()
         helper.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_a_fingertip_target_in_another_frame_is_refused_and_counted():
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = KinematicsNode(context=context, parameter_overrides=[
+            Parameter("device", value="ub_hand"), Parameter("mode", value="fingertip")])
+        names = [f"index_tip_{axis}" for axis in "xyz"]
+        for frame in ("ub_hand3_palm", "", "world"):
+            msg = joint_state(node, names, position=[0.1346, 0.0317, 0.0499])
+            msg.header.frame_id = frame
+            node._on_hand_setpoint(msg)
+        assert node.status.counters["setpoints"] == 2
+        assert node.status.counters["rejected_setpoints"] == 1
+        assert "frame_id 'world'" in node.status.message
+        assert "ub_hand3_palm" in node.status.message
+        node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
 

@@ -15,7 +15,7 @@ from mcap_ros2.decoder import DecoderFactory
 from conftest import ROOT
 from node_support.core.bag import bag_file
 
-SIGNALS = ("/motor_command", "/joint_states", "/plant/state")
+SIGNALS = ("/motor_command", "/motor_states", "/plant/state")
 SCRIPT = ROOT / "scripts" / "dlr_graph.sh"
 
 
@@ -132,5 +132,5 @@ def test_the_separate_process_graph_records_the_same_run_beside_busy_processes(c
         assert "outputs disabled" not in stderr, stderr[-2000:]
         runs.append(control_signals(bag))
     assert_same_run(*runs, least=int(0.9 * duration * 1000))
-    samples = sorted(runs[0]["signals"]["/joint_states"])
+    samples = sorted(runs[0]["signals"]["/motor_states"])
     assert np.allclose(np.diff(samples), 1_000_000)       # every sample, once

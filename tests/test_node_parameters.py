@@ -11,6 +11,7 @@ from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
 from ubhand_control.nodes.joint_control_node import JointControlNode
 from ubhand_control.nodes.kinematics_node import KinematicsNode
+from ubhand_control.nodes.robot_state_node import RobotStateNode
 from ubhand_control.nodes.trajectory_node import TrajectoryNode
 
 from conftest import ROOT
@@ -24,6 +25,7 @@ VALID = {
     KinematicsNode: {},
     TrajectoryNode: {"trajectory_file": TRAJECTORY},
     SupervisorNode: {},
+    RobotStateNode: {"device": "ub_hand"},
 }
 
 
@@ -64,6 +66,7 @@ def test_an_unknown_parameter_is_refused_by_name(node_class, context):
     (PlantNode, "initial_positions", [0.0, 0.0], "'initial_positions' has 2 elements"),
     (BridgeNode, "backend", "usb", "'backend' = 'usb' is not allowed"),
     (KinematicsNode, "period", 0.0, "'period' = 0.0 is out of range"),
+    (RobotStateNode, "device", "tendon_rig", "'device' = 'tendon_rig' is not allowed"),
 ])
 def test_a_wrong_value_is_refused_with_what_was_expected(context, node_class, name, value,
                                                           expected):
@@ -180,7 +183,7 @@ def test_kp_set_at_runtime_drives_the_next_commands_and_a_bad_one_is_refused(mak
         return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
     observer.create_subscription(
-        JointState, "joint_states",
+        JointState, "motor_states",
         lambda m: positions.__setitem__(stamp(m), dict(zip(m.name, m.position))),
         stream_qos(True))
     observer.create_subscription(JointState, "motor_command",

@@ -21,6 +21,7 @@ from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
 from ubhand_control.nodes.joint_control_node import JointControlNode
 from ubhand_control.nodes.kinematics_node import KinematicsNode
+from ubhand_control.nodes.robot_state_node import RobotStateNode
 from ubhand_control.nodes.trajectory_node import TrajectoryNode
 from ubhand_description.core.ub_hand import load_hand
 
@@ -34,7 +35,7 @@ SETTINGS = settings(max_examples=150, deadline=None,
 
 
 @st.composite
-def joint_states(draw):
+def joint_state_messages(draw):
     names = draw(st.lists(st.sampled_from(NAMES), max_size=6))
     msg = JointState(name=names)
     for field in ("position", "velocity", "effort"):
@@ -60,7 +61,7 @@ def _finite_within(msg, limit=math.inf):
 
 @pytest.mark.parametrize("overrides", [{}, {"controller": "hand"}])
 @SETTINGS
-@given(messages=st.lists(st.tuples(st.booleans(), joint_states()), min_size=1, max_size=8))
+@given(messages=st.lists(st.tuples(st.booleans(), joint_state_messages()), min_size=1, max_size=8))
 def test_joint_control_survives_any_message_and_commands_within_limits(context, overrides,
                                                                         messages):
     node = JointControlNode(context=context, parameter_overrides=[
@@ -75,7 +76,7 @@ def test_joint_control_survives_any_message_and_commands_within_limits(context, 
 
 @pytest.mark.parametrize("overrides", [{}, {"device": "ub_hand"}])
 @SETTINGS
-@given(messages=st.lists(joint_states(), min_size=1, max_size=6))
+@given(messages=st.lists(joint_state_messages(), min_size=1, max_size=6))
 def test_kinematics_survives_any_setpoint_and_publishes_finite_setpoints(context, overrides,
                                                                          messages):
     node = KinematicsNode(context=context, parameter_overrides=[
@@ -90,9 +91,9 @@ def test_kinematics_survives_any_setpoint_and_publishes_finite_setpoints(context
 
 
 @SETTINGS
-@given(messages=st.lists(st.tuples(st.sampled_from(["joint_states", "motor_command",
+@given(messages=st.lists(st.tuples(st.sampled_from(["motor_states", "motor_command",
                                                      "actuator_setpoint", "setpoint"]),
-                                   joint_states()), min_size=1, max_size=8))
+                                   joint_state_messages()), min_size=1, max_size=8))
 def test_supervisor_survives_any_stream_message(context, messages):
     node = SupervisorNode(context=context)
     for stream, msg in messages:
@@ -101,8 +102,24 @@ def test_supervisor_survives_any_stream_message(context, messages):
     node.destroy_node()
 
 
+@pytest.mark.parametrize("device", ["dlr_joint", "ub_hand"])
 @SETTINGS
-@given(messages=st.lists(joint_states(), min_size=1, max_size=8))
+@given(messages=st.lists(joint_state_messages(), min_size=1, max_size=8))
+def test_robot_state_survives_any_reading_and_publishes_finite_joints(context, device,
+                                                                      messages):
+    node = RobotStateNode(context=context, parameter_overrides=[
+        Parameter("device", value=device), Parameter("period", value=1e-9)])
+    published = _capture(node)
+    if device == "ub_hand":       # every motor read once: the messages' readings complete it
+        node._read[:] = True
+    for msg in messages:
+        node._on_reading(msg)
+    assert all(_finite_within(m) for m in published)
+    node.destroy_node()
+
+
+@SETTINGS
+@given(messages=st.lists(joint_state_messages(), min_size=1, max_size=8))
 def test_bridge_survives_any_command_and_writes_only_board_codes(context, messages):
     node = BridgeNode(context=context, parameter_overrides=[
         Parameter("channel_map", value=str(ROOT / "config" / "dlr_joint_channels.yaml")),
@@ -126,6 +143,7 @@ NODES = {
     TrajectoryNode: {"trajectory_file": str(ROOT / "config" / "dlr_trajectory.yaml")},
     BridgeNode: {"channel_map": str(ROOT / "config" / "dlr_joint_channels.yaml")},
     PlantNode: {"channel_map": str(ROOT / "config" / "dlr_joint_channels.yaml")},
+    RobotStateNode: {},
 }
 
 

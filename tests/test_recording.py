@@ -14,7 +14,7 @@ segments:
   - duration: 0.4
     theta: {shape: sine, amplitude: 0.05, frequency: 2.0}
 """
-EXPECTED_TOPICS = {"/clock", "/board/dac", "/board/inputs", "/joint_states", "/motor_command",
+EXPECTED_TOPICS = {"/clock", "/board/dac", "/board/inputs", "/motor_states", "/motor_command",
                    "/actuator_setpoint", "/setpoint", "/enable", "/plant/state", "/diagnostics"}
 
 
@@ -38,14 +38,14 @@ def test_recording_holds_every_topic_decodable_and_gapless(make_graph, tmp_path)
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
         assert "ros__parameters" in metadata["run"]["parameters"]
 
-        decoded, stamps = {}, {"/joint_states": [], "/motor_command": []}
+        decoded, stamps = {}, {"/motor_states": [], "/motor_command": []}
         for _, channel, _, ros_msg in reader.iter_decoded_messages():
             decoded.setdefault(channel.topic, ros_msg)
             if channel.topic in stamps:
                 stamps[channel.topic].append(ros_msg.header.stamp.sec
                                              + 1e-9 * ros_msg.header.stamp.nanosec)
     assert EXPECTED_TOPICS <= set(decoded)                 # every schema decodes
-    assert list(decoded["/joint_states"].name) == ["theta", "alpha", "beta"]
+    assert list(decoded["/motor_states"].name) == ["theta", "alpha", "beta"]
     for topic, times in stamps.items():
         steps = np.diff(times)
         assert len(times) > 500, topic
@@ -73,7 +73,7 @@ def test_rosbags_reads_every_message_of_the_bag_with_its_qos(make_graph):
             typestore.deserialize_cdr(raw, connection.msgtype)
             read[connection.topic] += 1
         assert read == counts
-        joint_states = next(c for c in reader.connections if c.topic == "/joint_states")
-        qos = joint_states.ext.offered_qos_profiles[0]
+        motor_states = next(c for c in reader.connections if c.topic == "/motor_states")
+        qos = motor_states.ext.offered_qos_profiles[0]
         # Lockstep streams: reliable and transient-local, as the bridge offers them.
         assert qos.reliability.name == "RELIABLE" and qos.durability.name == "TRANSIENT_LOCAL"

@@ -19,7 +19,7 @@ pytestmark = pytest.mark.skipif(not (ROOT / ".venv" / "bin" / "plant").exists(),
 
 def read_back(path):
     """Message counts per topic (from the summary a finished file has), the enable
-    values, and the joint_states stamps."""
+    values, and the motor_states stamps."""
     with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
@@ -27,7 +27,7 @@ def read_back(path):
                   for i, c in summary.channels.items()}
         enables, stamps = [], []
         for _, channel, _, msg in reader.iter_decoded_messages(
-                topics=["/enable", "/joint_states"]):
+                topics=["/enable", "/motor_states"]):
             if channel.topic == "/enable":
                 enables.append(msg.data)
             else:
@@ -55,7 +55,7 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
                          "--output", str(output)], timeout=600, cwd=ROOT)
     assert result.returncode == 0, result.stderr[-2000:]
     counts, enables, stamps = read_back(output)
-    assert counts["/joint_states"] == 501
+    assert counts["/motor_states"] == 501
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
     odd = [(i, round(stamps[i], 6), round(step, 6)) for i, step in enumerate(steps)
            if abs(step - 1e-3) >= 1e-7]
@@ -75,10 +75,10 @@ def test_ctrl_c_stops_every_node_and_closes_the_recording(tmp_path):
                                start_new_session=True,
                                preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
-        # Interrupted once the recorder has written joint_states (its metadata.yaml is
+        # Interrupted once the recorder has written motor_states (its metadata.yaml is
         # refreshed every chunk period), however long the start takes on this machine.
         for _ in range(1200):
-            if _recorded(output, "/joint_states") > 0 or process.poll() is not None:
+            if _recorded(output, "/motor_states") > 0 or process.poll() is not None:
                 break
             time.sleep(0.1)
         os.killpg(process.pid, signal.SIGINT)      # what a terminal's Ctrl-C does
@@ -90,7 +90,7 @@ def test_ctrl_c_stops_every_node_and_closes_the_recording(tmp_path):
     assert "graph stopped" in stderr
     assert "did not stop" not in stderr
     counts, _, _ = read_back(output)
-    assert counts["/joint_states"] > 0
+    assert counts["/motor_states"] > 0
     leftovers = subprocess.run(["pgrep", "-f", str(output)], capture_output=True, text=True)
     assert leftovers.stdout == ""
 

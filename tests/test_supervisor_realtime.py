@@ -1,7 +1,7 @@
 """In realtime, a task that runs late for late_count periods disables the outputs.
 
 The supervisor runs on the wall clock (use_sim_time false) in its own Context; the test
-plays the DAQ bridge (``joint_states`` every sample, stamped when it is taken), the
+plays the DAQ bridge (``motor_states`` every sample, stamped when it is taken), the
 joint control task (``motor_command`` carrying the stamp of the sample it answers) and
 the 4 ms set-point tasks. A late joint control task is one whose every answer carries
 the stamp of a sample taken 200 ms before: it still answers every sample, so no stream
@@ -53,7 +53,7 @@ class Tasks:
             Parameter("heartbeat_period", value=1.0)])
         self.node = Node("tasks", context=self.context)
         self.publishers = {name: self.node.create_publisher(JointState, name, qos)
-                           for name, qos in (("joint_states", stream_qos(False)),
+                           for name, qos in (("motor_states", stream_qos(False)),
                                              ("motor_command", stream_qos(False)),
                                              ("setpoint", setpoint_qos(False)),
                                              ("actuator_setpoint", setpoint_qos(False)))}
@@ -100,7 +100,7 @@ class Tasks:
         self.next_sample = max(self.next_sample + 0.001, time.monotonic() - 0.001)
         time.sleep(max(0.0, self.next_sample - time.monotonic()))
         now = self.supervisor.get_clock().now()
-        self._send("joint_states", now.to_msg(), names=("theta", "alpha", "beta"),
+        self._send("motor_states", now.to_msg(), names=("theta", "alpha", "beta"),
                    position=[0.05, REST.alpha, REST.beta])
         answered = now - Duration(seconds=answer_delay)
         self._send("motor_command", answered.to_msg(), names=("alpha", "beta"),

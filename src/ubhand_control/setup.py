@@ -23,6 +23,8 @@ setup(
             'trajectory = ubhand_control.nodes.trajectory_node:main',
             'glove = ubhand_control.nodes.glove_node:main',
             'dlr_identify = ubhand_control.identify:main',
+            'robot_state = ubhand_control.nodes.robot_state_node:main',
+            'glove_emulator = ubhand_control.glove_emulator:main',
         ],
     },
 )

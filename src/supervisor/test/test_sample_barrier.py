@@ -7,14 +7,14 @@ import pytest
 from supervisor.core.sample_barrier import SampleBarrier
 
 MS = 1_000_000
-PERIODS = {"joint_states": MS, "motor_command": MS, "setpoint": 4 * MS}
+PERIODS = {"motor_states": MS, "motor_command": MS, "setpoint": 4 * MS}
 
 
 def graph_messages(samples: int):
-    """What a lockstep graph sends for ``samples`` samples: joint_states and the command
+    """What a lockstep graph sends for ``samples`` samples: motor_states and the command
     every ms, the set-point on the 4 ms grid."""
     for t in range(samples):
-        yield "joint_states", t * MS
+        yield "motor_states", t * MS
         if t % 4 == 0:
             yield "setpoint", t * MS
         yield "motor_command", t * MS
@@ -30,8 +30,8 @@ def judge_all(barrier, arrivals):
 
 
 def test_a_sample_waits_for_every_stream_it_is_owed():
-    barrier = SampleBarrier(dict(PERIODS), "joint_states")
-    barrier.add("joint_states", 5 * MS)
+    barrier = SampleBarrier(dict(PERIODS), "motor_states")
+    barrier.add("motor_states", 5 * MS)
     assert barrier.next_sample() == 5 * MS
     # The command for 5 ms and the set-point of its grid point (4 ms) are owed.
     assert barrier.missing(5 * MS) == ["motor_command", "setpoint"]
@@ -53,8 +53,8 @@ def test_any_arrival_order_judges_the_same_samples_from_the_same_messages(seed):
     while any(queues.values()):
         name = rng.choice([n for n, q in queues.items() if q])
         shuffled.append(queues[name].pop(0))
-    reference = judge_all(SampleBarrier(dict(PERIODS), "joint_states"), in_order)
-    judged = judge_all(SampleBarrier(dict(PERIODS), "joint_states"), shuffled)
+    reference = judge_all(SampleBarrier(dict(PERIODS), "motor_states"), in_order)
+    judged = judge_all(SampleBarrier(dict(PERIODS), "motor_states"), shuffled)
     assert [s for s, _ in reference] == [t * MS for t in range(12)]
     assert judged == reference
     for sample, messages in judged:
@@ -63,12 +63,12 @@ def test_any_arrival_order_judges_the_same_samples_from_the_same_messages(seed):
 
 
 def test_a_stalled_stream_is_not_waited_for_until_it_delivers_again():
-    barrier = SampleBarrier(dict(PERIODS), "joint_states")
+    barrier = SampleBarrier(dict(PERIODS), "motor_states")
     for stream, stamp in itertools.islice(graph_messages(3), 7):
         barrier.add(stream, stamp)
     while (sample := barrier.next_sample()) is not None and not barrier.missing(sample):
         barrier.pop(sample)
-    barrier.add("joint_states", 3 * MS)
+    barrier.add("motor_states", 3 * MS)
     assert barrier.missing(3 * MS) == ["motor_command"]
     barrier.stall(["motor_command"])
     assert barrier.missing(3 * MS) == []
@@ -78,17 +78,17 @@ def test_a_stalled_stream_is_not_waited_for_until_it_delivers_again():
 
 
 def test_with_the_samples_stalled_time_shown_by_another_stream_goes_on_one_period():
-    barrier = SampleBarrier(dict(PERIODS), "joint_states")
+    barrier = SampleBarrier(dict(PERIODS), "motor_states")
     for stream, stamp in graph_messages(2):
         barrier.add(stream, stamp)
     barrier.pop(0)
     barrier.pop(MS)
     assert barrier.next_sample() is None
     barrier.add("setpoint", 4 * MS)
-    barrier.stall(["joint_states", "motor_command"])
+    barrier.stall(["motor_states", "motor_command"])
     assert barrier.next_sample() == 2 * MS
 
 
 def test_the_sample_stream_must_be_watched():
-    with pytest.raises(ValueError, match="sample stream 'joint_states'"):
-        SampleBarrier({"setpoint": 4 * MS}, "joint_states")
+    with pytest.raises(ValueError, match="sample stream 'motor_states'"):
+        SampleBarrier({"setpoint": 4 * MS}, "motor_states")

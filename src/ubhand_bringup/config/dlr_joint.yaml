@@ -46,7 +46,7 @@ trajectory:
 
 supervisor:
   ros__parameters:
-    streams: [joint_states, motor_command, actuator_setpoint, setpoint]
+    streams: [motor_states, motor_command, actuator_setpoint, setpoint]
     timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
     check_period: 0.001
 
@@ -54,3 +54,8 @@ recorder:
   ros__parameters:
     output: ""                    # '' = runs/run-<time>.mcap
     metadata_file: config/dlr_joint.yaml
+
+robot_state:                      # robot_description and joint_states by the URDF's names
+  ros__parameters:
+    device: dlr_joint
+    period: 0.004                 # joint_states every 4 ms of readings (for rviz, not control)

@@ -46,7 +46,7 @@ trajectory:
 supervisor:
   ros__parameters:
     device: pendulum
-    streams: [joint_states, motor_command, actuator_setpoint, setpoint]
+    streams: [motor_states, motor_command, actuator_setpoint, setpoint]
     timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
     effort_limit: 10.0             # [V]
     arm_range: 5.0                 # [rad]; the swing-up takes the arm up to 3.9 rad out

@@ -43,7 +43,7 @@ trajectory:
 
 supervisor:
   ros__parameters:
-    streams: [joint_states, motor_command, actuator_setpoint, setpoint]
+    streams: [motor_states, motor_command, actuator_setpoint, setpoint]
     timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
     effort_limit: 50.0
 

@@ -62,8 +62,8 @@ trajectory:
 supervisor:
   ros__parameters:
     device: ub_hand               # tension <= 70 N, no slack tendon, motor angles in range
-    streams: [joint_states, motor_command, actuator_setpoint, setpoint]
-    # joint_states: each motor is read every 4 ms (one slot a cycle), the stream every 1 ms
+    streams: [motor_states, motor_command, actuator_setpoint, setpoint]
+    # motor_states: each motor is read every 4 ms (one slot a cycle), the stream every 1 ms
     timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
     effort_limit: 0.42            # motor torque for 70 N on the 6 mm pulley [N m]
     slack_tension: 0.1            # a taut tendon below 0.1 N is slack [N]
@@ -71,3 +71,8 @@ supervisor:
 recorder:
   ros__parameters:
     metadata_file: config/ub_hand.yaml
+
+robot_state:                      # robot_description and joint_states by the URDF's names
+  ros__parameters:
+    device: ub_hand               # the joints estimated from the motors and tensions
+    period: 0.004

@@ -8,8 +8,8 @@ Each node is the one ``ros2 run`` starts, with its own parameters (the file's ``
 ``daq_bridge``, ``joint_control`` sections), diagnostics and outside topics; what
 changes is how the chain's own streams travel (:func:`node_support.connect_streams`):
 each period the plant steps and hands its board sample to the bridge, the bridge hands
-``joint_states`` to the joint control task, whose ``motor_command`` the bridge writes to
-the DAC at once, all in one call. ``joint_states`` and ``motor_command`` are still
+``motor_states`` to the joint control task, whose ``motor_command`` the bridge writes to
+the DAC at once, all in one call. ``motor_states`` and ``motor_command`` are still
 published every period, after the write, for the supervisor, the recorder and any user
 (the chain never waits on them), ``plant/state`` every ``STATE_DECIMATION``-th period
 (an override of the ``plant`` section's ``state_decimation`` given to
@@ -59,7 +59,7 @@ def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
     bridge = BridgeNode(parameter_overrides=parameters("daq_bridge"), **node_kwargs)
     joint_control = JointControlNode(parameter_overrides=parameters("joint_control"),
                                      **node_kwargs)
-    connect_streams(bridge.streams, joint_control.streams, "joint_states")
+    connect_streams(bridge.streams, joint_control.streams, "motor_states")
     connect_streams(joint_control.streams, bridge.streams, "motor_command")
     if bridge.config["backend"] != "sim":
         # The board is the plant; its reads pace the loop (the comedi backend is polled).
@@ -73,7 +73,7 @@ def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
                                              Parameter("loop", value="deadline"))),
                       **node_kwargs)
     # The board codes stay inside, as on a real board (the comedi backend has no board
-    # topics): joint_states and motor_command carry the same samples in physical units.
+    # topics): motor_states and motor_command carry the same samples in physical units.
     connect_streams(plant.streams, bridge.streams, "board/inputs", publish_outside=False)
     connect_streams(bridge.streams, plant.streams, "board/dac", publish_outside=False)
     plant.deadline_task.priority = LOOP_PRIORITY

@@ -68,7 +68,7 @@ class DemoRun:
         fault = self.fault
         return f"""  loop timing         wall time per 1 ms step: p50 {1e3 * np.percentile(self.step_times, 50):.2f} ms, p99 {1e3 * np.percentile(self.step_times, 99):.2f} ms; late commands {self.late}, missed commands {self.missed}
   supervisor          {'outputs enabled, no fault' if fault is None else f'FAULT at {fault.time:.3f} s: {fault.source}: {fault.reason}'}
-  recording           {output}/ ({bag_file(output).stat().st_size / 1e6:.1f} MB, {sum(self.counts.values())} messages on {len(self.counts)} topics, {gaps} gaps in joint_states)"""
+  recording           {output}/ ({bag_file(output).stat().st_size / 1e6:.1f} MB, {sum(self.counts.values())} messages on {len(self.counts)} topics, {gaps} gaps in motor_states)"""
 
 
 def run_graph(graph, duration: float) -> DemoRun:
@@ -142,7 +142,7 @@ def _comedi_stub_setup(config: Path, directory: Path, plant_overrides: dict):
 def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
     """Tracking errors computed from a recording of the DLR graph.
 
-    Position: measured theta (``joint_states``) minus the latest ``setpoint`` theta.
+    Position: measured theta (``motor_states``) minus the latest ``setpoint`` theta.
     Stiffness: eq. (5.8) on the measured positions against the commanded stiffness after
     the slack-free floor of eq. (5.31). ``final`` values average the last ``settle`` s.
     """
@@ -157,9 +157,9 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
     with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
-                topics=["/joint_states", "/setpoint"]):
+                topics=["/motor_states", "/setpoint"]):
             t = stamp_seconds(msg.header.stamp)
-            (measured if channel.topic == "/joint_states" else setpoints).append(
+            (measured if channel.topic == "/motor_states" else setpoints).append(
                 (t, *msg.position))
     measured, setpoints = np.array(measured), np.array(setpoints)
     index = np.searchsorted(setpoints[:, 0], measured[:, 0], side="right") - 1
@@ -182,14 +182,14 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
 
 
 def _read_streams(path: Path) -> dict[str, tuple[np.ndarray, list[str], dict]]:
-    """Per topic of ``joint_states`` and ``setpoint``: stamps [s], the names (of the
+    """Per topic of ``motor_states`` and ``setpoint``: stamps [s], the names (of the
     first message) and each field as an array (messages x names)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
     from node_support import stamp_seconds
 
-    rows: dict[str, list] = {"/joint_states": [], "/setpoint": []}
+    rows: dict[str, list] = {"/motor_states": [], "/setpoint": []}
     with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(topics=list(rows)):
@@ -212,10 +212,10 @@ def _sample_gaps(stamps: np.ndarray) -> int:
 
 
 def rig_summary(path: Path, settle: float = 0.5) -> tuple[dict, list[str]]:
-    """The tendon rig: the load-side tension T_out (``joint_states`` effort of
+    """The tendon rig: the load-side tension T_out (``motor_states`` effort of
     ``x_load``) against the ``tension`` set-point (the latest at each sample)."""
     streams = _read_streams(path)
-    t, names, fields = streams["joint_states"]
+    t, names, fields = streams["motor_states"]
     t_set, set_names, set_fields = streams["setpoint"]
     index = np.searchsorted(t_set, t, side="right") - 1
     valid = index >= 0
@@ -232,7 +232,7 @@ def pendulum_summary(path: Path, caught: float = 0.2, settle: float = 0.5
                      ) -> tuple[dict, list[str]]:
     """The rotary pendulum (theta = 0 upright): when it was caught (from then on within
     ``caught`` rad of upright, to the end) and its final angle; the arm's excursion."""
-    t, names, fields = _read_streams(path)["joint_states"]
+    t, names, fields = _read_streams(path)["motor_states"]
     theta = np.angle(np.exp(1j * fields["position"][:, names.index("theta")]))
     alpha = fields["position"][:, names.index("alpha")]
     outside = np.flatnonzero(np.abs(theta) >= caught)
@@ -269,7 +269,7 @@ def main(argv=None) -> int:
     from ubhand_control.core.trajectory import load_trajectory
     from ubhand_description.core.validation import ConfigError
 
-    from .lockstep_graph import START_ORDER, LockstepGraph
+    from .lockstep_graph import LockstepGraph, configured_nodes
 
     config = checked_config(args.config)
     if config is None:
@@ -296,7 +296,8 @@ def main(argv=None) -> int:
             stand_in, board, overrides["daq_bridge"] = _comedi_stub_setup(
                 config, output.with_name(output.name + "-comedi-stub"),
                 overrides.pop("plant", {}))
-            options = {"board": board, "nodes": [n for n in START_ORDER if n != "plant"]}
+            options = {"board": board,
+                       "nodes": [n for n in configured_nodes(config) if n != "plant"]}
         graph = LockstepGraph(config, overrides=overrides, **options)
     except (ConfigError, KeyError, TypeError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)

@@ -21,6 +21,12 @@ def _parse(argv):
                         help="the kinematics task's set-point space (default: the config's)")
     parser.add_argument("--trajectory", default=None,
                         help="set-point trajectory YAML (default: the config's)")
+    parser.add_argument("--glove", default=None, metavar="emulated|SESSION.csv",
+                        help="set-points from the data glove instead of the trajectory: "
+                             "'emulated' (the CyberGlove emulator on a pseudo-terminal, "
+                             "glove_emulator) or a recorded session CSV")
+    parser.add_argument("--calibration", default="config/glove_calibration.yaml",
+                        help="the glove user's calibration (with --glove)")
     return parser.parse_args(argv)
 
 
@@ -30,7 +36,7 @@ def hand_tracking_summary(path: Path, description) -> dict:
     Joint set-points: the plant's true hinge angle (``plant/state``) minus the latest
     ``setpoint``, for every independent joint [rad]. Fingertip set-points: the true
     fingertip (forward kinematics of the true hinge angles) minus the latest target, for
-    every finger that has one [m]. Tensions from ``joint_states`` (the actuators' load
+    every finger that has one [m]. Tensions from ``motor_states`` (the actuators' load
     cells).
     """
     from mcap.reader import make_reader
@@ -45,7 +51,7 @@ def hand_tracking_summary(path: Path, description) -> dict:
     with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
-                topics=["/plant/state", "/setpoint", "/joint_states"]):
+                topics=["/plant/state", "/setpoint", "/motor_states"]):
             t = stamp_seconds(msg.header.stamp)
             if channel.topic == "/setpoint":
                 setpoints.append((t, dict(zip(msg.name, msg.position))))
@@ -94,6 +100,31 @@ def _tracking_line(s: dict) -> str:
             f"RMS {1e3 * s['worst_rms']:.2f} mm)")
 
 
+def _glove_source(args):
+    """The glove node's parameters for ``--glove``, the emulator serving it (None for a
+    recorded session) and the run's duration [s]: the session's, or two close-and-open
+    cycles of the emulated hand."""
+    from ubhand_control.core.glove import load_calibration, load_glove_csv
+    from ubhand_control.glove_emulator import emulator_for, serve_pty
+
+    calibration = load_calibration(args.calibration)
+    parameters = {"calibration_file": str(args.calibration)}
+    if args.glove != "emulated":
+        times, _ = load_glove_csv(args.glove, calibration.sensors)
+        parameters["csv_file"] = str(args.glove)
+        return parameters, None, args.duration or float(times[-1]) + 0.5
+    port, stop, thread = serve_pty(emulator_for(calibration))
+    parameters["port"] = port
+    return parameters, (stop, thread), args.duration or 4.0
+
+
+def _stop(emulator) -> None:
+    if emulator is not None:
+        stop, thread = emulator
+        stop.set()
+        thread.join()
+
+
 def main(argv=None) -> int:
     args = _parse(argv)
     domain = isolate(keep_user_domain=True)
@@ -103,31 +134,44 @@ def main(argv=None) -> int:
     from ubhand_description.core.validation import ConfigError
 
     from ubhand_control.core.trajectory import load_trajectory
-    from .lockstep_graph import LockstepGraph
+    from .lockstep_graph import LockstepGraph, configured_nodes
 
     config = checked_config(args.config)
     if config is None:
         return 2
-    output = recording_path(args.name, "hand")
+    output = recording_path(args.name, "glove" if args.glove else "hand")
+    emulator = None
     try:
         params = yaml.safe_load(config.read_text())
-        trajectory_file = (args.trajectory
-                           or params["trajectory"]["ros__parameters"]["trajectory_file"])
-        trajectory = load_trajectory(trajectory_file)
         description = load_hand(params["plant"]["ros__parameters"].get("description_file")
                                 or None)
-        duration = args.duration or trajectory.duration
-        overrides = {"recorder": {"output": str(output)},
-                     "trajectory": {"trajectory_file": str(trajectory_file)}}
+        overrides = {"recorder": {"output": str(output)}}
         if args.mode:
             overrides["kinematics"] = {"mode": args.mode}
-        graph = LockstepGraph(config, overrides=overrides)
+        if args.glove:
+            overrides["glove"], emulator, duration = _glove_source(args)
+            nodes = [n for n in configured_nodes(config) if n != "trajectory"] + ["glove"]
+        else:
+            trajectory_file = (args.trajectory
+                               or params["trajectory"]["ros__parameters"]["trajectory_file"])
+            trajectory = load_trajectory(trajectory_file)
+            duration = args.duration or trajectory.duration
+            overrides["trajectory"] = {"trajectory_file": str(trajectory_file)}
+            if trajectory.channels[0].endswith(("_tip_x", "_tip_y", "_tip_z")):
+                overrides["trajectory"]["frame_id"] = f"{description.name}_palm"
+            nodes = None
+        graph = LockstepGraph(config, nodes=nodes, overrides=overrides)
     except (ConfigError, KeyError, TypeError, RuntimeError) as error:
+        _stop(emulator)
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(f"UB Hand 3 graph, lockstep, ROS_DOMAIN_ID={domain} (localhost only): "
-          f"{duration:.1f} s of simulated time ...", file=sys.stderr)
-    run = run_graph(graph, duration)
+    source = f"the glove ({args.glove})" if args.glove else "the trajectory"
+    print(f"UB Hand 3 graph, lockstep, set-points from {source}, ROS_DOMAIN_ID={domain} "
+          f"(localhost only): {duration:.1f} s of simulated time ...", file=sys.stderr)
+    try:
+        run = run_graph(graph, duration)
+    finally:
+        _stop(emulator)
     s = hand_tracking_summary(output, description)
     print(f"""
 UB Hand 3, lockstep simulation (sim board, 4-slot multiplexer): {s['duration']:.2f} s simulated in {run.wall:.1f} s wall ({s['duration'] / run.wall:.2f}x realtime)

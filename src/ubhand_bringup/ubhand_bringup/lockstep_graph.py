@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Mapping
 
 import rclpy
+import yaml
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental.events_executor import EventsExecutor
@@ -28,8 +29,10 @@ from supervisor.nodes.recorder_node import RecorderNode
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
 
+from ubhand_control.nodes.glove_node import GloveNode
 from ubhand_control.nodes.joint_control_node import JointControlNode
 from ubhand_control.nodes.kinematics_node import KinematicsNode
+from ubhand_control.nodes.robot_state_node import RobotStateNode
 from ubhand_control.nodes.trajectory_node import TrajectoryNode
 
 NODE_CLASSES = {
@@ -40,11 +43,23 @@ NODE_CLASSES = {
     "trajectory": TrajectoryNode,
     "supervisor": SupervisorNode,
     "recorder": RecorderNode,
+    "robot_state": RobotStateNode,
+    "glove": GloveNode,
 }
 # The recorder subscribes first, so it misses nothing; the plant comes last, so every
 # other node is listening when the first sample goes out.
-START_ORDER = ("recorder", "supervisor", "trajectory", "kinematics", "joint_control",
-               "daq_bridge", "plant")
+START_ORDER = ("recorder", "supervisor", "robot_state", "trajectory", "glove", "kinematics",
+               "joint_control", "daq_bridge", "plant")
+# Nodes a parameters file must have a section for: only some devices have a URDF, and a
+# graph takes its set-points from the trajectory or from the glove.
+OPTIONAL_NODES = ("robot_state", "glove")
+
+
+def configured_nodes(params_file: str | Path) -> tuple[str, ...]:
+    """The nodes of :data:`START_ORDER` the graph of ``params_file`` runs: all but those
+    of :data:`OPTIONAL_NODES` the file has no section for."""
+    sections = yaml.safe_load(Path(params_file).read_text(encoding="utf-8")) or {}
+    return tuple(n for n in START_ORDER if n not in OPTIONAL_NODES or n in sections)
 EXECUTORS = {"events": EventsExecutor, "single_threaded": SingleThreadedExecutor}
 
 
@@ -70,8 +85,9 @@ class LockstepGraph:
     ----------
     params_file : path
         A ``ros__parameters`` YAML (e.g. ``config/dlr_joint.yaml``).
-    nodes : sequence of str
-        Which nodes to start (names of :data:`NODE_CLASSES`).
+    nodes : sequence of str, optional
+        Which nodes to start (names of :data:`NODE_CLASSES`); default:
+        :func:`configured_nodes`.
     overrides : mapping of node name to mapping of parameter to value
         Parameters that replace the file's, per node.
     executor : {"events", "single_threaded"}
@@ -82,7 +98,7 @@ class LockstepGraph:
         period each time the bridge has written the sample's command.
     """
 
-    def __init__(self, params_file: str | Path, nodes=START_ORDER,
+    def __init__(self, params_file: str | Path, nodes=None,
                  overrides: Mapping[str, Mapping] | None = None, executor: str = "events",
                  board=None):
         self.context = Context()
@@ -91,6 +107,7 @@ class LockstepGraph:
         self.nodes = {}
         self.clock = None
         overrides = overrides or {}
+        nodes = configured_nodes(params_file) if nodes is None else nodes
         try:
             for name in [n for n in START_ORDER if n in nodes]:
                 node = NODE_CLASSES[name](

@@ -17,6 +17,7 @@ NODES = (
     ("ubhand_control", "glove", "ubhand_control.nodes.glove_node"),
     ("supervisor", "supervisor", "supervisor.nodes.supervisor_node"),
     ("supervisor", "recorder", "supervisor.nodes.recorder_node"),
+    ("ubhand_control", "robot_state", "ubhand_control.nodes.robot_state_node"),
 )
 
 

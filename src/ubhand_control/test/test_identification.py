@@ -132,7 +132,7 @@ def _description(tmp_path, g):
 
 
 def _recording(tmp_path, seconds=10.0, quantize=False):
-    """joint_states and motor_command of a simulated pull-up run, in the recorder's
+    """motor_states and motor_command of a simulated pull-up run, in the recorder's
     layout (each command carries the stamp of the sample it answers)."""
     t, x, torque = _pull_up(seconds, with_torque=True)
     if quantize:
@@ -151,7 +151,7 @@ def _recording(tmp_path, seconds=10.0, quantize=False):
                                "frame_id": ""},
                     "name": ["alpha", "beta"], "position": [], "velocity": [],
                     "effort": [torque[index + 1], 0.0]}, log_time=ns)
-            writer.write_message("/joint_states", schema, {
+            writer.write_message("/motor_states", schema, {
                 "header": {"stamp": {"sec": ns // 10 ** 9, "nanosec": ns % 10 ** 9},
                            "frame_id": ""},
                 "name": ["theta", "alpha", "beta"],

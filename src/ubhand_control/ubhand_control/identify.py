@@ -5,7 +5,7 @@
 
 The recording is one the project's recorder made of a pull-up run (Fig. 5.9: the link
 lifted against gravity by the alpha element alone, the beta element slack): its
-``joint_states`` give theta and alpha [rad] at their stamps. ``--load joint`` (default,
+``motor_states`` give theta and alpha [rad] at their stamps. ``--load joint`` (default,
 the thesis's) reads the element's force from the link's balance: the link's mass,
 inertia, friction, gravity and pulleys come from the description (``--description``;
 packaged default, whose g = 0 must then be set to the joint's own). ``--load motor``
@@ -28,7 +28,7 @@ from node_support.core.bag import bag_file
 
 
 def read_pull_up(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Stamps [s], theta and alpha [rad] from ``joint_states`` of an MCAP recording, and
+    """Stamps [s], theta and alpha [rad] from ``motor_states`` of an MCAP recording, and
     per sample the alpha torque applied over the period that ends at it [N m] (NaN
     where ``motor_command`` has none)."""
     from mcap.reader import make_reader
@@ -38,7 +38,7 @@ def read_pull_up(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     with open(path, "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
-                topics=["/joint_states", "/motor_command"]):
+                topics=["/motor_states", "/motor_command"]):
             stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
             if channel.topic == "/motor_command":
                 named = dict(zip(msg.name, msg.effort))
@@ -49,9 +49,9 @@ def read_pull_up(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
             if "theta" in named and "alpha" in named:
                 rows.append((stamp, named["theta"], named["alpha"]))
     if len(rows) < 200:
-        raise ValueError(f"{path}: {len(rows)} joint_states samples with theta and alpha; "
+        raise ValueError(f"{path}: {len(rows)} motor_states samples with theta and alpha; "
                          f"a pull-up run needs at least 200. Fix: record the run with the "
-                         f"project's recorder (joint_states naming theta and alpha).")
+                         f"project's recorder (motor_states naming theta and alpha).")
     rows.sort()
     stamps = [row[0] for row in rows]
     # The command answering sample k is applied until sample k + 1.

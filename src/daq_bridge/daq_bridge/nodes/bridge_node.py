@@ -1,13 +1,13 @@
 """DAQ bridge node: the only node that talks to the board.
 
-Each board sample is published as ``joint_states`` (the channel map's joints; positions
+Each board sample is published as ``motor_states`` (the channel map's joints; positions
 in rad or m, efforts in N m or N), stamped with the board's sample clock (``sim`` in
 lockstep, where that clock is the graph's simulated time) or the node's clock when it
 takes the sample (``comedi``, and ``sim`` in realtime). The joint control task answers
 with ``motor_command`` carrying the same stamp; the bridge writes it to the DAC at once,
 exactly one write per sample.
 With a multiplexed board (the UB Hand's) each cycle serves one slot: its
-``joint_states`` carries only the joints that cycle measured (a JointState names the
+``motor_states`` carries only the joints that cycle measured (a JointState names the
 joints it has), and the command is written to that slot's actuators.
 What is written, sample by sample, is the output guard's decision
 (:mod:`..core.output_guard`): the command that answers the sample when the supervisor
@@ -135,7 +135,7 @@ class BridgeNode(Node):
                                   f"{channel_map.source}. Fix: use "
                                   f"safe_state 'zero' for another device.")
             self._dlr = load_dlr_joint(c["description_file"] or None)
-        self._state_pub = self.streams.writer(JointState, "joint_states", writer)
+        self._state_pub = self.streams.writer(JointState, "motor_states", writer)
         self._state_msg = JointStateBuffer()
         self.streams.reader(JointState, "motor_command", self._on_command, qos)
         gated = self._lockstep and c["require_enable"]

@@ -5,14 +5,14 @@ signal did before).
 Every device: each field either empty or one value per name, every value finite, every
 ``motor_command`` effort within the actuators' limit.
 
-* DLR joint: theta within +-theta_max (``joint_states``, ``setpoint``), the stiffness
+* DLR joint: theta within +-theta_max (``motor_states``, ``setpoint``), the stiffness
   set-point within [0, S_max]; an elastic element that stays slack (compression <= 0,
   eq. (5.3)-(5.4), the condition eq. (5.11) guards against) for ``slack_time`` after it
   was engaged (carrying the least pretension, that of the safe state). On smooth
   trajectories an engaged element never comes within 0.2 mm of slack (the demo), but a
   0.1 rad filtered step at S = 60 N m/rad unloads one for a few milliseconds; one that
   stays slack has broken.
-* UB Hand: every tendon tension (``joint_states`` effort) below the 70 N the actuators
+* UB Hand: every tendon tension (``motor_states`` effort) below the 70 N the actuators
   can pull; a tendon that stays slack (tension below ``slack_tension``) for
   ``slack_time`` while the kinematics task asks it for at least ten times that
   (``actuator_setpoint`` effort): a position-controlled tendon at its pretension can
@@ -22,7 +22,7 @@ Every device: each field either empty or one value per name, every value finite,
   tension's stretch allow (eq. (2.1)), with a margin: a motor beyond it has lost its
   tendon or its joint is beyond its range.
 * Rotary pendulum: the arm angle ``alpha`` within +-``arm_range`` and, if a
-  ``pendulum_range`` is set, the pendulum ``theta`` within it (``joint_states``): a
+  ``pendulum_range`` is set, the pendulum ``theta`` within it (``motor_states``): a
   balance-only run treats a pendulum fallen past it as a fault, a swing-up run sets none.
 * DLR joint and UB Hand: a motor encoder stuck at a plausible value
   (:class:`StuckReadings`).
@@ -213,14 +213,14 @@ class DlrLimits(_MotorLimits):
     def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
         limits = self.description.limits
         named = dict(zip(msg.name, msg.position)) if msg.position else {}
-        if stream in ("joint_states", "setpoint") and "theta" in named and (
+        if stream in ("motor_states", "setpoint") and "theta" in named and (
                 abs(named["theta"]) > limits.theta_max):
             return f"theta = {named['theta']:.4f} rad beyond +-{limits.theta_max} rad"
         if stream == "setpoint" and "stiffness" in named and not (
                 0.0 <= named["stiffness"] <= limits.stiffness_max):
             return (f"stiffness set-point {named['stiffness']:.2f} N m/rad outside "
                     f"[0, {limits.stiffness_max}]")
-        if stream == "joint_states" and driving and {"theta", "alpha", "beta"} <= named.keys():
+        if stream == "motor_states" and driving and {"theta", "alpha", "beta"} <= named.keys():
             eps = compressions(named["theta"], named["alpha"], named["beta"],
                                self.description.params)
             for element, value in zip(("alpha", "beta"), eps):
@@ -277,7 +277,7 @@ class HandLimits(_MotorLimits):
     def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
         if stream == "actuator_setpoint":
             self._commanded.update(zip(msg.name, msg.effort))
-        if stream != "joint_states":
+        if stream != "motor_states":
             return ""
         for index, name in enumerate(msg.name):
             if name not in self.angle_range:
@@ -333,7 +333,7 @@ class PendulumLimits(_MotorLimits):
         pass
 
     def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
-        if stream != "joint_states" or not msg.position:
+        if stream != "motor_states" or not msg.position:
             return ""
         named = dict(zip(msg.name, msg.position))
         if abs(named.get("alpha", 0.0)) > self.arm_range:

@@ -1,7 +1,7 @@
 """Which samples of a lockstep graph can be judged, and in what order (no ROS, no clock).
 
 In lockstep the chain owes, for each sample t (a stamp of the sample stream,
-``joint_states``), one message on every watched stream stamped at or after t's tick on
+``motor_states``), one message on every watched stream stamped at or after t's tick on
 that stream's period (``motor_command`` stamped t; a 4 ms set-point stamped
 floor(t / 4 ms) * 4 ms). A supervisor process may receive the streams in any order and
 late; :class:`SampleBarrier` buffers what arrives and hands a sample over only once

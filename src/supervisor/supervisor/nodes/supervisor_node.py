@@ -1,6 +1,6 @@
 """Supervisor node: watches every task and signal, gates the outputs.
 
-Streams (default: ``joint_states``, ``motor_command`` at 1 ms, ``actuator_setpoint``,
+Streams (default: ``motor_states``, ``motor_command`` at 1 ms, ``actuator_setpoint``,
 ``setpoint`` at 4 ms) have their contents checked by the ``device``'s limits
 (:mod:`..core.limits`: lengths, finite values, joint range, motor torque, stiffness,
 tension, slack elements and tendons, stuck encoders). A fault publishes ``enable =
@@ -24,7 +24,7 @@ their sample or their period is late; a node in ``timing_reporters`` whose
 ``late_share`` exceeds ``late_share_limit`` is a fault; the heartbeat goes out every
 ``heartbeat_period``.
 
-Lockstep: stamps are the only clock. Sample t (a ``joint_states`` stamp) is judged once
+Lockstep: stamps are the only clock. Sample t (a ``motor_states`` stamp) is judged once
 every stream has delivered what the chain owes for it (its message stamped at or after
 t's tick on the stream's period); readers keep every message, so a supervisor that falls
 behind judges the same samples in the same order, only later. Before the outputs are
@@ -90,7 +90,7 @@ SCHEMA = {
                           doc="ub_hand: motor angle beyond the joints' range [rad]"),
     "clock_jump_limit": Field("float", default=0.005, positive=True,
                               doc="lockstep: largest forward step of simulated time [s]"),
-    "streams": Field("str_list", default=["joint_states", "motor_command", "actuator_setpoint",
+    "streams": Field("str_list", default=["motor_states", "motor_command", "actuator_setpoint",
                                           "setpoint"], doc="JointState topics to watch"),
     "timeouts": Field("float_list", default=[0.0015, 0.0015, 0.0105, 0.0105], positive=True,
                       doc="longest silence per stream [s]"),
@@ -140,7 +140,7 @@ class SupervisorNode(Node):
                 why = str(error).splitlines()[0].rstrip(":")
                 raise ConfigError(f"node '{self.get_name()}' parameters: 'streams' entry "
                                   f"{name!r} is not a topic name ({why}). Fix: give relative "
-                                  f"topic names such as joint_states.") from None
+                                  f"topic names such as motor_states.") from None
         for key in ("timeouts", "periods"):
             if len(c[key]) != len(c["streams"]):
                 raise ConfigError(f"node '{self.get_name()}' parameters: '{key}' has "
@@ -182,13 +182,13 @@ class SupervisorNode(Node):
             self.create_subscription(JointState, name,
                                      lambda msg, name=name: self._on_stream(name, msg), qos)
         if lockstep:
-            if "joint_states" not in c["streams"]:
+            if "motor_states" not in c["streams"]:
                 raise ConfigError(f"node '{self.get_name()}' parameters: in lockstep the "
-                                  f"samples are the joint_states stamps, and 'streams' lacks "
-                                  f"joint_states. Fix: watch joint_states.")
+                                  f"samples are the motor_states stamps, and 'streams' lacks "
+                                  f"motor_states. Fix: watch motor_states.")
             self.barrier = SampleBarrier(
                 {n: round(p * 1e9) for n, p in zip(c["streams"], c["periods"])},
-                "joint_states")
+                "motor_states")
             self._waiting_since: tuple[int, float] | None = None
             self.create_timer(0.05, self._guard_stalls,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -349,12 +349,12 @@ class SupervisorNode(Node):
         if sample is None:
             # No sample to judge, but a stream shows time went on: the samples stopped.
             frontier, judged = self.barrier.frontier(), self.barrier.judged
-            period = self.barrier.periods["joint_states"]
+            period = self.barrier.periods["motor_states"]
             if judged is None or frontier is None or frontier < judged + period:
                 self._waiting_since = None
                 return
-            sample, missing = judged + period, ["joint_states"]
-            missing += [m for m in self.barrier.missing(sample) if m != "joint_states"]
+            sample, missing = judged + period, ["motor_states"]
+            missing += [m for m in self.barrier.missing(sample) if m != "motor_states"]
         else:
             missing = self.barrier.missing(sample)
             if not missing:

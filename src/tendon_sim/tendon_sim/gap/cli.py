@@ -33,7 +33,7 @@ def _columns(text: str) -> dict:
         if not sep or not name or not column:
             raise ConfigError(f"--columns {text!r}: expected name=column pairs separated by "
                               f"commas, e.g. q=position,u=torque,t=time (CSV) or "
-                              f"q=/joint_states.position.theta (MCAP).")
+                              f"q=/motor_states.position.theta (MCAP).")
         mapping[name.strip()] = column.strip()
     return mapping
 

@@ -120,7 +120,7 @@ def _signal_source(name: str, text: str) -> tuple[str, str, str]:
     field, _, joint = rest.partition(".")
     if not topic.startswith("/") or field not in ("position", "velocity", "effort") or not joint:
         raise DataError(f"signal '{name}': source {text!r} is not /topic.field.joint with "
-                        f"field position, velocity or effort (e.g. /joint_states.position."
+                        f"field position, velocity or effort (e.g. /motor_states.position."
                         f"theta). Fix the --columns entry.")
     return topic, field, joint
 
@@ -130,7 +130,7 @@ def load_mcap(path: str | Path, names: Sequence[str], sources: Mapping[str, str]
     """Read ``names`` from the ``sensor_msgs/JointState`` topics of a recording (a bag
 folder, or its .mcap file).
 
-    ``sources`` maps each name to ``/topic.field.joint`` (``/joint_states.position.theta``,
+    ``sources`` maps each name to ``/topic.field.joint`` (``/motor_states.position.theta``,
     ``/motor_command.effort.alpha``). The time base is the header stamps of the first
     name's topic; every other signal is taken at the same stamp, or held from its last
     message before it (a command answering sample k is applied from k on). ``optional``

@@ -191,7 +191,7 @@ PENDULUM = GapModel(
     mismatch=("Km", "Rm", "l1", "I1", "d_alpha", "l2", "m2", "I2", "d_theta"),
     chain={"alpha": "actuator", "theta": "load"},
     compiled=_PENDULUM_COMPILED, substeps=DEFAULT_SUBSTEPS["pendulum"],
-    recording={"alpha": "/joint_states.position.alpha", "theta": "/joint_states.position.theta",
+    recording={"alpha": "/motor_states.position.alpha", "theta": "/motor_states.position.theta",
                "v": "/motor_command.effort.v"})
 
 
@@ -219,8 +219,8 @@ DLR_JOINT = GapModel(
                                          p.r_m * y[:, 2] - p.r_j * y[:, 0]),
     compiled=_DLR_COMPILED,
     substeps=DEFAULT_SUBSTEPS["dlr_joint"],
-    recording={"theta": "/joint_states.position.theta", "alpha": "/joint_states.position.alpha",
-               "beta": "/joint_states.position.beta",
+    recording={"theta": "/motor_states.position.theta", "alpha": "/motor_states.position.alpha",
+               "beta": "/motor_states.position.beta",
                "tau_alpha": "/motor_command.effort.alpha",
                "tau_beta": "/motor_command.effort.beta"})
 
@@ -302,8 +302,8 @@ TENDON_RIG = GapModel(
     slack_signal=lambda y, p: np.minimum(y[:, 2], y[:, 3]),
     compiled=_RIG_COMPILED,
     substeps=DEFAULT_SUBSTEPS["three_mass"],
-    recording={"x_act": "/joint_states.position.x_act", "x_load": "/joint_states.position.x_load",
-               "t_in": "/joint_states.effort.x_act", "t_out": "/joint_states.effort.x_load",
+    recording={"x_act": "/motor_states.position.x_act", "x_load": "/motor_states.position.x_load",
+               "t_in": "/motor_states.effort.x_act", "t_out": "/motor_states.effort.x_load",
                "f_act": "/motor_command.effort.x_act"},
     variants={
         "cable_slack": ("tendon", {"set": {"unilateral": 1.0},

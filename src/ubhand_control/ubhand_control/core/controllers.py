@@ -76,8 +76,8 @@ _LQR_FIELDS = {
                    doc="Q diagonal on [alpha, theta, alpha', theta']"),
     "lqr_r": Field("float", default=1.0, positive=True, doc="R [1/V^2]"),
 }
-_LOAD_JOINT = Field("str", default="x_load", doc="the load's name in joint_states")
-_JOINT = Field("str", default="theta", doc="the joint's name in joint_states")
+_LOAD_JOINT = Field("str", default="x_load", doc="the load's name in motor_states")
+_JOINT = Field("str", default="theta", doc="the joint's name in motor_states")
 
 ACTUATOR_SETPOINT = ("actuator_setpoint", ("position", "velocity", "effort"))
 
@@ -87,7 +87,7 @@ class JointController(ABC):
 
     Attributes set by the constructor: ``actuators`` (names, the command's order),
     ``torque_limit`` [N m, N or V], ``measured_names`` and ``measured_fields`` (what
-    ``update`` reads of ``joint_states``), ``reference_names``. Class attributes:
+    ``update`` reads of ``motor_states``), ``reference_names``. Class attributes:
     ``schema`` (the kind's parameter group), ``reference_topic`` and
     ``reference_fields`` (the set-point it follows), ``partial`` (a measurement may
     name only some actuators: the multiplexed hand).

@@ -1,7 +1,7 @@
 """Joint control task (1 ms): the controller ``controller`` names, from the registry of
 :mod:`..core.controllers` (each kind's parameters under its own group, ``<kind>.<name>``).
 
-Runs once per measurement: each ``joint_states`` sample from the DAQ bridge is answered
+Runs once per measurement: each ``motor_states`` sample from the DAQ bridge is answered
 with a ``motor_command`` (names = actuators, effort = torque [N m], force [N] or voltage
 [V]) carrying the sample's stamp. The set-point is ``actuator_setpoint`` (position,
 velocity, effort per actuator) or, for ``dlr_linearization``, the joint set-point
@@ -76,7 +76,7 @@ class JointControlNode(Node):
         self._pub = self.streams.writer(JointState, "motor_command",
                                         stream_qos(lockstep, writer=True))
         self._command_msg = JointStateBuffer()
-        self.streams.reader(JointState, "joint_states", self._on_measurement,
+        self.streams.reader(JointState, "motor_states", self._on_measurement,
                             stream_qos(lockstep))
         self.create_subscription(JointState, self.controller.reference_topic,
                                  self._on_setpoint, setpoint_qos(lockstep))

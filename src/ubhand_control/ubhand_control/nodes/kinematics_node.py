@@ -16,10 +16,11 @@ entry), through :mod:`ubhand_control.core.hand_kinematics`. ``mode``:
 * ``joint``: ``setpoint`` names any of the hands' independent joints (position [rad],
   velocity [rad/s]); joints not named keep their last set-point (0 at start);
 * ``fingertip``: ``setpoint`` names ``<finger>_tip_x``/``_y``/``_z`` (position [m],
-  velocity [m/s], hand frame); inverse kinematics per finger, warm-started;
+  velocity [m/s], hand frame: ``frame_id`` the URDF's ``<hand>_palm`` or ''); inverse
+  kinematics per finger, warm-started;
 * ``impedance``: fingertip targets as above, and the Cartesian impedance law (2.3)-(2.7)
   with ``impedance_stiffness``/``impedance_damping`` on the fingertips, from the joints
-  estimated from ``joint_states`` (motor angles and actuator tensions);
+  estimated from ``motor_states`` (motor angles and actuator tensions);
 
 ``actuator_setpoint`` then names every tendon: position = motor angle [rad], velocity
 [rad/s], effort = tendon tension [N] (static holding tension, or the impedance law's).
@@ -182,7 +183,7 @@ class KinematicsNode(Node):
                     "unreachable_targets": 0}
         if c["mode"] == "impedance":
             counters["rejected_measurements"] = 0
-            self.create_subscription(JointState, "joint_states", self._on_hand_measurement,
+            self.create_subscription(JointState, "motor_states", self._on_hand_measurement,
                                      stream_qos(lockstep))
         self.status = StatusReporter(self, "kinematics", counters)
         self._q = [np.zeros(len(h.joint_names)) for h in self.hands.hands]
@@ -196,6 +197,9 @@ class KinematicsNode(Node):
         self._setpoint = None
         tip_names = [f"{f}_tip_{a}" for f in self.hands.finger_names for a in AXES]
         self._accepted = self.hands.joint_names if c["mode"] == "joint" else tip_names
+        # Fingertip targets are in a hand's frame, the URDF's palm link (REP-103 axes).
+        self._frames = {""} | ({f"{h.description.name}_palm" for h in self.hands.hands}
+                               if c["mode"] != "joint" else set())
         self._lockstep, self._stamp = lockstep, None
         if not lockstep:
             self.create_timer(c["period"], self._hand_cycle)
@@ -205,6 +209,12 @@ class KinematicsNode(Node):
                                                  optional=("velocity",))
         if state is not None and state.unknown:
             state, reason = None, f"unknown name(s) {sorted(state.unknown)}"
+        if state is not None and msg.header.frame_id not in self._frames:
+            state, reason = None, (f"frame_id '{msg.header.frame_id}'; fingertip targets are "
+                                   f"in the hand frame {sorted(self._frames - {''})} or "
+                                   f"unnamed ('')" if self.config["mode"] != "joint" else
+                                   f"frame_id '{msg.header.frame_id}' on joint set-points "
+                                   f"(expected '')")
         if state is None:
             self.status.counters["rejected_setpoints"] += 1
             self.status.message = f"refused a set-point: {reason}"

@@ -7,7 +7,7 @@ Realtime: time starts at the node's first cycle, each set-point stamped with the
 clock. Lockstep: set-points lie on the grid k ``period`` of simulated time, from 0 (the
 first at once, for the grid point the clock is at), each the trajectory at its stamp: a
 node that falls behind the clock publishes the newest grid point when it catches up,
-with the same values it would have had on time.
+with the same values it would have had on time. Every set-point carries ``frame_id``.
 """
 from __future__ import annotations
 
@@ -24,6 +24,9 @@ SCHEMA = {
     "channels": Field("str_list", default=["theta", "stiffness"],
                       doc="channel names the file must have; [''] = whatever it has"),
     "period": Field("float", default=0.004, positive=True, doc="task period [s]"),
+    "frame_id": Field("str", default="",
+                      doc="header.frame_id of every set-point: the frame Cartesian channels "
+                          "are in (the hand's fingertips: ub_hand3_palm); '' for joint space"),
 }
 
 
@@ -50,15 +53,19 @@ class TrajectoryNode(Node):
                 return
             self._last_tick = tick
             values, rates = self.trajectory.sample(tick * 1e-9)
-            self._pub.publish(joint_state(self, self.trajectory.channels, position=values,
-                                          velocity=rates, stamp=stamp_from_seconds(tick * 1e-9)))
+            self._publish(values, rates, stamp_from_seconds(tick * 1e-9))
             return
         if self._start is None:
             self._start = now
         t = (now - self._start).nanoseconds * 1e-9
         values, rates = self.trajectory.sample(t)
-        self._pub.publish(joint_state(self, self.trajectory.channels, position=values,
-                                      velocity=rates, stamp=now.to_msg()))
+        self._publish(values, rates, now.to_msg())
+
+    def _publish(self, values, rates, stamp) -> None:
+        msg = joint_state(self, self.trajectory.channels, position=values, velocity=rates,
+                          stamp=stamp)
+        msg.header.frame_id = self.config["frame_id"]
+        self._pub.publish(msg)
 
 
 def main(args=None):

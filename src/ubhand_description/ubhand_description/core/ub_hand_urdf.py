@@ -18,6 +18,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from .dlr_joint import load_dlr_joint
+from .dlr_joint_urdf import dlr_joint_urdf
 from .ub_hand import HandDescription, dh_transform, load_hand
 from .validation import ConfigError
 
@@ -83,14 +85,21 @@ def hand_urdf(hand: HandDescription) -> str:
 
 
 def main(argv=None) -> int:
-    """``ubhand_urdf [--description FILE] [--prefix P] [--output FILE]``."""
-    parser = argparse.ArgumentParser(prog="ubhand_urdf", description=__doc__.splitlines()[0])
-    parser.add_argument("--description", help="hand description YAML (default: packaged)")
-    parser.add_argument("--prefix", default="", help="prefix of every name")
+    """``ubhand_urdf [--device ub_hand|dlr_joint] [--description FILE] [--prefix P]
+    [--output FILE]``."""
+    parser = argparse.ArgumentParser(prog="ubhand_urdf",
+                                     description="The URDF of the UB Hand or the DLR joint, "
+                                                 "generated from its description.")
+    parser.add_argument("--device", choices=("ub_hand", "dlr_joint"), default="ub_hand")
+    parser.add_argument("--description", help="device description YAML (default: packaged)")
+    parser.add_argument("--prefix", default="", help="ub_hand: prefix of every name")
     parser.add_argument("--output", help="write here instead of standard output")
     args = parser.parse_args(argv)
     try:
-        text = hand_urdf(load_hand(args.description, args.prefix))
+        if args.device == "dlr_joint":
+            text = dlr_joint_urdf(load_dlr_joint(args.description))
+        else:
+            text = hand_urdf(load_hand(args.description, args.prefix))
     except ConfigError as error:
         print(f"ubhand_urdf: {error}", file=sys.stderr)
         return 2
