@@ -54,4 +54,45 @@ def test_one_command_runs_a_device_by_name_and_says_which_it_cannot(tmp_path, ca
     assert (out / "metadata.yaml").is_file()                  # the bag where --out says
     assert demo(["two_link"]) == 2
     err = capfd.readouterr().err
-    assert "not runnable yet" in err and "Runnable: hand, dlr, rig, pendulum" in err
+    assert "not runnable yet" in err and "Runnable: hand, glove, dlr, rig, pendulum" in err
+
+
+def test_the_emulated_glove_closes_the_hand_through_the_kinematics_task(tmp_path, capfd,
+                                                                        monkeypatch):
+    """``demo glove``: the CyberGlove emulator on a pseudo-terminal, read by the glove
+    node through pyserial, its calibrated set-points taken by the hand's kinematics task.
+    The emulated hand closes over 1 s (raw 1 -> 254 on the flexion sensors, the shipped
+    calibration's 0.006184 rad per unit: 0 -> 1.565 rad on index_proximal)."""
+    import numpy as np
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    from node_support import stamp_nanoseconds
+    from node_support.core.bag import bag_file
+    from ubhand_bringup.device_demo import main as demo
+    from ubhand_control.core.glove import load_calibration
+
+    monkeypatch.chdir(ROOT)
+    out = tmp_path / "glove"
+    assert demo(["glove", "--duration", "1.0", "--out", str(out)]) == 0
+    captured = capfd.readouterr()
+    assert "set-points from the glove (emulated)" in captured.err
+    assert "outputs enabled, no fault" in captured.out, captured.out
+    calibration = load_calibration(ROOT / "config" / "glove_calibration.yaml")
+    setpoints, truth = [], {}
+    with open(bag_file(out), "rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=["/setpoint", "/plant/state"]):
+            named = dict(zip(msg.name, msg.position))
+            if channel.topic == "/setpoint":
+                assert list(msg.name) == calibration.names
+                setpoints.append((stamp_nanoseconds(msg.header.stamp), named))
+            else:
+                truth[stamp_nanoseconds(msg.header.stamp)] = named
+    stamps = np.array([t for t, _ in setpoints])
+    assert stamps[0] == 0 and np.all(np.diff(stamps) == 4_000_000)   # every grid point
+    index = [named["index_proximal"] for _, named in setpoints]
+    assert index[0] == 0.0 and max(index) > 1.4
+    last_stamp, last = setpoints[-1]
+    assert abs(truth[last_stamp]["index_proximal"] - last["index_proximal"]) < np.radians(8)

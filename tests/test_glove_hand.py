@@ -96,3 +96,30 @@ def test_a_warning_says_which_counters_it_warns_of(context):
         assert report.message == "counted: late_commands 2"
     finally:
         node.destroy_node()
+
+
+def test_the_glove_emulator_command_serves_records_on_a_pseudo_terminal():
+    import subprocess
+    import sys
+
+    import serial
+
+    from ubhand_control.core.glove import FrameParser
+
+    process = subprocess.Popen([sys.executable, "-m", "ubhand_control.glove_emulator",
+                                "--calibration", str(CALIBRATION)], cwd=ROOT,
+                               stdout=subprocess.PIPE, text=True)
+    try:
+        port = process.stdout.readline().strip()
+        assert port.startswith("/dev/"), port
+        parser, records = FrameParser(load_calibration(CALIBRATION).sensors), []
+        with serial.Serial(port, 115200, timeout=0.5) as glove:
+            for _ in range(20):
+                glove.write(b"G")
+                records += parser.feed(glove.read(glove.in_waiting or 1))
+                if len(records) >= 2:
+                    break
+        assert len(records) >= 2 and parser.framing_errors == 0
+    finally:
+        process.terminate()
+        assert process.wait(timeout=10) == 0

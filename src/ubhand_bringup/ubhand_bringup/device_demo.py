@@ -1,7 +1,9 @@
 """One command for every device's demo: ``demo DEVICE [options]``.
 
 Each runs its graph in lockstep in this process, records a bag, and prints a summary
-computed from the recording: ``hand`` (the grasp sequence, ``hand_demo``), ``dlr``
+computed from the recording: ``hand`` (the grasp sequence, ``hand_demo``), ``glove``
+(the hand driven by the CyberGlove emulator on a pseudo-terminal through the kinematics
+task, ``hand_demo --glove emulated``; a recorded session: ``--glove FILE.csv``), ``dlr``
 (position and stiffness tracking, then the sim-to-real diagnosis of the recording,
 ``dlr_demo``), ``rig`` (the tendon-sheath rig's tension tracking), ``pendulum`` (the
 rotary pendulum swung up and balanced). The options after DEVICE are that demo's own
@@ -16,6 +18,7 @@ import sys
 # device -> (the demo that runs it, the arguments it starts from)
 DEVICES = {
     "hand": ("hand", []),
+    "glove": ("hand", ["--glove", "emulated"]),
     "dlr": ("dlr", ["--config", "config/dlr_joint.yaml"]),
     "rig": ("dlr", ["--config", "config/tendon_rig.yaml", "--reality-friction", "0"]),
     "pendulum": ("dlr", ["--config", "config/pendulum_swing_up.yaml",
@@ -28,8 +31,6 @@ NOT_YET = {
                 "ubhand_control.core.antagonistic) with its tests, no graph",
     "identification": "the DLR identification runs on a recording: dlr_identify BAG "
                       "(chapter 5.6.1); no pull-up experiment config yet",
-    "glove": "the glove drives the hand through the kinematics task in the node-by-node "
-             "graph (ros2 run ubhand_control glove); the demo has no glove emulator yet",
 }
 
 

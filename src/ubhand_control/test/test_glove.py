@@ -166,3 +166,19 @@ def test_a_recorded_session_replays_through_the_calibration(tmp_path):
     node.destroy_node()
     executor.shutdown()
     rclpy.shutdown(context=context)
+
+
+def test_the_emulator_speaks_the_protocol_the_parser_reads():
+    from ubhand_control.core.glove_emulator import GloveEmulator
+
+    emulator = GloveEmulator(18, flexion=[5, 6], cycle=2.0, period=0.004)
+    parser = FrameParser(18)
+    first = parser.feed(emulator.answer(b"Gx"))        # one record per request byte
+    assert len(first) == 1 and parser.framing_errors == 0
+    assert first[0][5] == first[0][6] == 1 and first[0][0] == 128    # open, rest mid-range
+    emulator.answer(b"G" * 248)
+    (half,) = parser.feed(emulator.answer(b"G"))       # the 251st record: t = 1.000 s
+    assert half[5] == 254 and half[0] == 128            # closed at half the cycle
+    assert parser.framing_errors == 0
+    unplugged = GloveEmulator(18, flexion=[5], unplugged=True)
+    assert parser.feed(unplugged.answer(b"G")) == [] and parser.glove_errors == ["g"]

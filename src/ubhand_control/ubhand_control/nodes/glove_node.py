@@ -11,6 +11,13 @@ and the last good value is held; without any good record for the calibration's
 ``timeout`` (0.1 s by default, 25 cycles) the source stops publishing (safe stop: the
 supervisor's set-point timeout then disables the outputs) and reports ERROR; a lost port
 is re-opened every ``reopen_period``, and publishing resumes with the next good record.
+
+Lockstep: simulated time advances only once every source has spoken for its grid point,
+so the glove publishes on the grid k ``period`` from t = 0, stamped with the grid point
+(the rest posture until the first good record, whose ``timeout`` counts from the start).
+A serial glove answers on the wall clock, so which cycle takes which record can differ
+between two runs; a recorded session (``csv_file``) is read by simulated time and does
+not.
 """
 from __future__ import annotations
 
@@ -19,7 +26,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from node_support import (Field, StatusReporter, declare_validated, is_lockstep,
-                                     joint_state, node_options, run_node, setpoint_qos)
+                          joint_state, node_options, run_node, setpoint_qos,
+                          stamp_from_seconds)
 
 from ..core.glove import REQUEST, FrameParser, load_calibration, load_glove_csv
 
@@ -53,7 +61,12 @@ class GloveNode(Node):
         self._last_good = None
         self._last_open_attempt = None
         self.stopped = False
+        self._lockstep = is_lockstep(self)
+        self._period_ns = round(c["period"] * 1e9)
+        self._last_tick = None
         self.create_timer(c["period"], self._cycle)
+        if self._lockstep:
+            self._cycle()
 
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
@@ -108,6 +121,15 @@ class GloveNode(Node):
 
     # -- the task --------------------------------------------------------------------
     def _cycle(self) -> None:
+        stamp = None
+        if self._lockstep:
+            tick = self.get_clock().now().nanoseconds // self._period_ns * self._period_ns
+            if self._last_tick is not None and tick <= self._last_tick:
+                return
+            if self._last_tick is None:
+                self._last_good = tick * 1e-9       # the timeout counts from the start
+            self._last_tick = tick
+            stamp = stamp_from_seconds(tick * 1e-9)
         now = self._now()
         records = self._replay_records(now) if self.replay else self._serial_records(now)
         if records:
@@ -129,7 +151,7 @@ class GloveNode(Node):
                 self.status.publish()
             return
         self._pub.publish(joint_state(self, self.calibration.names, position=self.angles,
-                                      velocity=np.zeros(len(self.angles))))
+                                      velocity=np.zeros(len(self.angles)), stamp=stamp))
 
     def destroy_node(self):
         if self._serial is not None:
