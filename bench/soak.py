@@ -98,7 +98,8 @@ def _rss_mib(pid: int) -> float | None:
 
 
 def run_graph(config: str, seconds: float, output: Path, sample_every: float = 10.0,
-              fifo: int | None = None, plant_loop: str = "timer", layout: str = "chain"):
+              fifo: int | None = None, plant_loop: str = "timer", layout: str = "chain",
+              robot_state: str = "off"):
     """Run the graph; return {executable: [(t, rss MiB), ...]}, the bare-sleep lateness
     measured meanwhile [s], and the CPU use over the measured span:
     {"span_s", "machine_s", "processes": {executable: CPU s}}."""
@@ -106,7 +107,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
                "--layout", layout, "--config", config, "--output", str(output)]
     if fifo is not None:
         command += ["--fifo", str(fifo)]
-    command += ["--plant-loop", plant_loop]
+    command += ["--plant-loop", plant_loop, "--robot-state", robot_state]
     process = subprocess.Popen(command, cwd=ROOT, stdout=subprocess.DEVNULL,
                                stderr=subprocess.PIPE, text=True)
     memory: dict[str, list] = defaultdict(list)
@@ -286,6 +287,9 @@ def main(argv=None) -> int:
                              "(scripts/dlr_graph.sh --plant-loop)")
     parser.add_argument("--layout", default="chain", choices=("chain", "distributed"),
                         help="the process layout (scripts/dlr_graph.sh --layout)")
+    parser.add_argument("--robot-state", default="off", choices=("on", "off"),
+                        help="start the robot_state node too (scripts/dlr_graph.sh "
+                             "--robot-state)")
     args = parser.parse_args(argv)
     if not (ROOT / args.config).is_file():
         print(f"error: {args.config}: parameters file not found (relative to {ROOT}). "
@@ -298,12 +302,14 @@ def main(argv=None) -> int:
     output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}"
     os.makedirs(output.parent, exist_ok=True)
     memory, floor, cpu = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo,
-                                   plant_loop=args.plant_loop, layout=args.layout)
+                                   plant_loop=args.plant_loop, layout=args.layout,
+                                   robot_state=args.robot_state)
     recording = read_recording(output)
     timing = timing_summary(recording)
     rate = timing.get("/motor_states", {}).get("rate_hz", float("nan"))
     results = {"command": command, "config": args.config, "minutes": args.minutes,
                "layout": args.layout, "fifo": args.fifo, "plant_loop": args.plant_loop,
+               "robot_state": args.robot_state,
                "cpu": cpu_summary(cpu, rate),
                "memory": memory_summary(memory), "timing": timing,
                "recorder": recorder_summary(recording, output),

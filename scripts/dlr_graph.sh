@@ -7,7 +7,7 @@
 #                        [--layout chain|distributed] [--output runs/NAME]
 #                        [--config config/FILE.yaml] [--fifo PRIO]
 #                        [--plant-loop timer|deadline] [--discovery localhost|subnet]
-#                        [--print-env]
+#                        [--robot-state on|off] [--print-env]
 #
 # --config picks the graph's parameters file (default config/dlr_joint.yaml; the
 # tendon-sheath rig: config/tendon_rig.yaml).
@@ -34,6 +34,10 @@
 # shell sets none (printed on stderr: a second terminal attaches with the same two).
 # --discovery subnet is the explicit opt-in for a graph spread over several machines
 # (DDS discovery on the local network); it is never taken from the environment.
+# --robot-state on starts the robot_state node (robot_description and joint_states for
+# rviz) where the config has its section: the default in lockstep; in realtime it is off
+# unless asked, as one more reader of the 1 kHz stream costs the chain a third of its
+# rate on a 2-core machine (docs/benchmarks.md).
 # --print-env prints the ROS environment the nodes would get, and starts nothing.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -49,6 +53,7 @@ fifo=""
 output="runs/dlr-$(date +%Y%m%d-%H%M%S)-multiprocess"
 discovery=localhost
 print_env=""
+robot_state=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --mode) mode="$2"; shift 2 ;;
@@ -62,6 +67,7 @@ while [ $# -gt 0 ]; do
     --comedi) if [ $# -gt 1 ] && [ "${2#--}" = "$2" ]; then comedi_device="$2"; shift 2;
               else comedi_device=/dev/comedi0; shift; fi; mode=realtime ;;
     --discovery) discovery="$2"; shift 2 ;;
+    --robot-state) robot_state="$2"; shift 2 ;;
     --print-env) print_env=1; shift ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d'; exit 0 ;;
     *) echo "error: unknown argument '$1' (see --help)" >&2; exit 2 ;;
@@ -84,6 +90,13 @@ esac
 if [ -z "$layout" ]; then
   if [ "$mode" = realtime ]; then layout=chain; else layout=distributed; fi
 fi
+if [ -z "$robot_state" ]; then
+  if [ "$mode" = realtime ]; then robot_state=off; else robot_state=on; fi
+fi
+case "$robot_state" in
+  on|off) ;;
+  *) echo "error: --robot-state must be on or off, got '$robot_state'" >&2; exit 2 ;;
+esac
 case "$layout" in
   chain) [ "$mode" = realtime ] || { echo "error: --layout chain is realtime only (in lockstep each node already runs when its input comes). Fix: --mode realtime, or --layout distributed." >&2; exit 2; } ;;
   distributed) ;;
@@ -169,7 +182,9 @@ start ubhand_control trajectory
 start ubhand_control kinematics
 # robot_description and joint_states for rviz, for the devices that have a URDF (their
 # parameters file has a robot_state section).
-if grep -q '^robot_state:' "$config"; then start ubhand_control robot_state; fi
+if [ "$robot_state" = on ] && grep -q '^robot_state:' "$config"; then
+  start ubhand_control robot_state
+fi
 if [ "$layout" = chain ]; then
   sleep 2 &        # let the other nodes discover each other before the chain starts;
   wait $!          # (waiting on a background sleep lets Ctrl-C run the trap at once)

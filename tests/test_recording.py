@@ -57,7 +57,10 @@ def test_recording_holds_every_topic_decodable_and_gapless(make_graph, tmp_path)
 
 
 def test_rosbags_reads_every_message_of_the_bag_with_its_qos(make_graph):
-    graph = make_graph(TRAJECTORY)
+    from conftest import CONFIG
+    from ubhand_bringup.lockstep_graph import configured_nodes
+
+    graph = make_graph(TRAJECTORY, nodes=configured_nodes(CONFIG))    # robot_state too
     record(graph, 0.3)
     recorder = graph.nodes["recorder"]
     folder = recorder.folder
@@ -73,6 +76,7 @@ def test_rosbags_reads_every_message_of_the_bag_with_its_qos(make_graph):
             typestore.deserialize_cdr(raw, connection.msgtype)
             read[connection.topic] += 1
         assert read == counts
+        assert counts["/robot_description"] == 1 and counts["/joint_states"] > 0
         motor_states = next(c for c in reader.connections if c.topic == "/motor_states")
         qos = motor_states.ext.offered_qos_profiles[0]
         # Lockstep streams: reliable and transient-local, as the bridge offers them.

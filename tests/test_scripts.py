@@ -56,6 +56,8 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     counts, enables, stamps = read_back(output)
     assert counts["/motor_states"] == 501
+    # robot_state, started in lockstep: the URDF once, the joints every 4 ms of readings.
+    assert counts["/robot_description"] == 1 and counts["/joint_states"] == 500 // 4 + 1
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
     odd = [(i, round(stamps[i], 6), round(step, 6)) for i, step in enumerate(steps)
            if abs(step - 1e-3) >= 1e-7]
