@@ -23,17 +23,9 @@ from ubhand_bringup.lockstep_graph import configured_nodes
 from ubhand_description.core.dlr_joint import load_dlr_joint
 
 from conftest import ROOT
+from test_hand_graph import CLOSE              # the index closes through 90 degrees
 
 HAND_CONFIG = ROOT / "config" / "ub_hand.yaml"
-CLOSE = """
-initial: {index_proximal: 0.0, index_medial: 0.0, index_distal: 0.0}
-segments:
-  - duration: 0.05
-  - duration: 0.55
-    index_proximal: {shape: step, to: 1.5708, tau: 0.002}
-    index_medial: {shape: step, to: 1.5708, tau: 0.002}
-    index_distal: {shape: step, to: 1.5708, tau: 0.002}
-"""
 DLR_STEP = """
 initial: {theta: 0.0, stiffness: 20.0}
 segments:
