@@ -3,6 +3,8 @@ tendon rig's tension tracking, the pendulum's swing-up (issue: both ended in a t
 in the DLR joint's tracking summary)."""
 import re
 
+import pytest
+
 from conftest import ROOT
 from ubhand_bringup.demo import main as dlr_demo
 
@@ -52,9 +54,10 @@ def test_one_command_runs_a_device_by_name_and_says_which_it_cannot(tmp_path, ca
     captured = capfd.readouterr()
     assert "tendon-sheath rig, lockstep simulation" in captured.out
     assert (out / "metadata.yaml").is_file()                  # the bag where --out says
-    assert demo(["two_link"]) == 2
+    assert demo(["identification"]) == 2
     err = capfd.readouterr().err
-    assert "not runnable yet" in err and "Runnable: hand, glove, dlr, rig, pendulum" in err
+    assert "not runnable yet" in err
+    assert "Runnable: hand, glove, dlr, rig, pendulum, two_link" in err
 
 
 def test_the_emulated_glove_closes_the_hand_through_the_kinematics_task(tmp_path, capfd,
@@ -96,3 +99,38 @@ def test_the_emulated_glove_closes_the_hand_through_the_kinematics_task(tmp_path
     assert index[0] == 0.0 and max(index) > 1.4
     last_stamp, last = setpoints[-1]
     assert abs(truth[last_stamp]["index_proximal"] - last["index_proximal"]) < np.radians(8)
+
+
+def test_the_two_link_demo_runs_both_chapters_and_writes_its_plots(tmp_path, capsys):
+    from ubhand_bringup.device_demo import main as demo
+
+    out = tmp_path / "arms"
+    assert demo(["two_link", "--duration", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "chapter 4" in printed and "chapter 6" in printed
+    # Chapter 4 in continuous time: the linearized loop tracks (docs/arms.md: 1e-4 rad).
+    error = float(re.search(r"position error max ([0-9.e+-]+) rad", printed).group(1))
+    assert error < 1e-4
+    assert (out / "chapter6_case_study.png").stat().st_size > 0
+    assert (out / "chapter4_tracking.png").stat().st_size > 0
+
+
+def test_the_chapter_6_divergence_needs_the_inertias_read_about_the_axes():
+    """Table 6.1's I read about the joint axes: the centre-of-mass inertia I - m a_c^2 < 0
+    and, by hand with c = cos q2, det M = (I1 + I2 + m a1^2 + 2 m a1 a_c c) I2
+    - (I2 + m a1 a_c c)^2 (its terms in c cancel), zero where c^2 = ((I1 + m a1^2) I2) /
+    (m a1 a_c)^2. D = 1 then diverges on the
+    -2 rad step at 10 s; with the table as printed it does not, nor D = 8 either way."""
+    import math
+
+    from ubhand_bringup.two_link_demo import axis_reading, case_study, singular_q2
+    from ubhand_description.models.two_link import TwoLinkParams
+
+    p = TwoLinkParams()
+    m, a1, ac, inertia = p.m2, p.a1, p.ac2, p.I2
+    c = math.sqrt((p.I1 + m * a1 ** 2) * inertia) / (m * a1 * ac)
+    assert singular_q2(axis_reading(p)) == pytest.approx(math.acos(c), abs=1e-6)
+    assert singular_q2(p) is None
+    assert case_study(axis_reading(p), 1.0, 11.0)["diverged"] > 10.0
+    for params, d in ((p, 1.0), (p, 8.0), (axis_reading(p), 8.0)):
+        assert case_study(params, d, 11.0)["diverged"] is None

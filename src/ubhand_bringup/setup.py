@@ -27,6 +27,7 @@ setup(
             'demo = ubhand_bringup.device_demo:main',
             'dlr_demo = ubhand_bringup.demo:main',
             'hand_demo = ubhand_bringup.hand_demo:main',
+            'two_link_demo = ubhand_bringup.two_link_demo:main',
         ],
     },
 )

@@ -6,7 +6,8 @@ computed from the recording: ``hand`` (the grasp sequence, ``hand_demo``), ``glo
 task, ``hand_demo --glove emulated``; a recorded session: ``--glove FILE.csv``), ``dlr``
 (position and stiffness tracking, then the sim-to-real diagnosis of the recording,
 ``dlr_demo``), ``rig`` (the tendon-sheath rig's tension tracking), ``pendulum`` (the
-rotary pendulum swung up and balanced). The options after DEVICE are that demo's own
+rotary pendulum swung up and balanced), ``two_link`` (the chapter 4 and chapter 6 arms,
+simulated without a graph, ``two_link_demo``). The options after DEVICE are that demo's own
 (``demo dlr --help``): ``--duration S``, ``--out DIR`` (the bag folder), ``--config
 FILE``, and for the DLR joint ``--board sim|comedi-stub``.
 """
@@ -23,12 +24,10 @@ DEVICES = {
     "rig": ("dlr", ["--config", "config/tendon_rig.yaml", "--reality-friction", "0"]),
     "pendulum": ("dlr", ["--config", "config/pendulum_swing_up.yaml",
                          "--reality-friction", "0"]),
+    "two_link": ("two_link", []),
 }
 # Named by the thesis, not runnable as a graph here: what there is instead.
 NOT_YET = {
-    "two_link": "the two-link antagonistic arm of chapter 4 is library code "
-                "(ubhand_description.models.antagonistic_arm, "
-                "ubhand_control.core.antagonistic) with its tests, no graph",
     "identification": "the DLR identification runs on a recording: dlr_identify BAG "
                       "(chapter 5.6.1); no pull-up experiment config yet",
 }
@@ -53,6 +52,8 @@ def main(argv=None) -> int:
     runner, start = DEVICES[args.device]
     if runner == "hand":
         from .hand_demo import main as run
+    elif runner == "two_link":
+        from .two_link_demo import main as run
     else:
         from .demo import main as run
     return run(start + args.options)
