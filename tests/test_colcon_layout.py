@@ -21,8 +21,9 @@ CORE_PACKAGES = [p for p in PACKAGES if p != "ubhand_bringup"]
 EXECUTABLES = {
     "supervisor": {"supervisor", "recorder"},
     "daq_bridge": {"daq_bridge"},
-    "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_identify"},
-    "ubhand_bringup": {"chain", "demo", "dlr_demo", "hand_demo"},
+    "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_identify",
+                       "robot_state", "glove_emulator"},
+    "ubhand_bringup": {"chain", "demo", "dlr_demo", "hand_demo", "two_link_demo"},
     "node_support": set(),
     "tendon_sim": {"plant", "sim2real"},
     "ubhand_description": {"ubhand_urdf"},
