@@ -17,17 +17,16 @@ pytestmark = pytest.mark.skipif(not (ROOT / ".venv" / "bin" / "plant").exists(),
                                 reason="needs the .venv made by 'make setup'")
 
 
-def read_back(path):
+def read_back(path, topic="/motor_states"):
     """Message counts per topic (from the summary a finished file has), the enable
-    values, and the motor_states stamps."""
+    values, and the stamps [s] of ``topic``."""
     with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         counts = {c.topic: summary.statistics.channel_message_counts.get(i, 0)
                   for i, c in summary.channels.items()}
         enables, stamps = [], []
-        for _, channel, _, msg in reader.iter_decoded_messages(
-                topics=["/enable", "/motor_states"]):
+        for _, channel, _, msg in reader.iter_decoded_messages(topics=["/enable", topic]):
             if channel.topic == "/enable":
                 enables.append(msg.data)
             else:
@@ -56,8 +55,11 @@ def test_lockstep_graph_in_separate_processes_runs_and_records(tmp_path):
     assert result.returncode == 0, result.stderr[-2000:]
     counts, enables, stamps = read_back(output)
     assert counts["/motor_states"] == 501
-    # robot_state, started in lockstep: the URDF once, the joints every 4 ms of readings.
-    assert counts["/robot_description"] == 1 and counts["/joint_states"] == 500 // 4 + 1
+    # robot_state, started in lockstep: the URDF once, the joints every 4 ms of readings
+    # from the first (the last, one hop behind the plant's end, may be cut by the stop).
+    assert counts["/robot_description"] == 1
+    joint_stamps = read_back(output, "/joint_states")[2]
+    assert [round(1e3 * t) for t in joint_stamps][:125] == list(range(0, 500, 4))
     steps = [b - a for a, b in zip(stamps, stamps[1:])]
     odd = [(i, round(stamps[i], 6), round(step, 6)) for i, step in enumerate(steps)
            if abs(step - 1e-3) >= 1e-7]
