@@ -10,7 +10,8 @@
 #                        [--robot-state on|off] [--print-env]
 #
 # --config picks the graph's parameters file (default config/dlr_joint.yaml; the
-# tendon-sheath rig: config/tendon_rig.yaml).
+# tendon-sheath rig: config/tendon_rig.yaml; the identification's pull-up run:
+# config/dlr_pull_up.yaml).
 # --comedi [DEVICE] runs on a real COMEDI board (default /dev/comedi0): the bridge's
 # backend becomes comedi, no plant node starts (the board is the plant), time is realtime.
 #
@@ -184,6 +185,11 @@ start ubhand_control kinematics
 # parameters file has a robot_state section).
 if [ "$robot_state" = on ] && grep -q '^robot_state:' "$config"; then
   start ubhand_control robot_state
+fi
+# The online identification of the element, where the config runs it
+# (config/dlr_pull_up.yaml, the pull-up run of thesis 5.6).
+if grep -q '^element_identification:' "$config"; then
+  start ubhand_control element_identification
 fi
 if [ "$layout" = chain ]; then
   sleep 2 &        # let the other nodes discover each other before the chain starts;

@@ -44,8 +44,8 @@ def test_a_config_without_a_summary_is_refused_in_one_line(tmp_path, capfd, monk
     assert "has no demo summary" in err and "hand_demo" in err and "Traceback" not in err
 
 
-def test_one_command_runs_a_device_by_name_and_says_which_it_cannot(tmp_path, capfd,
-                                                                    monkeypatch):
+def test_one_command_runs_a_device_by_name_and_refuses_an_unknown_one(tmp_path, capfd,
+                                                                     monkeypatch):
     from ubhand_bringup.device_demo import main as demo
 
     monkeypatch.chdir(ROOT)
@@ -54,10 +54,12 @@ def test_one_command_runs_a_device_by_name_and_says_which_it_cannot(tmp_path, ca
     captured = capfd.readouterr()
     assert "tendon-sheath rig, lockstep simulation" in captured.out
     assert (out / "metadata.yaml").is_file()                  # the bag where --out says
-    assert demo(["identification"]) == 2
+    with pytest.raises(SystemExit) as refused:
+        demo(["no_such_device"])
+    assert refused.value.code == 2
     err = capfd.readouterr().err
-    assert "not runnable yet" in err
-    assert "Runnable: hand, glove, dlr, rig, pendulum, two_link" in err
+    assert "invalid choice: 'no_such_device'" in err
+    assert "{hand,glove,dlr,rig,pendulum,two_link,identification}" in err
 
 
 def test_the_emulated_glove_closes_the_hand_through_the_kinematics_task(tmp_path, capfd,

@@ -9,6 +9,7 @@ from node_support import ConfigError
 from supervisor.nodes.recorder_node import RecorderNode
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
+from ubhand_control.nodes.element_identification_node import ElementIdentificationNode
 from ubhand_control.nodes.joint_control_node import JointControlNode
 from ubhand_control.nodes.kinematics_node import KinematicsNode
 from ubhand_control.nodes.robot_state_node import RobotStateNode
@@ -26,6 +27,7 @@ VALID = {
     TrajectoryNode: {"trajectory_file": TRAJECTORY},
     SupervisorNode: {},
     RobotStateNode: {"device": "ub_hand"},
+    ElementIdentificationNode: {},
 }
 
 
@@ -67,6 +69,9 @@ def test_an_unknown_parameter_is_refused_by_name(node_class, context):
     (BridgeNode, "backend", "usb", "'backend' = 'usb' is not allowed"),
     (KinematicsNode, "period", 0.0, "'period' = 0.0 is out of range"),
     (RobotStateNode, "device", "tendon_rig", "'device' = 'tendon_rig' is not allowed"),
+    (ElementIdentificationNode, "window", 40, "'window': 40 is even"),
+    (ElementIdentificationNode, "initial", [1.0, 2.0], "'initial': 2 values"),
+    (ElementIdentificationNode, "forgetting_factor", 1.5, "'forgetting_factor' = 1.5 is out"),
 ])
 def test_a_wrong_value_is_refused_with_what_was_expected(context, node_class, name, value,
                                                           expected):

@@ -28,6 +28,7 @@ setup(
             'dlr_demo = ubhand_bringup.demo:main',
             'hand_demo = ubhand_bringup.hand_demo:main',
             'two_link_demo = ubhand_bringup.two_link_demo:main',
+            'identification_demo = ubhand_bringup.identification_demo:main',
         ],
     },
 )

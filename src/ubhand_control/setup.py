@@ -24,6 +24,7 @@ setup(
             'glove = ubhand_control.nodes.glove_node:main',
             'dlr_identify = ubhand_control.identify:main',
             'robot_state = ubhand_control.nodes.robot_state_node:main',
+            'element_identification = ubhand_control.nodes.element_identification_node:main',
             'glove_emulator = ubhand_control.glove_emulator:main',
         ],
     },

@@ -29,6 +29,7 @@ from supervisor.nodes.recorder_node import RecorderNode
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
 
+from ubhand_control.nodes.element_identification_node import ElementIdentificationNode
 from ubhand_control.nodes.glove_node import GloveNode
 from ubhand_control.nodes.joint_control_node import JointControlNode
 from ubhand_control.nodes.kinematics_node import KinematicsNode
@@ -45,14 +46,16 @@ NODE_CLASSES = {
     "recorder": RecorderNode,
     "robot_state": RobotStateNode,
     "glove": GloveNode,
+    "element_identification": ElementIdentificationNode,
 }
 # The recorder subscribes first, so it misses nothing; the plant comes last, so every
 # other node is listening when the first sample goes out.
-START_ORDER = ("recorder", "supervisor", "robot_state", "trajectory", "glove", "kinematics",
-               "joint_control", "daq_bridge", "plant")
+START_ORDER = ("recorder", "supervisor", "robot_state", "element_identification", "trajectory",
+               "glove", "kinematics", "joint_control", "daq_bridge", "plant")
 # Nodes a parameters file must have a section for: only some devices have a URDF, and a
-# graph takes its set-points from the trajectory or from the glove.
-OPTIONAL_NODES = ("robot_state", "glove")
+# graph takes its set-points from the trajectory or from the glove; the online
+# identification runs in the identification's graph.
+OPTIONAL_NODES = ("robot_state", "glove", "element_identification")
 
 
 def configured_nodes(params_file: str | Path) -> tuple[str, ...]:

@@ -18,6 +18,8 @@ NODES = (
     ("supervisor", "supervisor", "supervisor.nodes.supervisor_node"),
     ("supervisor", "recorder", "supervisor.nodes.recorder_node"),
     ("ubhand_control", "robot_state", "ubhand_control.nodes.robot_state_node"),
+    ("ubhand_control", "element_identification",
+     "ubhand_control.nodes.element_identification_node"),
 )
 
 

@@ -16,7 +16,7 @@ from ubhand_control.core.identification import (ElementEstimate, OnlineIdentific
                                                  RecursiveLeastSquares,
                                                  adaptive_window_derivative, compression,
                                                  element_load, identify_offline,
-                                                 motor_side_load)
+                                                 motor_side_load, smoothing_kernel)
 from ubhand_control.identify import main as identify_main
 from ubhand_description.core.dlr_joint import default_data_file, load_dlr_joint
 
@@ -85,8 +85,8 @@ def test_from_14_bit_encoders_the_motor_side_load_meets_table_5_2():
     t, x, torque = _pull_up(10.0, with_torque=True)
     theta = np.round(x[:, 0] / COUNT) * COUNT
     alpha = np.round(x[:, 2] / COUNT) * COUNT + ENCODER_ZERO
-    force = motor_side_load(t, alpha, torque, P, COUNT)
-    estimate = identify_offline(t, theta, alpha, P, COUNT, force=force)
+    force = motor_side_load(t, alpha, torque, P, window=41)
+    estimate = identify_offline(t, theta, alpha, P, COUNT, force=force, smoothing=41)
     assert estimate.k == pytest.approx(P.k, rel=0.10)
     assert estimate.b == pytest.approx(P.b, rel=0.10)
     assert estimate.gamma == pytest.approx(P.gamma, rel=0.01)
@@ -186,12 +186,16 @@ def test_with_the_motor_torques_a_quantized_recording_meets_table_5_2(tmp_path, 
 
 @pytest.mark.parametrize("case, words", [("no gravity", "g is 0"),
                                          ("missing", "no such bag folder or .mcap file"),
-                                         ("too short", "needs at least 200")])
+                                         ("too short", "needs at least 200"),
+                                         ("even window", "--window 40: expected an odd"),
+                                         ("long smoothing", "--smoothing 801: expected")])
 def test_bad_input_is_refused_by_name(tmp_path, capsys, case, words):
     description = _description(tmp_path, 0.0 if case == "no gravity" else 9.81)
     recording = (tmp_path / "none.mcap" if case == "missing"
-                 else _recording(tmp_path, 0.1 if case == "too short" else 1.0))
-    assert identify_main([str(recording), "--description", description]) == 2
+                 else _recording(tmp_path, 0.1 if case == "too short" else 2.0))
+    options = {"even window": ["--window", "40"],
+               "long smoothing": ["--smoothing", "801"]}.get(case, [])
+    assert identify_main([str(recording), "--description", description, *options]) == 2
     assert words in capsys.readouterr().err
 
 
@@ -205,15 +209,19 @@ def test_the_recursive_gauss_newton_finds_the_element_from_a_wrong_start(start):
     t, x, torque = _pull_up(30.0, with_torque=True)
     theta = np.round(x[:, 0] / COUNT) * COUNT
     alpha = np.round(x[:, 2] / COUNT) * COUNT + ENCODER_ZERO
-    force = motor_side_load(t, alpha, torque, P, COUNT)
+    window = 21
+    force = motor_side_load(t, alpha, torque, P, window)
     eps = compression(theta, alpha, P)
-    rate = adaptive_window_derivative(eps, DT, (P.r_m + P.r_j) * COUNT)
+    rate = np.gradient(eps, DT)
+    weights, half = smoothing_kernel(window), window // 2
     eps_0 = P.gamma * P.r_m * ENCODER_ZERO
     k, b, gamma, offset = start
     online = RecursiveElementEstimator(ElementEstimate(k * P.k, b * P.b, gamma * P.gamma,
                                                        eps_0 + offset, 0.0))
     for i in range(60, len(t) - 60):
-        online.update(t[i], force[i], eps[i], rate[i])
+        if force[i - half:i + half + 1].min() > online.loaded:
+            online.update(t[i], force[i], eps[i - half:i + half + 1],
+                          rate[i - half:i + half + 1], weights)
     final = online.estimate
     assert final.k == pytest.approx(P.k, rel=0.10)
     assert final.b == pytest.approx(P.b, rel=0.10)

@@ -1,19 +1,22 @@
 """Identify the DLR joint's pulling element from a recording (thesis 5.6.1).
 
     dlr_identify RECORDING [--load joint|motor] [--description FILE] [--noise RAD]
-                                [--window N] [--json FILE]
+                           [--window N] [--skip S] [--json FILE]
 
 The recording is one the project's recorder made of a pull-up run (Fig. 5.9: the link
 lifted against gravity by the alpha element alone, the beta element slack): its
-``motor_states`` give theta and alpha [rad] at their stamps. ``--load joint`` (default,
-the thesis's) reads the element's force from the link's balance: the link's mass,
-inertia, friction, gravity and pulleys come from the description (``--description``;
-packaged default, whose g = 0 must then be set to the joint's own). ``--load motor``
-reads it at the motor from the commanded torques (``motor_command``'s alpha effort,
-each answering the sample of its stamp and applied until the next): far less
-sensitive to the encoders' counts (:func:`..core.identification.motor_side_load`).
-Prints gamma, k, b, eps_0 and the fit's residual; exit code 2 with the reason on a bad
-file.
+``motor_states`` give theta and alpha [rad] at their stamps. ``--load joint`` (the
+thesis's) reads the element's force from the link's balance: the link's mass, inertia,
+friction, gravity and pulleys come from the description (``--description``; packaged
+default, whose g = 0 must then be set to the joint's own); its acceleration through a
+Savitzky-Golay filter (``--window``). ``--load motor`` reads it at the motor from the
+commanded torques (``motor_command``'s alpha effort, each answering the sample of its
+stamp and applied until the next), smoothed, and fits through the same filter
+(``--smoothing``; :func:`..core.identification.motor_side_load`). ``--load both``
+(default): gamma and eps_0 from the link's balance, then k and b from the motor's, each
+where it is best (:mod:`..core.identification`).
+The first ``--skip`` seconds are left out. Prints gamma, k, b, eps_0 and the fit's
+residual; exit code 2 with the reason on a bad file.
 """
 from __future__ import annotations
 
@@ -60,51 +63,87 @@ def read_pull_up(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     return np.array(stamps) * 1e-9, data[:, 0], data[:, 1], torque
 
 
+COUNT = 2 * np.pi / 16384      # [rad]: one count of the 14-bit encoders
+
+
+LOADS = ("both", "joint", "motor")
+
+
+def identify_recording(path: Path, params, load: str = "both", window: int = 41,
+                       smoothing: int = 81, noise: float = COUNT, skip: float = 1.0):
+    """The alpha element of a recorded pull-up run (the module docstring): its
+    :class:`..core.identification.ElementEstimate` and the number of samples read.
+
+    ``skip`` [s] of the start are left out (outputs enabled, the element taking up: the
+    thesis starts at 1 s). Raises ValueError naming what is wrong with the file or the
+    options, and how to fix it.
+    """
+    from .core.identification import identify_offline, motor_side_load
+
+    if params.g <= 0.0:
+        raise ValueError("the description's g is 0: the pull-up run needs gravity as its "
+                         "load. Fix: give --description with the joint's g.")
+    try:
+        recording = bag_file(path)
+    except FileNotFoundError as error:
+        raise ValueError(f"{error}. Fix: give the run's bag folder or .mcap file.") from None
+    t, theta, alpha, torque = read_pull_up(recording)
+    keep = t >= t[0] + skip
+    t, theta, alpha, torque = t[keep], theta[keep], alpha[keep], torque[keep]
+    for option, value in (("--window", window), ("--smoothing", smoothing)):
+        if value < 5 or value % 2 == 0 or 3 * value >= len(t):
+            raise ValueError(f"{option} {value}: expected an odd number of samples, at least "
+                             f"5 and under a third of the run's {len(t)} after --skip "
+                             f"{skip} s. Fix: give e.g. 41, or record a longer run.")
+    estimate = None
+    if load in ("joint", "both"):
+        estimate = identify_offline(t, theta, alpha, params, noise=noise,
+                                    acceleration_window=window)
+    if load in ("motor", "both"):
+        if np.isnan(torque).any():
+            raise ValueError(f"{path}: {int(np.isnan(torque).sum())} samples have no "
+                             f"motor_command naming alpha; --load {load} needs every one. "
+                             f"Fix: record motor_command, or use --load joint.")
+        estimate = identify_offline(
+            t, theta, alpha, params, noise=noise,
+            force=motor_side_load(t, alpha, torque, params, smoothing), smoothing=smoothing,
+            shape=None if estimate is None else (estimate.gamma, estimate.eps_0))
+    return estimate, len(t)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="dlr_identify", description=__doc__.splitlines()[0])
     parser.add_argument("recording", type=Path)
-    parser.add_argument("--load", choices=("joint", "motor"), default="joint",
+    parser.add_argument("--load", choices=LOADS, default="both",
                         help="where the element's force is read (default: %(default)s)")
     parser.add_argument("--description", default=None,
                         help="DLR joint description YAML (default: the packaged one)")
-    parser.add_argument("--noise", type=float, default=2 * np.pi / 16384,
+    parser.add_argument("--noise", type=float, default=COUNT,
                         help="joint encoder noise bound [rad] (default: one count of 14 bits)")
     parser.add_argument("--window", type=int, default=41,
-                        help="Savitzky-Golay window for the link's acceleration [samples]")
+                        help="Savitzky-Golay window of the link's acceleration [samples, "
+                             "odd] (default: %(default)s)")
+    parser.add_argument("--smoothing", type=int, default=81,
+                        help="smoothing of the motor's balance and of the fit [samples, odd] "
+                             "(default: %(default)s)")
+    parser.add_argument("--skip", type=float, default=1.0,
+                        help="seconds of the start left out (default: %(default)s)")
     parser.add_argument("--json", type=Path, default=None, help="also write the estimate here")
     args = parser.parse_args(argv)
     from ubhand_description.core.dlr_joint import load_dlr_joint
     from ubhand_description.core.validation import ConfigError
 
-    from .core.identification import identify_offline, motor_side_load
-
     try:
         params = load_dlr_joint(args.description).params
-        if params.g <= 0.0:
-            raise ValueError("the description's g is 0: the pull-up run needs gravity as its "
-                             "load. Fix: give --description with the joint's g.")
-        try:
-            recording = bag_file(args.recording)
-        except FileNotFoundError as error:
-            raise ValueError(f"{error}. Fix: give the run's bag folder or .mcap file.") from None
-        t, theta, alpha, torque = read_pull_up(recording)
-        force = None
-        if args.load == "motor":
-            if np.isnan(torque[1:]).any():
-                raise ValueError(f"{args.recording}: {int(np.isnan(torque[1:]).sum())} samples "
-                                 f"have no motor_command naming alpha; --load motor needs "
-                                 f"every one. Fix: record motor_command, or use --load joint.")
-            torque[0] = torque[1]
-            force = motor_side_load(t, alpha, torque, params, args.noise)
-        estimate = identify_offline(t, theta, alpha, params, noise=args.noise,
-                                    acceleration_window=args.window, force=force)
+        estimate, samples = identify_recording(args.recording, params, args.load, args.window,
+                                               args.smoothing, args.noise, args.skip)
     except (ConfigError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
     result = {"k": estimate.k, "b": estimate.b, "gamma": estimate.gamma,
-              "eps_0": estimate.eps_0, "residual_rms_N": estimate.rms, "samples": len(t)}
+              "eps_0": estimate.eps_0, "residual_rms_N": estimate.rms, "samples": samples}
     print(f"k = {estimate.k:.3f} N, b = {estimate.b:.2f} N s/m, gamma = {estimate.gamma:.1f} 1/m, "
-          f"eps_0 = {estimate.eps_0:.4f}; residual RMS {estimate.rms:.3f} N over {len(t)} samples")
+          f"eps_0 = {estimate.eps_0:.4f}; residual RMS {estimate.rms:.3f} N over {samples} samples")
     if args.json:
         args.json.write_text(json.dumps(result, indent=2), encoding="utf-8")
     return 0

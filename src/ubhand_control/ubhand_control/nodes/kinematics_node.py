@@ -4,7 +4,10 @@
 (names ``theta``, ``stiffness``; position = value, velocity = rate); output
 ``actuator_setpoint`` (names ``alpha``, ``beta``; position [rad], velocity [rad/s], effort
 = static element torque on the motor [N m]). A set-point below the slack-free minimum
-of eq. (5.11) is raised and counted.
+of eq. (5.11) is raised and counted. With ``dlr_setpoints: motors`` the set-point names
+the motors instead (``alpha``, ``beta``: position [rad], velocity [rad/s]), passed through
+with effort 0: the identification's pull-up (Fig. 5.9) drives one motor on its own while
+the other keeps its element slack, which no joint set-point can ask for.
 
 ``tendon_rig``: one tendon whose output tension is the task: ``setpoint`` name
 ``tension`` (position = T_s [N]) becomes ``actuator_setpoint`` name ``x_act`` with
@@ -79,6 +82,9 @@ SCHEMA = {
     "rate_bandwidth": Field("float", default=60.0, positive=True,
                             doc="ub_hand impedance: joint-rate filter bandwidth [rad/s]"),
     "description_file": Field("str", default="", doc="device data YAML; '' = packaged"),
+    "dlr_setpoints": Field("str", default="joint", choices=("joint", "motors"),
+                           doc="dlr_joint: joint = theta and stiffness through the inverse "
+                               "model; motors = alpha and beta angles passed through"),
     "period": Field("float", default=0.004, positive=True, doc="task period [s]"),
     "load_torque": Field("float", default=0.0, doc="known load torque T_l [N m]"),
     "stiffness_threshold": Field("float", default=-1.0,
@@ -110,8 +116,13 @@ class KinematicsNode(Node):
         if not self._lockstep:
             self.create_timer(self.config["period"], self._cycle)
 
+    def _setpoint_names(self) -> tuple[str, ...]:
+        if self.config["device"] == "dlr_joint" and self.config["dlr_setpoints"] == "motors":
+            return ACTUATOR_NAMES["dlr_joint"]
+        return SETPOINT_NAMES[self.config["device"]]
+
     def _on_setpoint(self, msg: JointState) -> None:
-        values, reason = read_joint_state(msg, SETPOINT_NAMES[self.config["device"]],
+        values, reason = read_joint_state(msg, self._setpoint_names(),
                                           ("position", "velocity"))
         if values is None:
             self.status.counters["rejected_setpoints"] += 1
@@ -132,10 +143,11 @@ class KinematicsNode(Node):
                                           velocity=[0.0], effort=self._setpoint["position"],
                                           stamp=self._stamp))
             return
-        if self.config["device"] == "pendulum":
-            self._pub.publish(joint_state(self, ACTUATOR_NAMES["pendulum"],
+        if self.config["device"] == "pendulum" or self.config["dlr_setpoints"] == "motors":
+            self._pub.publish(joint_state(self, ACTUATOR_NAMES[self.config["device"]],
                                           position=self._setpoint["position"],
-                                          velocity=self._setpoint["velocity"], effort=[0.0],
+                                          velocity=self._setpoint["velocity"],
+                                          effort=[0.0] * len(self._setpoint["position"]),
                                           stamp=self._stamp))
             return
         (theta, stiffness), (theta_dot, stiffness_dot) = (self._setpoint["position"],
