@@ -53,6 +53,31 @@ def recording_path(name: str | None, prefix: str) -> Path:
 
 
 @dataclass(frozen=True)
+class DemoStart:
+    """What every demo starts from: this process's ROS domain, the parameters file, its
+    sections and the bag folder to write."""
+
+    domain: int
+    config: Path
+    sections: dict
+    output: Path
+
+
+def start_demo(args, prefix: str) -> DemoStart | None:
+    """Isolate this process's graph (localhost, a domain of its own unless the user set
+    one), check ``args.config`` and read it, and name the bag (``args.name``, else
+    runs/<prefix>-<date-time>); None after saying what is missing."""
+    import yaml
+
+    domain = isolate(keep_user_domain=True)
+    config = checked_config(args.config)
+    if config is None:
+        return None
+    return DemoStart(domain, config, yaml.safe_load(config.read_text()) or {},
+                     recording_path(args.name, prefix))
+
+
+@dataclass(frozen=True)
 class DemoRun:
     """What a demo run leaves besides its recording."""
 
@@ -265,19 +290,16 @@ TITLES = {"dlr_joint": "DLR antagonistic joint", "tendon_rig": "tendon-sheath ri
 
 def main(argv=None) -> int:
     args = _parse(argv)
-    domain = isolate(keep_user_domain=True)
+    start = start_demo(args, "dlr")
+    if start is None:
+        return 2
+    domain, config, sections, output = start.domain, start.config, start.sections, start.output
     from ubhand_control.core.trajectory import load_trajectory
     from ubhand_description.core.validation import ConfigError
 
     from .lockstep_graph import LockstepGraph, configured_nodes
 
-    config = checked_config(args.config)
-    if config is None:
-        return 2
-    output = recording_path(args.name, "dlr")
     try:
-        import yaml
-        sections = yaml.safe_load(config.read_text())
         traj_file = sections["trajectory"]["ros__parameters"]["trajectory_file"]
         device = sections.get("plant", {}).get("ros__parameters", {}).get("device", "dlr_joint")
         if device not in SUMMARIES:

@@ -10,9 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from node_support.isolation import isolate
-
-from .demo import checked_config, demo_arguments, recording_path, run_graph
+from .demo import demo_arguments, run_graph, start_demo
 
 
 def _parse(argv):
@@ -127,22 +125,18 @@ def _stop(emulator) -> None:
 
 def main(argv=None) -> int:
     args = _parse(argv)
-    domain = isolate(keep_user_domain=True)
-    import yaml
-
+    start = start_demo(args, "glove" if args.glove else "hand")
+    if start is None:
+        return 2
+    domain, config, params, output = start.domain, start.config, start.sections, start.output
     from ubhand_description.core.ub_hand import load_hand
     from ubhand_description.core.validation import ConfigError
 
     from ubhand_control.core.trajectory import load_trajectory
     from .lockstep_graph import LockstepGraph, configured_nodes
 
-    config = checked_config(args.config)
-    if config is None:
-        return 2
-    output = recording_path(args.name, "glove" if args.glove else "hand")
     emulator = None
     try:
-        params = yaml.safe_load(config.read_text())
         description = load_hand(params["plant"]["ros__parameters"].get("description_file")
                                 or None)
         overrides = {"recorder": {"output": str(output)}}

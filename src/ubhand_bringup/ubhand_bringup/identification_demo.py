@@ -17,9 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from node_support.core.bag import bag_file
-from node_support.isolation import isolate
 
-from .demo import checked_config, demo_arguments, recording_path, run_graph
+from .demo import demo_arguments, run_graph, start_demo
 
 SPREADS = {"k": 0.10, "b": 0.10, "gamma": 0.01}      # Table 5.2's percent errors
 OFFLINE = (("both", "offline, both loads"), ("joint", "offline, link side"),
@@ -101,9 +100,10 @@ def _plot(path: Path, recording: Path, params, estimate, online) -> None:
 
 def main(argv=None) -> int:
     args = _parse(argv)
-    domain = isolate(keep_user_domain=True)
-    import yaml
-
+    start = start_demo(args, "identification")
+    if start is None:
+        return 2
+    domain, config, sections, output = start.domain, start.config, start.sections, start.output
     from ubhand_control.core.trajectory import load_trajectory
     from ubhand_control.identify import identify_recording
     from ubhand_description.core.dlr_joint import load_dlr_joint
@@ -111,12 +111,7 @@ def main(argv=None) -> int:
 
     from .lockstep_graph import LockstepGraph
 
-    config = checked_config(args.config)
-    if config is None:
-        return 2
-    output = recording_path(args.name, "identification")
     try:
-        sections = yaml.safe_load(config.read_text())
         description = load_dlr_joint(
             sections["plant"]["ros__parameters"].get("description_file") or None)
         if "element_identification" not in sections:
@@ -141,7 +136,7 @@ def main(argv=None) -> int:
             e = estimates[load]
             lines.append(_row(label, (e.k, e.b, e.gamma), truth))
         except ValueError as error:
-            lines.append(f"  {label:<20}not identified: {error}")
+            lines.append(f"  {label:<20} not identified: {error}")
     online = read_estimates(output)
     if len(online[0]):
         k, b, gamma, _ = online[1][-1]

@@ -90,7 +90,9 @@ def identify_recording(path: Path, params, load: str = "both", window: int = 41,
     t, theta, alpha, torque = read_pull_up(recording)
     keep = t >= t[0] + skip
     t, theta, alpha, torque = t[keep], theta[keep], alpha[keep], torque[keep]
-    for option, value in (("--window", window), ("--smoothing", smoothing)):
+    checked = {"joint": [("--window", window)], "motor": [("--smoothing", smoothing)],
+               "both": [("--window", window), ("--smoothing", smoothing)]}[load]
+    for option, value in checked:
         if value < 5 or value % 2 == 0 or 3 * value >= len(t):
             raise ValueError(f"{option} {value}: expected an odd number of samples, at least "
                              f"5 and under a third of the run's {len(t)} after --skip "
