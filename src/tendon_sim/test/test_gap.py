@@ -247,3 +247,21 @@ def test_a_fit_that_ends_on_its_bound_is_flagged_and_never_the_verdict():
     assert all(not c["at_bound"] for c in result["candidates"]
                if (c["effect"], c["location"]) == (result["verdict"]["effect"],
                                                    result["verdict"]["location"]))
+
+
+def test_the_holdout_chooses_nothing_it_only_reports():
+    """Friction in TRAIN, none in HOLDOUT (a nominal plant): the verdict is chosen on
+    TRAIN's validation part, so it still names the friction, and the figure reported is
+    what it does on HOLDOUT, where there is no gap to close. Ranked on HOLDOUT, as
+    before, the verdict was `none`: HOLDOUT chose it."""
+    accel, truth = CASES["coulomb_friction"]
+    result = diagnose(NOMINAL, simulate(accel, 20.0, seed=1), simulate(plant(), 20.0, seed=2))
+    verdict = result["verdict"]
+    assert verdict["effect"] == "coulomb_friction", result["candidates"][:3]
+    assert verdict["selection_gap_closed"] > 0.7
+    assert verdict["gap_closed"] < 0.3
+    assert abs(verdict["params"]["F_c"] / truth["F_c"] - 1) < 0.10
+    ranked = [c["validation_gap_closed"] for c in result["candidates"]]
+    assert ranked == sorted(ranked, reverse=True)
+    assert result["roles"]["validation"][0] == pytest.approx(0.7 * result["roles"]["validation"][1],
+                                                             rel=1e-3)

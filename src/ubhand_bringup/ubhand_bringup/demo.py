@@ -324,7 +324,7 @@ def main(argv=None) -> int:
     except (ConfigError, KeyError, TypeError, RuntimeError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(f"DLR joint graph, lockstep, board {args.board}, ROS_DOMAIN_ID={domain} (localhost only): "
+    print(f"{TITLES[device]} graph, lockstep, board {args.board}, ROS_DOMAIN_ID={domain} (localhost only): "
           f"{duration:.1f} s of simulated time ...", file=sys.stderr)
     run = run_graph(graph, duration)
     summary, lines = SUMMARIES[device](output)

@@ -102,11 +102,14 @@ def summary(result: dict) -> str:
     nominal = ", ".join(f"{k} {v:.3f}" for k, v in result["nominal"]["holdout_nrmse"].items())
     lines = [f"nominal holdout NRMSE: {nominal} (replay: {result['replay']['method']})"]
     if verdict["effect"] == "none":
-        lines.append("verdict: none (no candidate earns its parameters on the holdout)")
+        lines.append("verdict: none (no candidate earns its parameters on the validation "
+                     "part of TRAIN, which it was not fitted on)")
     else:
         params = ", ".join(f"{k} = {v:.4g}" for k, v in verdict["params"].items())
         lines.append(f"verdict: {verdict['effect']} at {verdict['location']} ({params}), "
-                     f"closes {100 * verdict['gap_closed']:.0f} % of the holdout gap; "
+                     f"closes {100 * verdict['gap_closed']:.0f} % of the holdout gap "
+                     f"(chosen on TRAIN's validation part, where it closed "
+                     f"{100 * verdict['selection_gap_closed']:.0f} %); "
                      f"block: {result['localization']['block']}")
     return "\n".join(lines)
 

@@ -8,16 +8,23 @@ integrates its input nor amplifies a small error in its initial state), multiple
 shooting otherwise. Residuals are normalised per output by
 the measured output's standard deviation.
 
-For each candidate of the effect library, its parameters are fitted on TRAIN: a coarse
-grid over each parameter's range (logarithmic for those spanning decades) picks a start
-for bounded nonlinear least squares (scipy), so a friction law or a delay is not caught
-in the local minimum next to zero. It is then replayed on HOLDOUT, and candidates are
-ranked by ``holdout_gap_closed = 1 - RMS(residual with the effect) / RMS(nominal
-residual)``. The verdict names the best one when it closes at least ``MIN_GAP_CLOSED``
-of the holdout gap (an effect that only fits TRAIN's noise closes none of HOLDOUT's) and
-the nominal replay misses the holdout by at least ``MIN_NOMINAL_GAP`` (normalised RMS), the
-one with fewer parameters when two come within ``PARSIMONY`` of each other (Coulomb
-friction and the Stribeck curve that degenerates to it), else ``none``. A candidate
+The data have three roles. TRAIN's last ``validation`` share is held out of the fits
+(the validation part) and chooses the verdict; HOLDOUT takes no part in any choice and
+gives the figure the verdict reports. For each candidate of the effect library, its
+parameters are fitted on the rest of TRAIN: a coarse grid over each parameter's range
+(logarithmic for those spanning decades) picks a start for bounded nonlinear least
+squares (scipy), so a friction law or a delay is not caught in the local minimum next to
+zero. Each is scored by ``gap_closed = 1 - RMS(residual with the effect) / RMS(nominal
+residual)`` on the part fitted, the validation part and HOLDOUT, and ranked by the
+validation figure. The verdict names the best one when it closes at least
+``MIN_GAP_CLOSED`` of the validation gap (an effect that only fits the noise closes none
+of data it was not fitted on) and the nominal replay misses the validation part by at
+least ``MIN_NOMINAL_GAP`` (normalised RMS), the one with fewer parameters when two come
+within ``PARSIMONY`` of each other (Coulomb friction and the Stribeck curve that
+degenerates to it), else ``none``; the chosen effect is then fitted again on the whole of
+TRAIN, and its HOLDOUT figure is ``verdict.gap_closed`` (the validation figure that chose
+it is ``verdict.selection_gap_closed``). Ranking on HOLDOUT and reporting HOLDOUT would
+report the best of many draws, an optimistic figure by construction. A candidate
 whose fit ended on a bound of a parameter's range is flagged ``at_bound`` and is never
 the verdict: its size was not found; nor is one whose size is ``negligible`` (a 0.1 %
 inertia mismatch that absorbs an integration error).
@@ -40,6 +47,7 @@ from .replay import RATE_WINDOW, PidSpec, has_table_rates, measured_rates, repla
 MIN_GAP_CLOSED = 0.1
 MIN_NOMINAL_GAP = 0.005   # a nominal replay within 0.5 % of the signals leaves nothing to explain
 PARSIMONY = 0.03          # relative: within 3 % of the best's gap closed is a tie
+VALIDATION = 0.3          # share of TRAIN, at its end, that chooses the verdict
 OPEN_LOOP_RATIO = 1.5
 SMOOTHINGS = (0.01, RATE_WINDOW, 0.04, 0.08)   # [s]
 GRID_POINTS = 5           # per decade-scaled parameter of a multi-parameter effect
@@ -130,6 +138,7 @@ class Candidate:
     effect: Effect
     params: dict
     train_gap_closed: float
+    validation_gap_closed: float
     holdout_gap_closed: float
     at_bound: tuple[str, ...] = ()
     negligible: bool = False
@@ -306,41 +315,57 @@ def chain_block(model: GapModel, residual: np.ndarray) -> str:
 
 
 def _pick(candidates: list[Candidate], nominal_nrmse: float) -> Candidate | None:
+    """The verdict among ``candidates`` (ranked by their validation figure), from what
+    the validation part shows only."""
     if nominal_nrmse < MIN_NOMINAL_GAP:
         return None
     eligible = [c for c in candidates if not c.at_bound and not c.negligible
-                and np.isfinite(c.holdout_gap_closed)]
-    if not eligible or eligible[0].holdout_gap_closed < MIN_GAP_CLOSED:
+                and np.isfinite(c.validation_gap_closed)]
+    if not eligible or eligible[0].validation_gap_closed < MIN_GAP_CLOSED:
         return None
     best = eligible[0]
     ties = [c for c in eligible
-            if c.holdout_gap_closed >= best.holdout_gap_closed * (1.0 - PARSIMONY)]
-    return min(ties, key=lambda c: (len(c.effect.param_names), -c.holdout_gap_closed))
+            if c.validation_gap_closed >= best.validation_gap_closed * (1.0 - PARSIMONY)]
+    return min(ties, key=lambda c: (len(c.effect.param_names), -c.validation_gap_closed))
 
 
 @dataclass(frozen=True)
 class _Fitting:
-    """One diagnosis's candidate fits: effect ``index`` fitted on TRAIN and scored."""
+    """One diagnosis's candidate fits: effect ``index`` fitted on the fitting part of
+    TRAIN and scored there, on the validation part and on HOLDOUT (in that order).
+
+    ``parts`` are (experiment, samples) pairs, samples a boolean mask or None for all:
+    the validation part is TRAIN replayed from its start, scored on its last samples
+    only, so that it starts from the state the replay reached, not from one estimated
+    from the measurements mid-motion (quantized positions' rates would not replay)."""
 
     model: GapModel
-    train: Experiment
-    holdout: Experiment
+    parts: tuple
     setup: ReplaySetup
     effects: list
-    rms_train: float
-    rms_holdout: float
+    nominal_rms: tuple[float, float, float] = ()
+
+    def residuals(self, effect: Effect | None = None, theta=None) -> list[np.ndarray]:
+        """The normalised residual on each part's samples."""
+        out = []
+        for exp, samples in self.parts:
+            r = normalised_residual(self.model, exp, self.setup.run(self.model, exp, effect,
+                                                                   theta))
+            out.append(r if samples is None else r[samples])
+        return out
+
+    def gaps_closed(self, effect: Effect, theta: np.ndarray) -> list[float]:
+        """1 - RMS(residual with the effect) / RMS(nominal residual) on each part."""
+        return [1.0 - _rms(r) / rms
+                for r, rms in zip(self.residuals(effect, theta), self.nominal_rms)]
 
     def fitted(self, index: int) -> tuple:
         """What a worker sends back (plain values: effects hold closures)."""
         effect = self.effects[index]
         with np.errstate(all="ignore"):
-            theta = fit(self.model, self.train, effect, self.setup)
-            r_train = normalised_residual(self.model, self.train,
-                                          self.setup.run(self.model, self.train, effect, theta))
-            r_hold = normalised_residual(self.model, self.holdout,
-                                         self.setup.run(self.model, self.holdout, effect, theta))
-        return (dict(zip(effect.param_names, map(float, theta))),
-                1.0 - _rms(r_train) / self.rms_train, 1.0 - _rms(r_hold) / self.rms_holdout,
+            theta = fit(self.model, self.parts[0][0], effect, self.setup)
+            closed = self.gaps_closed(effect, theta)
+        return (dict(zip(effect.param_names, map(float, theta))), *closed,
                 _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)))
 
     def scored(self, index: int, fitted: tuple) -> Candidate:
@@ -364,13 +389,20 @@ def _fitted_in_worker(index: int) -> tuple:
 def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: float = 0.5,
              progress: Callable[[str], None] = lambda message: None, method: str = "auto",
              controller: PidSpec | None = None, effects: list[Effect] | None = None,
-             series: dict | None = None, jobs: int = 1) -> dict:
+             series: dict | None = None, jobs: int = 1, validation: float = VALIDATION
+             ) -> dict:
     """The diagnosis as the ``diagnosis.json`` mapping (see the issue's fixed keys).
 
     ``series``, when given, is filled with what the report plots: the holdout's time,
     measured outputs and inputs, the nominal and the verdict's replays, and the regimes.
-    ``jobs`` > 1 fits the candidates in that many forked processes.
+    ``jobs`` > 1 fits the candidates in that many forked processes. ``validation``
+    (0 < share < 1) is the end of TRAIN held out of the fits to choose the verdict.
     """
+    if not 0.0 < validation < 1.0:
+        raise ValueError(f"validation = {validation}: expected a share of TRAIN in (0, 1).")
+    split = train.t[-1] * (1.0 - validation)
+    fitting_part = train.window(0.0, split)
+    train.window(split, train.t[-1] + train.dt)        # refused when too short
     setup = choose_replay(model, train, method, horizon, controller, holdout)
     progress(f"replay: {setup.method}" + (f", horizon {setup.horizon} s"
                                           if setup.method == "multiple_shooting" else ""))
@@ -390,7 +422,10 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     if effects is None:
         effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
                           spans, train.dt / model.substeps, peaks)
-    fitting = _Fitting(model, train, holdout, setup, effects, rms_train, rms_holdout)
+    fitting = _Fitting(model, ((fitting_part, None), (train, train.t >= split),
+                               (holdout, None)), setup, effects)
+    fitting = dataclasses.replace(fitting,
+                                  nominal_rms=tuple(_rms(r) for r in fitting.residuals()))
     candidates = []
     if jobs > 1 and len(effects) > 1:
         import multiprocessing
@@ -406,15 +441,22 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
             progress(f"[{i + 1}/{len(effects)}] fitting {effects[i].name} at "
                      f"{effects[i].location}")
             candidates.append(fitting.scored(i, fitting.fitted(i)))
-    candidates.sort(key=lambda c: c.holdout_gap_closed if np.isfinite(c.holdout_gap_closed)
-                    else -np.inf, reverse=True)
-    best = _pick(candidates, rms_holdout)
+    candidates.sort(key=lambda c: c.validation_gap_closed
+                    if np.isfinite(c.validation_gap_closed) else -np.inf, reverse=True)
+    best = _pick(candidates, fitting.nominal_rms[1])
+    verdict_theta = None
+    if best is not None:
+        progress(f"chosen on validation: {best.effect.name} at {best.effect.location}; "
+                 f"fitted again on all of TRAIN")
+        with np.errstate(all="ignore"):
+            verdict_theta = fit(model, train, best.effect, setup)
+            verdict_gap = fitting.gaps_closed(best.effect, verdict_theta)[2]
     if series is not None:
         series.update(
             t=holdout.t, outputs=model.outputs, inputs=model.inputs,
             measured=stack(holdout, model.outputs), input_values=stack(holdout, model.inputs),
             nominal=holdout_replay,
-            best=(setup.run(model, holdout, best.effect, np.array(list(best.params.values())))
+            best=(setup.run(model, holdout, best.effect, verdict_theta)
                   if best is not None else None),
             regimes=regime_masks(model, holdout, setup.table_rates),
             rates=measured_rates(model, holdout, setup.smoothing, setup.table_rates))
@@ -438,13 +480,19 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
         },
         "candidates": [{"effect": c.effect.name, "location": c.effect.location,
                         "params": c.params, "train_gap_closed": c.train_gap_closed,
+                        "validation_gap_closed": c.validation_gap_closed,
                         "holdout_gap_closed": c.holdout_gap_closed,
                         "at_bound": list(c.at_bound), "negligible": c.negligible}
                        for c in candidates],
         "verdict": ({"effect": best.effect.name, "location": best.effect.location,
-                     "gap_closed": best.holdout_gap_closed, "params": best.params}
+                     "gap_closed": float(verdict_gap),
+                     "selection_gap_closed": best.validation_gap_closed,
+                     "params": dict(zip(best.effect.param_names, map(float, verdict_theta)))}
                     if best is not None else
-                    {"effect": "none", "location": "", "gap_closed": 0.0}),
+                    {"effect": "none", "location": "", "gap_closed": 0.0,
+                     "selection_gap_closed": 0.0}),
+        "roles": {"fit": [0.0, float(fitting_part.t[-1])],       # TRAIN's time [s]
+                  "validation": [float(split), float(train.t[-1])]},
         "replay": {"method": setup.method, "horizon": setup.horizon,
                    "smoothing": setup.smoothing,
                    "rates": ("table" if setup.table_rates and has_table_rates(model, train)
