@@ -49,5 +49,3 @@ def test_the_verdict_is_chosen_on_train_and_reported_on_the_run_the_publishers_u
     assert (f"closes {100 * verdict['gap_closed']:.0f} % of the holdout gap (chosen on "
             f"TRAIN's validation part, where it closed "
             f"{100 * verdict['selection_gap_closed']:.0f} %)") in printed
-    assert result["roles"]["validation"][0] == pytest.approx(
-        0.7 * result["roles"]["validation"][1], rel=1e-3)

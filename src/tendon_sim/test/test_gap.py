@@ -263,5 +263,27 @@ def test_the_holdout_chooses_nothing_it_only_reports():
     assert abs(verdict["params"]["F_c"] / truth["F_c"] - 1) < 0.10
     ranked = [c["validation_gap_closed"] for c in result["candidates"]]
     assert ranked == sorted(ranked, reverse=True)
-    assert result["roles"]["validation"][0] == pytest.approx(0.7 * result["roles"]["validation"][1],
-                                                             rel=1e-3)
+    # Held out in blocks over the whole run: 0.5 s blocks, three in ten, the first fitted.
+    assert 0.25 <= result["roles"]["validation_share"] <= 0.35
+    blocks = result["roles"]["validation"]
+    assert blocks[0][0] >= 0.5 and blocks[-1][1] >= 15.0 and len(blocks) >= 10
+
+
+def test_candidates_the_validation_cannot_tell_apart_go_to_the_part_fitted():
+    """Within PARSIMONY on validation and with as many parameters, the verdict is the one
+    the fitted part prefers (the DLR demo: the link's friction and its share at a motor
+    validate alike on 1.25 s of blocks), never the holdout's favourite."""
+    from types import SimpleNamespace
+
+    from tendon_sim.gap.diagnose import PARSIMONY, Candidate, _pick
+
+    def candidate(name, fitted, validated, held_out):
+        return Candidate(SimpleNamespace(name=name, param_names=("F_c",)), {"F_c": 0.03},
+                         fitted, validated, held_out)
+
+    at_motor = candidate("motor", fitted=0.83, validated=0.945, held_out=0.99)
+    at_link = candidate("link", fitted=0.91, validated=0.945 * (1 - PARSIMONY / 2),
+                        held_out=0.5)
+    assert _pick([at_motor, at_link], nominal_nrmse=0.1) is at_link
+    worse = candidate("link", fitted=0.91, validated=0.945 * (1 - 2 * PARSIMONY), held_out=1.0)
+    assert _pick([at_motor, worse], nominal_nrmse=0.1) is at_motor

@@ -3,7 +3,7 @@ trajectory, recorded to a bag, then summarised from the recording itself.
 
 The plant runs a "reality" profile (Coulomb friction on the link, which the thesis's
 model neglects), and the demo ends with the sim-to-real diagnosis of its own recording
-against the nominal model: fitted on the first half, checked on the second.
+against the nominal model: chosen on the first half, checked on the second.
 
 Run ``dlr_demo`` (or ``make demo``) from the repository root.
 """
@@ -340,14 +340,16 @@ def main(argv=None) -> int:
         diagnosis, folder = reality_check(output)
         verdict = diagnosis["verdict"]
         train, holdout = diagnosis["windows"]["train"], diagnosis["windows"]["holdout"]
+        roles = diagnosis["roles"]
         found = ("none" if verdict["effect"] == "none" else
                  f"{verdict['effect']} at the {verdict['location']} ("
                  + ", ".join(f"{k} = {v:.4f}" for k, v in verdict["params"].items())
-                 + f"), closes {100 * verdict['gap_closed']:.0f} % of the holdout gap")
+                 + f"), closes {100 * verdict['gap_closed']:.0f} % of the holdout gap"
+                 + ("" if verdict["confirmed"] else " (not confirmed)"))
         profile = (f"Coulomb friction {args.reality_friction:.3f} N m on the link"
                    if reality else "none (the nominal model)")
         print(f"""  reality profile     {profile}
-  diagnosis           fitted on {train[0]:.2f}-{train[1]:.2f} s, checked on {holdout[0]:.2f}-{holdout[1]:.2f} s: {found}
+  diagnosis           fitted on {train[0]:.2f}-{train[1]:.2f} s but {100 * roles['validation_share']:.0f} % of it in {roles['validation_block']} s blocks, chosen on those, checked on {holdout[0]:.2f}-{holdout[1]:.2f} s: {found}
   report              {folder / 'report.html'}""")
     return 0 if run.fault is None else 1
 

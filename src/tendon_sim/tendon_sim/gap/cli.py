@@ -20,7 +20,7 @@ from ubhand_description.core.validation import ConfigError
 
 from .benchmark import SCENARIOS, benchmark
 from .data import DataError, load_csv, load_mcap
-from .diagnose import diagnose
+from .diagnose import MIN_GAP_CLOSED, diagnose
 from .models import MODELS, resolve_model
 from .replay import METHODS, pid_from_mapping
 from .report import write_diagnosis
@@ -111,6 +111,11 @@ def summary(result: dict) -> str:
                      f"(chosen on TRAIN's validation part, where it closed "
                      f"{100 * verdict['selection_gap_closed']:.0f} %); "
                      f"block: {result['localization']['block']}")
+        if not verdict["confirmed"]:
+            lines.append("not confirmed: on the holdout it closes less than "
+                         f"{100 * MIN_GAP_CLOSED:.0f} % of the gap; TRAIN and the holdout "
+                         "disagree on this effect (another effect, or several, or a run "
+                         "the model does not replay)")
     return "\n".join(lines)
 
 

@@ -8,8 +8,9 @@ integrates its input nor amplifies a small error in its initial state), multiple
 shooting otherwise. Residuals are normalised per output by
 the measured output's standard deviation.
 
-The data have three roles. TRAIN's last ``validation`` share is held out of the fits
-(the validation part) and chooses the verdict; HOLDOUT takes no part in any choice and
+The data have three roles. A ``validation`` share of TRAIN, in blocks of
+``VALIDATION_BLOCK`` seconds spread evenly over it (so that it sees every regime the run
+has), is held out of the fits (the validation part) and chooses the verdict; HOLDOUT takes no part in any choice and
 gives the figure the verdict reports. For each candidate of the effect library, its
 parameters are fitted on the rest of TRAIN: a coarse grid over each parameter's range
 (logarithmic for those spanning decades) picks a start for bounded nonlinear least
@@ -21,9 +22,11 @@ validation figure. The verdict names the best one when it closes at least
 of data it was not fitted on) and the nominal replay misses the validation part by at
 least ``MIN_NOMINAL_GAP`` (normalised RMS), the one with fewer parameters when two come
 within ``PARSIMONY`` of each other (Coulomb friction and the Stribeck curve that
-degenerates to it), else ``none``; the chosen effect is then fitted again on the whole of
+degenerates to it; among as many parameters, the one best on the part fitted), else
+``none``; the chosen effect is then fitted again on the whole of
 TRAIN, and its HOLDOUT figure is ``verdict.gap_closed`` (the validation figure that chose
-it is ``verdict.selection_gap_closed``). Ranking on HOLDOUT and reporting HOLDOUT would
+it is ``verdict.selection_gap_closed``); ``verdict.confirmed`` says whether HOLDOUT bears
+it out (closes at least ``MIN_GAP_CLOSED`` there too). Ranking on HOLDOUT and reporting HOLDOUT would
 report the best of many draws, an optimistic figure by construction. A candidate
 whose fit ended on a bound of a parameter's range is flagged ``at_bound`` and is never
 the verdict: its size was not found; nor is one whose size is ``negligible`` (a 0.1 %
@@ -47,7 +50,8 @@ from .replay import RATE_WINDOW, PidSpec, has_table_rates, measured_rates, repla
 MIN_GAP_CLOSED = 0.1
 MIN_NOMINAL_GAP = 0.005   # a nominal replay within 0.5 % of the signals leaves nothing to explain
 PARSIMONY = 0.03          # relative: within 3 % of the best's gap closed is a tie
-VALIDATION = 0.3          # share of TRAIN, at its end, that chooses the verdict
+VALIDATION = 0.3          # share of TRAIN that chooses the verdict
+VALIDATION_BLOCK = 0.5    # [s]: TRAIN is cut into blocks this long; every third-ish validates
 OPEN_LOOP_RATIO = 1.5
 SMOOTHINGS = (0.01, RATE_WINDOW, 0.04, 0.08)   # [s]
 GRID_POINTS = 5           # per decade-scaled parameter of a multi-parameter effect
@@ -180,14 +184,29 @@ def _cost(residual, z) -> float:
     return float(np.sum(residual(np.asarray(z, dtype=float)) ** 2))
 
 
-def fit(model: GapModel, exp: Experiment, effect: Effect, setup: ReplaySetup) -> np.ndarray:
-    """The effect's parameters that best replay ``exp``: grid start, then bounded least
-    squares on the normalised residual."""
+def validation_blocks(t: np.ndarray, share: float, block: float = VALIDATION_BLOCK
+                      ) -> np.ndarray:
+    """Which samples of times ``t`` [s] validate: whole blocks of ``block`` seconds, the
+    share ``share`` of them spread evenly (block i when floor((i + 1) share) > floor(i
+    share)), the first block always fitted. Shape of t, bool."""
+    index = np.floor((t - t[0]) / block).astype(int)
+    return np.floor((index + 1) * share) > np.floor(index * share)
+
+
+def fit(model: GapModel, exp: Experiment, effect: Effect, setup: ReplaySetup,
+        samples: np.ndarray | None = None) -> np.ndarray:
+    """The effect's parameters that best replay ``exp`` on ``samples`` (a boolean mask;
+    default all): grid start, then bounded least squares on the normalised residual.
+    The replay runs over all of ``exp``; only the residual is masked, so nothing of the
+    other samples' measurements enters (open and closed loop replay the model, and a
+    shooting segment starts from its own first sample)."""
     scaling = _Scaling(effect)
     setup = setup.for_fitting(exp)
 
     def residual(z):
         r = normalised_residual(model, exp, setup.run(model, exp, effect, scaling.theta(z)))
+        if samples is not None:
+            r = r[samples]
         # A replay that diverges is a bad fit, not a failure: its residual is capped.
         return np.clip(np.nan_to_num(r.ravel(), nan=1e3, posinf=1e3, neginf=-1e3), -1e3, 1e3)
 
@@ -326,7 +345,10 @@ def _pick(candidates: list[Candidate], nominal_nrmse: float) -> Candidate | None
     best = eligible[0]
     ties = [c for c in eligible
             if c.validation_gap_closed >= best.validation_gap_closed * (1.0 - PARSIMONY)]
-    return min(ties, key=lambda c: (len(c.effect.param_names), -c.validation_gap_closed))
+    # Among those the validation part cannot tell apart, the fewest parameters, then what
+    # the fitted part says (a friction at the link and its share at a motor validate alike
+    # on a short run; the data fitted on still tell them apart, HOLDOUT must not).
+    return min(ties, key=lambda c: (len(c.effect.param_names), -c.train_gap_closed))
 
 
 @dataclass(frozen=True)
@@ -335,9 +357,9 @@ class _Fitting:
     TRAIN and scored there, on the validation part and on HOLDOUT (in that order).
 
     ``parts`` are (experiment, samples) pairs, samples a boolean mask or None for all:
-    the validation part is TRAIN replayed from its start, scored on its last samples
-    only, so that it starts from the state the replay reached, not from one estimated
-    from the measurements mid-motion (quantized positions' rates would not replay)."""
+    both parts of TRAIN are TRAIN replayed whole and scored on their own samples, so a
+    block starts from the state the replay reached, not from one estimated from the
+    measurements mid-motion (quantized positions' rates would not replay)."""
 
     model: GapModel
     parts: tuple
@@ -363,7 +385,8 @@ class _Fitting:
         """What a worker sends back (plain values: effects hold closures)."""
         effect = self.effects[index]
         with np.errstate(all="ignore"):
-            theta = fit(self.model, self.parts[0][0], effect, self.setup)
+            exp, samples = self.parts[0]
+            theta = fit(self.model, exp, effect, self.setup, samples)
             closed = self.gaps_closed(effect, theta)
         return (dict(zip(effect.param_names, map(float, theta))), *closed,
                 _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)))
@@ -386,6 +409,12 @@ def _fitted_in_worker(index: int) -> tuple:
     return _worker_fitting.fitted(index)
 
 
+def _intervals(t: np.ndarray, mask: np.ndarray) -> list[list[float]]:
+    """The [start, end] times [s] of the runs of True in ``mask``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(int), [0]])))
+    return [[float(t[a]), float(t[b - 1])] for a, b in zip(edges[::2], edges[1::2])]
+
+
 def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: float = 0.5,
              progress: Callable[[str], None] = lambda message: None, method: str = "auto",
              controller: PidSpec | None = None, effects: list[Effect] | None = None,
@@ -400,9 +429,10 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     """
     if not 0.0 < validation < 1.0:
         raise ValueError(f"validation = {validation}: expected a share of TRAIN in (0, 1).")
-    split = train.t[-1] * (1.0 - validation)
-    fitting_part = train.window(0.0, split)
-    train.window(split, train.t[-1] + train.dt)        # refused when too short
+    validating = validation_blocks(train.t, validation)
+    if validating.sum() < 10 or (~validating).sum() < 10:
+        raise ValueError(f"{train.source}: {train.t[-1]:.2f} s is too short to hold out "
+                         f"{validation:.0%} of it in {VALIDATION_BLOCK} s blocks.")
     setup = choose_replay(model, train, method, horizon, controller, holdout)
     progress(f"replay: {setup.method}" + (f", horizon {setup.horizon} s"
                                           if setup.method == "multiple_shooting" else ""))
@@ -422,8 +452,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     if effects is None:
         effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
                           spans, train.dt / model.substeps, peaks)
-    fitting = _Fitting(model, ((fitting_part, None), (train, train.t >= split),
-                               (holdout, None)), setup, effects)
+    fitting = _Fitting(model, ((train, ~validating), (train, validating), (holdout, None)),
+                       setup, effects)
     fitting = dataclasses.replace(fitting,
                                   nominal_rms=tuple(_rms(r) for r in fitting.residuals()))
     candidates = []
@@ -487,12 +517,14 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
         "verdict": ({"effect": best.effect.name, "location": best.effect.location,
                      "gap_closed": float(verdict_gap),
                      "selection_gap_closed": best.validation_gap_closed,
+                     "confirmed": bool(verdict_gap >= MIN_GAP_CLOSED),
                      "params": dict(zip(best.effect.param_names, map(float, verdict_theta)))}
                     if best is not None else
                     {"effect": "none", "location": "", "gap_closed": 0.0,
                      "selection_gap_closed": 0.0}),
-        "roles": {"fit": [0.0, float(fitting_part.t[-1])],       # TRAIN's time [s]
-                  "validation": [float(split), float(train.t[-1])]},
+        "roles": {"validation_share": float(validating.mean()),
+                  "validation_block": VALIDATION_BLOCK,
+                  "validation": _intervals(train.t, validating)},     # TRAIN's time [s]
         "replay": {"method": setup.method, "horizon": setup.horizon,
                    "smoothing": setup.smoothing,
                    "rates": ("table" if setup.table_rates and has_table_rates(model, train)

@@ -77,13 +77,13 @@ def _figures(result: dict, series: dict):
     fig, ax = plt.subplots(figsize=(8, 0.3 * len(ranked) + 1.2))
     labels = [f"{c['effect']} @ {c['location']}" + (" (at bound)" if c["at_bound"] else "")
               + (" (negligible)" if c.get("negligible") else "") for c in ranked]
-    values = [max(c["holdout_gap_closed"], -0.2) if np.isfinite(c["holdout_gap_closed"])
+    values = [max(c["validation_gap_closed"], -0.2) if np.isfinite(c["validation_gap_closed"])
               else -0.2 for c in ranked]
     colours = ["C3" if c["effect"] == verdict and c["location"] == result["verdict"]["location"]
                else "C7" for c in ranked]
     ax.barh(range(len(ranked))[::-1], values, color=colours)
     ax.set_yticks(range(len(ranked))[::-1], labels, fontsize=7)
-    ax.set_xlabel("holdout gap closed")
+    ax.set_xlabel("validation gap closed (TRAIN's part not fitted on: what ranks them)")
     ax.axvline(0.0, color="k", lw=0.5)
     figures["ranking"] = fig
     for fig in figures.values():
@@ -114,10 +114,13 @@ def write_report(result: dict, series: dict, out: Path) -> list[Path]:
     verdict = result["verdict"]
     headline = ("no unmodelled effect earns its parameters" if verdict["effect"] == "none" else
                 f"{verdict['effect']} at {verdict['location']} closes "
-                f"{100 * verdict['gap_closed']:.0f} % of the holdout gap")
+                f"{100 * verdict['gap_closed']:.0f} % of the holdout gap (chosen on TRAIN's "
+                f"validation part, {100 * verdict['selection_gap_closed']:.0f} % there)"
+                + ("" if verdict["confirmed"] else "; not confirmed by the holdout"))
     rows = "".join(
         f"<tr><td>{i}</td><td>{html.escape(c['effect'])}</td><td>{html.escape(c['location'])}"
-        f"</td><td>{c['train_gap_closed']:.3f}</td><td>{c['holdout_gap_closed']:.3f}</td>"
+        f"</td><td>{c['train_gap_closed']:.3f}</td><td>{c['validation_gap_closed']:.3f}</td>"
+        f"<td>{c['holdout_gap_closed']:.3f}</td>"
         f"<td>{html.escape(json.dumps({k: round(v, 6) for k, v in c['params'].items()}))}</td>"
         f"<td>{'at bound ' + ', '.join(c['at_bound']) if c['at_bound'] else ''}"
         f"{' negligible' if c.get('negligible') else ''}</td></tr>"
@@ -144,7 +147,7 @@ Block: {html.escape(result['localization']['block'])}.</p>
 <table><tr><th>regime</th><th>time share</th><th>residual share</th></tr>{regimes}</table>
 <h2>Candidates, best first</h2>
 <table><tr><th>#</th><th>effect</th><th>location</th><th>train gap closed</th>
-<th>holdout gap closed</th><th>parameters</th><th>flags</th></tr>{rows}</table>
+<th>validation gap closed</th><th>holdout gap closed</th><th>parameters</th><th>flags</th></tr>{rows}</table>
 {images}
 </body></html>
 """
