@@ -132,8 +132,9 @@ def motor_side_load(t: np.ndarray, alpha: np.ndarray, torque: np.ndarray,
 
     with ``torque`` the commanded motor torque of each sample period [N m] (held over
     the period that ends at the sample; the law holds at the sample with the mean of
-    the two periods it joins). Every term goes through the same Savitzky-Golay filter
-    (cubic, ``window`` samples, odd), so the result is that filter applied to F, exactly:
+    the two periods it joins; alpha' and alpha'' are central differences). Every term
+    goes through the same filter (:func:`smooth`, ``window`` samples, odd), so the result
+    is that filter applied to F, exactly:
     a position servo on 14-bit encoders moves its torque by some 1 N of element force per
     count, which the motor's acceleration answers within a millisecond, far faster than
     any estimate of alpha'' can follow, but the filtered balance holds whatever the
@@ -195,11 +196,11 @@ def identify_offline(t: np.ndarray, theta: np.ndarray, alpha: np.ndarray,
         The element's force if known otherwise (:func:`motor_side_load`); default: from
         the link's balance (:func:`element_load`).
     smoothing : int
-        When ``force`` went through a Savitzky-Golay filter of this many samples
-        (:func:`motor_side_load`'s ``window``), the regressors go through the same one and
-        eps' is that filter's derivative: F is linear in k and b, so the fit stays exact,
-        and the encoders' counts in eps average out. 0: the regressors as they are, eps'
-        from the adaptive window.
+        When ``force`` went through :func:`smooth` of this many samples
+        (:func:`motor_side_load`'s ``window``), the regressors (eps' a central difference)
+        go through the same filter: F is linear in k and b, so the fit stays exact, and
+        the encoders' counts in eps average out. 0: the regressors as they are, eps' from
+        the adaptive window.
     shape : (float, float), optional
         gamma [1/m] and eps_0 known already (from another fit): only k and b are fitted.
     """
