@@ -136,3 +136,32 @@ def test_the_chapter_6_divergence_needs_the_inertias_read_about_the_axes():
     assert case_study(axis_reading(p), 1.0, 11.0)["diverged"] > 10.0
     for params, d in ((p, 1.0), (p, 8.0), (axis_reading(p), 8.0)):
         assert case_study(params, d, 11.0)["diverged"] is None
+
+
+def test_a_device_runs_in_realtime_and_says_what_the_chain_kept(tmp_path):
+    """`demo rig --realtime`: the rig's graph as deployed (scripts/dlr_graph.sh, its own
+    processes), then its summary from the recording with the readings a second and the
+    supervisor's verdict. How many readings this machine keeps is not asserted (its
+    load decides); that the run ends, every process with it, and says so is."""
+    import sys
+
+    from graph_helpers import run_to_end
+
+    out = tmp_path / "rig"
+    result = run_to_end([sys.executable, "-m", "ubhand_bringup.device_demo", "rig",
+                         "--realtime", "--duration", "20", "--out", str(out)],
+                        timeout=300, cwd=ROOT)
+    assert result.returncode in (0, 1), result.stderr[-3000:]   # 1: the supervisor faulted
+    assert "tendon-sheath rig, realtime (rig)" in result.stdout
+    assert re.search(r"realtime +\d+ readings a second \(1000 asked\)", result.stdout)
+    assert "supervisor" in result.stdout and (out / "metadata.yaml").is_file()
+
+
+def test_realtime_is_refused_in_one_line_where_it_does_not_apply(capfd, monkeypatch):
+    from ubhand_bringup.device_demo import main as demo
+
+    monkeypatch.chdir(ROOT)
+    for device in ("two_link", "glove", "identification"):
+        assert demo([device, "--realtime"]) == 2
+        err = capfd.readouterr().err
+        assert err.count("\n") == 1 and f"demo {device} --realtime:" in err
