@@ -22,6 +22,12 @@ def _bad_csv(tmp_path):
     return path
 
 
+def _good_csv(tmp_path):
+    path = tmp_path / "run.csv"
+    path.write_text("t,u,q\n" + "".join(f"{0.01 * i:.2f},0.0,0.0\n" for i in range(50)))
+    return path
+
+
 @pytest.mark.parametrize("command, argv, words", [
     (dlr_demo, ["--config", "no/such/file.yaml"], ["no/such/file.yaml", "Fix"]),
     (hand_demo, ["--config", "no/such/file.yaml"], ["no/such/file.yaml", "Fix"]),
@@ -30,6 +36,8 @@ def _bad_csv(tmp_path):
      ["bad.csv", "row"]),
     (sim2real, ["diagnose", "missing.csv", "--holdout", "missing.csv", "--model", "drive"],
      ["missing.csv"]),
+    (sim2real, ["diagnose", "{run}", "--holdout", "{run}", "--model", "drive"],
+     ["run.csv", "the same file", "Fix"]),
     (ubhand_urdf, ["--description", "no/such/hand.yaml"], ["no/such/hand.yaml", "Fix"]),
 ])
 def test_a_bad_file_exits_2_with_a_message(command, argv, words, tmp_path, capsys,
@@ -39,7 +47,8 @@ def test_a_bad_file_exits_2_with_a_message(command, argv, words, tmp_path, capsy
     for name in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE"):
         monkeypatch.setenv(name, os.environ[name])
     argv = [a.replace("{bad}", str(_bad_trajectory(tmp_path))).replace(
-        "{csv}", str(_bad_csv(tmp_path))) for a in argv]
+        "{csv}", str(_bad_csv(tmp_path))).replace("{run}", str(_good_csv(tmp_path)))
+        for a in argv]
     assert command(argv) == 2
     err = capsys.readouterr().err
     for word in words:

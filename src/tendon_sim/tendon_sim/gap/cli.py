@@ -81,6 +81,10 @@ def _diagnose(args) -> int:
             *model.inputs, *model.outputs) else []
         train = _load(args.train, model, columns, extra)
         holdout = _load(args.holdout, model, columns, extra)
+        if Path(args.train).resolve() == Path(args.holdout).resolve():
+            raise ConfigError(f"TRAIN and --holdout are the same file ({args.train}): the "
+                              f"verdict would be checked on the run it was chosen on. Fix: "
+                              f"give another run as --holdout.")
         if args.replay == "closed_loop" and controller is None:
             raise ConfigError("--replay closed_loop needs a controller in --params.")
     except (ConfigError, DataError) as error:
@@ -156,12 +160,15 @@ def main(argv=None) -> int:
     run = commands.add_parser(
         "diagnose", help="diagnose TRAIN against its nominal model",
         description="Replays TRAIN and HOLDOUT through the nominal model and looks for the "
-                    "unmodelled effect that closes the gap: each candidate is fitted on "
-                    "TRAIN and scored on HOLDOUT, another run.")
-    run.add_argument("train", help="CSV table or recorder MCAP: the data effects are fitted on")
+                    "unmodelled effect that closes the gap. Each candidate effect is fitted "
+                    "on TRAIN but for 30 % of it (0.5 s blocks spread over the run), the "
+                    "verdict is the one that closes most of those blocks' gap, and what it "
+                    "closes of HOLDOUT, another run that chose nothing, is the figure "
+                    "reported. The models, their signals and equations: docs/sim2real.md.")
+    run.add_argument("train", help="CSV table or recorder MCAP: the run effects are fitted "
+                                   "on and chosen on")
     run.add_argument("--holdout", required=True,
-                     help="CSV table or recorder MCAP of another run: the data they are "
-                          "scored on")
+                     help="CSV table or recorder MCAP of another run: the verdict's figure")
     run.add_argument("--model", required=True,
                      help="nominal model: one of the built-in ones (" + ", ".join(MODELS)
                           + ") or package.module:attr of your own")
