@@ -354,39 +354,36 @@ def _pick(candidates: list[Candidate], nominal_nrmse: float) -> Candidate | None
 @dataclass(frozen=True)
 class _Fitting:
     """One diagnosis's candidate fits: effect ``index`` fitted on the fitting part of
-    TRAIN and scored there, on the validation part and on HOLDOUT (in that order).
+    TRAIN (``validating`` False) and scored there, on the validation part and on HOLDOUT
+    (in that order).
 
-    ``parts`` are (experiment, samples) pairs, samples a boolean mask or None for all:
-    both parts of TRAIN are TRAIN replayed whole and scored on their own samples, so a
-    block starts from the state the replay reached, not from one estimated from the
-    measurements mid-motion (quantized positions' rates would not replay)."""
+    Both parts of TRAIN come from one replay of TRAIN whole, scored on each part's own
+    samples, so a validation block starts from the state the replay reached, not from one
+    estimated from the measurements mid-motion (quantized positions' rates would not
+    replay). ``nominal_rms``: the nominal replay's RMS residual on the three parts."""
 
     model: GapModel
-    parts: tuple
+    train: Experiment
+    validating: np.ndarray
+    holdout: Experiment
     setup: ReplaySetup
     effects: list
-    nominal_rms: tuple[float, float, float] = ()
-
-    def residuals(self, effect: Effect | None = None, theta=None) -> list[np.ndarray]:
-        """The normalised residual on each part's samples."""
-        out = []
-        for exp, samples in self.parts:
-            r = normalised_residual(self.model, exp, self.setup.run(self.model, exp, effect,
-                                                                   theta))
-            out.append(r if samples is None else r[samples])
-        return out
+    nominal_rms: tuple[float, float, float]
 
     def gaps_closed(self, effect: Effect, theta: np.ndarray) -> list[float]:
         """1 - RMS(residual with the effect) / RMS(nominal residual) on each part."""
-        return [1.0 - _rms(r) / rms
-                for r, rms in zip(self.residuals(effect, theta), self.nominal_rms)]
+        r_train = normalised_residual(self.model, self.train, self.setup.run(
+            self.model, self.train, effect, theta))
+        r_holdout = normalised_residual(self.model, self.holdout, self.setup.run(
+            self.model, self.holdout, effect, theta))
+        parts = (r_train[~self.validating], r_train[self.validating], r_holdout)
+        return [1.0 - _rms(r) / rms for r, rms in zip(parts, self.nominal_rms)]
 
     def fitted(self, index: int) -> tuple:
         """What a worker sends back (plain values: effects hold closures)."""
         effect = self.effects[index]
         with np.errstate(all="ignore"):
-            exp, samples = self.parts[0]
-            theta = fit(self.model, exp, effect, self.setup, samples)
+            theta = fit(self.model, self.train, effect, self.setup, ~self.validating)
             closed = self.gaps_closed(effect, theta)
         return (dict(zip(effect.param_names, map(float, theta))), *closed,
                 _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)))
@@ -425,7 +422,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     ``series``, when given, is filled with what the report plots: the holdout's time,
     measured outputs and inputs, the nominal and the verdict's replays, and the regimes.
     ``jobs`` > 1 fits the candidates in that many forked processes. ``validation``
-    (0 < share < 1) is the end of TRAIN held out of the fits to choose the verdict.
+    (0 < share < 1) is the share of TRAIN held out of the fits, in blocks
+    (:func:`validation_blocks`), to choose the verdict.
     """
     if not 0.0 < validation < 1.0:
         raise ValueError(f"validation = {validation}: expected a share of TRAIN in (0, 1).")
@@ -452,10 +450,9 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     if effects is None:
         effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
                           spans, train.dt / model.substeps, peaks)
-    fitting = _Fitting(model, ((train, ~validating), (train, validating), (holdout, None)),
-                       setup, effects)
-    fitting = dataclasses.replace(fitting,
-                                  nominal_rms=tuple(_rms(r) for r in fitting.residuals()))
+    fitting = _Fitting(model, train, validating, holdout, setup, effects,
+                       (_rms(nominal_train[~validating]), _rms(nominal_train[validating]),
+                        rms_holdout))
     candidates = []
     if jobs > 1 and len(effects) > 1:
         import multiprocessing
@@ -474,20 +471,21 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     candidates.sort(key=lambda c: c.validation_gap_closed
                     if np.isfinite(c.validation_gap_closed) else -np.inf, reverse=True)
     best = _pick(candidates, fitting.nominal_rms[1])
-    verdict_theta = None
+    verdict_theta = verdict_replay = None
     if best is not None:
         progress(f"chosen on validation: {best.effect.name} at {best.effect.location}; "
                  f"fitted again on all of TRAIN")
         with np.errstate(all="ignore"):
             verdict_theta = fit(model, train, best.effect, setup)
-            verdict_gap = fitting.gaps_closed(best.effect, verdict_theta)[2]
+            verdict_replay = setup.run(model, holdout, best.effect, verdict_theta)
+            verdict_gap = 1.0 - _rms(normalised_residual(model, holdout, verdict_replay)
+                                     ) / fitting.nominal_rms[2]
     if series is not None:
         series.update(
             t=holdout.t, outputs=model.outputs, inputs=model.inputs,
             measured=stack(holdout, model.outputs), input_values=stack(holdout, model.inputs),
             nominal=holdout_replay,
-            best=(setup.run(model, holdout, best.effect, verdict_theta)
-                  if best is not None else None),
+            best=verdict_replay,
             regimes=regime_masks(model, holdout, setup.table_rates),
             rates=measured_rates(model, holdout, setup.smoothing, setup.table_rates))
     channel_energy = np.nansum(nominal_holdout ** 2, axis=0)
