@@ -202,7 +202,7 @@ def tracking_summary(path: Path, params, settle: float = 0.5) -> dict:
             "theta_final": float(np.mean(np.abs(e_theta[tail]))),
             "stiffness_rms": float(np.sqrt(np.mean(e_s ** 2))),
             "stiffness_final": float(np.mean(np.abs(e_s[tail]))),
-            "gaps": int(np.sum(np.abs(np.diff(measured[:, 0]) - 1e-3) > 1e-6))}
+            "gaps": sample_gaps(measured[:, 0])}
 
 
 
@@ -232,7 +232,9 @@ def _read_streams(path: Path) -> dict[str, tuple[np.ndarray, list[str], dict]]:
     return streams
 
 
-def _sample_gaps(stamps: np.ndarray) -> int:
+def sample_gaps(stamps: np.ndarray) -> int:
+    """How many intervals between consecutive 1 ms readings (stamps [s], shape (m,))
+    are not 1 ms."""
     return int(np.sum(np.abs(np.diff(stamps) - 1e-3) > 1e-6))
 
 
@@ -247,7 +249,7 @@ def rig_summary(path: Path, settle: float = 0.5) -> tuple[dict, list[str]]:
     t_out = fields["effort"][valid, names.index("x_load")]
     target = set_fields["position"][index[valid], set_names.index("tension")]
     error, tail = t_out - target, t[valid] >= t[valid][-1] - settle
-    summary = {"duration": float(t[-1] - t[0]), "gaps": _sample_gaps(t)}
+    summary = {"duration": float(t[-1] - t[0]), "gaps": sample_gaps(t)}
     return summary, [
         f"  tension tracking    T_out against the set-point: RMS {np.sqrt(np.mean(error ** 2)):.3f} N, "
         f"max {np.max(np.abs(error)):.3f} N, final {np.mean(np.abs(error[tail])):.4f} N"]
@@ -268,7 +270,7 @@ def pendulum_summary(path: Path, caught: float = 0.2, settle: float = 0.5
     else:
         caught_at = f"not caught (|theta| {abs(theta[-1]):.2f} rad at the end)"
     tail = t >= t[-1] - settle
-    summary = {"duration": float(t[-1] - t[0]), "gaps": _sample_gaps(t)}
+    summary = {"duration": float(t[-1] - t[0]), "gaps": sample_gaps(t)}
     return summary, [
         f"  pendulum            {caught_at}; final |theta| {np.mean(np.abs(theta[tail])):.4f} rad",
         f"  arm                 largest |alpha| {np.max(np.abs(alpha)):.2f} rad"]

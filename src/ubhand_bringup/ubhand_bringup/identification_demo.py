@@ -18,7 +18,7 @@ import numpy as np
 
 from node_support.core.bag import bag_file
 
-from .demo import demo_arguments, run_graph, start_demo
+from .demo import demo_arguments, run_graph, sample_gaps, start_demo
 
 SPREADS = {"k": 0.10, "b": 0.10, "gamma": 0.01}      # Table 5.2's percent errors
 OFFLINE = (("both", "offline, both loads"), ("joint", "offline, link side"),
@@ -49,13 +49,6 @@ def read_estimates(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.array(stamps), np.array(values).reshape(-1, 4)
 
 
-def read_pull_up_stamps(path: Path) -> np.ndarray:
-    """The stamps [s] of the recording's ``motor_states``."""
-    from ubhand_control.identify import read_pull_up
-
-    return read_pull_up(bag_file(path))[0]
-
-
 def _row(label: str, values, truth) -> str:
     cells = [f"{v:9.3f} ({100 * (v / t - 1):+6.1f} %)" for v, t in zip(values, truth)]
     within = all(abs(v / t - 1) <= s for v, t, s in zip(values, truth, SPREADS.values()))
@@ -63,16 +56,18 @@ def _row(label: str, values, truth) -> str:
                                                    else "")
 
 
-def _plot(path: Path, recording: Path, params, estimate, online) -> None:
+def _plot(path: Path, run: tuple, params, estimate, online) -> None:
+    """The run (:func:`ubhand_control.identify.read_pull_up`'s arrays) with the offline
+    ``estimate`` and the ``online`` estimates, as a PNG at ``path``."""
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
     from ubhand_control.core.identification import compression, motor_side_load, smooth
-    from ubhand_control.identify import read_pull_up
 
-    t, theta, alpha, torque = read_pull_up(bag_file(recording))
+    t, theta, alpha, torque = run
+    torque = torque.copy()
     torque[0] = torque[1]
     force = motor_side_load(t, alpha, torque, params, 81)
     eps = compression(theta, alpha, params)
@@ -105,7 +100,7 @@ def main(argv=None) -> int:
         return 2
     domain, config, sections, output = start.domain, start.config, start.sections, start.output
     from ubhand_control.core.trajectory import load_trajectory
-    from ubhand_control.identify import identify_recording
+    from ubhand_control.identify import identify_pull_up, load_pull_up
     from ubhand_description.core.dlr_joint import load_dlr_joint
     from ubhand_description.core.validation import ConfigError
 
@@ -130,9 +125,16 @@ def main(argv=None) -> int:
     truth = (plant.k, plant.b, plant.gamma)
     lines = [_row("Table 5.2 (offline)", (table.k, table.b, table.gamma), truth)]
     estimates, samples = {}, 0
+    try:
+        recorded, unread = load_pull_up(output), ""   # read once: the fits and the plot
+    except ValueError as error:
+        recorded, unread = None, str(error)
     for load, label in OFFLINE:
         try:
-            estimates[load], samples = identify_recording(output, plant, load)
+            if recorded is None:
+                raise ValueError(unread)
+            estimates[load], samples = identify_pull_up(recorded, plant, load,
+                                                        source=str(output))
             e = estimates[load]
             lines.append(_row(label, (e.k, e.b, e.gamma), truth))
         except ValueError as error:
@@ -147,14 +149,13 @@ def main(argv=None) -> int:
     plot = output.with_name(output.name + "-identification") / "identification.png"
     if "both" in estimates and len(online[0]):
         plot.parent.mkdir(parents=True, exist_ok=True)
-        _plot(plot, output, plant, estimates["both"], online)
+        _plot(plot, recorded, plant, estimates["both"], online)
     settings = sections["element_identification"].get("ros__parameters", {})
     initial = settings.get("initial")
     start = (f"from k {initial[0]}, b {initial[1]}, gamma {initial[2]}" if initial
              else "from Table 5.2's values")
     method = settings.get("method", "two_stage")
-    stamps = read_pull_up_stamps(output)
-    gaps = int(np.sum(np.abs(np.diff(stamps) - 1e-3) > 1e-6))
+    gaps = sample_gaps(recorded[0]) if recorded is not None else 0
     print(f"""
 DLR joint identification (thesis 5.6), lockstep simulation: {duration:.2f} s simulated in {run.wall:.1f} s wall ({duration / run.wall:.2f}x realtime)
   simulated element   k {plant.k} N, b {plant.b} N s/m, gamma {plant.gamma} 1/m (Table 5.3); errors against it

@@ -24,24 +24,29 @@ SCRIPT = Path("scripts/dlr_graph.sh")     # from the repository root, as the con
 STARTUP = 8.0           # [s]: start-up before the first reading (measured: 8 s on 2 busy cores)
 
 
-def _supervision(path: Path) -> tuple[list[bool], str]:
-    """The supervisor's ``enable`` announcements in a recording, in order, and the first
-    reason it gave for a fault on ``diagnostics`` ('' if none)."""
+def _realtime_record(path: Path) -> tuple[np.ndarray, list[bool], str]:
+    """From a recording, in one pass: the stamps [s] of ``motor_states`` (sorted), the
+    supervisor's ``enable`` announcements in order, and the first reason it gave for a
+    fault on ``diagnostics`` ('' if none)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    enables, reason = [], ""
+    from node_support import stamp_seconds
+
+    stamps, enables, reason = [], [], ""
     with open(bag_file(path), "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(
-                topics=["/enable", "/diagnostics"]):
-            if channel.topic == "/enable":
+                topics=["/motor_states", "/enable", "/diagnostics"]):
+            if channel.topic == "/motor_states":
+                stamps.append(stamp_seconds(msg.header.stamp))
+            elif channel.topic == "/enable":
                 enables.append(msg.data)
-                continue
-            for status in msg.status:
-                if not reason and status.name.startswith("supervisor") and status.level >= 2:
-                    reason = status.message
-    return enables, reason
+            elif not reason:
+                reason = next((status.message for status in msg.status
+                               if status.name.startswith("supervisor")
+                               and status.level >= 2), "")
+    return np.sort(stamps), enables, reason
 
 
 def run(device: str, config: str, duration: float | None, output: Path) -> int:
@@ -79,7 +84,7 @@ def run(device: str, config: str, duration: float | None, output: Path) -> int:
         print(f"error: the graph script ended with {process.returncode} and no recording "
               f"at {output}.", file=sys.stderr)
         return 2
-    stamps = _reading_stamps(output)
+    stamps, enables, reason = _realtime_record(output)
     if len(stamps) < 100:
         print(f"error: {len(stamps)} readings recorded in {duration:g} s: the chain started "
               f"too late for a summary. Fix: a longer --duration (start-up here: some "
@@ -98,9 +103,8 @@ def run(device: str, config: str, duration: float | None, output: Path) -> int:
     else:
         summary, lines = SUMMARIES[device_kind](output)
         title = TITLES[device_kind]
-    span = stamps[-1] - stamps[0] if len(stamps) > 1 else 0.0
+    span = stamps[-1] - stamps[0]
     gaps = int(np.sum(np.diff(stamps) > 1.5e-3))
-    enables, reason = _supervision(output)
     faulted = bool(enables) and not enables[-1]
     supervisor = ("outputs enabled to the end" if enables and enables[-1] else
                   f"outputs disabled: {reason or 'a fault'}" if enables else
@@ -113,15 +117,3 @@ def run(device: str, config: str, duration: float | None, output: Path) -> int:
   recording           {output}/""")
     return 1 if faulted or not enables else 0
 
-
-def _reading_stamps(path: Path) -> np.ndarray:
-    """Stamps [s] of the recording's ``motor_states``, in order."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    from node_support import stamp_seconds
-
-    with open(bag_file(path), "rb") as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        return np.sort([stamp_seconds(msg.header.stamp) for _, _, _, msg in
-                        reader.iter_decoded_messages(topics=["/motor_states"])])

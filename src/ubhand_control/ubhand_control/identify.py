@@ -69,25 +69,33 @@ COUNT = 2 * np.pi / 16384      # [rad]: one count of the 14-bit encoders
 LOADS = ("both", "joint", "motor")
 
 
-def identify_recording(path: Path, params, load: str = "both", window: int = 41,
-                       smoothing: int = 81, noise: float = COUNT, skip: float = 1.0):
-    """The alpha element of a recorded pull-up run (the module docstring): its
-    :class:`..core.identification.ElementEstimate` and the number of samples read.
+def load_pull_up(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`read_pull_up` of a bag folder or ``.mcap`` file; ValueError (with the fix)
+    when there is none."""
+    try:
+        recording = bag_file(path)
+    except FileNotFoundError as error:
+        raise ValueError(f"{error}. Fix: give the run's bag folder or .mcap file.") from None
+    return read_pull_up(recording)
+
+
+def identify_pull_up(run: tuple, params, load: str = "both", window: int = 41,
+                     smoothing: int = 81, noise: float = COUNT, skip: float = 1.0,
+                     source: str = "the run"):
+    """The alpha element of a pull-up run read by :func:`read_pull_up` (the module
+    docstring): its :class:`..core.identification.ElementEstimate` and the number of
+    samples fitted.
 
     ``skip`` [s] of the start are left out (outputs enabled, the element taking up: the
-    thesis starts at 1 s). Raises ValueError naming what is wrong with the file or the
-    options, and how to fix it.
+    thesis starts at 1 s). Raises ValueError naming what is wrong with the run
+    (``source``) or the options, and how to fix it.
     """
     from .core.identification import identify_offline, motor_side_load
 
     if params.g <= 0.0:
         raise ValueError("the description's g is 0: the pull-up run needs gravity as its "
                          "load. Fix: give --description with the joint's g.")
-    try:
-        recording = bag_file(path)
-    except FileNotFoundError as error:
-        raise ValueError(f"{error}. Fix: give the run's bag folder or .mcap file.") from None
-    t, theta, alpha, torque = read_pull_up(recording)
+    t, theta, alpha, torque = run
     keep = t >= t[0] + skip
     t, theta, alpha, torque = t[keep], theta[keep], alpha[keep], torque[keep]
     checked = {"joint": [("--window", window)], "motor": [("--smoothing", smoothing)],
@@ -103,7 +111,7 @@ def identify_recording(path: Path, params, load: str = "both", window: int = 41,
                                     acceleration_window=window)
     if load in ("motor", "both"):
         if np.isnan(torque).any():
-            raise ValueError(f"{path}: {int(np.isnan(torque).sum())} samples have no "
+            raise ValueError(f"{source}: {int(np.isnan(torque).sum())} samples have no "
                              f"motor_command naming alpha; --load {load} needs every one. "
                              f"Fix: record motor_command, or use --load joint.")
         estimate = identify_offline(
@@ -137,8 +145,9 @@ def main(argv=None) -> int:
 
     try:
         params = load_dlr_joint(args.description).params
-        estimate, samples = identify_recording(args.recording, params, args.load, args.window,
-                                               args.smoothing, args.noise, args.skip)
+        estimate, samples = identify_pull_up(load_pull_up(args.recording), params, args.load,
+                                             args.window, args.smoothing, args.noise,
+                                             args.skip, source=str(args.recording))
     except (ConfigError, ValueError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2

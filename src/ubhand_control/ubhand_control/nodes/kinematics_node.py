@@ -112,17 +112,15 @@ class KinematicsNode(Node):
         self._setpoint = None
         self._last_good = None
         self._lockstep = is_lockstep(self)
+        motors = self.config["device"] == "dlr_joint" and self.config["dlr_setpoints"] == "motors"
+        self._setpoint_names = (ACTUATOR_NAMES["dlr_joint"] if motors
+                                else SETPOINT_NAMES[self.config["device"]])
         self._stamp = None
         if not self._lockstep:
             self.create_timer(self.config["period"], self._cycle)
 
-    def _setpoint_names(self) -> tuple[str, ...]:
-        if self.config["device"] == "dlr_joint" and self.config["dlr_setpoints"] == "motors":
-            return ACTUATOR_NAMES["dlr_joint"]
-        return SETPOINT_NAMES[self.config["device"]]
-
     def _on_setpoint(self, msg: JointState) -> None:
-        values, reason = read_joint_state(msg, self._setpoint_names(),
+        values, reason = read_joint_state(msg, self._setpoint_names,
                                           ("position", "velocity"))
         if values is None:
             self.status.counters["rejected_setpoints"] += 1
