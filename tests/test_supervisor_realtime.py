@@ -13,6 +13,7 @@ import time
 
 import pytest
 import rclpy
+import rclpy.time
 from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
@@ -36,18 +37,31 @@ LATE_TOLERANCE = 0.05
 ANSWER_DELAY = 0.2         # [s]: a task that answers each sample 200 ms late
 
 
+STREAMS = ("motor_states", "motor_command", "setpoint", "actuator_setpoint")
+SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
+SAMPLE_FIELDS = {
+    "motor_states": dict(names=("theta", "alpha", "beta"),
+                         position=[0.05, REST.alpha, REST.beta]),
+    "motor_command": dict(names=("alpha", "beta"), effort=[0.1, 0.1]),
+    "setpoint": dict(names=("theta", "stiffness"), position=[0.05, 100.0]),
+    "actuator_setpoint": dict(names=("alpha", "beta"), position=[REST.alpha, REST.beta])}
+# Synthetic stamps, a second before the test starts: judged at the samples' clock, not
+# the wall's, the supervisor finds them exactly 1 ms apart however slowly this runs.
+GRID_START = rclpy.time.Time(seconds=time.time() - 1.0)
+
+
 class Tasks:
     """The supervisor and the streams it watches, in one fresh Context."""
 
-    def __init__(self):
+    def __init__(self, parameters=None):
         self.context = Context()
         rclpy.init(context=self.context)
         # Timeouts far above any stall of this process: only lateness is judged here.
+        parameters = parameters or [Parameter("timeouts", value=[0.5, 0.5, 0.5, 0.5]),
+                                    Parameter("late_tolerance", value=LATE_TOLERANCE),
+                                    Parameter("late_count", value=LATE_COUNT)]
         self.supervisor = SupervisorNode(context=self.context, parameter_overrides=[
-            Parameter("use_sim_time", value=False),
-            Parameter("timeouts", value=[0.5, 0.5, 0.5, 0.5]),
-            Parameter("late_tolerance", value=LATE_TOLERANCE),
-            Parameter("late_count", value=LATE_COUNT),
+            Parameter("use_sim_time", value=False), *parameters,
             # Its own heartbeat, a 100 Hz timer on this single-threaded harness, is not
             # what is tested here; slowed, it adds nothing to the pacing above.
             Parameter("heartbeat_period", value=1.0)])
@@ -87,10 +101,24 @@ class Tasks:
     def _send(self, name, stamp, **fields):
         stream = self.supervisor.watchdog.streams[name]
         heard = stream.count
+        self._publish(name, stamp, **fields)
+        assert self.spin_until(lambda: stream.count > heard, 2.0)
+
+    def _publish(self, name, stamp, **fields):
         msg = JointState(name=list(fields.pop("names")), **fields)
         msg.header.stamp = stamp
         self.publishers[name].publish(msg)
-        assert self.spin_until(lambda: stream.count > heard, 2.0)
+
+    def publish_samples(self, start: int, count: int, streams=STREAMS) -> None:
+        """Samples ``start`` .. ``start + count - 1`` of ``streams``, stamped on a 1 ms
+        grid from ``GRID_START`` (the set-points every 4th), published without letting
+        the supervisor take any: what it finds when it was kept from its queue."""
+        for k in range(start, start + count):
+            stamp = (GRID_START + Duration(nanoseconds=k * 1_000_000)).to_msg()
+            for name in streams:
+                if name in SETPOINT_STREAMS and k % 4:
+                    continue
+                self._publish(name, stamp, **SAMPLE_FIELDS[name])
 
     def sample(self, answer_delay: float = 0.0) -> None:
         """One 1 ms sample: the bridge's reading, and the joint control task's answer,
@@ -187,3 +215,52 @@ def test_a_bridge_that_reports_late_cycles_disables_the_outputs(tasks):
     for _ in range(5):
         tasks.sample()
     assert tasks.reset().success
+
+
+@pytest.fixture
+def stamped_tasks():
+    """The supervisor as configured for the graph (1 kHz timeouts 2.5 ms, set-points
+    10.5 ms), judged on synthetic stamps only: its wall-clock check (a graph gone silent)
+    slowed far past anything this test waits."""
+    graph = Tasks([Parameter("check_period", value=30.0)])
+    yield graph
+    graph.close()
+
+
+def test_a_supervisor_kept_from_its_queue_blames_no_task(stamped_tasks):
+    """Each burst is 20 ms of samples the supervisor did not take in time: its readers
+    keep the newest message of each stream, and whichever it takes first makes the others
+    look 20 ms silent at the samples' clock until they are taken too. Every stream kept
+    its period: no fault."""
+    tasks, watchdog = stamped_tasks, stamped_tasks.supervisor.watchdog
+    sample = 0
+    for _ in range(6):
+        tasks.publish_samples(sample, 20)
+        sample += 20
+        heard = watchdog.streams["motor_states"].count
+        assert tasks.spin_until(lambda: watchdog.streams["motor_states"].count > heard
+                                and all(s.last is not None and s.last >= watchdog.streams[
+                                    "motor_states"].last - 0.004
+                                        for s in watchdog.streams.values()), 5.0)
+        for _ in range(20):
+            tasks.executor.spin_once(timeout_sec=0.001)
+    assert watchdog.armed and watchdog.fault is None, watchdog.fault
+
+
+def test_a_stream_that_stops_while_the_others_go_on_is_a_fault_at_its_timeout(
+        stamped_tasks):
+    """motor_command stops after sample 40; motor_states goes on, one sample at a time.
+    At sample 43 the command has been silent 3 ms of samples, over its 2.5 ms: the
+    fault is stamped with that sample, whatever the wall clock did meanwhile."""
+    tasks, watchdog = stamped_tasks, stamped_tasks.supervisor.watchdog
+    for k in range(41):
+        tasks.publish_samples(k, 1)
+        assert tasks.spin_until(lambda: watchdog.streams["motor_command"].count > k, 5.0)
+    assert watchdog.enabled
+    for k in range(41, 46):
+        tasks.publish_samples(k, 1, streams=("motor_states",))
+        assert tasks.spin_until(lambda: watchdog.streams["motor_states"].count > k, 5.0)
+    fault = watchdog.fault
+    assert fault is not None and fault.source == "motor_command"
+    assert fault.reason == "silent for 3.0 ms (limit 2.5 ms)"
+    assert fault.time == pytest.approx((GRID_START.nanoseconds + 43_000_000) * 1e-9, abs=1e-6)

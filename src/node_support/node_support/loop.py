@@ -168,6 +168,7 @@ def run_nodes(build: Callable[[], list], args=None) -> None:
     and the nodes are destroyed while the context still works.
     """
     import faulthandler
+    import gc
     import signal
     import sys
 
@@ -197,6 +198,12 @@ def run_nodes(build: Callable[[], list], args=None) -> None:
         executor = EventsExecutor()
         for node in nodes:
             executor.add_node(node)
+        # What start-up built (rclpy, numpy, scipy, the nodes: some 165 k objects) lives as
+        # long as the process; frozen, the collector's full passes skip it. Unfrozen, one
+        # pass took 100 ms in the chain's process, stalling its 1 kHz loop and the
+        # supervisor's heartbeat past the bridge's timeout (docs/benchmarks.md).
+        gc.collect()
+        gc.freeze()
         tasks = [n.deadline_task for n in nodes if getattr(n, "deadline_task", None)]
         if tasks:
             # A 1 kHz task in its own process: its work on absolute deadlines, the

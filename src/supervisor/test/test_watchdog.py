@@ -119,3 +119,12 @@ def test_a_fault_of_an_instant_latches_and_leaves_nothing_to_refuse_a_reset():
     assert w.active_conditions(0.002) == []
     ok, why = w.reset(0.002)
     assert ok and w.enabled, why
+
+
+def test_silent_names_the_streams_past_their_timeout_once_heard():
+    w = Watchdog({"fast": 0.0025, "slow": 0.0105, "unheard": 0.001})
+    w.heard("fast", 0.0)
+    w.heard("slow", 0.0)
+    assert w.silent(0.0025) == []                  # at the limit: not yet
+    assert w.silent(0.003) == ["fast"]
+    assert w.silent(0.011) == ["fast", "slow"]     # never heard: not silent, unarmed

@@ -47,7 +47,7 @@ trajectory:
 supervisor:
   ros__parameters:
     streams: [motor_states, motor_command, actuator_setpoint, setpoint]
-    timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
+    timeouts: [0.0025, 0.0025, 0.0105, 0.0105]
     check_period: 0.001
 
 recorder:

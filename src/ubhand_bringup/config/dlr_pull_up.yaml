@@ -54,7 +54,7 @@ supervisor:
   ros__parameters:
     description_file: config/dlr_joint_vertical.yaml
     streams: [motor_states, motor_command, actuator_setpoint, setpoint]
-    timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
+    timeouts: [0.0025, 0.0025, 0.0105, 0.0105]
     check_period: 0.001
 
 recorder:

@@ -40,7 +40,7 @@ supervisor:
   ros__parameters:
     device: pendulum
     streams: [motor_states, motor_command, actuator_setpoint, setpoint]
-    timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
+    timeouts: [0.0025, 0.0025, 0.0105, 0.0105]
     effort_limit: 10.0             # [V]
     pendulum_range: 1.5708         # a balanced pendulum beyond 90 degrees has fallen: a fault
 

@@ -47,7 +47,7 @@ supervisor:
   ros__parameters:
     device: pendulum
     streams: [motor_states, motor_command, actuator_setpoint, setpoint]
-    timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
+    timeouts: [0.0025, 0.0025, 0.0105, 0.0105]
     effort_limit: 10.0             # [V]
     arm_range: 5.0                 # [rad]; the swing-up takes the arm up to 3.9 rad out
     pendulum_range: 0.0            # any angle: it starts hanging down

@@ -64,7 +64,7 @@ supervisor:
     device: ub_hand               # tension <= 70 N, no slack tendon, motor angles in range
     streams: [motor_states, motor_command, actuator_setpoint, setpoint]
     # motor_states: each motor is read every 4 ms (one slot a cycle), the stream every 1 ms
-    timeouts: [0.0015, 0.0015, 0.0105, 0.0105]
+    timeouts: [0.0025, 0.0025, 0.0105, 0.0105]
     effort_limit: 0.42            # motor torque for 70 N on the 6 mm pulley [N m]
     slack_tension: 0.1            # a taut tendon below 0.1 N is slack [N]
 

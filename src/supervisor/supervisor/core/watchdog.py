@@ -8,7 +8,8 @@ the node feeds it arrivals and signal checks and publishes what it decides.
   realtime; in lockstep the sample being judged, once every stream has delivered what
   the chain owes for it (:mod:`.sample_barrier`).
 * In realtime (the caller gives a :class:`Lateness`), a stream is late when ``count``
-  messages in a row each arrived more than ``tolerance`` after their stamp (a task that
+  messages in a row each arrived more than ``tolerance`` after their stamp (arrival: the
+  caller's present; the realtime supervisor's is the newest stamp it has heard; a task that
   takes too long over its samples: its output carries the sample's stamp) or were
   stamped more than ``tolerance`` after the previous one's stamp plus the stream's
   period (a task that runs slow but never long enough silent for its timeout). One
@@ -112,6 +113,12 @@ class Watchdog:
         condition left that would refuse a reset."""
         self._signal_faults.pop(source, None)
         self._latch(now, source, reason)
+
+    def silent(self, now: float) -> list[str]:
+        """The streams heard before and silent at ``now`` [s] for longer than their
+        timeout."""
+        return [s.name for s in self.streams.values()
+                if s.last is not None and now - s.last > s.timeout]
 
     def active_conditions(self, now: float) -> list[tuple[str, str]]:
         """Fault conditions that hold at ``now``: (source, reason) pairs."""

@@ -18,11 +18,22 @@ latched) announces the state to everyone else; it switches nothing. An ``enable`
 supervisor did not send is a fault ("enable: ... foreign"), and ``false`` is published
 again at once.
 
-Realtime: each stream has a timeout (silence judged at the supervisor's clock); a stream
-whose messages come ``late_count`` times in a row more than ``late_tolerance`` after
-their sample or their period is late; a node in ``timing_reporters`` whose
-``late_share`` exceeds ``late_share_limit`` is a fault; the heartbeat goes out every
-``heartbeat_period``.
+Realtime: each stream has a timeout; a stream whose messages come ``late_count`` times
+in a row more than ``late_tolerance`` after their sample or their period is late; a node
+in ``timing_reporters`` whose ``late_share`` exceeds ``late_share_limit`` is a fault; the
+heartbeat goes out every ``heartbeat_period``. Each message is judged at the newest
+stamp heard on any stream (the samples' clock), not at the wall clock: on a busy machine
+this process can be kept from its queue for tens of ms, and judged at the wall clock the
+first message taken after such a delay made every other stream look silent and every
+message late; a stream that looks silent at the newest stamp has its reader looked at
+first (its newest message may still wait there, behind this one in the queue). Lateness thus means behind the newest sample (a joint control
+task answering an old one), or a stream stamped slower than its period; a bridge late
+against the wall clock reports it itself (``timing_reporters``). The wall clock judges
+only a graph gone silent altogether: checked every ``check_period`` once no message has
+come for as long, a silence latches when a second check in a row still sees it (the
+first may be this process's own delay, with messages waiting in its queue). The
+heartbeat goes out from the message path too, so that it keeps its period while the
+queue is worked off.
 
 Lockstep: stamps are the only clock. Sample t (a ``motor_states`` stamp) is judged once
 every stream has delivered what the chain owes for it (its message stamped at or after
@@ -92,8 +103,9 @@ SCHEMA = {
                               doc="lockstep: largest forward step of simulated time [s]"),
     "streams": Field("str_list", default=["motor_states", "motor_command", "actuator_setpoint",
                                           "setpoint"], doc="JointState topics to watch"),
-    "timeouts": Field("float_list", default=[0.0015, 0.0015, 0.0105, 0.0105], positive=True,
-                      doc="longest silence per stream [s]"),
+    "timeouts": Field("float_list", default=[0.0025, 0.0025, 0.0105, 0.0105], positive=True,
+                      doc="longest silence per stream [s] (the 1 kHz streams': one "
+                          "missed sample passes, two in a row do not)"),
     "periods": Field("float_list", default=[0.001, 0.001, 0.004, 0.004], positive=True,
                      doc="nominal period per stream [s]"),
     "late_tolerance": Field("float", default=0.001, positive=True,
@@ -107,7 +119,9 @@ SCHEMA = {
     "stuck_effort": Field("float", default=-1.0,
                           doc="command swing that must move a motor [N m]; negative = "
                               "10 % of effort_limit"),
-    "check_period": Field("float", default=0.001, positive=True, doc="[s]"),
+    "check_period": Field("float", default=0.001, positive=True,
+                          doc="realtime: how long without any message before the wall "
+                              "clock checks for silence, and then how often [s]"),
     "heartbeat_period": Field("float", default=0.01, positive=True,
                               doc="interval of supervisor/heartbeat, which the bridge watches "
                                   "[s]"),
@@ -172,6 +186,7 @@ class SupervisorNode(Node):
                                                                 c["late_count"]))
         self._lockstep = lockstep
         self.barrier = None
+        self._stream_readers = {}
         for name in c["streams"]:
             if lockstep:
                 # Every message kept: a supervisor that falls behind judges the same
@@ -179,8 +194,8 @@ class SupervisorNode(Node):
                 qos = stream_qos(True, writer=True)
             else:
                 qos = setpoint_qos(False) if name in SETPOINT_STREAMS else stream_qos(False)
-            self.create_subscription(JointState, name,
-                                     lambda msg, name=name: self._on_stream(name, msg), qos)
+            self._stream_readers[name] = self.create_subscription(
+                JointState, name, lambda msg, name=name: self._on_stream(name, msg), qos)
         if lockstep:
             if "motor_states" not in c["streams"]:
                 raise ConfigError(f"node '{self.get_name()}' parameters: in lockstep the "
@@ -218,14 +233,20 @@ class SupervisorNode(Node):
                               on_clock_change=False),
                 post_callback=self._on_clock_jump)
         else:
-            self.create_timer(c["check_period"], self._check)
-            self.create_timer(c["heartbeat_period"], self._beat)
+            self._present: float | None = None     # [s] the newest stamp heard
+            self._silence_suspected = False
+            self._check_timer = self.create_timer(c["check_period"], self._check)
+            self._next_beat = 0.0                   # [s] time.monotonic()
+            self._beat_timer = self.create_timer(c["heartbeat_period"], self._beat)
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_enable()
 
     def _beat(self) -> None:
         self._heartbeat_pub.publish(Header(stamp=self.get_clock().now().to_msg(),
                                            frame_id=self._verdict()))
+        if not self._lockstep:
+            self._next_beat = time.monotonic() + self.config["heartbeat_period"]
+            self._beat_timer.reset()
 
     def _verdict(self) -> str:
         return verdict_frame(self.watchdog.enabled, self.token)
@@ -303,15 +324,40 @@ class SupervisorNode(Node):
             self.barrier.add(name, stamp, msg)
             self._judge_ready()
             return
+        if not self._take(name, msg, stamp):
+            return
+        # A stream silent at the newest stamp may have its message waiting in its reader
+        # still, taken after this one (a supervisor behind on its queue; realtime readers
+        # keep the newest message each): taken now, then judged.
+        for other in self.watchdog.silent(self._present):
+            subscription = self._stream_readers[other]
+            with subscription.handle:
+                waiting = subscription.handle.take_message(subscription.msg_type,
+                                                            subscription.raw)
+            if waiting is not None:
+                self._take(other, waiting[0], stamp_nanoseconds(waiting[0].header.stamp))
+        # At once, not at the next check: this message may make its stream late.
+        self.watchdog.check(self._present)
+        self._silence_suspected = False
+        self._check_timer.reset()
+        self._publish_enable()
+        if time.monotonic() >= self._next_beat:
+            self._beat()
+
+    def _take(self, name: str, msg: JointState, stamp: int) -> bool:
+        """Realtime: one message of stream ``name`` stamped ``stamp`` [ns] heard and its
+        contents checked, at the samples' clock (module docstring: the wall clock would
+        count this process's own queue against the tasks); False when it is refused."""
         now = self._now()
         if self._from_the_future(name, stamp, round(now * 1e9)):
-            return
-        self.watchdog.heard(name, stamp * 1e-9, now)
+            return False
+        seconds = stamp * 1e-9
+        if self._present is None or seconds > self._present:
+            self._present = seconds
+        self.watchdog.heard(name, seconds, self._present)
         reason = self._limit_violation(name, msg)
         self.watchdog.signal(name, not reason, reason, now)
-        # At once, not at the next check: this message may make its stream late.
-        self.watchdog.check(now)
-        self._publish_enable()
+        return True
 
     # -- lockstep: judged sample by sample, on stamps --------------------------------
     def _judge_ready(self) -> None:
@@ -405,6 +451,11 @@ class SupervisorNode(Node):
                              f"(limit {100 * limit:.1f} %)", self._now())
 
     def _check(self) -> None:
+        """Wall clock, realtime: no message for ``check_period``. The first check after
+        the last message only suspects a silence (module docstring); the next judges it."""
+        if not self._silence_suspected:
+            self._silence_suspected = True
+            return
         self.watchdog.check(self._now())
         self._publish_enable()
 
