@@ -25,10 +25,11 @@ heartbeat goes out every ``heartbeat_period``. Each message is judged at the new
 stamp heard on any stream (the samples' clock), not at the wall clock: on a busy machine
 this process can be kept from its queue for tens of ms, and judged at the wall clock the
 first message taken after such a delay made every other stream look silent and every
-message late; a stream that looks silent at the newest stamp has its reader looked at
-first (its newest message may still wait there, behind this one in the queue). Lateness thus means behind the newest sample (a joint control
-task answering an old one), or a stream stamped slower than its period; a bridge late
-against the wall clock reports it itself (``timing_reporters``). The wall clock judges
+message late. A stream that looks silent at the newest stamp has its reader looked at
+first (its newest message may still wait there, behind this one in the queue). Lateness
+thus means behind the newest sample (a joint control task answering an old one), or a
+stream stamped slower than its period; a bridge late against the wall clock reports it
+itself (``timing_reporters``). The wall clock judges
 only a graph gone silent altogether: checked every ``check_period`` once no message has
 come for as long, a silence latches when a second check in a row still sees it (the
 first may be this process's own delay, with messages waiting in its queue). The
