@@ -1,5 +1,7 @@
-"""``sim2real diagnose TRAIN --holdout TEST --model NAME [--params FILE] [--out DIR]`` and
-``sim2real benchmark --cases N --seed S [--models ...]``.
+"""``sim2real diagnose TRAIN --holdout TEST --model NAME [--params FILE] [--out DIR]``,
+``sim2real benchmark --cases N --seed S [--models ...]``, ``sim2real models [NAME ...]``
+(each model's signals, parameters and conventions) and ``sim2real init --model NAME
+[--out FILE]`` (a nominal ``--params`` file to fill in).
 
 TRAIN and TEST are CSV experiment tables (:func:`tendon_sim.gap.data.load_csv`) or MCAP
 recordings of the project's recorder (:func:`tendon_sim.gap.data.load_mcap`). Diagnose
@@ -20,6 +22,7 @@ from ubhand_description.core.validation import ConfigError
 
 from .benchmark import SCENARIOS, benchmark
 from .data import DataError, load_csv, load_mcap
+from .descriptions import describe, nominal_yaml, unused_params
 from .diagnose import MIN_GAP_CLOSED, diagnose
 from .models import MODELS, resolve_model
 from .replay import METHODS, pid_from_mapping
@@ -74,6 +77,10 @@ def _diagnose(args) -> int:
         model = resolve_model(args.model)
         overrides, controller_map = _params(args.params, model.name)
         model = model.with_params(overrides, f"--params {args.params}")
+        for name in sorted(set(overrides) & set(unused_params(model))):
+            print(f"warning: --params {args.params}: {name} does not enter the {model.name} "
+                  f"model's dynamics; its value changes nothing (sim2real models "
+                  f"{model.name} lists what each parameter does).", file=sys.stderr)
         controller = (pid_from_mapping(controller_map, model, f"--params {args.params}")
                       if controller_map else None)
         columns = _columns(args.columns)
@@ -154,6 +161,35 @@ def _benchmark(args) -> int:
     return 0
 
 
+def _models(args) -> int:
+    unknown = sorted(set(args.names) - set(MODELS))
+    if unknown:
+        print(f"error: unknown model(s) {unknown}; built-in models are {sorted(MODELS)}.",
+              file=sys.stderr)
+        return 2
+    print("\n\n".join(describe(MODELS[name]) for name in args.names or MODELS))
+    return 0
+
+
+def _init(args) -> int:
+    if args.model not in MODELS:
+        print(f"error: --model {args.model}: unknown; built-in models are {sorted(MODELS)}.",
+              file=sys.stderr)
+        return 2
+    text = nominal_yaml(MODELS[args.model])
+    if args.out is None:
+        print(text, end="")
+        return 0
+    out = Path(args.out)
+    if out.exists():
+        print(f"error: --out {out} exists; init never overwrites a file. Fix: give a new "
+              f"name, or move it away.", file=sys.stderr)
+        return 2
+    out.write_text(text, encoding="utf-8")
+    print(f"written: {out}")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="sim2real", description="Sim-to-real gap diagnosis.")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -164,7 +200,8 @@ def main(argv=None) -> int:
                     "on TRAIN but for 30 % of it (0.5 s blocks spread over the run), the "
                     "verdict is the one that closes most of those blocks' gap, and what it "
                     "closes of HOLDOUT, another run that chose nothing, is the figure "
-                    "reported. The models, their signals and equations: docs/sim2real.md.")
+                    "reported. The models, their signals, units and conventions: sim2real "
+                    "models; a nominal --params file to fill in: sim2real init --model NAME.")
     run.add_argument("train", help="CSV table or recorder MCAP: the run effects are fitted "
                                    "on and chosen on")
     run.add_argument("--holdout", required=True,
@@ -186,8 +223,23 @@ def main(argv=None) -> int:
     bench.add_argument("--models", nargs="+", default=["drive", "pendulum"])
     bench.add_argument("--jobs", type=int, default=2, help="processes (default: %(default)s)")
     bench.add_argument("--out", default="benchmark", help="output folder (default: %(default)s)")
+    listing = commands.add_parser(
+        "models", help="each model's signals, parameters and conventions",
+        description="For each built-in model: its equations; every input and output with its "
+                    "unit, sign and zero, and where the project's graph records it; every "
+                    "parameter with its default and unit, marked * where parameter_mismatch "
+                    "can tell it apart and 'unused' where the dynamics never read it.")
+    listing.add_argument("names", nargs="*", help="models to describe (default: all)")
+    init = commands.add_parser(
+        "init", help="write a nominal --params file to fill in",
+        description="Writes the model's default parameters as a --params YAML, each with its "
+                    "unit and meaning as a comment.")
+    init.add_argument("--model", required=True, help="one of " + ", ".join(MODELS))
+    init.add_argument("--out", default=None,
+                      help="file to write (never overwritten; default: standard output)")
     args = parser.parse_args(argv)
-    return _diagnose(args) if args.command == "diagnose" else _benchmark(args)
+    return {"diagnose": _diagnose, "benchmark": _benchmark, "models": _models,
+            "init": _init}[args.command](args)
 
 
 if __name__ == "__main__":
