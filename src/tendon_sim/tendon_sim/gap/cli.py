@@ -23,7 +23,7 @@ from ubhand_description.core.validation import ConfigError
 from .benchmark import SCENARIOS, benchmark
 from .data import DataError, load_csv, load_mcap
 from .descriptions import describe, nominal_yaml, unused_params
-from .diagnose import MIN_GAP_CLOSED, diagnose
+from .diagnose import HORIZONS, MIN_GAP_CLOSED, NO_VALID_REPLAY, diagnose
 from .models import MODELS, resolve_model
 from .replay import METHODS, pid_from_mapping
 from .report import write_diagnosis
@@ -92,6 +92,9 @@ def _diagnose(args) -> int:
             raise ConfigError(f"TRAIN and --holdout are the same file ({args.train}): the "
                               f"verdict would be checked on the run it was chosen on. Fix: "
                               f"give another run as --holdout.")
+        if args.horizon is not None and not args.horizon > 0.0:
+            raise ConfigError(f"--horizon {args.horizon}: expected a positive number of "
+                              f"seconds, or leave it out to have it chosen.")
         if args.replay == "closed_loop" and controller is None:
             raise ConfigError("--replay closed_loop needs a controller in --params.")
     except (ConfigError, DataError) as error:
@@ -102,9 +105,14 @@ def _diagnose(args) -> int:
                       progress=lambda message: print(message, file=sys.stderr),
                       method=args.replay, controller=controller, series=series)
     written = write_diagnosis(result, series, Path(args.out))
-    print(summary(result))
+    if result["verdict"]["effect"] == NO_VALID_REPLAY:
+        print(f"no valid replay: {result['verdict']['reason']}; no verdict. Fix: check the "
+              f"signals' conventions (sim2real models {model.name}), or give a shorter "
+              f"--horizon.")
+    else:
+        print(summary(result))
     print("written: " + ", ".join(str(p) for p in written))
-    return 0
+    return 3 if result["verdict"]["effect"] == NO_VALID_REPLAY else 0
 
 
 def summary(result: dict) -> str:
@@ -200,7 +208,10 @@ def main(argv=None) -> int:
                     "on TRAIN but for 30 % of it (0.5 s blocks spread over the run), the "
                     "verdict is the one that closes most of those blocks' gap, and what it "
                     "closes of HOLDOUT, another run that chose nothing, is the figure "
-                    "reported. The models, their signals, units and conventions: sim2real "
+                    "reported. A nominal replay that diverges, misses an output by more "
+                    "than its spread or moves one against the data is not vouched for: no "
+                    "verdict, exit status 3. The models, their signals, units and "
+                    "conventions: sim2real "
                     "models; a nominal --params file to fill in: sim2real init --model NAME.")
     run.add_argument("train", help="CSV table or recorder MCAP: the run effects are fitted "
                                    "on and chosen on")
@@ -213,8 +224,11 @@ def main(argv=None) -> int:
     run.add_argument("--out", default="diagnosis", help="output folder (default: %(default)s)")
     run.add_argument("--columns", default="",
                      help="name=column pairs for CSV headers, name=/topic.field.joint for MCAP")
-    run.add_argument("--horizon", type=float, default=0.5,
-                     help="multiple-shooting horizon [s] (default: %(default)s)")
+    run.add_argument("--horizon", type=float, default=None,
+                     help="multiple-shooting horizon [s] (default: chosen among "
+                          + ", ".join(f"{h:g}" for h in HORIZONS)
+                          + " s: the longest whose nominal replay of TRAIN is vouched for "
+                            "and whose error grows no faster than an unmodelled force's)")
     run.add_argument("--replay", default="auto", choices=("auto", *METHODS),
                      help="replay method (default: %(default)s: chosen from the data)")
     bench = commands.add_parser("benchmark", help="blind benchmark on simulated cases")

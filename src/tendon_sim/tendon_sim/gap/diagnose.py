@@ -8,6 +8,16 @@ integrates its input nor amplifies a small error in its initial state), multiple
 shooting otherwise. Residuals are normalised per output by
 the measured output's standard deviation.
 
+A replay is vouched for before anything is ranked on it (:func:`replay_fault`): it must
+stay finite, miss no output by more than its spread (NRMSE ``VALID_NRMSE``: an upright
+pendulum that falls over inside a segment has NRMSE 20-30), and move no output against
+the measurement (a sign convention or a swapped signal), nor replay it far better with an
+input reversed. The multiple-shooting horizon, unless given, grows from the shortest of
+``HORIZONS`` while TRAIN's nominal replay passes and its error grows no faster than the
+square of the horizon (an unmodelled force's drift; an unstable mode diverges
+exponentially, and only short segments track it). Where TRAIN's or HOLDOUT's nominal
+replay does not pass, the diagnosis says why and names no effect.
+
 The data have three roles. A ``validation`` share of TRAIN, in blocks of
 ``VALIDATION_BLOCK`` seconds spread evenly over it (so that it sees every regime the run
 has), is held out of the fits (the validation part) and chooses the verdict; HOLDOUT takes no part in any choice and
@@ -48,11 +58,26 @@ from .models import GapModel
 from .replay import RATE_WINDOW, PidSpec, has_table_rates, measured_rates, replay, stack
 
 MIN_GAP_CLOSED = 0.1
+NO_VALID_REPLAY = "no_valid_replay"   # the verdict's effect when no replay can be vouched for
 MIN_NOMINAL_GAP = 0.005   # a nominal replay within 0.5 % of the signals leaves nothing to explain
 PARSIMONY = 0.03          # relative: within 3 % of the best's gap closed is a tie
 VALIDATION = 0.3          # share of TRAIN that chooses the verdict
 VALIDATION_BLOCK = 0.5    # [s]: TRAIN is cut into blocks this long; every third-ish validates
 OPEN_LOOP_RATIO = 1.5
+# A nominal replay that misses an output by more than the output's own spread (NRMSE 1)
+# tells nothing of the gap: the model has fallen over or drifted away inside its segment.
+VALID_NRMSE = 1.0
+# Increments of the replay and of the measurement this anti-correlated: the model moves
+# the output against the data (a sign convention, a swapped signal).
+SIGN_CORRELATION = -0.3
+SIGN_WINDOW = 0.1         # [s]: increments over this window where the replay is one segment
+# An input whose reversal replays the data this much better (NRMSE ratio) acts on the
+# model with the wrong sign.
+SIGN_RATIO = 0.5
+HORIZONS = (0.05, 0.1, 0.25, 0.5)   # [s] auto: chosen among these (choose_replay)
+# A nominal replay's error that grows faster than this power of the horizon is an unstable
+# mode's divergence: an unmodelled force drifts a replay by the square of the time.
+GROWTH_EXPONENT = 2.5
 SMOOTHINGS = (0.01, RATE_WINDOW, 0.04, 0.08)   # [s]
 GRID_POINTS = 5           # per decade-scaled parameter of a multi-parameter effect
 LINEAR_GRID = (0.1, 0.3)  # per other parameter, as shares of its range
@@ -106,15 +131,111 @@ def _rms_per_output(r: np.ndarray) -> np.ndarray:
     return np.array([_rms(r[:, i]) for i in range(r.shape[1])])
 
 
-def choose_replay(model: GapModel, train: Experiment, method: str, horizon: float,
+def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
+                 simulated: np.ndarray) -> str:
+    """Why the nominal replay ``simulated`` of ``exp`` cannot be vouched for ('' when it
+    can): it diverges (non-finite), misses an output by more than ``VALID_NRMSE`` times
+    its spread, or moves an output against the measurement (its increments, within each
+    multiple-shooting segment or over ``SIGN_WINDOW`` otherwise, correlated below
+    ``SIGN_CORRELATION`` with the measured ones), or replays it ``SIGN_RATIO`` times
+    better with an input's sign reversed (open loop and multiple shooting: a closed loop
+    computes its input)."""
+    if not np.all(np.isfinite(simulated)):
+        return f"the nominal replay of {exp.source} diverges (non-finite values)"
+    nrmse = _rms_per_output(normalised_residual(model, exp, simulated))
+    worst = int(np.argmax(nrmse))
+    if nrmse[worst] > VALID_NRMSE:
+        return (f"the nominal replay of {exp.source} misses {model.outputs[worst]} by "
+                f"{nrmse[worst]:.1f} times its spread (NRMSE; at most {VALID_NRMSE:g} is a "
+                f"replay that tracks)")
+    if setup.method != "closed_loop":
+        total = float(np.sum(nrmse))
+        for name in model.inputs:
+            reversed_input = Experiment(exp.source, exp.t,
+                                        {**exp.signals, name: -exp.signals[name]})
+            reversed_nrmse = _rms_per_output(normalised_residual(
+                model, reversed_input, setup.run(model, reversed_input)))
+            if float(np.sum(reversed_nrmse)) < SIGN_RATIO * total:
+                return (f"the nominal replay of {exp.source} tracks the measurement better "
+                        f"with {name} reversed (NRMSE {np.sum(reversed_nrmse):.3f} against "
+                        f"{total:.3f}): {name}, or the outputs it drives, has the other sign "
+                        f"convention (sim2real models {model.name} gives the model's)")
+    measured = stack(exp, model.outputs)
+    m = len(exp.t)
+    if setup.method == "multiple_shooting":
+        steps = max(1, int(round(setup.horizon / exp.dt)))
+        origin = np.arange(m) // steps * steps
+        later = np.arange(m) != origin
+        d_sim = (simulated - simulated[origin])[later]
+        d_meas = (measured - measured[origin])[later]
+    else:
+        w = max(1, int(round(SIGN_WINDOW / exp.dt)))
+        d_sim, d_meas = simulated[w:] - simulated[:-w], measured[w:] - measured[:-w]
+    for i, name in enumerate(model.outputs):
+        norm = np.sqrt(np.sum(d_sim[:, i] ** 2) * np.sum(d_meas[:, i] ** 2))
+        correlation = float(np.sum(d_sim[:, i] * d_meas[:, i]) / norm) if norm > 0 else 0.0
+        if correlation < SIGN_CORRELATION:
+            return (f"the nominal replay of {exp.source} moves {name} against the "
+                    f"measurement (correlation of their increments {correlation:.2f}): a "
+                    f"sign convention or a swapped signal? (sim2real models {model.name} "
+                    f"gives the model's)")
+    return ""
+
+
+def choose_replay(model: GapModel, train: Experiment, method: str, horizon: float | None,
                   controller: PidSpec | None, holdout: Experiment | None = None
                   ) -> ReplaySetup:
     """The replay ``method`` names, or for ``auto`` the one the module docstring says
-    (open loop must hold on the holdout too: nothing is fitted in choosing)."""
-    if method != "auto":
-        return ReplaySetup(method, horizon, controller)
-    if controller is not None:
-        return ReplaySetup("closed_loop", horizon, controller)
+    (open loop must hold on the holdout too: nothing is fitted in choosing). ``horizon``
+    None: :func:`choose_horizon`."""
+    if method != "auto" or controller is not None:
+        name = "closed_loop" if method == "auto" else method
+        setup = ReplaySetup(name, HORIZONS[-1] if horizon is None else horizon, controller)
+        if name == "multiple_shooting" and horizon is None:
+            setup, _ = choose_horizon(model, train, setup)
+        return setup
+    shooting, shooting_rms = _best_smoothing(model, train,
+                                             HORIZONS[-1] if horizon is None else horizon)
+    if horizon is None:
+        shooting, shooting_rms = choose_horizon(model, train, shooting)
+    open_loop = dataclasses.replace(shooting, method="open_loop")
+    for exp in (train, holdout) if holdout is not None else (train,):
+        open_replay = open_loop.run(model, exp)
+        open_rms = _rms_per_output(normalised_residual(model, exp, open_replay))
+        if exp is not train:
+            shooting_rms = _rms_per_output(normalised_residual(model, exp,
+                                                               shooting.run(model, exp)))
+        if (np.any(~(open_rms <= OPEN_LOOP_RATIO * shooting_rms + 1e-9))
+                or replay_fault(model, exp, open_loop, open_replay)):
+            return shooting
+    return open_loop
+
+
+def choose_horizon(model: GapModel, train: Experiment, setup: ReplaySetup
+                   ) -> tuple[ReplaySetup, np.ndarray]:
+    """``setup`` at the longest of ``HORIZONS`` reached from the shortest while each
+    longer one's nominal replay of TRAIN passes :func:`replay_fault` and its error grows
+    no faster than the horizon to ``GROWTH_EXPONENT``; with its NRMSE per output."""
+    ordered = sorted(HORIZONS)
+    runs = [dataclasses.replace(setup, horizon=h) for h in ordered]
+    replays = [run.run(model, train) for run in runs]
+    errors = [_rms_per_output(normalised_residual(model, train, r)) for r in replays]
+    chosen = 0
+    for i in range(1, len(ordered)):
+        with np.errstate(all="ignore"):
+            growth = (np.log(np.maximum(errors[i], 1e-12) / np.maximum(errors[i - 1], 1e-12))
+                      / np.log(ordered[i] / ordered[i - 1]))
+        if not np.all(growth <= GROWTH_EXPONENT) or replay_fault(model, train, runs[i],
+                                                                 replays[i]):
+            break
+        chosen = i
+    return runs[chosen], errors[chosen]
+
+
+def _best_smoothing(model: GapModel, train: Experiment, horizon: float
+                    ) -> tuple[ReplaySetup, np.ndarray]:
+    """The multiple-shooting setup at ``horizon`` that replays TRAIN best, and its NRMSE
+    per output."""
     # The smoothing of the state each segment starts from: the shortest that keeps the
     # sensors' noise and quantization out of the starting rates, as the nominal replay
     # of TRAIN tells; so does it whether a table's own rates (a drive's velocity
@@ -125,16 +246,7 @@ def choose_replay(model: GapModel, train: Experiment, method: str, horizon: floa
     scores = [_rms_per_output(normalised_residual(model, train, s.run(model, train)))
               for s in shootings]
     best = int(np.argmin([np.sum(score) for score in scores]))
-    shooting, shooting_rms = shootings[best], scores[best]
-    open_loop = dataclasses.replace(shooting, method="open_loop")
-    for exp in (train, holdout) if holdout is not None else (train,):
-        open_rms = _rms_per_output(normalised_residual(model, exp, open_loop.run(model, exp)))
-        if exp is not train:
-            shooting_rms = _rms_per_output(normalised_residual(model, exp,
-                                                               shooting.run(model, exp)))
-        if np.any(~(open_rms <= OPEN_LOOP_RATIO * shooting_rms + 1e-9)):
-            return shooting
-    return open_loop
+    return shootings[best], scores[best]
 
 
 @dataclass(frozen=True)
@@ -371,13 +483,15 @@ class _Fitting:
     nominal_rms: tuple[float, float, float]
 
     def gaps_closed(self, effect: Effect, theta: np.ndarray) -> list[float]:
-        """1 - RMS(residual with the effect) / RMS(nominal residual) on each part."""
+        """1 - RMS(residual with the effect) / RMS(nominal residual) on each part (0 where
+        the nominal replay is exact: there is no gap to close)."""
         r_train = normalised_residual(self.model, self.train, self.setup.run(
             self.model, self.train, effect, theta))
         r_holdout = normalised_residual(self.model, self.holdout, self.setup.run(
             self.model, self.holdout, effect, theta))
         parts = (r_train[~self.validating], r_train[self.validating], r_holdout)
-        return [1.0 - _rms(r) / rms for r, rms in zip(parts, self.nominal_rms)]
+        return [1.0 - _rms(r) / rms if rms > 0.0 else 0.0
+                for r, rms in zip(parts, self.nominal_rms)]
 
     def fitted(self, index: int) -> tuple:
         """What a worker sends back (plain values: effects hold closures)."""
@@ -412,13 +526,18 @@ def _intervals(t: np.ndarray, mask: np.ndarray) -> list[list[float]]:
     return [[float(t[a]), float(t[b - 1])] for a, b in zip(edges[::2], edges[1::2])]
 
 
-def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: float = 0.5,
+def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
+             horizon: float | None = None,
              progress: Callable[[str], None] = lambda message: None, method: str = "auto",
              controller: PidSpec | None = None, effects: list[Effect] | None = None,
              series: dict | None = None, jobs: int = 1, validation: float = VALIDATION
              ) -> dict:
     """The diagnosis as the ``diagnosis.json`` mapping (see the issue's fixed keys).
 
+    ``horizon`` [s]: the multiple-shooting horizon; None chooses it (:func:`choose_replay`).
+    When the nominal replay of TRAIN or HOLDOUT cannot be vouched for
+    (:func:`replay_fault`), nothing is fitted: the verdict's effect is
+    ``NO_VALID_REPLAY``, with the reason, and ``localization`` is None.
     ``series``, when given, is filled with what the report plots: the holdout's time,
     measured outputs and inputs, the nominal and the verdict's replays, and the regimes.
     ``jobs`` > 1 fits the candidates in that many forked processes. ``validation``
@@ -434,7 +553,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     setup = choose_replay(model, train, method, horizon, controller, holdout)
     progress(f"replay: {setup.method}" + (f", horizon {setup.horizon} s"
                                           if setup.method == "multiple_shooting" else ""))
-    nominal_train = normalised_residual(model, train, setup.run(model, train))
+    train_replay = setup.run(model, train)
+    nominal_train = normalised_residual(model, train, train_replay)
     holdout_replay = setup.run(model, holdout)
     nominal_holdout = normalised_residual(model, holdout, holdout_replay)
     rms_train, rms_holdout = _rms(nominal_train), _rms(nominal_holdout)
@@ -442,6 +562,27 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
              + ("" if setup.table_rates else ", rates from the positions' derivative")
              + f"; nominal NRMSE train "
              f"{rms_train:.4f}, holdout {rms_holdout:.4f}")
+    nominal = {"holdout_nrmse": {name: _rms(nominal_holdout[:, i])
+                                 for i, name in enumerate(model.outputs)},
+               "train_nrmse": {name: _rms(nominal_train[:, i])
+                               for i, name in enumerate(model.outputs)}}
+    replay_record = {"method": setup.method, "horizon": setup.horizon,
+                     "smoothing": setup.smoothing,
+                     "rates": ("table" if setup.table_rates and has_table_rates(model, train)
+                               else "derivative")}
+    roles = {"validation_share": float(validating.mean()),
+             "validation_block": VALIDATION_BLOCK,
+             "validation": _intervals(train.t, validating)}     # TRAIN's time [s]
+    fault = (replay_fault(model, train, setup, train_replay)
+             or replay_fault(model, holdout, setup, holdout_replay))
+    if fault:
+        progress(f"no valid replay: {fault}")
+        return {"model": model.name, "nominal": nominal, "localization": None,
+                "candidates": [],
+                "verdict": {"effect": NO_VALID_REPLAY, "location": "", "gap_closed": 0.0,
+                            "selection_gap_closed": 0.0, "reason": fault},
+                "roles": roles, "replay": {**replay_record, "valid": False,
+                                           "reason": fault}}
     gain = np.broadcast_to(np.asarray(model.input_gain(model.params), dtype=float),
                            (len(model.inputs),))
     peaks = np.abs(stack(train, model.inputs)).max(axis=0)
@@ -491,10 +632,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
     channel_energy = np.nansum(nominal_holdout ** 2, axis=0)
     return {
         "model": model.name,
-        "nominal": {"holdout_nrmse": {name: _rms(nominal_holdout[:, i])
-                                      for i, name in enumerate(model.outputs)},
-                    "train_nrmse": {name: _rms(nominal_train[:, i])
-                                    for i, name in enumerate(model.outputs)}},
+        "nominal": nominal,
         "localization": {
             "channels": sorted(({"name": name, "share": float(e / max(channel_energy.sum(),
                                                                       1e-300))}
@@ -520,11 +658,6 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment, horizon: f
                     if best is not None else
                     {"effect": "none", "location": "", "gap_closed": 0.0,
                      "selection_gap_closed": 0.0}),
-        "roles": {"validation_share": float(validating.mean()),
-                  "validation_block": VALIDATION_BLOCK,
-                  "validation": _intervals(train.t, validating)},     # TRAIN's time [s]
-        "replay": {"method": setup.method, "horizon": setup.horizon,
-                   "smoothing": setup.smoothing,
-                   "rates": ("table" if setup.table_rates and has_table_rates(model, train)
-                             else "derivative")},
+        "roles": roles,
+        "replay": {**replay_record, "valid": True, "reason": ""},
     }

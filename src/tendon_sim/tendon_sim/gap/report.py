@@ -93,10 +93,13 @@ def _figures(result: dict, series: dict):
 
 def write_diagnosis(result: dict, series: dict, out: Path) -> list[Path]:
     """Create ``out`` and write ``diagnosis.json``, the PNG plots and ``report.html``
-    into it; return the paths written, the JSON first."""
+    into it; return the paths written, the JSON first. Without a valid replay there is
+    nothing to plot: the JSON alone, with the reason."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "diagnosis.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    if not result["replay"]["valid"]:
+        return [out / "diagnosis.json"]
     return [out / "diagnosis.json", *write_report(result, series, out)]
 
 
