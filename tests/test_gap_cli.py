@@ -128,3 +128,9 @@ def test_the_benchmark_summary_counts_what_was_named():
     assert s["mean_holdout_gap_closed"] == pytest.approx(0.45)
     assert s["confusion"]["saturation"]["coulomb_friction"] == 1
     assert s["median_param_error"] == pytest.approx(0.02)
+    assert s["no_valid_replay_share"] == 0.0
+    # Without a valid replay nothing is named: a miss, never a false alarm.
+    s = summarize(cases + [case("none", "no_valid_replay", 0.0),
+                           case("offset", "no_valid_replay", 0.0)])
+    assert s["false_alarm_rate"] == pytest.approx(1 / 3) and s["top1_accuracy"] == 1 / 3
+    assert s["no_valid_replay_share"] == pytest.approx(2 / 6)

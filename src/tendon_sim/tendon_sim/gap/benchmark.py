@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .data import Experiment
-from .diagnose import diagnose, joint_rates
+from .diagnose import NO_VALID_REPLAY, diagnose, joint_rates
 from .effects import library
 from .models import MODELS, GapModel
 from .replay import replay
@@ -194,7 +194,9 @@ def run_case(model_name: str, seed: int) -> dict:
 
 
 def summarize(cases: list[dict]) -> dict:
-    """Confusion matrix, top-1 accuracy, false alarms on ``none``, gap closed, error."""
+    """Confusion matrix, top-1 accuracy, false alarms on ``none`` (an effect named where
+    there is none; ``no_valid_replay`` names none), the share of cases without a valid
+    replay, gap closed, error."""
     labels = sorted({c["truth"]["effect"] for c in cases} | {c["verdict"]["effect"]
                                                              for c in cases})
     confusion = {a: {b: 0 for b in labels} for a in labels}
@@ -206,8 +208,10 @@ def summarize(cases: list[dict]) -> dict:
     return {
         "cases": len(cases),
         "top1_accuracy": float(np.mean([c["correct"] for c in cases])) if cases else 0.0,
-        "false_alarm_rate": (float(np.mean([c["verdict"]["effect"] != "none"
-                                            for c in none_cases])) if none_cases else 0.0),
+        "false_alarm_rate": (float(np.mean([c["verdict"]["effect"] not in (
+            "none", NO_VALID_REPLAY) for c in none_cases])) if none_cases else 0.0),
+        "no_valid_replay_share": (float(np.mean([c["verdict"]["effect"] == NO_VALID_REPLAY
+                                                 for c in cases])) if cases else 0.0),
         "none_cases": len(none_cases),
         "mean_holdout_gap_closed": (float(np.mean([c["verdict"]["gap_closed"]
                                                    if c["correct"] else 0.0

@@ -164,7 +164,8 @@ def _benchmark(args) -> int:
     print(f"cases {s['cases']}: top-1 accuracy {100 * s['top1_accuracy']:.1f} %, false alarms "
           f"on none {100 * s['false_alarm_rate']:.1f} % of {s['none_cases']}, mean holdout gap "
           f"closed on single effects {s['mean_holdout_gap_closed']:.3f}, median parameter "
-          f"error of the named effect {'-' if error is None else f'{100 * error:.1f} %'}")
+          f"error of the named effect {'-' if error is None else f'{100 * error:.1f} %'}, "
+          f"no valid replay {100 * s['no_valid_replay_share']:.1f} % of the cases")
     print(f"written: {out / 'benchmark.json'}")
     return 0
 

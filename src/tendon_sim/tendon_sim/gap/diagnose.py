@@ -9,7 +9,7 @@ shooting otherwise. Residuals are normalised per output by
 the measured output's standard deviation.
 
 A replay is vouched for before anything is ranked on it (:func:`replay_fault`): it must
-stay finite, miss no output by more than its spread (NRMSE ``VALID_NRMSE``: an upright
+stay finite, miss no output by more than ``VALID_NRMSE`` times its spread (an upright
 pendulum that falls over inside a segment has NRMSE 20-30), and move no output against
 the measurement (a sign convention or a swapped signal), nor replay it far better with an
 input reversed. The multiple-shooting horizon, unless given, grows from the shortest of
@@ -20,8 +20,8 @@ replay does not pass, the diagnosis says why and names no effect.
 
 The data have three roles. A ``validation`` share of TRAIN, in blocks of
 ``VALIDATION_BLOCK`` seconds spread evenly over it (so that it sees every regime the run
-has), is held out of the fits (the validation part) and chooses the verdict; HOLDOUT takes no part in any choice and
-gives the figure the verdict reports. For each candidate of the effect library, its
+has), is held out of the fits (the validation part) and chooses the verdict; HOLDOUT
+takes no part in any choice and gives the figure the verdict reports. For each candidate of the effect library, its
 parameters are fitted on the rest of TRAIN: a coarse grid over each parameter's range
 (logarithmic for those spanning decades) picks a start for bounded nonlinear least
 squares (scipy), so a friction law or a delay is not caught in the local minimum next to
@@ -36,8 +36,8 @@ degenerates to it; among as many parameters, the one best on the part fitted), e
 ``none``; the chosen effect is then fitted again on the whole of
 TRAIN, and its HOLDOUT figure is ``verdict.gap_closed`` (the validation figure that chose
 it is ``verdict.selection_gap_closed``); ``verdict.confirmed`` says whether HOLDOUT bears
-it out (closes at least ``MIN_GAP_CLOSED`` there too). Ranking on HOLDOUT and reporting HOLDOUT would
-report the best of many draws, an optimistic figure by construction. A candidate
+it out (closes at least ``MIN_GAP_CLOSED`` there too). Ranking on HOLDOUT and reporting
+HOLDOUT would report the best of many draws, an optimistic figure by construction. A candidate
 whose fit ended on a bound of a parameter's range is flagged ``at_bound`` and is never
 the verdict: its size was not found; nor is one whose size is ``negligible`` (a 0.1 %
 inertia mismatch that absorbs an integration error).
@@ -64,9 +64,11 @@ PARSIMONY = 0.03          # relative: within 3 % of the best's gap closed is a t
 VALIDATION = 0.3          # share of TRAIN that chooses the verdict
 VALIDATION_BLOCK = 0.5    # [s]: TRAIN is cut into blocks this long; every third-ish validates
 OPEN_LOOP_RATIO = 1.5
-# A nominal replay that misses an output by more than the output's own spread (NRMSE 1)
-# tells nothing of the gap: the model has fallen over or drifted away inside its segment.
-VALID_NRMSE = 1.0
+# A nominal replay that misses an output by more than three times the output's spread
+# tells nothing of the gap: the model has fallen over or drifted away inside its segment
+# (an upright pendulum falling: 20-30). A large real effect misses it by about its spread
+# (a pendulum's joint friction of 0.17 N m held it nearly still: 1.3).
+VALID_NRMSE = 3.0
 # Increments of the replay and of the measurement this anti-correlated: the model moves
 # the output against the data (a sign convention, a swapped signal).
 SIGN_CORRELATION = -0.3
@@ -146,8 +148,8 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
     worst = int(np.argmax(nrmse))
     if nrmse[worst] > VALID_NRMSE:
         return (f"the nominal replay of {exp.source} misses {model.outputs[worst]} by "
-                f"{nrmse[worst]:.1f} times its spread (NRMSE; at most {VALID_NRMSE:g} is a "
-                f"replay that tracks)")
+                f"{nrmse[worst]:.1f} times its spread (NRMSE; a replay that tracks misses it by "
+                f"at most {VALID_NRMSE:g})")
     if setup.method != "closed_loop":
         total = float(np.sum(nrmse))
         for name in model.inputs:
