@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The sim-to-real diagnosis over every ordered pair (TRAIN, HOLDOUT) of the five DFKI
-# pendulum runs (README, "Real data"): the verdict line of each.
+# pendulum runs (README, "Real data"): the verdict line of each, with its confidence.
 #   bench/dfki_pairs.sh [DATA_DIR]   (default ../shared/data/real/dfki_simple_pendulum)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,11 +15,13 @@ trap 'rm -rf "$out"' EXIT
 for train in "${runs[@]}"; do
   for holdout in "${runs[@]}"; do
     [ "$train" = "$holdout" ] && continue
-    verdict=$(.venv/bin/sim2real diagnose "$data/control_method_$train/data_measured.csv" \
+    # Exit status 3 (no valid replay) is a result here, printed like a verdict.
+    verdict=$( (.venv/bin/sim2real diagnose "$data/control_method_$train/data_measured.csv" \
       --holdout "$data/control_method_$holdout/data_measured.csv" --model drive \
       --params tests/data/dfki_simple_pendulum/drive.yaml \
-      --columns t=time,u=torque,q=position,q_dot=velocity --out "$out/$train-$holdout" 2>/dev/null \
-      | grep '^verdict')
+      --columns t=time,u=torque,q=position,q_dot=velocity --out "$out/$train-$holdout" \
+      2>/dev/null || [ $? = 3 ]) | grep -E '^(verdict|confidence|no valid replay)' \
+      | paste -sd ' ' -)
     echo "$train -> $holdout: $verdict"
   done
 done

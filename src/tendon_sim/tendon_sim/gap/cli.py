@@ -23,7 +23,8 @@ from ubhand_description.core.validation import ConfigError
 from .benchmark import SCENARIOS, benchmark
 from .data import DataError, load_csv, load_mcap
 from .descriptions import describe, nominal_yaml, unused_params
-from .diagnose import HORIZONS, MIN_GAP_CLOSED, NO_VALID_REPLAY, diagnose
+from .diagnose import (CONFIDENCE, HORIZONS, MIN_GAP_CLOSED, NO_VALID_REPLAY, RESAMPLES,
+                       diagnose)
 from .models import MODELS, resolve_model
 from .replay import METHODS, pid_from_mapping
 from .report import write_diagnosis
@@ -135,6 +136,11 @@ def summary(result: dict) -> str:
                          f"{100 * MIN_GAP_CLOSED:.0f} % of the gap; TRAIN and the holdout "
                          "disagree on this effect (another effect, or several, or a run "
                          "the model does not replay)")
+    lines.append(f"confidence: {100 * verdict['confidence']:.0f} % of {RESAMPLES} resamplings "
+                 f"of TRAIN's validation blocks choose this verdict"
+                 + ("" if verdict["confident"] else
+                    f" (low: below {100 * CONFIDENCE:.0f} %; more or longer runs, or another "
+                    f"effect too, would tell)"))
     return "\n".join(lines)
 
 

@@ -36,7 +36,10 @@ degenerates to it; among as many parameters, the one best on the part fitted), e
 ``none``; the chosen effect is then fitted again on the whole of
 TRAIN, and its HOLDOUT figure is ``verdict.gap_closed`` (the validation figure that chose
 it is ``verdict.selection_gap_closed``); ``verdict.confirmed`` says whether HOLDOUT bears
-it out (closes at least ``MIN_GAP_CLOSED`` there too). Ranking on HOLDOUT and reporting
+it out (closes at least ``MIN_GAP_CLOSED`` there too); ``verdict.confidence`` is the
+share of ``RESAMPLES`` bootstrap resamplings of the validation blocks (each candidate's
+fit kept) that choose the same verdict, ``verdict.confident`` whether it reaches
+``CONFIDENCE``. Ranking on HOLDOUT and reporting
 HOLDOUT would report the best of many draws, an optimistic figure by construction. A candidate
 whose fit ended on a bound of a parameter's range is flagged ``at_bound`` and is never
 the verdict: its size was not found; nor is one whose size is ``negligible`` (a 0.1 %
@@ -76,6 +79,10 @@ SIGN_WINDOW = 0.1         # [s]: increments over this window where the replay is
 # An input whose reversal replays the data this much better (NRMSE ratio) acts on the
 # model with the wrong sign.
 SIGN_RATIO = 0.5
+# Confidence: how often the verdict survives resampling the validation blocks (bootstrap,
+# the fits kept); below CONFIDENCE it is reported as a verdict of low confidence.
+RESAMPLES = 200
+CONFIDENCE = 0.8
 HORIZONS = (0.05, 0.1, 0.25, 0.5)   # [s] auto: chosen among these (choose_replay)
 # A nominal replay's error that grows faster than this power of the horizon is an unstable
 # mode's divergence: an unmodelled force drifts a replay by the square of the time.
@@ -260,6 +267,7 @@ class Candidate:
     holdout_gap_closed: float
     at_bound: tuple[str, ...] = ()
     negligible: bool = False
+    block_sse: tuple[float, ...] = ()     # its squared residuals in each validation block
 
 
 def _at_bound(effect: Effect, theta: np.ndarray) -> tuple[str, ...]:
@@ -296,6 +304,45 @@ class _Scaling:
 
 def _cost(residual, z) -> float:
     return float(np.sum(residual(np.asarray(z, dtype=float)) ** 2))
+
+
+def block_sse(residual: np.ndarray, blocks: np.ndarray, count: int) -> np.ndarray:
+    """Sum of the squared normalised residuals (m, n_outputs) in each of ``count`` blocks
+    (``blocks``: each sample's block, -1 outside them), shape (count,); inf for a block
+    with a non-finite residual."""
+    inside = blocks >= 0
+    squares = np.sum(residual[inside] ** 2, axis=1)
+    with np.errstate(invalid="ignore"):
+        sums = np.bincount(blocks[inside], weights=np.where(np.isfinite(squares), squares,
+                                                            0.0), minlength=count)
+    broken = np.bincount(blocks[inside], weights=~np.isfinite(squares), minlength=count)
+    return np.where(broken > 0, np.inf, sums)
+
+
+def confidence(candidates: list[Candidate], nominal_sse: np.ndarray, samples: np.ndarray,
+               verdict: Candidate | None, resamples: int = RESAMPLES, seed: int = 0
+               ) -> float:
+    """The share of bootstrap resamplings of the validation blocks (drawn with
+    replacement, each candidate's fit kept) in which :func:`_pick` chooses the same
+    verdict (``None``: ``none``). ``nominal_sse``, ``samples``: the nominal replay's
+    squared residuals and the residual entries (samples x outputs) in each block."""
+    rng = np.random.default_rng(seed)
+    count = len(nominal_sse)
+    chosen = None if verdict is None else (verdict.effect.name, verdict.effect.location)
+    sse = np.array([c.block_sse for c in candidates]).reshape(len(candidates), count)
+    agree = 0
+    for _ in range(resamples):
+        weights = np.bincount(rng.integers(0, count, count), minlength=count)
+        nominal = float(weights @ nominal_sse)
+        with np.errstate(all="ignore"):
+            gaps = 1.0 - np.sqrt((sse @ weights) / nominal) if nominal > 0 else 0 * sse[:, 0]
+        drawn = sorted((dataclasses.replace(c, validation_gap_closed=float(g))
+                        for c, g in zip(candidates, gaps)),
+                       key=lambda c: c.validation_gap_closed
+                       if np.isfinite(c.validation_gap_closed) else -np.inf, reverse=True)
+        pick = _pick(drawn, np.sqrt(nominal / max(float(weights @ samples), 1.0)))
+        agree += (None if pick is None else (pick.effect.name, pick.effect.location)) == chosen
+    return agree / resamples
 
 
 def validation_blocks(t: np.ndarray, share: float, block: float = VALIDATION_BLOCK
@@ -483,26 +530,31 @@ class _Fitting:
     setup: ReplaySetup
     effects: list
     nominal_rms: tuple[float, float, float]
+    blocks: np.ndarray          # each TRAIN sample's validation block, -1 if it is fitted
+    block_count: int
 
-    def gaps_closed(self, effect: Effect, theta: np.ndarray) -> list[float]:
+    def gaps_closed(self, effect: Effect, theta: np.ndarray) -> tuple[list[float], tuple]:
         """1 - RMS(residual with the effect) / RMS(nominal residual) on each part (0 where
-        the nominal replay is exact: there is no gap to close)."""
+        the nominal replay is exact: there is no gap to close), and the squared residuals
+        in each validation block."""
         r_train = normalised_residual(self.model, self.train, self.setup.run(
             self.model, self.train, effect, theta))
         r_holdout = normalised_residual(self.model, self.holdout, self.setup.run(
             self.model, self.holdout, effect, theta))
         parts = (r_train[~self.validating], r_train[self.validating], r_holdout)
-        return [1.0 - _rms(r) / rms if rms > 0.0 else 0.0
-                for r, rms in zip(parts, self.nominal_rms)]
+        return ([1.0 - _rms(r) / rms if rms > 0.0 else 0.0
+                 for r, rms in zip(parts, self.nominal_rms)],
+                tuple(map(float, block_sse(r_train, self.blocks, self.block_count))))
 
     def fitted(self, index: int) -> tuple:
         """What a worker sends back (plain values: effects hold closures)."""
         effect = self.effects[index]
         with np.errstate(all="ignore"):
             theta = fit(self.model, self.train, effect, self.setup, ~self.validating)
-            closed = self.gaps_closed(effect, theta)
+            closed, sse = self.gaps_closed(effect, theta)
         return (dict(zip(effect.param_names, map(float, theta))), *closed,
-                _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)))
+                _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)),
+                sse)
 
     def scored(self, index: int, fitted: tuple) -> Candidate:
         return Candidate(self.effects[index], *fitted)
@@ -593,9 +645,13 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     if effects is None:
         effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
                           spans, train.dt / model.substeps, peaks)
+    # Validation blocks numbered in order; the fitted samples -1.
+    index = np.floor((train.t - train.t[0]) / VALIDATION_BLOCK).astype(int)
+    blocks = np.where(validating, np.searchsorted(np.unique(index[validating]), index), -1)
+    block_count = int(blocks.max()) + 1
     fitting = _Fitting(model, train, validating, holdout, setup, effects,
                        (_rms(nominal_train[~validating]), _rms(nominal_train[validating]),
-                        rms_holdout))
+                        rms_holdout), blocks, block_count)
     candidates = []
     if jobs > 1 and len(effects) > 1:
         import multiprocessing
@@ -614,6 +670,12 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     candidates.sort(key=lambda c: c.validation_gap_closed
                     if np.isfinite(c.validation_gap_closed) else -np.inf, reverse=True)
     best = _pick(candidates, fitting.nominal_rms[1])
+    samples_per_block = np.bincount(blocks[validating], minlength=block_count) * len(
+        model.outputs)
+    survives = confidence(candidates, block_sse(nominal_train, blocks, block_count),
+                          samples_per_block, best)
+    progress(f"confidence {survives:.2f}: the share of {RESAMPLES} resamplings of the "
+             f"validation blocks that choose the same verdict")
     verdict_theta = verdict_replay = None
     if best is not None:
         progress(f"chosen on validation: {best.effect.name} at {best.effect.location}; "
@@ -656,10 +718,12 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                      "gap_closed": float(verdict_gap),
                      "selection_gap_closed": best.validation_gap_closed,
                      "confirmed": bool(verdict_gap >= MIN_GAP_CLOSED),
-                     "params": dict(zip(best.effect.param_names, map(float, verdict_theta)))}
+                     "params": dict(zip(best.effect.param_names, map(float, verdict_theta))),
+                     "confidence": survives, "confident": survives >= CONFIDENCE}
                     if best is not None else
                     {"effect": "none", "location": "", "gap_closed": 0.0,
-                     "selection_gap_closed": 0.0}),
+                     "selection_gap_closed": 0.0, "confidence": survives,
+                     "confident": survives >= CONFIDENCE}),
         "roles": roles,
         "replay": {**replay_record, "valid": True, "reason": ""},
     }

@@ -91,11 +91,39 @@ def has_table_rates(model: GapModel, exp: Experiment, every: bool = False) -> bo
     return (all if every else any)(f"{name}_dot" in exp.signals for name in model.outputs)
 
 
+# A fit replays one experiment some 50 times with the same smoothing: its filtered
+# outputs and rates (30 ms of Savitzky-Golay for 60 s at 1 kHz) are kept, for the last
+# few experiments (by identity, the experiment held so that its id is not reused).
+_FILTERED: dict[tuple, tuple[Experiment, np.ndarray]] = {}
+_FILTERED_KEPT = 16
+
+
+def _filtered(kind: str, model: GapModel, exp: Experiment, smoothing: float,
+              table_rates: bool, compute) -> np.ndarray:
+    key = (kind, id(exp), tuple(model.outputs), smoothing, table_rates)
+    kept = _FILTERED.get(key)
+    if kept is not None and kept[0] is exp:
+        return kept[1]
+    value = compute()
+    value.setflags(write=False)
+    if len(_FILTERED) >= _FILTERED_KEPT:
+        _FILTERED.pop(next(iter(_FILTERED)))
+    _FILTERED[key] = (exp, value)
+    return value
+
+
 def measured_rates(model: GapModel, exp: Experiment, smoothing: float = RATE_WINDOW,
                    table_rates: bool = True) -> np.ndarray:
     """Each output's rate: the table's ``<output>_dot`` where it has one and
     ``table_rates`` is set, else a Savitzky-Golay derivative over ``smoothing`` seconds
-    (a plain difference of quantized positions is mostly noise), shape (m, n_outputs)."""
+    (a plain difference of quantized positions is mostly noise), shape (m, n_outputs),
+    read-only."""
+    return _filtered("rates", model, exp, smoothing, table_rates,
+                     lambda: _rates(model, exp, smoothing, table_rates))
+
+
+def _rates(model: GapModel, exp: Experiment, smoothing: float, table_rates: bool
+           ) -> np.ndarray:
     window = _window(exp, smoothing)
     rates = []
     for name in model.outputs:
@@ -108,9 +136,11 @@ def measured_rates(model: GapModel, exp: Experiment, smoothing: float = RATE_WIN
 
 def smoothed_outputs(model: GapModel, exp: Experiment, smoothing: float = RATE_WINDOW
                      ) -> np.ndarray:
-    """The outputs through the same Savitzky-Golay filter, shape (m, n_outputs): a state
-    started there is off by a fraction of a quantizer's step, not by up to half of it."""
-    return savgol_filter(stack(exp, model.outputs), _window(exp, smoothing), 2, axis=0)
+    """The outputs through the same Savitzky-Golay filter, shape (m, n_outputs),
+    read-only: a state started there is off by a fraction of a quantizer's step, not by up
+    to half of it."""
+    return _filtered("outputs", model, exp, smoothing, False, lambda: savgol_filter(
+        stack(exp, model.outputs), _window(exp, smoothing), 2, axis=0))
 
 
 def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",

@@ -119,7 +119,9 @@ def write_report(result: dict, series: dict, out: Path) -> list[Path]:
                 f"{verdict['effect']} at {verdict['location']} closes "
                 f"{100 * verdict['gap_closed']:.0f} % of the holdout gap (chosen on TRAIN's "
                 f"validation part, {100 * verdict['selection_gap_closed']:.0f} % there)"
-                + ("" if verdict["confirmed"] else "; not confirmed by the holdout"))
+                + ("" if verdict["confirmed"] else "; not confirmed by the holdout")
+                + f"; confidence {100 * verdict['confidence']:.0f} %"
+                + ("" if verdict["confident"] else " (low)"))
     rows = "".join(
         f"<tr><td>{i}</td><td>{html.escape(c['effect'])}</td><td>{html.escape(c['location'])}"
         f"</td><td>{c['train_gap_closed']:.3f}</td><td>{c['validation_gap_closed']:.3f}</td>"
