@@ -21,8 +21,8 @@ replay does not pass, the diagnosis says why and names no effect.
 The data have three roles. A ``validation`` share of TRAIN, in blocks of
 ``VALIDATION_BLOCK`` seconds spread evenly over it (so that it sees every regime the run
 has), is held out of the fits (the validation part) and chooses the verdict; HOLDOUT
-takes no part in any choice and gives the figure the verdict reports. For each candidate of the effect library, its
-parameters are fitted on the rest of TRAIN: a coarse grid over each parameter's range
+takes no part in any choice and gives the figure the verdict reports. For each candidate
+of the effect library, its parameters are fitted on the rest of TRAIN: a coarse grid over each parameter's range
 (logarithmic for those spanning decades) picks a start for bounded nonlinear least
 squares (scipy), so a friction law or a delay is not caught in the local minimum next to
 zero. Each is scored by ``gap_closed = 1 - RMS(residual with the effect) / RMS(nominal
