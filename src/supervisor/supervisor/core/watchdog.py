@@ -123,11 +123,10 @@ class Watchdog:
     def active_conditions(self, now: float) -> list[tuple[str, str]]:
         """Fault conditions that hold at ``now``: (source, reason) pairs."""
         conditions = list(self._signal_faults.items())
+        silent = set(self.silent(now))
         for stream in self.streams.values():
-            if stream.last is None:
-                continue
-            silence = now - stream.last
-            if silence > stream.timeout:
+            if stream.name in silent:
+                silence = now - stream.last
                 conditions.append((stream.name, f"silent for {1e3 * silence:.1f} ms "
                                                 f"(limit {1e3 * stream.timeout:.1f} ms)"))
             elif self.lateness is not None and stream.late_run >= self.lateness.count:

@@ -29,12 +29,11 @@ message late. A stream that looks silent at the newest stamp has its reader look
 first (its newest message may still wait there, behind this one in the queue). Lateness
 thus means behind the newest sample (a joint control task answering an old one), or a
 stream stamped slower than its period; a bridge late against the wall clock reports it
-itself (``timing_reporters``). The wall clock judges
-only a graph gone silent altogether: checked every ``check_period`` once no message has
-come for as long, a silence latches when a second check in a row still sees it (the
-first may be this process's own delay, with messages waiting in its queue). The
-heartbeat goes out from the message path too, so that it keeps its period while the
-queue is worked off.
+itself (``timing_reporters``). The wall clock judges only a graph gone silent
+altogether: checked every ``check_period`` once no message has come for as long, a
+silence latches when a second check in a row still sees it (the first may be this
+process's own delay, with messages waiting in its queue). The heartbeat goes out from
+the message path too, so that it keeps its period while the queue is worked off.
 
 Lockstep: stamps are the only clock. Sample t (a ``motor_states`` stamp) is judged once
 every stream has delivered what the chain owes for it (its message stamped at or after
