@@ -106,14 +106,15 @@ def _diagnose(args) -> int:
                       progress=lambda message: print(message, file=sys.stderr),
                       method=args.replay, controller=controller, series=series)
     written = write_diagnosis(result, series, Path(args.out))
-    if result["verdict"]["effect"] == NO_VALID_REPLAY:
+    refused = result["verdict"]["effect"] == NO_VALID_REPLAY
+    if refused:
         print(f"no valid replay: {result['verdict']['reason']}; no verdict. Fix: check the "
               f"signals' conventions (sim2real models {model.name}), or give a shorter "
               f"--horizon.")
     else:
         print(summary(result))
     print("written: " + ", ".join(str(p) for p in written))
-    return 3 if result["verdict"]["effect"] == NO_VALID_REPLAY else 0
+    return 3 if refused else 0
 
 
 def summary(result: dict) -> str:
@@ -216,9 +217,9 @@ def main(argv=None) -> int:
                     "verdict is the one that closes most of those blocks' gap, and what it "
                     "closes of HOLDOUT, another run that chose nothing, is the figure "
                     "reported. A nominal replay that diverges, misses an output by more "
-                    "than its spread or moves one against the data is not vouched for: no "
-                    "verdict, exit status 3. The models, their signals, units and "
-                    "conventions: sim2real "
+                    "than three times its spread, moves one against the data or tracks it "
+                    "far better with an input reversed is not vouched for: no verdict, exit "
+                    "status 3. The models, their signals, units and conventions: sim2real "
                     "models; a nominal --params file to fill in: sim2real init --model NAME.")
     run.add_argument("train", help="CSV table or recorder MCAP: the run effects are fitted "
                                    "on and chosen on")

@@ -22,28 +22,28 @@ The data have three roles. A ``validation`` share of TRAIN, in blocks of
 ``VALIDATION_BLOCK`` seconds spread evenly over it (so that it sees every regime the run
 has), is held out of the fits (the validation part) and chooses the verdict; HOLDOUT
 takes no part in any choice and gives the figure the verdict reports. For each candidate
-of the effect library, its parameters are fitted on the rest of TRAIN: a coarse grid over each parameter's range
-(logarithmic for those spanning decades) picks a start for bounded nonlinear least
-squares (scipy), so a friction law or a delay is not caught in the local minimum next to
-zero. Each is scored by ``gap_closed = 1 - RMS(residual with the effect) / RMS(nominal
-residual)`` on the part fitted, the validation part and HOLDOUT, and ranked by the
-validation figure. The verdict names the best one when it closes at least
-``MIN_GAP_CLOSED`` of the validation gap (an effect that only fits the noise closes none
-of data it was not fitted on) and the nominal replay misses the validation part by at
-least ``MIN_NOMINAL_GAP`` (normalised RMS), the one with fewer parameters when two come
-within ``PARSIMONY`` of each other (Coulomb friction and the Stribeck curve that
-degenerates to it; among as many parameters, the one best on the part fitted), else
-``none``; the chosen effect is then fitted again on the whole of
-TRAIN, and its HOLDOUT figure is ``verdict.gap_closed`` (the validation figure that chose
-it is ``verdict.selection_gap_closed``); ``verdict.confirmed`` says whether HOLDOUT bears
-it out (closes at least ``MIN_GAP_CLOSED`` there too); ``verdict.confidence`` is the
-share of ``RESAMPLES`` bootstrap resamplings of the validation blocks (each candidate's
-fit kept) that choose the same verdict, ``verdict.confident`` whether it reaches
-``CONFIDENCE``. Ranking on HOLDOUT and reporting
-HOLDOUT would report the best of many draws, an optimistic figure by construction. A candidate
-whose fit ended on a bound of a parameter's range is flagged ``at_bound`` and is never
-the verdict: its size was not found; nor is one whose size is ``negligible`` (a 0.1 %
-inertia mismatch that absorbs an integration error).
+of the effect library, its parameters are fitted on the rest of TRAIN: a coarse grid
+over each parameter's range (logarithmic for those spanning decades) picks a start for
+bounded nonlinear least squares (scipy), so a friction law or a delay is not caught in
+the local minimum next to zero. Each is scored by ``gap_closed = 1 - RMS(residual with
+the effect) / RMS(nominal residual)`` on the part fitted, the validation part and
+HOLDOUT, and ranked by the validation figure. The verdict names the best one when it
+closes at least ``MIN_GAP_CLOSED`` of the validation gap (an effect that only fits the
+noise closes none of data it was not fitted on) and the nominal replay misses the
+validation part by at least ``MIN_NOMINAL_GAP`` (normalised RMS), the one with fewer
+parameters when two come within ``PARSIMONY`` of each other (Coulomb friction and the
+Stribeck curve that degenerates to it; among as many parameters, the one best on the
+part fitted), else ``none``; the chosen effect is then fitted again on the whole of
+TRAIN, and its HOLDOUT figure is ``verdict.gap_closed`` (the validation figure that
+chose it is ``verdict.selection_gap_closed``); ``verdict.confirmed`` says whether
+HOLDOUT bears it out (closes at least ``MIN_GAP_CLOSED`` there too);
+``verdict.confidence`` is the share of ``RESAMPLES`` bootstrap resamplings of the
+validation blocks (each candidate's fit kept) that choose the same verdict,
+``verdict.confident`` whether it reaches ``CONFIDENCE``. Ranking on HOLDOUT and
+reporting HOLDOUT would report the best of many draws, an optimistic figure by
+construction. A candidate whose fit ended on a bound of a parameter's range is flagged
+``at_bound`` and is never the verdict: its size was not found; nor is one whose size is
+``negligible`` (a 0.1 % inertia mismatch that absorbs an integration error).
 """
 from __future__ import annotations
 
@@ -345,13 +345,27 @@ def confidence(candidates: list[Candidate], nominal_sse: np.ndarray, samples: np
     return agree / resamples
 
 
+def _block_index(t: np.ndarray, block: float) -> np.ndarray:
+    """Each sample's block of ``block`` seconds from the first sample, shape of t."""
+    return np.floor((t - t[0]) / block).astype(int)
+
+
 def validation_blocks(t: np.ndarray, share: float, block: float = VALIDATION_BLOCK
                       ) -> np.ndarray:
     """Which samples of times ``t`` [s] validate: whole blocks of ``block`` seconds, the
     share ``share`` of them spread evenly (block i when floor((i + 1) share) > floor(i
     share)), the first block always fitted. Shape of t, bool."""
-    index = np.floor((t - t[0]) / block).astype(int)
+    index = _block_index(t, block)
     return np.floor((index + 1) * share) > np.floor(index * share)
+
+
+def numbered_blocks(t: np.ndarray, validating: np.ndarray,
+                    block: float = VALIDATION_BLOCK) -> tuple[np.ndarray, int]:
+    """The validation blocks of :func:`validation_blocks`'s mask numbered 0, 1, ... in
+    order: each sample's number (-1 for a fitted sample), and how many there are."""
+    index = _block_index(t, block)
+    numbers = np.where(validating, np.searchsorted(np.unique(index[validating]), index), -1)
+    return numbers, int(numbers.max()) + 1
 
 
 def fit(model: GapModel, exp: Experiment, effect: Effect, setup: ReplaySetup,
@@ -616,10 +630,10 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
              + ("" if setup.table_rates else ", rates from the positions' derivative")
              + f"; nominal NRMSE train "
              f"{rms_train:.4f}, holdout {rms_holdout:.4f}")
-    nominal = {"holdout_nrmse": {name: _rms(nominal_holdout[:, i])
-                                 for i, name in enumerate(model.outputs)},
-               "train_nrmse": {name: _rms(nominal_train[:, i])
-                               for i, name in enumerate(model.outputs)}}
+    nominal = {"holdout_nrmse": dict(zip(model.outputs,
+                                         map(float, _rms_per_output(nominal_holdout)))),
+               "train_nrmse": dict(zip(model.outputs,
+                                       map(float, _rms_per_output(nominal_train))))}
     replay_record = {"method": setup.method, "horizon": setup.horizon,
                      "smoothing": setup.smoothing,
                      "rates": ("table" if setup.table_rates and has_table_rates(model, train)
@@ -645,10 +659,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     if effects is None:
         effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
                           spans, train.dt / model.substeps, peaks)
-    # Validation blocks numbered in order; the fitted samples -1.
-    index = np.floor((train.t - train.t[0]) / VALIDATION_BLOCK).astype(int)
-    blocks = np.where(validating, np.searchsorted(np.unique(index[validating]), index), -1)
-    block_count = int(blocks.max()) + 1
+    blocks, block_count = numbered_blocks(train.t, validating)
     fitting = _Fitting(model, train, validating, holdout, setup, effects,
                        (_rms(nominal_train[~validating]), _rms(nominal_train[validating]),
                         rms_holdout), blocks, block_count)

@@ -92,23 +92,27 @@ def has_table_rates(model: GapModel, exp: Experiment, every: bool = False) -> bo
 
 
 # A fit replays one experiment some 50 times with the same smoothing: its filtered
-# outputs and rates (30 ms of Savitzky-Golay for 60 s at 1 kHz) are kept, for the last
-# few experiments (by identity, the experiment held so that its id is not reused).
-_FILTERED: dict[tuple, tuple[Experiment, np.ndarray]] = {}
+# outputs and rates (30 ms of Savitzky-Golay for 60 s at 1 kHz) are kept for the last few
+# sets of output columns, by identity (the columns held so that no id is reused): an
+# experiment with an input reversed (replay_fault) shares its outputs' filtering too.
+_FILTERED: dict[tuple, tuple[tuple, np.ndarray]] = {}
 _FILTERED_KEPT = 16
 
 
 def _filtered(kind: str, model: GapModel, exp: Experiment, smoothing: float,
               table_rates: bool, compute) -> np.ndarray:
-    key = (kind, id(exp), tuple(model.outputs), smoothing, table_rates)
+    names = [*model.outputs, *(f"{n}_dot" for n in model.outputs
+                               if table_rates and f"{n}_dot" in exp.signals)]
+    columns = tuple(exp.signals[n] for n in names)
+    key = (kind, tuple(names), tuple(map(id, columns)), exp.dt, smoothing, table_rates)
     kept = _FILTERED.get(key)
-    if kept is not None and kept[0] is exp:
+    if kept is not None and all(a is b for a, b in zip(kept[0], columns)):
         return kept[1]
     value = compute()
     value.setflags(write=False)
     if len(_FILTERED) >= _FILTERED_KEPT:
         _FILTERED.pop(next(iter(_FILTERED)))
-    _FILTERED[key] = (exp, value)
+    _FILTERED[key] = (columns, value)
     return value
 
 
