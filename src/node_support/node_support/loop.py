@@ -38,10 +38,13 @@ FINISH_GRACE = 1.0      # [s] of wall time a finished node still serves its read
 
 
 def next_deadline(deadline: float, now: float, period: float) -> float:
-    """The deadline after ``deadline`` on its grid, or, when ``now`` is already more than
-    a period past it, a new grid from ``now`` (a loop never runs a burst of catch-up
-    periods)."""
-    return (deadline if now - deadline <= period else now) + period
+    """The deadline to serve after ``deadline``, at ``now``: the grid's next one, also
+    when it has already passed by up to a period (a period whose work ran long makes the
+    next one late, and it runs at once: a late sample, not a lost one, as ros2_control's
+    controller manager does); further behind, ``now`` itself, a new grid (a loop never
+    runs a burst of catch-up periods, each of them late too)."""
+    following = deadline + period
+    return following if now - following <= period else now
 
 
 def _set_timer_slack(nanoseconds: int) -> None:
@@ -75,15 +78,16 @@ def realtime_priority(priority: int) -> str:
 
 def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], bool],
                       lead: float = DEADLINE_LEAD) -> None:
-    """Run ``task`` on absolute deadlines while ``keep_going()``: sleep to ``lead``
-    before the deadline, serve one callback that came meanwhile (the executor polled,
-    not waited on: its own wake-up is far coarser than a sleep's here), wait out the
-    lead, then ``task.run`` serves the deadline. Without ``serve_between`` the node's
-    callbacks are thus served at up to one a period (its inputs from outside the loop
-    come at a few hundred a second: set-points, the supervisor's enable and heartbeat,
-    its own status timers). With ``task.serve_between`` the executor is waited on
-    instead of the sleep, so callbacks are served as they come. Timer slack is set to
-    1 ns."""
+    """Run ``task`` on absolute deadlines (:func:`next_deadline`) while ``keep_going()``:
+    ``task.run`` serves the deadline, one callback that came meanwhile is served (the
+    executor polled, not waited on: its own wake-up is far coarser than a sleep's here),
+    then the loop sleeps to ``lead`` before the next deadline and waits out the lead on
+    the clock. The node's callbacks are thus served at up to one a period, in the slack
+    after the period's work, where a long one (a status report) delays no sample that
+    is due (its inputs from outside the loop come at a few hundred a second:
+    set-points, the supervisor's enable and heartbeat, its own status timers). With
+    ``task.serve_between`` the executor is waited on instead of the sleep, so callbacks
+    are served as they come. Timer slack is set to 1 ns."""
     if task.timer is not None:
         task.timer.cancel()
     _set_timer_slack(1)
@@ -102,14 +106,13 @@ def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], boo
                 remaining = deadline - time.perf_counter()
         elif remaining > lead:
             time.sleep(remaining - lead)
-        # One callback served a period (a poll costs ~30 us here, as much as the lead
-        # itself: polling to the deadline would cost the loop a tenth of a core); the
-        # rest of the lead is waited out on the clock.
-        executor.spin_once(timeout_sec=0.0)
         while time.perf_counter() < deadline:
             pass
         task.wake.cycle(time.perf_counter(), deadline)
         task.run(deadline)
+        # One callback a period: a poll costs ~30 us here, polling the whole slack would
+        # cost the loop a tenth of a core.
+        executor.spin_once(timeout_sec=0.0)
         deadline = next_deadline(deadline, time.perf_counter(), task.period)
 
 

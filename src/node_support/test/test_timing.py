@@ -31,13 +31,25 @@ def test_the_window_forgets_old_cycles():
     assert np.isfinite(list(timing.summary().values())).all()
 
 
-def test_a_deadline_loop_keeps_its_grid_and_starts_a_new_one_after_a_missed_period():
-    """On time or less than a period late, the next deadline is the grid's next one (no
-    drift); more than a period late, the grid restarts from now (no burst of catch-up
-    steps that would each be late too)."""
+def test_a_late_period_runs_at_once_on_its_grid_and_a_missed_one_starts_a_new_grid():
+    """On time, the grid's next deadline (no drift); a period whose work ran past the next
+    deadline by less than a period runs at once and keeps the grid (a late sample, not a
+    lost one); further behind, the grid restarts now (no burst of catch-up periods)."""
     from node_support import next_deadline
 
     period = 1e-3
     assert next_deadline(5.0, 5.0 + 0.2e-3, period) == 5.0 + period
     assert next_deadline(5.0, 5.0 + 0.9e-3, period) == 5.0 + period
-    assert next_deadline(5.0, 5.0 + 3.5e-3, period) == 5.0 + 3.5e-3 + period
+    assert next_deadline(5.0, 5.0 + 1.7e-3, period) == 5.0 + period      # due: at once
+    assert next_deadline(5.0, 5.0 + 2.0e-3, period) == 5.0 + period
+    assert next_deadline(5.0, 5.0 + 3.5e-3, period) == 5.0 + 3.5e-3
+
+
+def test_the_percentiles_of_a_sorted_window_are_numpys():
+    from node_support.core.timing import percentiles
+
+    rng = np.random.default_rng(3)
+    for size in (1, 2, 7, 1000):
+        values = np.sort(rng.exponential(1e-4, size))
+        assert percentiles(values, (0.0, 50.0, 99.0, 99.9, 100.0)) == pytest.approx(
+            np.percentile(values, [0.0, 50.0, 99.0, 99.9, 100.0]), rel=1e-12, abs=0.0)
