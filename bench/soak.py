@@ -54,7 +54,8 @@ STREAMS = ("/motor_states", "/motor_command")      # stamped with their sample's
 
 
 def _children(pid: int) -> dict[int, str]:
-    """Direct children of ``pid``: pid -> executable name."""
+    """Children of ``pid`` and theirs (the chain's relay process): pid -> executable
+    name (a module run with ``python -m``: the module's)."""
     found = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -66,9 +67,14 @@ def _children(pid: int) -> dict[int, str]:
             argv = (entry / "cmdline").read_bytes().split(b"\0")
         except (OSError, IndexError, ValueError):
             continue
-        # A console script runs as "python .venv/bin/<exe> ...".
+        # A console script runs as "python .venv/bin/<exe> ...", a module as "python -m".
         program = argv[1] if Path(argv[0].decode()).name.startswith("python") else argv[0]
+        if program == b"-m":
+            program = argv[2]
         found[int(entry.name)] = Path(program.decode()).name
+    for child in list(found):
+        if found[child] not in ("sleep", "bash"):
+            found.update(_children(child))
     return found
 
 
@@ -81,10 +87,22 @@ def _cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _cpu_totals() -> list[int]:
+    """/proc/stat's first line: user nice system idle iowait irq softirq steal ... [ticks]."""
+    return [int(v) for v in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+
+
 def _machine_busy_seconds() -> float:
     """CPU time the whole machine has spent busy (all cores, not idle or iowait) [s]."""
-    values = [int(v) for v in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
+    values = _cpu_totals()
     return (sum(values) - values[3] - values[4]) / os.sysconf("SC_CLK_TCK")
+
+
+def _machine_stolen_seconds() -> float:
+    """CPU time the host ran something else while this machine's virtual CPUs had work
+    (steal) [s]: a thread under SCHED_FIFO still waits then, and no scheduler here sees
+    it."""
+    return _cpu_totals()[7] / os.sysconf("SC_CLK_TCK")
 
 
 def _rss_mib(pid: int) -> float | None:
@@ -117,6 +135,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     try:
         time.sleep(5.0)                         # the graph starting up
         span_start, machine_start = time.monotonic(), _machine_busy_seconds()
+        stolen_start = _machine_stolen_seconds()
         for pid, name in _children(process.pid).items():
             cpu_start[(pid, name)] = _cpu_seconds(pid)
         while time.monotonic() - start < seconds:
@@ -129,6 +148,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
                     memory[f"{name}"].append((now, rss))
             print(f"soak: {now:.0f} / {seconds:.0f} s", file=sys.stderr)
         span, machine = time.monotonic() - span_start, _machine_busy_seconds() - machine_start
+        stolen = _machine_stolen_seconds() - stolen_start
         for key in cpu_start:
             cpu_end[key] = _cpu_seconds(key[0])
     finally:
@@ -140,7 +160,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
                  if name not in ("sleep", "bash") and cpu_end[(pid, name)] is not None
                  and cpu_start[(pid, name)] is not None}
     return memory, np.concatenate(floor), {"span_s": span, "machine_s": machine,
-                                           "processes": processes}
+                                           "stolen_s": stolen, "processes": processes}
 
 
 def cpu_summary(cpu: dict, samples_per_s: float) -> dict:
@@ -152,6 +172,9 @@ def cpu_summary(cpu: dict, samples_per_s: float) -> dict:
     rows["machine (all processes)"] = {
         "cpu_ms_per_simulated_ms": 1e3 * cpu["machine_s"] / simulated_ms,
         "cores": cpu["machine_s"] / cpu["span_s"]}
+    rows["stolen by the host (steal)"] = {
+        "cpu_ms_per_simulated_ms": 1e3 * cpu["stolen_s"] / simulated_ms,
+        "cores": cpu["stolen_s"] / cpu["span_s"]}
     return rows
 
 

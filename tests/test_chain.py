@@ -85,6 +85,23 @@ def spin_until(executor, predicate, rounds=2000):
     return predicate()
 
 
+def relay_of(bridge):
+    """The relay that publishes the chain's outside streams."""
+    return bridge.streams.writers["motor_states"].publisher._relay
+
+
+def wait_for_relay(outside, executor, topics):
+    """Until ``outside`` sees the relay process's publisher on each of ``topics``
+    (it is a process of its own: it starts and is discovered after the chain's nodes)."""
+    def matched():
+        return all(any(info.node_name == "chain_relay"
+                       for info in outside.get_publishers_info_by_topic(f"/{topic}"))
+                   for topic in topics)
+    assert spin_until(executor, matched, rounds=3000), "the relay was never discovered"
+    for _ in range(20):                     # the readers' side of the match
+        executor.spin_once(timeout_sec=0.01)
+
+
 def publish_setpoint(outside, executor, joint_control):
     publisher = outside.create_publisher(JointState, "actuator_setpoint", setpoint_qos(False))
     msg = JointState(name=["alpha", "beta"], position=[SETPOINT] * 2, velocity=[0.0] * 2,
@@ -103,6 +120,7 @@ def test_each_period_reads_computes_and_writes_in_one_call(chain):
         outside.create_subscription(JointState, topic,
                                     lambda msg, topic=topic: seen[topic].append(msg),
                                     stream_qos(False))
+    wait_for_relay(outside, executor, seen)
     samples, commands, dac = capture(bridge, joint_control)
     channel_map = bridge.backend.channel_map
     periods = 400
@@ -125,7 +143,8 @@ def test_each_period_reads_computes_and_writes_in_one_call(chain):
     outputs = plant.board.outputs()
     assert abs(outputs["alpha"] - SETPOINT) < 0.1 * SETPOINT, outputs
     assert abs(outputs["beta"] - SETPOINT) < 0.1 * SETPOINT, outputs
-    # The outside readers get the chain's streams, each command with its sample's stamp.
+    # The outside readers get the chain's streams from its relay process, each command
+    # with its sample's stamp.
     assert spin_until(executor, lambda: seen["motor_states"] and seen["motor_command"])
     assert [c.stamp for c in commands] == samples
     assert {stamp(m) for m in seen["motor_command"]} <= set(samples)
@@ -175,6 +194,24 @@ def test_only_the_supervisors_verdicts_switch_the_chain_outputs(chain):
     assert spin_until(executor, lambda: not bridge.guard.enabled)
     run(1, 60)
     assert written_safe()
+
+
+def test_the_relay_process_ends_with_the_chains_context(context, monkeypatch):
+    """The chain's relay is a process of its own: shutting the nodes' context down (what
+    the chain executable does when it stops) ends it, and frees its ring."""
+    monkeypatch.chdir(ROOT)
+    nodes = build_chain({"daq_bridge": {"heartbeat_timeout": 0.0}}, context=context,
+                        cli_args=["--ros-args", "--params-file", str(CONFIG)])
+    relay = relay_of(nodes[1])
+    process = relay.process
+    try:
+        assert process.poll() is None
+        rclpy.try_shutdown(context=context)
+        assert process.poll() is not None and relay.process is None
+    finally:
+        relay.stop()
+        for node in reversed(nodes):
+            node.destroy_node()
 
 
 def test_the_script_runs_the_chain_in_realtime_only():

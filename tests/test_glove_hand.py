@@ -89,7 +89,7 @@ def test_a_warning_says_which_counters_it_warns_of(context):
                                                 "rejected_writes": 0},
                                 warn_prefixes=("late", "rejected"))
         sent = []
-        status._pub.publish = sent.append
+        status.publisher.publish = sent.append
         status.publish()
         (report,) = sent[0].status
         assert report.level == DiagnosticStatus.WARN

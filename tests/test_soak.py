@@ -22,9 +22,11 @@ def test_the_realtime_soak_runs_the_chain_and_reports_each_process(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     results = json.loads(report.read_text())
     assert results["layout"] == "chain"
-    # One process for the chain, one for each other node; the machine's total beside them.
-    assert {"chain", "supervisor", "recorder", "trajectory", "kinematics",
-            "machine (all processes)"} <= set(results["cpu"])
+    # One process for the chain and one for its relay, one for each other node; the
+    # machine's total and what the host took from it beside them.
+    assert {"chain", "node_support.relay", "supervisor", "recorder", "trajectory",
+            "kinematics", "machine (all processes)",
+            "stolen by the host (steal)"} <= set(results["cpu"])
     assert "daq_bridge" not in results["cpu"] and "plant" not in results["cpu"]
     assert set(results["after_first_enable"]) == {"first_enable_s", "faults", "disables"}
     assert "motor_states" in result.stdout and "after the first enable" in result.stdout

@@ -28,7 +28,7 @@ class StatusReporter:
         self.message = ""
         self.error = False
         self.timing = timing
-        self._pub = node.create_publisher(DiagnosticArray, "diagnostics", 10)
+        self.publisher = node.create_publisher(DiagnosticArray, "diagnostics", 10)
         node.create_timer(1.0, self.publish, clock=clock)
 
     def publish(self) -> None:
@@ -48,4 +48,4 @@ class StatusReporter:
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self._node.get_clock().now().to_msg()
-        self._pub.publish(array)
+        self.publisher.publish(array)

@@ -10,11 +10,12 @@ changes is how the chain's own streams travel (:func:`node_support.connect_strea
 each period the plant steps and hands its board sample to the bridge, the bridge hands
 ``motor_states`` to the joint control task, whose ``motor_command`` the bridge writes to
 the DAC at once, all in one call. ``motor_states`` and ``motor_command`` are still
-published every period, after the write, for the supervisor, the recorder and any user
-(the chain never waits on them), ``plant/state`` every ``STATE_DECIMATION``-th period
-(an override of the ``plant`` section's ``state_decimation`` given to
-:func:`build_chain` wins); the board codes (``board/*``) stay inside the process, as they
-do on a real board. The supervisor's ``enable``
+published every period for the supervisor, the recorder and any user, ``plant/state``
+every ``STATE_DECIMATION``-th period (an override of the ``plant`` section's
+``state_decimation`` given to :func:`build_chain` wins), by the relay process
+(:mod:`node_support.relay`, node ``chain_relay``), and so are the nodes' status
+reports: the loop hands each message over without waiting, and never waits on DDS. The board codes (``board/*``) stay inside the
+process, as they do on a real board. The supervisor's ``enable``
 and heartbeat reach the bridge over DDS, served between two periods (within 1 ms).
 
 The loop's thread asks for SCHED_FIFO at ``LOOP_PRIORITY`` (as ros2_control's controller
@@ -30,6 +31,7 @@ from rclpy.parameter import Parameter
 
 from daq_bridge.nodes.bridge_node import BridgeNode
 from node_support import DeadlineTask, connect_streams, run_nodes
+from node_support.relay import StreamRelay
 from tendon_sim.nodes.plant_node import PlantNode
 from ubhand_control.nodes.joint_control_node import JointControlNode
 
@@ -44,7 +46,9 @@ LOOP_PRIORITY = 50
 
 def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -> list:
     """The chain's nodes, connected: ``[plant, daq_bridge, joint_control]``, or without the
-    plant on the comedi backend. One of them carries the loop's ``deadline_task``.
+    plant on the comedi backend. One of them carries the loop's ``deadline_task``; the
+    outside streams go through a relay process started here, which ends when the nodes'
+    context shuts down.
 
     ``overrides``: node name -> {parameter: value}, replacing the parameters file's;
     ``node_kwargs`` go to every node (a ``context``, ``cli_args``). The chain's own
@@ -61,12 +65,15 @@ def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
                                      **node_kwargs)
     connect_streams(bridge.streams, joint_control.streams, "motor_states")
     connect_streams(joint_control.streams, bridge.streams, "motor_command")
+    relay = StreamRelay()
+    outside = [bridge.streams.writers["motor_states"],
+               joint_control.streams.writers["motor_command"]]
     if bridge.config["backend"] != "sim":
         # The board is the plant; its reads pace the loop (the comedi backend is polled).
         bridge.deadline_task = DeadlineTask(bridge.backend.channel_map.period,
                                             lambda _: bridge.poll(), bridge.poll_timer,
                                             priority=LOOP_PRIORITY)
-        return [bridge, joint_control]
+        return _relayed(relay, [bridge, joint_control], outside)
     plant = PlantNode(parameter_overrides=[Parameter("state_decimation",
                                                      value=STATE_DECIMATION)]
                       + parameters("plant", (Parameter("mode", value="realtime"),
@@ -77,7 +84,19 @@ def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
     connect_streams(plant.streams, bridge.streams, "board/inputs", publish_outside=False)
     connect_streams(bridge.streams, plant.streams, "board/dac", publish_outside=False)
     plant.deadline_task.priority = LOOP_PRIORITY
-    return [plant, bridge, joint_control]
+    return _relayed(relay, [plant, bridge, joint_control],
+                    outside + [plant.streams.writers["plant/state"]])
+
+
+def _relayed(relay: StreamRelay, nodes: list, streams: list) -> list:
+    """``nodes``, their outside ``streams`` and status reports published by ``relay``'s
+    process (a report written in the loop would wait on DDS as a sample would)."""
+    for stream in streams:
+        stream.publisher = relay.take_over(stream.publisher)
+    for node in nodes:
+        node.status.publisher = relay.take_over(node.status.publisher)
+    relay.start(nodes[0].context, nodes[0].get_namespace())
+    return nodes
 
 
 def main(args=None):

@@ -110,7 +110,7 @@ class PlantNode(Node):
         qos, writer = stream_qos(self.lockstep), stream_qos(self.lockstep, writer=True)
         self.streams = Streams(self)
         self._inputs_pub = self.streams.writer(Int32MultiArray, "board/inputs", writer)
-        self._truth_pub = self.create_publisher(JointState, "plant/state", writer)
+        self._truth_pub = self.streams.writer(JointState, "plant/state", writer)
         self._clock_pub = (self.create_publisher(ClockMsg, "/clock", writer) if self.lockstep
                            else None)
         self.streams.reader(Int32MultiArray, "board/dac", self._on_dac, qos)
@@ -119,7 +119,7 @@ class PlantNode(Node):
         self.execution = ExecutionStats()
         # Realtime: each step's completion against its 1 ms deadline (latency, late share).
         self.timing = None if self.lockstep else LoopTiming(self.board.channel_map.period)
-        self._deadline: float | None = None
+        self._served: float | None = None
         self.status = StatusReporter(self, "plant", {"writes": 0, "late_commands": 0,
                                                      "rejected_writes": 0, "step_mean_us": 0.0,
                                                      "step_p99_us": 0.0, "step_max_us": 0.0,
@@ -193,7 +193,7 @@ class PlantNode(Node):
 
     def _advance_at(self, served: float) -> None:
         """One realtime step for the deadline ``served`` of the node's deadline loop."""
-        self._deadline = served + self.board.channel_map.period
+        self._served = served
         self._advance(on_grid=False)
 
     @property
@@ -207,10 +207,10 @@ class PlantNode(Node):
             return
         start = self._step_started = time.perf_counter()
         if self._clock_pub is None and on_grid:
-            # Realtime on the timer: the step against its deadline on the 1 ms grid; a
-            # step more than a period behind starts a new grid (and counts late).
-            deadline = self._deadline if self._deadline is not None else start
-            self._deadline = next_deadline(deadline, start, self.board.channel_map.period)
+            # Realtime on the timer: the step against its deadline on the 1 ms grid
+            # (next_deadline: a step more than a period behind starts a new grid).
+            self._served = (start if self._served is None else
+                            next_deadline(self._served, start, self.board.channel_map.period))
         self.board.step()
         self.execution.add(time.perf_counter() - start)
         if self.execution.count % 1000 == 0:
@@ -221,8 +221,7 @@ class PlantNode(Node):
             self.status.counters.update(self._integration_counters())
         self._publish_sample()
         if self._clock_pub is None:
-            self.timing.cycle(time.perf_counter(),
-                              self._deadline - self.board.channel_map.period)
+            self.timing.cycle(time.perf_counter(), self._served)
 
     def _publish_sample(self) -> None:
         if self._clock_pub is not None:
