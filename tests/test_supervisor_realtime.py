@@ -61,7 +61,10 @@ class Tasks:
                                     Parameter("late_tolerance", value=LATE_TOLERANCE),
                                     Parameter("late_count", value=LATE_COUNT)]
         self.supervisor = SupervisorNode(context=self.context, parameter_overrides=[
-            Parameter("use_sim_time", value=False), *parameters,
+            # Armed as soon as every stream has been heard: the harness's few samples
+            # are no graph starting up.
+            Parameter("use_sim_time", value=False),
+            Parameter("steady_before_enable", value=0.0), *parameters,
             # Its own heartbeat, a 100 Hz timer on this single-threaded harness, is not
             # what is tested here; slowed, it adds nothing to the pacing above.
             Parameter("heartbeat_period", value=1.0)])
@@ -264,3 +267,27 @@ def test_a_stream_that_stops_while_the_others_go_on_is_a_fault_at_its_timeout(
     assert fault is not None and fault.source == "motor_command"
     assert fault.reason == "silent for 3.0 ms (limit 2.5 ms)"
     assert fault.time == pytest.approx((GRID_START.nanoseconds + 43_000_000) * 1e-9, abs=1e-6)
+
+
+@pytest.mark.parametrize("allowance", [3600.0, 0.0])
+def test_a_graph_gone_silent_is_judged_at_the_wall_clock_after_the_delivery_allowance(
+        allowance):
+    """Every stream stops. Their messages may come up to ``delivery_allowance`` behind
+    the wall clock (through the chain's relay): within it the silence is no fault,
+    however long this harness waits; past it, the stream is silent at the wall clock."""
+    graph = Tasks([Parameter("timeouts", value=[0.5, 0.5, 0.5, 0.5]),
+                   Parameter("late_tolerance", value=LATE_TOLERANCE),
+                   Parameter("delivery_allowance", value=allowance)])
+    try:
+        watchdog = graph.supervisor.watchdog
+        for _ in range(8):
+            graph.sample()
+        assert graph.spin_until(lambda: watchdog.armed, 5.0) and watchdog.fault is None
+        faulted = graph.spin_until(lambda: watchdog.fault is not None, 1.5)
+        if allowance:
+            assert not faulted, watchdog.fault
+        else:
+            assert faulted and watchdog.fault.reason.startswith("silent for")
+            assert not graph.supervisor.watchdog.enabled
+    finally:
+        graph.close()

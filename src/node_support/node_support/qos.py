@@ -10,7 +10,8 @@ def stream_qos(lockstep: bool, writer: bool = False) -> QoSProfile:
     """QoS of the 1 ms streams (``writer``: a publisher's).
 
     Depth 1 in a reader: a controller that fell behind takes the newest sample, never a
-    queue of stale ones. Realtime: best-effort (a late sample is worthless). Lockstep:
+    queue of stale ones (a reader that judges every sample, the realtime supervisor,
+    asks for more). Realtime: best-effort (a late sample is worthless). Lockstep:
     reliable, because a lost sample would stall simulated time until the plant's
     timeout. The control chain has one sample in flight, but a reader outside it (the
     recorder, in its own process) can be many samples behind (before the controller

@@ -12,6 +12,27 @@ def test_arms_only_once_every_stream_was_heard():
     assert w.enabled
 
 
+def test_with_a_steady_stretch_it_arms_only_after_every_stream_kept_time_that_long():
+    """A graph that has just started runs its first periods slowly: a silence before
+    arming is no fault, but the 0.5 s of steady streams start again after it."""
+    w = Watchdog({"a": 0.0025}, steady=0.5)
+    for k in range(300):                      # 0.3 s on time
+        w.heard("a", k * 1e-3)
+        w.check(k * 1e-3)
+    assert not w.enabled
+    w.check(0.303)                            # 4 ms silent (another stream's stamp)...
+    assert w.fault is None and not w.enabled  # ...no fault before arming
+    w.heard("a", 0.305)
+    w.check(0.305)
+    for k in range(306, 804):                 # ...but the stretch restarts at 0.305
+        w.heard("a", k * 1e-3)
+        w.check(k * 1e-3)
+    assert not w.enabled
+    w.heard("a", 0.805)
+    w.check(0.805)
+    assert w.enabled
+
+
 def test_a_silent_stream_latches_a_fault_and_reset_waits_for_it():
     w = Watchdog({"a": 0.0015})
     w.heard("a", 0.0)

@@ -16,8 +16,9 @@ the node feeds it arrivals and signal checks and publishes what it decides.
   message on time clears it. In lockstep every stamp is on the simulated grid and
   nothing can be late.
 * A signal check that fails (non-finite value, value beyond its limit) is a fault.
-* Outputs are enabled once every stream has been heard and is fresh (start-up arming)
-  and no fault is active; a fault disables them and stays latched until :meth:`reset`, which is
+* Outputs are enabled once every stream has been heard and is fresh (start-up arming),
+  for ``steady`` seconds in a row when that is given (a graph that has just started runs
+  its first periods slowly), and no fault is active; a fault disables them and stays latched until :meth:`reset`, which is
   refused while any fault condition persists.
 """
 from __future__ import annotations
@@ -67,15 +68,20 @@ class Watchdog:
         Stream name -> its nominal period [s] (judged only with a :class:`Lateness`).
     lateness : Lateness, optional
         Realtime: when a stream counts as late; None (lockstep): never.
+    steady : float, optional
+        How long every stream must have been fresh, without a fault condition, before
+        the outputs are first enabled [s]; 0: at once.
     """
 
     timeouts: dict[str, float]
     periods: dict[str, float] = field(default_factory=dict)
     lateness: Lateness | None = None
+    steady: float = 0.0
     streams: dict[str, Stream] = field(init=False)
     fault: Fault | None = field(default=None, init=False)
     armed: bool = field(default=False, init=False)
     _signal_faults: dict[str, str] = field(default_factory=dict, init=False)
+    _steady_since: float | None = field(default=None, init=False)
 
     def __post_init__(self):
         self.streams = {name: Stream(name, timeout, self.periods.get(name, 0.0))
@@ -136,15 +142,21 @@ class Watchdog:
         return conditions
 
     def check(self, now: float) -> None:
-        """Evaluate the timeouts at ``now``; arm once every stream is fresh.
+        """Evaluate the timeouts at ``now``; arm once every stream has been fresh for
+        ``steady``.
 
-        Before arming, a silent stream only keeps the outputs off (tasks start in any
-        order, and a late-starting supervisor sees old stamps); after arming it latches.
+        Before arming, a silent stream only keeps the outputs off, and the steady
+        stretch starts again (tasks start in any order, and a late-starting supervisor
+        sees old stamps); after arming it latches.
         """
         conditions = self.active_conditions(now)
         if not self.armed:
-            self.armed = not conditions and all(s.last is not None
-                                                for s in self.streams.values())
+            if conditions or any(s.last is None for s in self.streams.values()):
+                self._steady_since = None
+                return
+            if self._steady_since is None:
+                self._steady_since = now
+            self.armed = now - self._steady_since >= self.steady
         elif conditions:
             self._latch(now, *conditions[0])
 

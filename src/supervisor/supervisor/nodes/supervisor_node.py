@@ -32,8 +32,16 @@ stream stamped slower than its period; a bridge late against the wall clock repo
 itself (``timing_reporters``). The wall clock judges only a graph gone silent
 altogether: checked every ``check_period`` once no message has come for as long, a
 silence latches when a second check in a row still sees it (the first may be this
-process's own delay, with messages waiting in its queue). The heartbeat goes out from
+process's own delay, with messages waiting in its queue), and it is judged
+``delivery_allowance`` back from the wall clock: the 1 kHz streams come through the
+chain's relay process (:mod:`node_support.relay`), which the machine may keep from
+running for tens of ms while the chain itself keeps time. A stopped chain shows in its
+next sample's stamp at once; one that never sends again, after its timeout plus the
+allowance (its outputs are its own to hold either way: a dead chain writes nothing). The heartbeat goes out from
 the message path too, so that it keeps its period while the queue is worked off.
+
+The outputs are first enabled once every stream has kept time for
+``steady_before_enable`` (the chain's first periods after its start run slowly).
 
 Lockstep: stamps are the only clock. Sample t (a ``motor_states`` stamp) is judged once
 every stream has delivered what the chain owes for it (its message stamped at or after
@@ -122,6 +130,15 @@ SCHEMA = {
     "check_period": Field("float", default=0.001, positive=True,
                           doc="realtime: how long without any message before the wall "
                               "clock checks for silence, and then how often [s]"),
+    "steady_before_enable": Field("float", default=0.2, low=0.0,
+                                  doc="realtime: how long every stream must have kept "
+                                      "time before the outputs are first enabled (a graph "
+                                      "just started runs its first periods slowly) [s]"),
+    "delivery_allowance": Field("float", default=0.05, low=0.0,
+                                doc="realtime: how far behind the wall clock the streams' "
+                                    "messages may come (the chain's relay, DDS, this "
+                                    "node's own queue) before a graph gone silent is "
+                                    "judged at the wall clock [s]"),
     "heartbeat_period": Field("float", default=0.01, positive=True,
                               doc="interval of supervisor/heartbeat, which the bridge watches "
                                   "[s]"),
@@ -141,6 +158,9 @@ SCHEMA = {
                               "device's (DLR: its motor torque limit; hand: 70 N times R; "
                               "pendulum: 10 V)"),
 }
+
+
+REALTIME_READER_DEPTH = 200     # 0.2 s of a 1 kHz stream
 
 
 class SupervisorNode(Node):
@@ -183,17 +203,24 @@ class SupervisorNode(Node):
         self.watchdog = Watchdog(dict(zip(c["streams"], c["timeouts"])),
                                  dict(zip(c["streams"], c["periods"])),
                                  None if lockstep else Lateness(c["late_tolerance"],
-                                                                c["late_count"]))
+                                                                c["late_count"]),
+                                 0.0 if lockstep else c["steady_before_enable"])
         self._lockstep = lockstep
         self.barrier = None
         self._stream_readers = {}
+        self._stream_order = {name: k for k, name in enumerate(c["streams"])}
         for name in c["streams"]:
             if lockstep:
                 # Every message kept: a supervisor that falls behind judges the same
                 # samples from the same messages, later.
                 qos = stream_qos(True, writer=True)
             else:
-                qos = setpoint_qos(False) if name in SETPOINT_STREAMS else stream_qos(False)
+                # Every message is judged: the chain's relay can hand on a burst of
+                # samples after the machine kept it from running, and a reader of depth
+                # 1 would keep only the newest, a gap in the stamps that is not the
+                # chain's (and a set-point looks silent beside the samples before it).
+                qos = (setpoint_qos(False) if name in SETPOINT_STREAMS else stream_qos(False))
+                qos.depth = REALTIME_READER_DEPTH
             self._stream_readers[name] = self.create_subscription(
                 JointState, name, lambda msg, name=name: self._on_stream(name, msg), qos)
         if lockstep:
@@ -324,25 +351,35 @@ class SupervisorNode(Node):
             self.barrier.add(name, stamp, msg)
             self._judge_ready()
             return
-        if not self._take(name, msg, stamp):
-            return
-        # A stream silent at the newest stamp may have its message waiting in its reader
-        # still, taken after this one (a supervisor behind on its queue; realtime readers
-        # keep the newest message each): taken now, then judged.
-        for other in self.watchdog.silent(self._present):
-            subscription = self._stream_readers[other]
-            with subscription.handle:
-                waiting = subscription.handle.take_message(subscription.msg_type,
-                                                            subscription.raw)
-            if waiting is not None:
-                self._take(other, waiting[0], stamp_nanoseconds(waiting[0].header.stamp))
-        # At once, not at the next check: this message may make its stream late.
-        self.watchdog.check(self._present)
+        # A message that makes another stream look silent at its stamp may have been
+        # taken ahead of messages still waiting in the readers (a supervisor behind on
+        # its queue, or a burst from the chain's relay): then every waiting message is
+        # taken and all are judged in the samples' order (stamps; at one stamp, the order
+        # of 'streams'), whatever order the executor would serve the readers in. Judged
+        # stream by stream, each would find the others silent, and itself late.
+        backlog = [(stamp, self._stream_order[name], name, msg)]
+        newest = stamp * 1e-9 if self._present is None else max(self._present, stamp * 1e-9)
+        if any(other != name for other in self.watchdog.silent(newest)):
+            for other, subscription in self._stream_readers.items():
+                for _ in range(REALTIME_READER_DEPTH):
+                    with subscription.handle:
+                        waiting = subscription.handle.take_message(subscription.msg_type,
+                                                                    subscription.raw)
+                    if waiting is None:
+                        break
+                    message = waiting[0]
+                    backlog.append((stamp_nanoseconds(message.header.stamp),
+                                    self._stream_order[other], other, message))
+            backlog.sort(key=lambda entry: entry[:2])
+        for stamp, _, stream, message in backlog:
+            # At once, not at the next check: this message may make its stream late.
+            if self._take(stream, message, stamp):
+                self.watchdog.check(self._present)
+                self._publish_enable()
+            if time.monotonic() >= self._next_beat:
+                self._beat()                # on time while a long backlog is judged
         self._silence_suspected = False
         self._check_timer.reset()
-        self._publish_enable()
-        if time.monotonic() >= self._next_beat:
-            self._beat()
 
     def _take(self, name: str, msg: JointState, stamp: int) -> bool:
         """Realtime: one message of stream ``name`` stamped ``stamp`` [ns] heard and its
@@ -456,12 +493,19 @@ class SupervisorNode(Node):
         if not self._silence_suspected:
             self._silence_suspected = True
             return
-        self.watchdog.check(self._now())
+        self.watchdog.check(self._wall_judgement())
         self._publish_enable()
+
+    def _wall_judgement(self) -> float:
+        """Realtime: the time the wall clock judges silence at [s]: ``delivery_allowance``
+        back from it, or the newest stamp heard when that is later."""
+        behind = self._now() - self.config["delivery_allowance"]
+        return behind if self._present is None else max(behind, self._present)
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
-        response.success, self.last_reset_answer = self.watchdog.reset(self._now())
+        now = self._now() if self._lockstep else self._wall_judgement()
+        response.success, self.last_reset_answer = self.watchdog.reset(now)
         response.message = self.last_reset_answer
         self.get_logger().info(self.last_reset_answer)
         self._publish_enable()
