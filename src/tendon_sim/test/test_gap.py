@@ -118,7 +118,7 @@ def test_a_single_effect_is_named_and_its_parameters_recovered(effect):
 def test_no_effect_gives_none():
     accel = plant()
     result = diagnose(NOMINAL, simulate(accel, 10.0, seed=3), simulate(accel, 10.0, seed=4))
-    assert result["verdict"]["effect"] == "none"
+    assert result["verdict"]["effect"] == "none" and result["verdict"]["reason"]
 
 
 def test_diagnosis_json_has_the_fixed_keys(tmp_path):
@@ -287,3 +287,26 @@ def test_candidates_the_validation_cannot_tell_apart_go_to_the_part_fitted():
     assert _pick([at_motor, at_link], nominal_nrmse=0.1) is at_link
     worse = candidate("link", fitted=0.91, validated=0.945 * (1 - 2 * PARSIMONY), held_out=1.0)
     assert _pick([at_motor, worse], nominal_nrmse=0.1) is at_motor
+
+
+def test_a_none_verdict_says_why():
+    """No gap to explain and a gap no candidate explains are different findings; under a
+    stiff loop the first also says where the effect would show (issue: 0.02 % under the
+    0.5 % floor was reported as "no candidate earns its parameters")."""
+    from types import SimpleNamespace
+
+    from tendon_sim.gap.diagnose import MIN_GAP_CLOSED, MIN_NOMINAL_GAP, Candidate, why_none
+
+    def candidate(validated, at_bound=(), negligible=False):
+        effect = SimpleNamespace(name="coulomb", location="joint", param_names=("F_c",))
+        return Candidate(effect, {"F_c": 0.1}, validated, validated, validated,
+                         at_bound=at_bound, negligible=negligible)
+
+    small = why_none([candidate(0.5)], 0.2 * MIN_NOMINAL_GAP, closed_loop=True)
+    assert "no gap to explain" in small and "0.10 %" in small and "commands" in small
+    assert "commands" not in why_none([], 0.2 * MIN_NOMINAL_GAP, closed_loop=False)
+    assert "bound" in why_none([candidate(0.5, at_bound=("F_c",)),
+                                candidate(0.4, negligible=True)],
+                               0.1, closed_loop=False)
+    short = why_none([candidate(0.5 * MIN_GAP_CLOSED)], 0.1, closed_loop=False)
+    assert "coulomb at joint, closes 5 %" in short and "under the 10 %" in short

@@ -123,8 +123,8 @@ def summary(result: dict) -> str:
     nominal = ", ".join(f"{k} {v:.3f}" for k, v in result["nominal"]["holdout_nrmse"].items())
     lines = [f"nominal holdout NRMSE: {nominal} (replay: {result['replay']['method']})"]
     if verdict["effect"] == "none":
-        lines.append("verdict: none (no candidate earns its parameters on the validation "
-                     "part of TRAIN, which it was not fitted on)")
+        lines.append(f"verdict: none ({verdict['reason']}; judged on the validation part "
+                     f"of TRAIN, which no candidate was fitted on)")
     else:
         params = ", ".join(f"{k} = {v:.4g}" for k, v in verdict["params"].items())
         lines.append(f"verdict: {verdict['effect']} at {verdict['location']} ({params}), "

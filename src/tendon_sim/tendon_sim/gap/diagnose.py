@@ -508,6 +508,29 @@ def chain_block(model: GapModel, residual: np.ndarray) -> str:
     return "load"
 
 
+def why_none(candidates: list[Candidate], nominal_nrmse: float, closed_loop: bool) -> str:
+    """Why :func:`_pick` found no verdict among ``candidates`` (ranked by their
+    validation figure), in words: a nominal model with no gap to explain is not the same
+    finding as a gap no candidate explains."""
+    if nominal_nrmse < MIN_NOMINAL_GAP:
+        why = (f"the nominal model replays TRAIN's validation part within "
+               f"{100 * nominal_nrmse:.2f} % of the outputs' spread (under the "
+               f"{100 * MIN_NOMINAL_GAP:.1f} % floor): there is no gap to explain")
+        if closed_loop:
+            why += ("; in closed loop an effect the controller compensates shows in the "
+                    "commands it gave, and the recorded commands are not scored")
+        return why
+    eligible = [c for c in candidates if not c.at_bound and not c.negligible
+                and np.isfinite(c.validation_gap_closed)]
+    if not eligible:
+        return ("every candidate's fit ended on a bound of its range or changed the replay "
+                "by nothing: none has a size the data tell")
+    best = eligible[0]
+    return (f"the best candidate, {best.effect.name} at {best.effect.location}, closes "
+            f"{100 * best.validation_gap_closed:.0f} % of the validation gap, under the "
+            f"{100 * MIN_GAP_CLOSED:.0f} % an effect must close to earn its parameters")
+
+
 def _pick(candidates: list[Candidate], nominal_nrmse: float) -> Candidate | None:
     """The verdict among ``candidates`` (ranked by their validation figure), from what
     the validation part shows only."""
@@ -734,7 +757,9 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                     if best is not None else
                     {"effect": "none", "location": "", "gap_closed": 0.0,
                      "selection_gap_closed": 0.0, "confidence": survives,
-                     "confident": survives >= CONFIDENCE}),
+                     "confident": survives >= CONFIDENCE,
+                     "reason": why_none(candidates, fitting.nominal_rms[1],
+                                        setup.method == "closed_loop")}),
         "roles": roles,
         "replay": {**replay_record, "valid": True, "reason": ""},
     }

@@ -115,7 +115,7 @@ def write_report(result: dict, series: dict, out: Path) -> list[Path]:
         written.append(out / f"{name}.png")
         inline[name] = base64.b64encode(buffer.getvalue()).decode("ascii")
     verdict = result["verdict"]
-    headline = ("no unmodelled effect earns its parameters" if verdict["effect"] == "none" else
+    headline = (f"no unmodelled effect: {verdict['reason']}" if verdict["effect"] == "none" else
                 f"{verdict['effect']} at {verdict['location']} closes "
                 f"{100 * verdict['gap_closed']:.0f} % of the holdout gap (chosen on TRAIN's "
                 f"validation part, {100 * verdict['selection_gap_closed']:.0f} % there)"
