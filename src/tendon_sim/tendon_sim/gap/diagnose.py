@@ -336,10 +336,8 @@ def confidence(candidates: list[Candidate], nominal_sse: np.ndarray, samples: np
         nominal = float(weights @ nominal_sse)
         with np.errstate(all="ignore"):
             gaps = 1.0 - np.sqrt((sse @ weights) / nominal) if nominal > 0 else 0 * sse[:, 0]
-        drawn = sorted((dataclasses.replace(c, validation_gap_closed=float(g))
-                        for c, g in zip(candidates, gaps)),
-                       key=lambda c: c.validation_gap_closed
-                       if np.isfinite(c.validation_gap_closed) else -np.inf, reverse=True)
+        drawn = _ranked(dataclasses.replace(c, validation_gap_closed=float(g))
+                        for c, g in zip(candidates, gaps))
         pick = _pick(drawn, np.sqrt(nominal / max(float(weights @ samples), 1.0)))
         agree += (None if pick is None else (pick.effect.name, pick.effect.location)) == chosen
     return agree / resamples
@@ -508,6 +506,19 @@ def chain_block(model: GapModel, residual: np.ndarray) -> str:
     return "load"
 
 
+def _ranked(candidates) -> list[Candidate]:
+    """``candidates`` best first by their validation figure (a non-finite one last)."""
+    return sorted(candidates, key=lambda c: c.validation_gap_closed
+                  if np.isfinite(c.validation_gap_closed) else -np.inf, reverse=True)
+
+
+def _eligible(candidates: list[Candidate]) -> list[Candidate]:
+    """Those that may be the verdict: a size found (no parameter on a bound, not
+    negligible) and a finite validation figure, in their order."""
+    return [c for c in candidates if not c.at_bound and not c.negligible
+            and np.isfinite(c.validation_gap_closed)]
+
+
 def why_none(candidates: list[Candidate], nominal_nrmse: float, closed_loop: bool) -> str:
     """Why :func:`_pick` found no verdict among ``candidates`` (ranked by their
     validation figure), in words: a nominal model with no gap to explain is not the same
@@ -520,8 +531,7 @@ def why_none(candidates: list[Candidate], nominal_nrmse: float, closed_loop: boo
             why += ("; in closed loop an effect the controller compensates shows in the "
                     "commands it gave, and the recorded commands are not scored")
         return why
-    eligible = [c for c in candidates if not c.at_bound and not c.negligible
-                and np.isfinite(c.validation_gap_closed)]
+    eligible = _eligible(candidates)
     if not eligible:
         return ("every candidate's fit ended on a bound of its range or changed the replay "
                 "by nothing: none has a size the data tell")
@@ -536,8 +546,7 @@ def _pick(candidates: list[Candidate], nominal_nrmse: float) -> Candidate | None
     the validation part shows only."""
     if nominal_nrmse < MIN_NOMINAL_GAP:
         return None
-    eligible = [c for c in candidates if not c.at_bound and not c.negligible
-                and np.isfinite(c.validation_gap_closed)]
+    eligible = _eligible(candidates)
     if not eligible or eligible[0].validation_gap_closed < MIN_GAP_CLOSED:
         return None
     best = eligible[0]
@@ -701,8 +710,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
             progress(f"[{i + 1}/{len(effects)}] fitting {effects[i].name} at "
                      f"{effects[i].location}")
             candidates.append(fitting.scored(i, fitting.fitted(i)))
-    candidates.sort(key=lambda c: c.validation_gap_closed
-                    if np.isfinite(c.validation_gap_closed) else -np.inf, reverse=True)
+    candidates = _ranked(candidates)
     best = _pick(candidates, fitting.nominal_rms[1])
     samples_per_block = np.bincount(blocks[validating], minlength=block_count) * len(
         model.outputs)
