@@ -1,6 +1,7 @@
 """The chain's relay (node_support.relay): what the loop hands it goes into the ring as
 the message's wire form, and a message too long for a slot is published by the chain
-itself, never dropped; so is one sent once the relay is gone. (tests/test_chain.py runs the relay process itself.)"""
+itself, never dropped; so is one sent once the relay is gone. (tests/test_chain.py runs
+the relay process itself.)"""
 import os
 
 import rclpy

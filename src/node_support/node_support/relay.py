@@ -28,6 +28,9 @@ import subprocess
 import sys
 import time
 
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+
 from .core.cdr import JointStateEncoder
 from .core.ring import RingReader, RingWriter
 
@@ -43,8 +46,6 @@ class RelayedPublisher:
     ``fallback`` (the publisher itself) takes those too long for a slot."""
 
     def __init__(self, relay: "StreamRelay", channel: int, fallback):
-        from sensor_msgs.msg import JointState
-
         self._relay, self._channel, self._fallback = relay, channel, fallback
         self._encoder = JointStateEncoder() if fallback.msg_type is JointState else None
 
@@ -58,8 +59,6 @@ class RelayedPublisher:
             data = self._encoder.encode(stamp.sec, stamp.nanosec, msg.header.frame_id,
                                         msg.name, msg.position, msg.velocity, msg.effort)
         else:
-            from rclpy.serialization import serialize_message
-
             data = serialize_message(msg)
         if not self._relay.send(self._channel, data):
             self._fallback.publish(msg)

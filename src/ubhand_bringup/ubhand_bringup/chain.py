@@ -14,9 +14,10 @@ published every period for the supervisor, the recorder and any user, ``plant/st
 every ``STATE_DECIMATION``-th period (an override of the ``plant`` section's
 ``state_decimation`` given to :func:`build_chain` wins), by the relay process
 (:mod:`node_support.relay`, node ``chain_relay``), and so are the nodes' status
-reports: the loop hands each message over without waiting, and never waits on DDS. The board codes (``board/*``) stay inside the
-process, as they do on a real board. The supervisor's ``enable``
-and heartbeat reach the bridge over DDS, served between two periods (within 1 ms).
+reports: the loop hands each message over without waiting, and never waits on DDS. The
+board codes (``board/*``) stay inside the process, as they do on a real board. The
+supervisor's ``enable`` and heartbeat reach the bridge over DDS, served between two
+periods (within 1 ms).
 
 The loop's thread asks for SCHED_FIFO at ``LOOP_PRIORITY`` (as ros2_control's controller
 manager does), and says on stderr when the system refuses it. The chain is realtime only (``use_sim_time`` false, the plant's ``mode`` realtime): in

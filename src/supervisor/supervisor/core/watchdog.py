@@ -18,8 +18,8 @@ the node feeds it arrivals and signal checks and publishes what it decides.
 * A signal check that fails (non-finite value, value beyond its limit) is a fault.
 * Outputs are enabled once every stream has been heard and is fresh (start-up arming),
   for ``steady`` seconds in a row when that is given (a graph that has just started runs
-  its first periods slowly), and no fault is active; a fault disables them and stays latched until :meth:`reset`, which is
-  refused while any fault condition persists.
+  its first periods slowly), and no fault is active; a fault disables them and stays
+  latched until :meth:`reset`, which is refused while any fault condition persists.
 """
 from __future__ import annotations
 

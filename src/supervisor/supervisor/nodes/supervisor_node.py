@@ -25,8 +25,9 @@ heartbeat goes out every ``heartbeat_period``. Each message is judged at the new
 stamp heard on any stream (the samples' clock), not at the wall clock: on a busy machine
 this process can be kept from its queue for tens of ms, and judged at the wall clock the
 first message taken after such a delay made every other stream look silent and every
-message late. A stream that looks silent at the newest stamp has its reader looked at
-first (its newest message may still wait there, behind this one in the queue). Lateness
+message late. A message that makes another stream look silent at its stamp has every
+message still waiting in the readers taken first, and all are judged in stamp order
+(the others may wait there, behind this one in the queue). Lateness
 thus means behind the newest sample (a joint control task answering an old one), or a
 stream stamped slower than its period; a bridge late against the wall clock reports it
 itself (``timing_reporters``). The wall clock judges only a graph gone silent
@@ -37,8 +38,9 @@ process's own delay, with messages waiting in its queue), and it is judged
 chain's relay process (:mod:`node_support.relay`), which the machine may keep from
 running for tens of ms while the chain itself keeps time. A stopped chain shows in its
 next sample's stamp at once; one that never sends again, after its timeout plus the
-allowance (its outputs are its own to hold either way: a dead chain writes nothing). The heartbeat goes out from
-the message path too, so that it keeps its period while the queue is worked off.
+allowance (its outputs are its own to hold either way: a dead chain writes nothing).
+The heartbeat goes out from the message path too, so that it keeps its period while
+the queue is worked off.
 
 The outputs are first enabled once every stream has kept time for
 ``steady_before_enable`` (the chain's first periods after its start run slowly).
@@ -219,7 +221,7 @@ class SupervisorNode(Node):
                 # samples after the machine kept it from running, and a reader of depth
                 # 1 would keep only the newest, a gap in the stamps that is not the
                 # chain's (and a set-point looks silent beside the samples before it).
-                qos = (setpoint_qos(False) if name in SETPOINT_STREAMS else stream_qos(False))
+                qos = setpoint_qos(False) if name in SETPOINT_STREAMS else stream_qos(False)
                 qos.depth = REALTIME_READER_DEPTH
             self._stream_readers[name] = self.create_subscription(
                 JointState, name, lambda msg, name=name: self._on_stream(name, msg), qos)
