@@ -19,7 +19,9 @@ sample does not depend on when the set-point reached this process.
 Live tuning, as the thesis's xrtailab: the running controller's own parameters (its group,
 ``<controller>.<name>``: gains, limits, filters) may be set at runtime through the
 standard parameter services, checked by the same schema as at start-up; an accepted set
-builds the controller anew, which takes over at the next sample. Every other parameter is
+builds the controller anew, which takes over at the next sample. Each controller built
+is first rehearsed on a copy (:func:`rehearsed`), so its compiled code is loaded before it
+answers a sample. Every other parameter is
 read at start-up only and a change is refused with the reason.
 
 Bumpless transfer (``follow_verdicts``): the task follows the supervisor's verdicts on
@@ -34,6 +36,7 @@ it), so the verdict a command follows does not depend on delivery order either.
 """
 from __future__ import annotations
 
+import copy
 import time
 
 import numpy as np
@@ -53,6 +56,27 @@ from ..core.controllers import COMMON_SCHEMA, build, check_group_names, paramete
 SCHEMA = parameter_schema()
 
 
+def rehearsed(controller):
+    """``controller``, untouched, once a copy of it has answered a zero measurement of
+    its own form against a zero reference: numba loads a compiled kernel at its first call
+    (2-10 ms measured in the chain's loop), which would otherwise be the first sample after
+    the supervisor enables the outputs (held samples never run the controller), and the
+    loop would miss periods the moment it starts driving the device."""
+    copied = copy.deepcopy(controller)
+    n = len(copied.measured_names)
+    zero = JointState(name=list(copied.measured_names),
+                      **{field: [0.0] * n for field in copied.measured_fields})
+    reference = copied.reference({field: np.zeros(len(copied.reference_names))
+                                  for field in copied.reference_fields})
+    if copied.partial:
+        state, _ = read_partial_joint_state(zero, copied.actuators, copied.measured_fields)
+        copied.update(state, reference, np.full(len(copied.actuators), copied.period))
+    else:
+        values, _ = read_joint_state(zero, copied.measured_names, copied.measured_fields)
+        copied.update(values, reference, copied.period)
+    return controller
+
+
 class JointControlNode(Node):
     def __init__(self, **kwargs):
         super().__init__("joint_control", **node_options(), **kwargs)
@@ -65,7 +89,7 @@ class JointControlNode(Node):
             retune=self._retune)
         self.kind = c["controller"]
         try:
-            self.controller = build(c)
+            self.controller = rehearsed(build(c))
         except ValueError as error:
             raise ConfigError(f"{source}: {error}") from None
         self._retuned = None              # built from a runtime change, for the next sample
@@ -109,7 +133,7 @@ class JointControlNode(Node):
         """A runtime change of the controller's parameters, validated: built here, in
         the parameter service's callback, and swapped in at the next sample."""
         try:
-            controller = build(values)
+            controller = rehearsed(build(values))
         except ValueError as error:
             raise ConfigError(f"node '{self.get_name()}' parameters: {error}") from None
         self._retuned = (controller, values)
