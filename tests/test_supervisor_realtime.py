@@ -250,23 +250,85 @@ def test_a_supervisor_kept_from_its_queue_blames_no_task(stamped_tasks):
     assert watchdog.armed and watchdog.fault is None, watchdog.fault
 
 
-def test_a_stream_that_stops_while_the_others_go_on_is_a_fault_at_its_timeout(
-        stamped_tasks):
-    """motor_command stops after sample 40; motor_states goes on, one sample at a time.
-    At sample 43 the command has been silent 3 ms of samples, over its 2.5 ms: the
+def _publish_and_take(tasks, start, count, streams=STREAMS):
+    """Samples ``start`` .. ``start + count - 1`` of ``streams`` published, then spun
+    until the supervisor has heard the last of each."""
+    tasks.publish_samples(start, count, streams)
+    watched = tasks.supervisor.watchdog.streams
+    sent = {name: [k for k in range(start, start + count)
+                   if name not in SETPOINT_STREAMS or k % 4 == 0] for name in streams}
+    newest = {name: samples[-1] for name, samples in sent.items() if samples}
+    assert tasks.spin_until(lambda: all(
+        watched[name].last is not None and watched[name].last >= _sample_time(k) - 1e-7
+        for name, k in newest.items()), 5.0)
+
+
+def _sample_time(k: int) -> float:
+    return (GRID_START.nanoseconds + k * 1_000_000) * 1e-9
+
+
+def test_a_stream_that_stops_while_the_others_go_on_is_a_fault_past_the_allowance():
+    """motor_command stops after sample 40; motor_states goes on. The streams may come
+    up to delivery_allowance (10 ms here) behind one another, so the command is silent
+    at sample 53: 13 ms past its last, over its 2.5 ms timeout plus the allowance. The
     fault is stamped with that sample, whatever the wall clock did meanwhile."""
+    tasks = Tasks([Parameter("check_period", value=30.0),
+                   Parameter("delivery_allowance", value=0.01)])
+    try:
+        watchdog = tasks.supervisor.watchdog
+        for k in range(41):
+            _publish_and_take(tasks, k, 1)
+        assert watchdog.enabled
+        for k in range(41, 53):
+            _publish_and_take(tasks, k, 1, streams=("motor_states",))
+            assert watchdog.fault is None, (k, watchdog.fault)
+        _publish_and_take(tasks, 53, 1, streams=("motor_states",))
+        fault = watchdog.fault
+        assert fault is not None and fault.source == "motor_command"
+        assert fault.reason == "silent for 13.0 ms (limit 2.5 ms)"
+        assert fault.time == pytest.approx(_sample_time(53), abs=1e-6)
+    finally:
+        tasks.close()
+
+
+@pytest.mark.parametrize("ahead, behind", [
+    (("motor_command",), ("motor_states", *SETPOINT_STREAMS)),
+    (SETPOINT_STREAMS, ("motor_states", "motor_command"))])
+def test_streams_delivered_out_of_step_are_neither_silent_nor_late(stamped_tasks, ahead,
+                                                                   behind):
+    """Each stream in order, but some 16 samples ahead of the others (measured: the
+    set-points, straight from their task, 13 ms ahead of the samples through the chain's
+    relay). Within the delivery allowance (50 ms) no stream is silent, and none is late
+    for 10 messages in a row behind the newest stamp."""
     tasks, watchdog = stamped_tasks, stamped_tasks.supervisor.watchdog
-    for k in range(41):
-        tasks.publish_samples(k, 1)
-        assert tasks.spin_until(lambda: watchdog.streams["motor_command"].count > k, 5.0)
+    for k in range(40):
+        _publish_and_take(tasks, k, 1)
     assert watchdog.enabled
-    for k in range(41, 46):
-        tasks.publish_samples(k, 1, streams=("motor_states",))
-        assert tasks.spin_until(lambda: watchdog.streams["motor_states"].count > k, 5.0)
-    fault = watchdog.fault
-    assert fault is not None and fault.source == "motor_command"
-    assert fault.reason == "silent for 3.0 ms (limit 2.5 ms)"
-    assert fault.time == pytest.approx((GRID_START.nanoseconds + 43_000_000) * 1e-9, abs=1e-6)
+    for k in range(40, 200, 16):
+        _publish_and_take(tasks, k, 16, streams=ahead)
+        _publish_and_take(tasks, k, 16, streams=behind)
+    assert watchdog.enabled, watchdog.fault
+
+
+def test_a_stream_that_skips_samples_is_a_fault_the_moment_it_is_back():
+    """Every stream skips samples 41 to 43 (a chain that stopped for 4 ms) and comes
+    back at 44. However far behind one another the streams may come (an allowance of
+    an hour), their own stamps show the 4 ms silence, over the 2.5 ms timeout: the fault
+    is stamped with the sample they came back with."""
+    tasks = Tasks([Parameter("check_period", value=30.0),
+                   Parameter("delivery_allowance", value=3600.0)])
+    try:
+        watchdog = tasks.supervisor.watchdog
+        for k in range(41):
+            _publish_and_take(tasks, k, 1)
+        assert watchdog.enabled
+        _publish_and_take(tasks, 44, 1)
+        fault = watchdog.fault
+        assert fault is not None and fault.source == "motor_states"
+        assert fault.reason == "silent for 4.0 ms (limit 2.5 ms)"
+        assert fault.time == pytest.approx(_sample_time(44), abs=1e-6)
+    finally:
+        tasks.close()
 
 
 @pytest.mark.parametrize("allowance", [3600.0, 0.0])

@@ -149,3 +149,42 @@ def test_silent_names_the_streams_past_their_timeout_once_heard():
     assert w.silent(0.0025) == []                  # at the limit: not yet
     assert w.silent(0.003) == ["fast"]
     assert w.silent(0.011) == ["fast", "slow"]     # never heard: not silent, unarmed
+
+
+def test_with_a_skew_a_stream_behind_another_is_silent_only_past_timeout_plus_skew():
+    """Realtime: streams come up to ``skew`` behind one another. b, last heard at 0, is
+    not silent beside a's stamps until they are 2 ms (timeout) + 10 ms (skew) past it."""
+    w = Watchdog({"a": 0.002, "b": 0.002}, skew=0.010)
+    for k in range(13):
+        w.heard("a", k * 1e-3)
+        if k == 0:
+            w.heard("b", 0.0)
+        w.check(k * 1e-3)
+    assert w.enabled
+    w.heard("a", 0.013)
+    w.check(0.013)
+    assert w.fault is not None and w.fault.source == "b"
+    assert w.fault.reason == "silent for 13.0 ms (limit 2.0 ms)"
+
+
+def test_with_a_skew_a_gap_in_a_streams_own_stamps_is_judged_when_it_is_back():
+    """Before arming, the gap only restarts the steady stretch; once armed, it latches
+    at the stamp the stream came back with, an old message (stamped before the newest)
+    changes nothing."""
+    w = Watchdog({"a": 0.0025}, steady=0.005, skew=1.0)
+    for t in (0.0, 0.001, 0.005):            # 4 ms gap: the stretch restarts at 5 ms
+        w.heard("a", t)
+        w.check(t)
+    w.heard("a", 0.009)                       # 4 ms again: still not armed
+    w.check(0.009)
+    assert not w.armed
+    for k in range(10, 16):
+        w.heard("a", k * 1e-3)
+        w.check(k * 1e-3)
+    assert w.enabled
+    w.heard("a", 0.012)                       # delivered late: no gap, no going back
+    w.heard("a", 0.016)
+    assert w.enabled
+    w.heard("a", 0.020)
+    assert w.fault is not None and w.fault.time == 0.020
+    assert w.fault.reason == "silent for 4.0 ms (limit 2.5 ms)"

@@ -4,17 +4,22 @@ Pure logic on times in seconds (ROS time: simulated in lockstep, wall in realtim
 the node feeds it arrivals and signal checks and publishes what it decides.
 
 * Every watched stream has a timeout: a stream silent for longer is a fault (a task
-  that stopped, a publisher that died). Silence is measured at "now": the wall clock in
-  realtime; in lockstep the sample being judged, once every stream has delivered what
-  the chain owes for it (:mod:`.sample_barrier`).
+  that stopped, a publisher that died). Silence is measured at "now": in lockstep the
+  sample being judged, once every stream has delivered what the chain owes for it
+  (:mod:`.sample_barrier`). In realtime (the caller gives a ``skew``) the streams come
+  through separate DDS readers, in no order between them, up to ``skew`` behind one
+  another: a stream is silent when its own stamps skip more than its timeout (judged the
+  moment it is back, from its stamps alone), or when "now" (the caller's present) is
+  more than its timeout plus ``skew`` past its last stamp (a stream that stops while
+  others go on).
 * In realtime (the caller gives a :class:`Lateness`), a stream is late when ``count``
-  messages in a row each arrived more than ``tolerance`` after their stamp (arrival: the
-  caller's present; the realtime supervisor's is the newest stamp it has heard; a task that
-  takes too long over its samples: its output carries the sample's stamp) or were
-  stamped more than ``tolerance`` after the previous one's stamp plus the stream's
-  period (a task that runs slow but never long enough silent for its timeout). One
-  message on time clears it. In lockstep every stamp is on the simulated grid and
-  nothing can be late.
+  messages in a row each arrived more than ``tolerance`` after their stamp, beyond the
+  ``skew`` (arrival: the caller's present; the realtime supervisor's is the newest stamp
+  it has heard; a task that takes too long over its samples: its output carries the
+  sample's stamp) or were stamped more than ``tolerance`` after the previous one's stamp
+  plus the stream's period (a task that runs slow but never long enough silent for its
+  timeout). One message on time clears it. In lockstep every stamp is on the simulated
+  grid and nothing can be late.
 * A signal check that fails (non-finite value, value beyond its limit) is a fault.
 * Outputs are enabled once every stream has been heard and is fresh (start-up arming),
   for ``steady`` seconds in a row when that is given (a graph that has just started runs
@@ -71,12 +76,16 @@ class Watchdog:
     steady : float, optional
         How long every stream must have been fresh, without a fault condition, before
         the outputs are first enabled [s]; 0: at once.
+    skew : float, optional
+        Realtime: how far behind one another the streams' messages may be delivered [s]
+        (module docstring); None (lockstep): every stream is judged at "now".
     """
 
     timeouts: dict[str, float]
     periods: dict[str, float] = field(default_factory=dict)
     lateness: Lateness | None = None
     steady: float = 0.0
+    skew: float | None = None
     streams: dict[str, Stream] = field(init=False)
     fault: Fault | None = field(default=None, init=False)
     armed: bool = field(default=False, init=False)
@@ -95,15 +104,24 @@ class Watchdog:
     def heard(self, name: str, stamp: float, arrival: float | None = None) -> None:
         """Record one message of stream ``name`` stamped ``stamp`` that arrived at
         ``arrival`` [s] (judged for lateness when both that and a :class:`Lateness`
-        are given)."""
+        are given; with a ``skew``, a gap in the stream's stamps longer than its timeout
+        is a silence). The stream's last stamp is the newest heard."""
         stream = self.streams[name]
+        if self.skew is not None and stream.last is not None:
+            gap = stamp - stream.last
+            if gap > stream.timeout:
+                if self.armed:
+                    self._latch(stamp, name, _silence(gap, stream.timeout))
+                else:
+                    self._steady_since = None
         if self.lateness is not None and arrival is not None:
-            lateness = arrival - stamp
+            lateness = arrival - stamp - (self.skew or 0.0)
             if stream.last is not None and stream.period > 0.0:
                 lateness = max(lateness, stamp - stream.last - stream.period)
             stream.worst_lateness = max(stream.worst_lateness, lateness)
             stream.late_run = stream.late_run + 1 if lateness > self.lateness.tolerance else 0
-        stream.last = stamp
+        if stream.last is None or stamp > stream.last:
+            stream.last = stamp
         stream.count += 1
 
     def signal(self, source: str, ok: bool, reason: str, now: float) -> None:
@@ -120,11 +138,13 @@ class Watchdog:
         self._signal_faults.pop(source, None)
         self._latch(now, source, reason)
 
-    def silent(self, now: float) -> list[str]:
+    def silent(self, now: float, skewed: bool = True) -> list[str]:
         """The streams heard before and silent at ``now`` [s] for longer than their
-        timeout."""
+        timeout (plus ``skew`` when ``skewed``: false asks which look silent beside the
+        newest stamp, those whose messages may still be on their way)."""
+        judged = now - (self.skew or 0.0) * skewed
         return [s.name for s in self.streams.values()
-                if s.last is not None and now - s.last > s.timeout]
+                if s.last is not None and judged - s.last > s.timeout]
 
     def active_conditions(self, now: float) -> list[tuple[str, str]]:
         """Fault conditions that hold at ``now``: (source, reason) pairs."""
@@ -132,9 +152,7 @@ class Watchdog:
         silent = set(self.silent(now))
         for stream in self.streams.values():
             if stream.name in silent:
-                silence = now - stream.last
-                conditions.append((stream.name, f"silent for {1e3 * silence:.1f} ms "
-                                                f"(limit {1e3 * stream.timeout:.1f} ms)"))
+                conditions.append((stream.name, _silence(now - stream.last, stream.timeout)))
             elif self.lateness is not None and stream.late_run >= self.lateness.count:
                 conditions.append((stream.name, f"late: {stream.late_run} messages in a row "
                                                 f"more than {1e3 * self.lateness.tolerance:.1f}"
@@ -171,3 +189,7 @@ class Watchdog:
     def _latch(self, now: float, source: str, reason: str) -> None:
         if self.fault is None:
             self.fault = Fault(now, source, reason)
+
+
+def _silence(seconds: float, timeout: float) -> str:
+    return f"silent for {1e3 * seconds:.1f} ms (limit {1e3 * timeout:.1f} ms)"

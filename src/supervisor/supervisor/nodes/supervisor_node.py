@@ -25,15 +25,21 @@ heartbeat goes out every ``heartbeat_period``. Each message is judged at the new
 stamp heard on any stream (the samples' clock), not at the wall clock: on a busy machine
 this process can be kept from its queue for tens of ms, and judged at the wall clock the
 first message taken after such a delay made every other stream look silent and every
-message late. A message that makes another stream look silent at its stamp has every
-message still waiting in the readers taken first, and all are judged in stamp order
+message late. Nor do the streams come in step (each has its own DDS reader and its own
+path: measured, the set-points straight from their task 13 ms ahead of the samples
+through the chain's relay): a stream is silent when its own stamps skip more than its
+timeout, judged the moment it is back, or when the newest stamp of any stream is past
+its last by its timeout plus ``delivery_allowance`` (a stream that stops while the
+others go on); a message is late behind the newest stamp only beyond that allowance.
+A message that makes another stream look silent at its stamp has the messages still
+waiting in the readers, up to its stamp, taken first, and all are judged in stamp order
 (the others may wait there, behind this one in the queue). Lateness
 thus means behind the newest sample (a joint control task answering an old one), or a
 stream stamped slower than its period; a bridge late against the wall clock reports it
 itself (``timing_reporters``). The wall clock judges only a graph gone silent
 altogether: checked every ``check_period`` once no message has come for as long, a
 silence latches when a second check in a row still sees it (the first may be this
-process's own delay, with messages waiting in its queue), and it is judged
+process's own delay, with messages waiting in its queue), and it too is judged
 ``delivery_allowance`` back from the wall clock: the 1 kHz streams come through the
 chain's relay process (:mod:`node_support.relay`), which the machine may keep from
 running for tens of ms while the chain itself keeps time. A stopped chain shows in its
@@ -137,10 +143,12 @@ SCHEMA = {
                                       "time before the outputs are first enabled (a graph "
                                       "just started runs its first periods slowly) [s]"),
     "delivery_allowance": Field("float", default=0.05, low=0.0,
-                                doc="realtime: how far behind the wall clock the streams' "
-                                    "messages may come (the chain's relay, DDS, this "
-                                    "node's own queue) before a graph gone silent is "
-                                    "judged at the wall clock [s]"),
+                                doc="realtime: how far behind the wall clock, and behind "
+                                    "one another, the streams' messages may come (the "
+                                    "chain's relay, DDS, this node's own queue) before a "
+                                    "stream that stops while others go on, or a graph "
+                                    "gone silent, is judged [s]; a gap in a stream's own "
+                                    "stamps is judged at once"),
     "heartbeat_period": Field("float", default=0.01, positive=True,
                               doc="interval of supervisor/heartbeat, which the bridge watches "
                                   "[s]"),
@@ -206,7 +214,8 @@ class SupervisorNode(Node):
                                  dict(zip(c["streams"], c["periods"])),
                                  None if lockstep else Lateness(c["late_tolerance"],
                                                                 c["late_count"]),
-                                 0.0 if lockstep else c["steady_before_enable"])
+                                 0.0 if lockstep else c["steady_before_enable"],
+                                 None if lockstep else c["delivery_allowance"])
         self._lockstep = lockstep
         self.barrier = None
         self._stream_readers = {}
@@ -361,7 +370,7 @@ class SupervisorNode(Node):
         # stream by stream, each would find the others silent, and itself late.
         backlog = [(stamp, self._stream_order[name], name, msg)]
         newest = stamp * 1e-9 if self._present is None else max(self._present, stamp * 1e-9)
-        if any(other != name for other in self.watchdog.silent(newest)):
+        if any(other != name for other in self.watchdog.silent(newest, skewed=False)):
             for other, subscription in self._stream_readers.items():
                 for _ in range(REALTIME_READER_DEPTH):
                     with subscription.handle:
@@ -370,8 +379,14 @@ class SupervisorNode(Node):
                     if waiting is None:
                         break
                     message = waiting[0]
-                    backlog.append((stamp_nanoseconds(message.header.stamp),
-                                    self._stream_order[other], other, message))
+                    taken = stamp_nanoseconds(message.header.stamp)
+                    backlog.append((taken, self._stream_order[other], other, message))
+                    if taken > stamp:
+                        # Up to this message's stamp only: the readers are taken one
+                        # after another while messages keep coming, and the one taken
+                        # last would otherwise run ahead of the others by the time the
+                        # others took (measured: 5-10 samples), which makes those late.
+                        break
             backlog.sort(key=lambda entry: entry[:2])
         for stamp, _, stream, message in backlog:
             # At once, not at the next check: this message may make its stream late.
@@ -499,10 +514,11 @@ class SupervisorNode(Node):
         self._publish_enable()
 
     def _wall_judgement(self) -> float:
-        """Realtime: the time the wall clock judges silence at [s]: ``delivery_allowance``
-        back from it, or the newest stamp heard when that is later."""
-        behind = self._now() - self.config["delivery_allowance"]
-        return behind if self._present is None else max(behind, self._present)
+        """Realtime: the time the wall clock judges silence at [s]: the wall clock, or
+        the newest stamp heard when that is later (the watchdog allows the streams
+        ``delivery_allowance`` behind it)."""
+        now = self._now()
+        return now if self._present is None else max(now, self._present)
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response
                   ) -> Trigger.Response:
