@@ -19,8 +19,9 @@ the recording:
   the bridge's default ``heartbeat_timeout`` (missed heartbeats);
 * timing of the 1 ms streams from their stamps (the plant's ``board/inputs``, which
   carries none, from the times the recorder logged it): rate, gap p50 / p99 / p99.9 /
-  max, the share of gaps above 2 ms; sense-to-command latency (``motor_command`` stamp, which is
-  its sample's, to the time the recorder logged it) p50 / p99;
+  max, the share of gaps above 2 ms; the recorder's delivery (a ``motor_command``
+  stamp, which is its sample's, to the time the recorder logged it) p50 / p99 (how far
+  behind the recording is: the sense to actuate is the bridge's own report, below);
 * the recorder: ``motor_states`` the bridge says it published (its ``samples`` counter
   on diagnostics, first to last report) against those written in the same span;
 * each 1 kHz node's own timing (its last report on diagnostics, over its last 1000
@@ -250,8 +251,8 @@ def timing_summary(recording: dict) -> dict:
                        "gaps_over_2ms_share": float(np.mean(gaps > 2e-3))}
     if "/motor_command" in recording["stamps"]:
         latency = recording["logged"]["/motor_command"] - recording["stamps"]["/motor_command"]
-        rows["sense_to_command_latency"] = {"p50_ms": 1e3 * float(np.percentile(latency, 50)),
-                                            "p99_ms": 1e3 * float(np.percentile(latency, 99))}
+        rows["recorder_delivery"] = {"p50_ms": 1e3 * float(np.percentile(latency, 50)),
+                                     "p99_ms": 1e3 * float(np.percentile(latency, 99))}
     return rows
 
 
@@ -272,13 +273,17 @@ def heartbeat_summary(recording: dict) -> dict:
 
 def after_first_enable(recording: dict) -> dict:
     """What went wrong once the supervisor had first enabled the outputs: its fault
-    reports and its disables (``first_enable_s``: None when it never enabled)."""
+    reports, its disables and the first report's reason (``first_enable_s``: None when
+    it never enabled)."""
     first = next((t for t, value in recording["enable"] if value), None)
     if first is None:
-        return {"first_enable_s": None, "faults": None, "disables": None}
-    return {"first_enable_s": first,
-            "faults": sum(1 for t, _ in recording["faults"] if t > first),
-            "disables": sum(1 for t, value in recording["enable"] if t > first and not value)}
+        return {"first_enable_s": None, "faults": None, "disables": None,
+                "first_fault": None}
+    after = [(t, reason) for t, reason in recording["faults"] if t > first]
+    return {"first_enable_s": first, "faults": len(after),
+            "disables": sum(1 for t, value in recording["enable"] if t > first and not value),
+            "first_fault": None if not after else {"after_enable_s": after[0][0] - first,
+                                                   "reason": after[0][1]}}
 
 
 def recorder_summary(recording: dict, path: Path) -> dict:
@@ -313,6 +318,8 @@ def main(argv=None) -> int:
     parser.add_argument("--robot-state", default="off", choices=("on", "off"),
                         help="start the robot_state node too (scripts/dlr_graph.sh "
                              "--robot-state)")
+    parser.add_argument("--keep", action="store_true",
+                        help="keep the recording (runs/soak-TIME) instead of deleting it")
     args = parser.parse_args(argv)
     if not (ROOT / args.config).is_file():
         print(f"error: {args.config}: parameters file not found (relative to {ROOT}). "
@@ -357,10 +364,10 @@ def main(argv=None) -> int:
             print(f"{name:24s} {row['rate_hz']:8.0f} {row['gap_p50_ms']:8.2f} "
                   f"{row['gap_p99_ms']:6.2f} {row['gap_p999_ms']:6.2f} {row['gap_max_ms']:7.1f} "
                   f"{100 * row['gaps_over_2ms_share']:6.2f}%")
-    latency = results["timing"].get("sense_to_command_latency")
-    if latency:
-        print(f"sense-to-command latency p50 {latency['p50_ms']:.2f} ms, "
-              f"p99 {latency['p99_ms']:.2f} ms")
+    delivery = results["timing"].get("recorder_delivery")
+    if delivery:
+        print(f"recorder delivery (sample stamp to logged) p50 {delivery['p50_ms']:.2f} ms, "
+              f"p99 {delivery['p99_ms']:.2f} ms")
     print(f"\n{'1 kHz node (own report)':24s} {'p50 us':>8s} {'p99 us':>8s} {'p99.9 us':>9s} "
           f"{'|period err| p99':>17s} {'> 1 ms':>7s}")
     for name, row in results["node_timing"].items():
@@ -379,10 +386,16 @@ def main(argv=None) -> int:
     after = results["after_first_enable"]
     print(f"\nmotor_states {rate:.1f} Hz; after the first enable: "
           + ("never enabled" if after["first_enable_s"] is None else
-             f"{after['faults']} fault reports, {after['disables']} disables"))
+             f"{after['faults']} fault reports, {after['disables']} disables"
+             + ("" if after["first_fault"] is None else
+                f"; the first {after['first_fault']['after_enable_s']:.3f} s after it: "
+                f"{after['first_fault']['reason']}")))
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2), encoding="utf-8")
-    shutil.rmtree(output)
+    if args.keep:
+        print(f"recording kept: {output.relative_to(ROOT)}")
+    else:
+        shutil.rmtree(output)
     return 0
 
 

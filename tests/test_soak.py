@@ -28,6 +28,7 @@ def test_the_realtime_soak_runs_the_chain_and_reports_each_process(tmp_path):
             "kinematics", "machine (all processes)",
             "stolen by the host (steal)"} <= set(results["cpu"])
     assert "daq_bridge" not in results["cpu"] and "plant" not in results["cpu"]
-    assert set(results["after_first_enable"]) == {"first_enable_s", "faults", "disables"}
+    assert set(results["after_first_enable"]) == {"first_enable_s", "faults", "disables",
+                                                  "first_fault"}
     assert "motor_states" in result.stdout and "after the first enable" in result.stdout
     assert set((ROOT / "runs").glob("soak-*")) == before      # its bag is not left behind
