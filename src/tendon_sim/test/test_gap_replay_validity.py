@@ -101,3 +101,23 @@ def test_an_upright_plant_is_replayed_on_segments_it_can_track():
     result = diagnose(UPRIGHT, train, holdout)
     assert result["replay"]["valid"] and result["replay"]["horizon"] < 0.5
     assert result["verdict"]["effect"] == "none"
+
+
+def test_a_pendulum_angle_read_with_the_other_sign_is_not_vouched_for():
+    """The rotary pendulum hanging, its arm driven by a random voltage (the benchmark's
+    scenario), theta read with the other sign. The pendulum's own swing correlates with
+    itself either way and the arm is untouched, so neither the increments' sign nor a
+    reversed input shows it; replaying with theta's reading reversed does. The right
+    convention passes."""
+    from tendon_sim.gap.benchmark import SCENARIOS, _measured, _template
+
+    scenario = SCENARIOS["pendulum"]
+    model = scenario.model
+    rng = np.random.default_rng(5)
+    exp = _measured(scenario, _template(scenario, rng, spacing=0.2), None, None, rng)
+    setup, _ = choose_horizon(model, exp, ReplaySetup("multiple_shooting", 0.5))
+    assert replay_fault(model, exp, setup, setup.run(model, exp)) == ""
+    other = Experiment(exp.source, exp.t, {**exp.signals, "theta": -exp.signals["theta"]})
+    setup, _ = choose_horizon(model, other, ReplaySetup("multiple_shooting", 0.5))
+    fault = replay_fault(model, other, setup, setup.run(model, other))
+    assert "with theta reversed" in fault, fault

@@ -12,7 +12,7 @@ A replay is vouched for before anything is ranked on it (:func:`replay_fault`): 
 stay finite, miss no output by more than ``VALID_NRMSE`` times its spread (an upright
 pendulum that falls over inside a segment has NRMSE 20-30), and move no output against
 the measurement (a sign convention or a swapped signal), nor replay it far better with an
-input reversed. The multiple-shooting horizon, unless given, grows from the shortest of
+input, or one output, reversed. The multiple-shooting horizon, unless given, grows from the shortest of
 ``HORIZONS`` while TRAIN's nominal replay passes and its error grows no faster than the
 square of the horizon (an unmodelled force's drift; an unstable mode diverges
 exponentially, and only short segments track it). Where TRAIN's or HOLDOUT's nominal
@@ -77,7 +77,7 @@ VALID_NRMSE = 3.0
 SIGN_CORRELATION = -0.3
 SIGN_WINDOW = 0.1         # [s]: increments over this window where the replay is one segment
 # An input whose reversal replays the data this much better (NRMSE ratio) acts on the
-# model with the wrong sign.
+# model with the wrong sign; an output, the data measured it with the other sign.
 SIGN_RATIO = 0.5
 # Confidence: how often the verdict survives resampling the validation blocks (bootstrap,
 # the fits kept); below CONFIDENCE it is reported as a verdict of low confidence.
@@ -141,14 +141,18 @@ def _rms_per_output(r: np.ndarray) -> np.ndarray:
 
 
 def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
-                 simulated: np.ndarray) -> str:
+                 simulated: np.ndarray, reversals: bool = True) -> str:
     """Why the nominal replay ``simulated`` of ``exp`` cannot be vouched for ('' when it
     can): it diverges (non-finite), misses an output by more than ``VALID_NRMSE`` times
     its spread, or moves an output against the measurement (its increments, within each
     multiple-shooting segment or over ``SIGN_WINDOW`` otherwise, correlated below
     ``SIGN_CORRELATION`` with the measured ones), or replays it ``SIGN_RATIO`` times
     better with an input's sign reversed (open loop and multiple shooting: a closed loop
-    computes its input)."""
+    computes its input) or with one output's measurement reversed (and its measured rate:
+    a swinging pendulum's own motion correlates with itself either way, and only the
+    part the input drives shows the sign). ``reversals`` False skips those two, a replay
+    per signal each: the choices of method and horizon, which the replay finally chosen
+    must pass with them."""
     if not np.all(np.isfinite(simulated)):
         return f"the nominal replay of {exp.source} diverges (non-finite values)"
     nrmse = _rms_per_output(normalised_residual(model, exp, simulated))
@@ -157,18 +161,20 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
         return (f"the nominal replay of {exp.source} misses {model.outputs[worst]} by "
                 f"{nrmse[worst]:.1f} times its spread (NRMSE; a replay that tracks misses it by "
                 f"at most {VALID_NRMSE:g})")
-    if setup.method != "closed_loop":
-        total = float(np.sum(nrmse))
-        for name in model.inputs:
-            reversed_input = Experiment(exp.source, exp.t,
-                                        {**exp.signals, name: -exp.signals[name]})
-            reversed_nrmse = _rms_per_output(normalised_residual(
-                model, reversed_input, setup.run(model, reversed_input)))
-            if float(np.sum(reversed_nrmse)) < SIGN_RATIO * total:
-                return (f"the nominal replay of {exp.source} tracks the measurement better "
-                        f"with {name} reversed (NRMSE {np.sum(reversed_nrmse):.3f} against "
-                        f"{total:.3f}): {name}, or the outputs it drives, has the other sign "
-                        f"convention (sim2real models {model.name} gives the model's)")
+    total = float(np.sum(nrmse))
+    reversed_signals = [(name, [name]) for name in model.inputs
+                        if setup.method != "closed_loop"]
+    reversed_signals += [(name, [name, f"{name}_dot"]) for name in model.outputs]
+    for name, signals in reversed_signals if reversals else ():
+        reversed_signal = Experiment(exp.source, exp.t, {
+            **exp.signals, **{n: -exp.signals[n] for n in signals if n in exp.signals}})
+        reversed_nrmse = _rms_per_output(normalised_residual(
+            model, reversed_signal, setup.run(model, reversed_signal)))
+        if float(np.sum(reversed_nrmse)) < SIGN_RATIO * total:
+            return (f"the nominal replay of {exp.source} tracks the measurement better "
+                    f"with {name} reversed (NRMSE {np.sum(reversed_nrmse):.3f} against "
+                    f"{total:.3f}): {name}, or the outputs it drives, has the other sign "
+                    f"convention (sim2real models {model.name} gives the model's)")
     measured = stack(exp, model.outputs)
     m = len(exp.t)
     if setup.method == "multiple_shooting":
@@ -215,7 +221,7 @@ def choose_replay(model: GapModel, train: Experiment, method: str, horizon: floa
             shooting_rms = _rms_per_output(normalised_residual(model, exp,
                                                                shooting.run(model, exp)))
         if (np.any(~(open_rms <= OPEN_LOOP_RATIO * shooting_rms + 1e-9))
-                or replay_fault(model, exp, open_loop, open_replay)):
+                or replay_fault(model, exp, open_loop, open_replay, reversals=False)):
             return shooting
     return open_loop
 
@@ -234,8 +240,8 @@ def choose_horizon(model: GapModel, train: Experiment, setup: ReplaySetup
         with np.errstate(all="ignore"):
             growth = (np.log(np.maximum(errors[i], 1e-12) / np.maximum(errors[i - 1], 1e-12))
                       / np.log(ordered[i] / ordered[i - 1]))
-        if not np.all(growth <= GROWTH_EXPONENT) or replay_fault(model, train, runs[i],
-                                                                 replays[i]):
+        if not np.all(growth <= GROWTH_EXPONENT) or replay_fault(
+                model, train, runs[i], replays[i], reversals=False):
             break
         chosen = i
     return runs[chosen], errors[chosen]
