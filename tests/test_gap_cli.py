@@ -134,3 +134,24 @@ def test_the_benchmark_summary_counts_what_was_named():
                            case("offset", "no_valid_replay", 0.0)])
     assert s["false_alarm_rate"] == pytest.approx(1 / 3) and s["top1_accuracy"] == 1 / 3
     assert s["no_valid_replay_share"] == pytest.approx(2 / 6)
+    assert s["wrong_sign_cases"] == 0 and s["wrong_sign_refused"] is None
+    # A case read with a wrong sign is right only when refused, and counts apart.
+    wrong = [case("no_valid_replay", "no_valid_replay", 0.0),
+             case("no_valid_replay", "stiction", 0.4)]
+    s = summarize(cases + wrong)
+    assert s["cases"] == 4 and s["top1_accuracy"] == 0.5
+    assert s["wrong_sign_cases"] == 2 and s["wrong_sign_refused"] == 0.5
+    assert s["confusion"]["no_valid_replay"]["stiction"] == 1
+
+
+def test_a_benchmark_case_read_with_a_wrong_sign_is_refused_not_diagnosed():
+    """A pendulum case with one of its signals read the other way round: the diagnosis
+    names no effect, whatever the case was drawn with, and that is its right answer."""
+    from tendon_sim.gap.benchmark import run_case
+    from tendon_sim.gap.models import MODELS
+
+    result = run_case("pendulum", 7, wrong_sign=True)
+    model = MODELS["pendulum"]
+    assert result["truth"]["effect"] == "no_valid_replay"
+    assert result["truth"]["location"] in (*model.inputs, *model.outputs)
+    assert result["verdict"]["effect"] == "no_valid_replay" and result["correct"]

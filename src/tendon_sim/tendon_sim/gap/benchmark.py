@@ -7,6 +7,11 @@ nominal model plus that effect: open-loop runs from rest driven by smooth random
 at 1 kHz, with sensor noise and the board's quantization on every output. Only the two
 runs and the nominal parameters reach :func:`.diagnose.diagnose`; the case's truth is
 compared with its verdict afterwards.
+
+In every ``WRONG_SIGN_EVERY``-th round of the models each case reads one of its signals
+(an input or an output, drawn) with the other sign convention in both runs, as a user who
+took the model's convention for an angle the wrong way round would: whatever effect it
+was drawn with, the only right answer is "no valid replay", never a verdict.
 """
 from __future__ import annotations
 
@@ -24,6 +29,7 @@ from .replay import replay
 SAMPLE_STEP = 1e-3        # [s]
 DURATION = 6.0            # [s] per run
 NONE_SHARE = 0.25         # of the cases have no effect: enough to measure false alarms
+WRONG_SIGN_EVERY = 10     # every 10th round of the models reads one signal with the other sign
 
 
 @dataclass(frozen=True)
@@ -145,8 +151,17 @@ def dlr_link_friction_run(seconds: float, seed: int, friction: float,
     return Experiment("dlr_joint", np.arange(n) * SAMPLE_STEP, signals)
 
 
-def run_case(model_name: str, seed: int) -> dict:
-    """One blind case: its truth, the verdict, and the diagnosis's gap closed."""
+def _reversed(exp: Experiment, name: str) -> Experiment:
+    """``exp`` with signal ``name`` (and its measured rate, if any) of the other sign."""
+    return Experiment(exp.source, exp.t, {
+        **exp.signals, **{n: -exp.signals[n] for n in (name, f"{name}_dot")
+                          if n in exp.signals}})
+
+
+def run_case(model_name: str, seed: int, wrong_sign: bool = False) -> dict:
+    """One blind case: its truth, the verdict, and the diagnosis's gap closed; with
+    ``wrong_sign`` one signal, drawn, read with the other sign in both runs (truth: no
+    valid replay, at that signal)."""
     rng = np.random.default_rng(seed)
     scenario = SCENARIOS[model_name]
     model = scenario.model
@@ -177,31 +192,45 @@ def run_case(model_name: str, seed: int) -> dict:
         if all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < 1e3
                for e in (train, test) for n in model.outputs):
             break
-    result = diagnose(model, train, test)
-    verdict = result["verdict"]
     truth = {"effect": drawn, "location": effect.location if effect else "",
              "params": dict(zip(effect.param_names, map(float, theta))) if effect else {}}
-    correct = verdict["effect"] == drawn and (effect is None
-                                              or verdict["location"] == effect.location)
+    if wrong_sign:
+        signals = [*model.inputs, *model.outputs]
+        flipped = signals[int(rng.integers(len(signals)))]
+        train, test = _reversed(train, flipped), _reversed(test, flipped)
+        truth = {"effect": NO_VALID_REPLAY, "location": flipped, "params": {},
+                 "drawn_with": drawn}
+    result = diagnose(model, train, test)
+    verdict = result["verdict"]
+    if wrong_sign:
+        correct = verdict["effect"] == NO_VALID_REPLAY
+    else:
+        correct = verdict["effect"] == drawn and (effect is None
+                                                  or verdict["location"] == effect.location)
     error = None
-    if correct and effect is not None:
+    if correct and effect is not None and not wrong_sign:
         error = float(np.mean([abs(verdict["params"][k] / v - 1.0)
                                for k, v in truth["params"].items() if v != 0.0]))
     return {"seed": seed, "model": model_name, "truth": truth,
             "verdict": {k: verdict[k] for k in ("effect", "location", "gap_closed")},
             "correct": bool(correct), "param_error": error,
-            "gap_closed": float(verdict["gap_closed"]) if verdict["effect"] == drawn else 0.0}
+            "gap_closed": (float(verdict["gap_closed"])
+                           if verdict["effect"] == drawn and not wrong_sign else 0.0)}
 
 
 def summarize(cases: list[dict]) -> dict:
-    """Confusion matrix, top-1 accuracy, false alarms on ``none`` (an effect named where
-    there is none; ``no_valid_replay`` names none), the share of cases without a valid
-    replay, gap closed, error."""
+    """Confusion matrix (every case), and over the cases read with the model's sign
+    conventions: top-1 accuracy, false alarms on ``none`` (an effect named where there
+    is none; ``no_valid_replay`` names none), the share refused as without a valid replay,
+    gap closed, error; over those read with a wrong sign, the share refused (the right
+    answer)."""
     labels = sorted({c["truth"]["effect"] for c in cases} | {c["verdict"]["effect"]
                                                              for c in cases})
     confusion = {a: {b: 0 for b in labels} for a in labels}
     for c in cases:
         confusion[c["truth"]["effect"]][c["verdict"]["effect"]] += 1
+    wrong_sign = [c for c in cases if c["truth"]["effect"] == NO_VALID_REPLAY]
+    cases = [c for c in cases if c["truth"]["effect"] != NO_VALID_REPLAY]
     effect_cases = [c for c in cases if c["truth"]["effect"] != "none"]
     none_cases = [c for c in cases if c["truth"]["effect"] == "none"]
     errors = [c["param_error"] for c in effect_cases if c["param_error"] is not None]
@@ -212,6 +241,9 @@ def summarize(cases: list[dict]) -> dict:
             "none", NO_VALID_REPLAY) for c in none_cases])) if none_cases else 0.0),
         "no_valid_replay_share": (float(np.mean([c["verdict"]["effect"] == NO_VALID_REPLAY
                                                  for c in cases])) if cases else 0.0),
+        "wrong_sign_cases": len(wrong_sign),
+        "wrong_sign_refused": (float(np.mean([c["correct"] for c in wrong_sign]))
+                               if wrong_sign else None),
         "none_cases": len(none_cases),
         "mean_holdout_gap_closed": (float(np.mean([c["verdict"]["gap_closed"]
                                                    if c["correct"] else 0.0
@@ -225,7 +257,11 @@ def summarize(cases: list[dict]) -> dict:
 def benchmark(cases: int, seed: int, models=("drive", "pendulum"), jobs: int = 1,
               progress=lambda message: None) -> dict:
     """Run ``cases`` blind cases (models in turn), ``jobs`` processes at a time."""
-    plan = [(models[i % len(models)], seed * 100003 + i) for i in range(cases)]
+    # Models in turn; the wrong sign in every WRONG_SIGN_EVERY-th round of them, so each
+    # model has its share.
+    plan = [(models[i % len(models)], seed * 100003 + i,
+             i // len(models) % WRONG_SIGN_EVERY == WRONG_SIGN_EVERY - 1)
+            for i in range(cases)]
     results = []
     if jobs > 1:
         import multiprocessing
@@ -249,6 +285,9 @@ def _run_planned(item):
 def _line(i, n, result):
     mark = "ok " if result["correct"] else "MISS"
     truth, verdict = result["truth"], result["verdict"]
+    if "drawn_with" in truth:
+        truth = {**truth, "effect": f"{truth['drawn_with']}, {truth['location']} reversed",
+                 "location": ""}
     return (f"[{i}/{n}] {mark} {result['model']}: {truth['effect']} {truth['location']} -> "
             f"{verdict['effect']} {verdict['location']} ({verdict['gap_closed']:.2f})")
 

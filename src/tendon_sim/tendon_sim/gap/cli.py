@@ -173,6 +173,9 @@ def _benchmark(args) -> int:
           f"closed on single effects {s['mean_holdout_gap_closed']:.3f}, median parameter "
           f"error of the named effect {'-' if error is None else f'{100 * error:.1f} %'}, "
           f"no valid replay {100 * s['no_valid_replay_share']:.1f} % of the cases")
+    if s["wrong_sign_cases"]:
+        print(f"read with a wrong sign convention: {s['wrong_sign_cases']} cases, refused "
+              f"(no valid replay, the right answer) {100 * s['wrong_sign_refused']:.1f} %")
     print(f"written: {out / 'benchmark.json'}")
     return 0
 
