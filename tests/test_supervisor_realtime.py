@@ -9,6 +9,7 @@ falls silent. The lateness is in the stamps, not in how fast this harness runs; 
 tolerance (50 ms) is far above what a busy machine adds to an answer sent on time.
 The assertions are on what the supervisor concludes, never on how fast the test ran.
 """
+import contextlib
 import time
 
 import pytest
@@ -267,28 +268,39 @@ def _sample_time(k: int) -> float:
     return (GRID_START.nanoseconds + k * 1_000_000) * 1e-9
 
 
+@contextlib.contextmanager
+def armed_tasks(allowance: float):
+    """The graph's supervisor with ``delivery_allowance``, judged on synthetic stamps
+    only, armed on samples 0 .. 40 of every stream; closed afterwards."""
+    tasks = Tasks([Parameter("check_period", value=30.0),
+                   Parameter("delivery_allowance", value=allowance)])
+    try:
+        for k in range(41):
+            _publish_and_take(tasks, k, 1)
+        assert tasks.supervisor.watchdog.enabled
+        yield tasks
+    finally:
+        tasks.close()
+
+
+def assert_fault(watchdog, source: str, reason: str, sample: int) -> None:
+    fault = watchdog.fault
+    assert fault is not None and (fault.source, fault.reason) == (source, reason), fault
+    assert fault.time == pytest.approx(_sample_time(sample), abs=1e-6)
+
+
 def test_a_stream_that_stops_while_the_others_go_on_is_a_fault_past_the_allowance():
     """motor_command stops after sample 40; motor_states goes on. The streams may come
     up to delivery_allowance (10 ms here) behind one another, so the command is silent
     at sample 53: 13 ms past its last, over its 2.5 ms timeout plus the allowance. The
     fault is stamped with that sample, whatever the wall clock did meanwhile."""
-    tasks = Tasks([Parameter("check_period", value=30.0),
-                   Parameter("delivery_allowance", value=0.01)])
-    try:
+    with armed_tasks(0.01) as tasks:
         watchdog = tasks.supervisor.watchdog
-        for k in range(41):
-            _publish_and_take(tasks, k, 1)
-        assert watchdog.enabled
         for k in range(41, 53):
             _publish_and_take(tasks, k, 1, streams=("motor_states",))
             assert watchdog.fault is None, (k, watchdog.fault)
         _publish_and_take(tasks, 53, 1, streams=("motor_states",))
-        fault = watchdog.fault
-        assert fault is not None and fault.source == "motor_command"
-        assert fault.reason == "silent for 13.0 ms (limit 2.5 ms)"
-        assert fault.time == pytest.approx(_sample_time(53), abs=1e-6)
-    finally:
-        tasks.close()
+        assert_fault(watchdog, "motor_command", "silent for 13.0 ms (limit 2.5 ms)", 53)
 
 
 @pytest.mark.parametrize("ahead, behind", [
@@ -315,20 +327,10 @@ def test_a_stream_that_skips_samples_is_a_fault_the_moment_it_is_back():
     back at 44. However far behind one another the streams may come (an allowance of
     an hour), their own stamps show the 4 ms silence, over the 2.5 ms timeout: the fault
     is stamped with the sample they came back with."""
-    tasks = Tasks([Parameter("check_period", value=30.0),
-                   Parameter("delivery_allowance", value=3600.0)])
-    try:
-        watchdog = tasks.supervisor.watchdog
-        for k in range(41):
-            _publish_and_take(tasks, k, 1)
-        assert watchdog.enabled
+    with armed_tasks(3600.0) as tasks:
         _publish_and_take(tasks, 44, 1)
-        fault = watchdog.fault
-        assert fault is not None and fault.source == "motor_states"
-        assert fault.reason == "silent for 4.0 ms (limit 2.5 ms)"
-        assert fault.time == pytest.approx(_sample_time(44), abs=1e-6)
-    finally:
-        tasks.close()
+        assert_fault(tasks.supervisor.watchdog, "motor_states",
+                     "silent for 4.0 ms (limit 2.5 ms)", 44)
 
 
 @pytest.mark.parametrize("allowance", [3600.0, 0.0])

@@ -142,7 +142,7 @@ class Watchdog:
         """The streams heard before and silent at ``now`` [s] for longer than their
         timeout (plus ``skew`` when ``skewed``: false asks which look silent beside the
         newest stamp, those whose messages may still be on their way)."""
-        judged = now - (self.skew or 0.0) * skewed
+        judged = now - (self.skew or 0.0) if skewed else now
         return [s.name for s in self.streams.values()
                 if s.last is not None and judged - s.last > s.timeout]
 
