@@ -133,7 +133,8 @@ def _rms(r: np.ndarray) -> float:
     finite = r[np.isfinite(r)]
     if finite.size < r.size:
         return float("inf")
-    return float(np.sqrt(np.mean(finite ** 2))) if finite.size else float("inf")
+    with np.errstate(over="ignore"):        # a replay run away: its RMS is inf
+        return float(np.sqrt(np.mean(finite ** 2))) if finite.size else float("inf")
 
 
 def _rms_per_output(r: np.ndarray) -> np.ndarray:
