@@ -151,13 +151,6 @@ def dlr_link_friction_run(seconds: float, seed: int, friction: float,
     return Experiment("dlr_joint", np.arange(n) * SAMPLE_STEP, signals)
 
 
-def _reversed(exp: Experiment, name: str) -> Experiment:
-    """``exp`` with signal ``name`` (and its measured rate, if any) of the other sign."""
-    return Experiment(exp.source, exp.t, {
-        **exp.signals, **{n: -exp.signals[n] for n in (name, f"{name}_dot")
-                          if n in exp.signals}})
-
-
 def run_case(model_name: str, seed: int, wrong_sign: bool = False) -> dict:
     """One blind case: its truth, the verdict, and the diagnosis's gap closed; with
     ``wrong_sign`` one signal, drawn, read with the other sign in both runs (truth: no
@@ -197,7 +190,8 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False) -> dict:
     if wrong_sign:
         signals = [*model.inputs, *model.outputs]
         flipped = signals[int(rng.integers(len(signals)))]
-        train, test = _reversed(train, flipped), _reversed(test, flipped)
+        reading = (flipped, f"{flipped}_dot")
+        train, test = train.reversed(reading), test.reversed(reading)
         truth = {"effect": NO_VALID_REPLAY, "location": flipped, "params": {},
                  "drawn_with": drawn}
     result = diagnose(model, train, test)
@@ -208,14 +202,14 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False) -> dict:
         correct = verdict["effect"] == drawn and (effect is None
                                                   or verdict["location"] == effect.location)
     error = None
-    if correct and effect is not None and not wrong_sign:
+    if correct and truth["params"]:
         error = float(np.mean([abs(verdict["params"][k] / v - 1.0)
                                for k, v in truth["params"].items() if v != 0.0]))
     return {"seed": seed, "model": model_name, "truth": truth,
             "verdict": {k: verdict[k] for k in ("effect", "location", "gap_closed")},
             "correct": bool(correct), "param_error": error,
             "gap_closed": (float(verdict["gap_closed"])
-                           if verdict["effect"] == drawn and not wrong_sign else 0.0)}
+                           if verdict["effect"] == truth["effect"] else 0.0)}
 
 
 def summarize(cases: list[dict]) -> dict:

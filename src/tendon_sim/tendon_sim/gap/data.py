@@ -34,6 +34,12 @@ class Experiment:
     def dt(self) -> float:
         return float(self.t[1] - self.t[0])
 
+    def reversed(self, names) -> "Experiment":
+        """The same experiment with those of ``names`` it has read with the other sign
+        (another sign convention)."""
+        return Experiment(self.source, self.t, {
+            **self.signals, **{n: -self.signals[n] for n in names if n in self.signals}})
+
     def window(self, start: float, stop: float) -> "Experiment":
         """The samples with ``start <= t < stop`` [s], time restarting at zero."""
         keep = (self.t >= start) & (self.t < stop)

@@ -12,11 +12,11 @@ A replay is vouched for before anything is ranked on it (:func:`replay_fault`): 
 stay finite, miss no output by more than ``VALID_NRMSE`` times its spread (an upright
 pendulum that falls over inside a segment has NRMSE 20-30), and move no output against
 the measurement (a sign convention or a swapped signal), nor replay it far better with an
-input, or one output, reversed. The multiple-shooting horizon, unless given, grows from the shortest of
-``HORIZONS`` while TRAIN's nominal replay passes and its error grows no faster than the
-square of the horizon (an unmodelled force's drift; an unstable mode diverges
-exponentially, and only short segments track it). Where TRAIN's or HOLDOUT's nominal
-replay does not pass, the diagnosis says why and names no effect.
+input, or one output, reversed. The multiple-shooting horizon, unless given, grows from
+the shortest of ``HORIZONS`` while TRAIN's nominal replay passes and its error grows no
+faster than the square of the horizon (an unmodelled force's drift; an unstable mode
+diverges exponentially, and only short segments track it). Where TRAIN's or HOLDOUT's
+nominal replay does not pass, the diagnosis says why and names no effect.
 
 The data have three roles. A ``validation`` share of TRAIN, in blocks of
 ``VALIDATION_BLOCK`` seconds spread evenly over it (so that it sees every regime the run
@@ -167,8 +167,7 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
                         if setup.method != "closed_loop"]
     reversed_signals += [(name, [name, f"{name}_dot"]) for name in model.outputs]
     for name, signals in reversed_signals if reversals else ():
-        reversed_signal = Experiment(exp.source, exp.t, {
-            **exp.signals, **{n: -exp.signals[n] for n in signals if n in exp.signals}})
+        reversed_signal = exp.reversed(signals)
         reversed_nrmse = _rms_per_output(normalised_residual(
             model, reversed_signal, setup.run(model, reversed_signal)))
         if float(np.sum(reversed_nrmse)) < SIGN_RATIO * total:
