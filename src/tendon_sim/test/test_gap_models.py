@@ -76,14 +76,15 @@ def test_the_tendon_rigs_structural_effects_are_found(effect, location, truth, n
     assert result["localization"]["block"] == "transmission"
 
 
-def _experiment(model, seed, n=1500):
-    """Outputs the nominal model gives for smooth inputs around a working point."""
+def _experiment(model, seed, n=600):
+    """Outputs the nominal model gives for smooth inputs around a working point, each a
+    sine of 1.5-5 Hz: over the 0.6 s every joint reverses (the friction laws' sign)."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) * DT
     base = {"drive": [0.0], "pendulum": [0.0], "dlr_joint": [0.12, 0.12],
             "tendon_rig": [2.0]}[model.name]
     scale = {"drive": 0.8, "pendulum": 2.0, "dlr_joint": 0.1, "tendon_rig": 1.5}[model.name]
-    signals = {name: b + scale * np.sin(2 * np.pi * rng.uniform(0.5, 2.0) * t)
+    signals = {name: b + scale * np.sin(2 * np.pi * rng.uniform(1.5, 5.0) * t)
                for name, b in zip(model.inputs, base)}
     rest = {"drive": [0.0], "pendulum": [0.0, np.pi], "dlr_joint": [0.0, 0.2, 0.2],
             "tendon_rig": [0.0 + 2 * 2.0 / 7500 + 0.02, 0.02, 2.0, 2.0]}[model.name]
@@ -107,8 +108,8 @@ def test_the_compiled_replay_is_the_python_replay(name):
     for effect in effects:
         theta = np.array(effect.initial)
         for method in ("open_loop", "multiple_shooting"):
-            fast = replay(model, exp, method, 0.5, effect, theta)
-            slow = replay(model, exp, method, 0.5, effect, theta, engine="python")
+            fast = replay(model, exp, method, 0.2, effect, theta)
+            slow = replay(model, exp, method, 0.2, effect, theta, engine="python")
             assert np.allclose(fast, slow, rtol=0, atol=1e-4 * span.max(), equal_nan=True), (
                 effect.name, effect.location, method)
     controller = PidSpec(reference=model.outputs[0], measured=model.outputs[0],
