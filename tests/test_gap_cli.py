@@ -1,8 +1,13 @@
 """sim2real on the project's own recordings (MCAP), closed-loop replay from --params, the
 report it writes, and the benchmark's summary."""
+import html
 import json
 import math
+import re
+import shutil
+import subprocess
 
+import matplotlib
 import numpy as np
 import pytest
 from mcap_ros2.writer import Writer
@@ -12,6 +17,9 @@ from tendon_sim.gap import cli
 from tendon_sim.gap.benchmark import summarize
 from tendon_sim.gap.data import DataError, load_mcap
 from tendon_sim.gap.models import DRIVE
+
+matplotlib.use("Agg")
+from matplotlib import pyplot as plt  # noqa: E402
 
 DT = 1e-3
 
@@ -79,7 +87,11 @@ def _drive_run(seed, seconds=6.0, friction=0.15):
     return rows
 
 
-def test_closed_loop_replay_from_the_params_file_names_the_friction(tmp_path):
+@pytest.fixture(scope="module")
+def closed_loop_diagnosis(tmp_path_factory):
+    """``sim2real diagnose`` of two closed-loop drive runs with a Coulomb friction of
+    0.15 N m (:func:`_drive_run`), the PID declared in ``--params``: its output folder."""
+    tmp_path = tmp_path_factory.mktemp("closed_loop")
     for name, seed in (("train", 1), ("test", 2)):
         rows = _drive_run(seed)
         (tmp_path / f"{name}.csv").write_text(
@@ -92,15 +104,49 @@ def test_closed_loop_replay_from_the_params_file_names_the_friction(tmp_path):
     assert cli.main(["diagnose", str(tmp_path / "train.csv"), "--holdout",
                      str(tmp_path / "test.csv"), "--model", "drive", "--params", str(params),
                      "--out", str(out)]) == 0
-    result = json.loads((out / "diagnosis.json").read_text())
+    return out
+
+
+def test_closed_loop_replay_from_the_params_file_names_the_friction(closed_loop_diagnosis):
+    result = json.loads((closed_loop_diagnosis / "diagnosis.json").read_text())
     assert result["replay"]["method"] == "closed_loop"
     assert (result["verdict"]["effect"], result["verdict"]["location"]) == (
         "coulomb_friction", "joint")
     assert abs(result["verdict"]["params"]["F_c"] / 0.15 - 1) < 0.10
-    for name in ("report.html", "overlay.png", "residuals.png", "hysteresis.png", "ranking.png"):
-        assert (out / name).stat().st_size > 1000
-    page = (out / "report.html").read_text()
-    assert "coulomb_friction" in page and "data:image/png;base64," in page
+
+
+def test_the_report_leads_with_the_verdict_in_words_with_units(closed_loop_diagnosis):
+    for name in ("report.html", "gap.png", "overlay.png", "residuals.png", "hysteresis.png",
+                 "ranking.png"):
+        assert (closed_loop_diagnosis / name).stat().st_size > 1000
+    page = (closed_loop_diagnosis / "report.html").read_text()
+    lead = re.search(r'<p class="verdict">(.*?)</p>', page, re.S)
+    assert lead and page.index(lead.group(0)) < page.index("<img"), "the verdict comes first"
+    words = html.unescape(lead.group(1))
+    size = re.search(r"Coulomb friction at joint \(F_c = ([0-9.]+) N m", words)
+    assert size and abs(float(size.group(1)) / 0.15 - 1) < 0.10, words
+    closed = re.search(r"closes (\d+) % of the gap on HOLDOUT", words)
+    result = json.loads((closed_loop_diagnosis / "diagnosis.json").read_text())
+    assert closed and int(closed.group(1)) == round(100 * result["verdict"]["gap_closed"])
+    assert '{"method"' not in page and "multiple_shooting" not in page    # no raw JSON
+    assert page.count("data:image/png;base64,") == 5
+
+
+@pytest.mark.skipif(shutil.which("chromium") is None,
+                    reason="Debian's chromium is not installed (apt-get install chromium)")
+def test_the_report_renders_in_a_real_browser(closed_loop_diagnosis, tmp_path):
+    """Headless Chromium draws the page: a screenshot that is not blank, as tall as the
+    window, with the verdict's red border and the plots' colours on it."""
+    shot = tmp_path / "report.png"
+    subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu",
+                    "--hide-scrollbars", f"--screenshot={shot}", "--window-size=1100,1400",
+                    (closed_loop_diagnosis / "report.html").as_uri()],
+                   check=True, capture_output=True, timeout=120)
+    image = plt.imread(shot)[..., :3]
+    assert image.shape[:2] == (1400, 1100)
+    assert image.std() > 0.05, "a blank page"
+    red = (image[..., 0] > 0.7) & (image[..., 1] < 0.3) & (image[..., 2] < 0.3)
+    assert red.sum() > 500, "the verdict's border and the plots are not on the page"
 
 
 def test_a_controller_with_an_unknown_key_is_refused_and_nothing_written(tmp_path, capsys):

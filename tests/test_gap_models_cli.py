@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from tendon_sim.gap import cli
-from tendon_sim.gap.descriptions import DESCRIPTIONS, unused_params
+from tendon_sim.gap.descriptions import DESCRIPTIONS, effect_units, unused_params
+from tendon_sim.gap.effects import library
 from tendon_sim.gap.models import MODELS
 from ubhand_description.models import dlr_joint, pendulum
 
@@ -23,6 +24,30 @@ def test_models_describes_every_signal_and_parameter_with_its_unit(name, capsys)
         assert f"{signal} [{quantity.unit}]" in listing
     for param, quantity in description.params.items():
         assert f"{param} = {getattr(model.params, param):g} [{quantity.unit}]" in listing
+
+
+@pytest.mark.parametrize("name", sorted(MODELS))
+def test_every_effect_parameter_has_a_unit_for_the_report(name):
+    model = MODELS[name]
+    effects = library(model, 1.0, {j: 1.0 for j in model.joints}, [1.0] * len(model.outputs),
+                      1e-4, [1.0] * len(model.inputs))
+    for effect in effects:
+        units = effect_units(model, effect.name, effect.location)
+        assert all(units.get(p) for p in effect.param_names), (effect.name, effect.location)
+
+
+def test_effect_units_follow_the_joint_and_the_signal():
+    dlr, rig, pend = MODELS["dlr_joint"], MODELS["tendon_rig"], MODELS["pendulum"]
+    # A torque at a revolute joint, a force at a prismatic one; a viscous coefficient is
+    # force per rate; a sensor's step is in its output's unit even where an output and a
+    # joint share a name (the pendulum's theta); a delay is a time.
+    assert effect_units(dlr, "coulomb_friction", "link") == {"F_c": "N m"}
+    assert effect_units(rig, "stiction", "load") == {"F_c": "N", "F_s": "N", "v_s": "m/s"}
+    assert effect_units(rig, "viscous_friction", "actuator") == {"c": "N s/m"}
+    assert effect_units(pend, "quantization", "theta") == {"step": "rad"}
+    assert effect_units(pend, "saturation", "v") == {"limit": "V"}
+    assert effect_units(dlr, "time_delay", "tau_alpha") == {"delay": "s"}
+    assert effect_units(rig, "cable_slack", "tendon") == {"slack": "m"}
 
 
 def test_unused_parameters_are_those_the_equations_leave_out():

@@ -163,6 +163,42 @@ def unused_params(model) -> tuple[str, ...]:
     return tuple(unused)
 
 
+# A joint's units by its inertia's: (force, rate, position).
+_JOINT_UNITS = {"kg m^2": ("N m", "rad/s", "rad"), "kg": ("N", "m/s", "m"),
+                "kg m^2 (kg)": ("N m (N)", "rad/s (m/s)", "rad (m)")}
+
+
+def effect_units(model, effect: str, location: str) -> dict[str, str]:
+    """Each parameter of the library's ``effect`` at ``location`` with its unit, for a
+    built-in model ({} for a user's own model, or an effect the library does not have)."""
+    description = DESCRIPTIONS.get(model.name)
+    if description is None:
+        return {}
+    signal = description.signals.get(location)
+    if effect in ("coulomb_friction", "stiction", "dahl_friction", "viscous_friction",
+                  "offset") and location in model.joints:
+        joint = model.joints[location]
+        force, rate, position = _JOINT_UNITS.get(description.params[joint.inertia].unit,
+                                                 ("", "", ""))
+        damping = description.params.get(joint.damping)
+        return {"coulomb_friction": {"F_c": force},
+                "stiction": {"F_c": force, "F_s": force, "v_s": rate},
+                "dahl_friction": {"F_c": force, "z_0": position},
+                "viscous_friction": {"c": damping.unit if damping else f"{force}/({rate})"},
+                "offset": {"tau_0": force}}[effect]
+    if signal is not None:
+        units = {"saturation": {"limit": signal.unit}, "time_delay": {"delay": "s"},
+                 "quantization": {"step": signal.unit}, "backlash": {"width": signal.unit}}
+        if effect in units:
+            return units[effect]
+    if effect == "parameter_mismatch":
+        return {"factor": "x nominal"}
+    variant = getattr(model, "variants", {}).get(effect)
+    names = [k for k in variant[1] if k != "set"] if variant else [location]
+    return {name: description.params[name].unit for name in names
+            if name in description.params}
+
+
 def describe(model) -> str:
     """The model's signals, parameters and conventions as text (``sim2real models``)."""
     description = DESCRIPTIONS.get(model.name)

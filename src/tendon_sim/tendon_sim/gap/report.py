@@ -1,10 +1,13 @@
 """The diagnosis report: ``report.html`` (self-contained, its plots inlined) and the
 plots as PNG files beside it.
 
-Plots: the holdout's outputs measured, replayed by the nominal model and with the
-verdict's effect; the nominal residuals with the operating regimes shaded; the
-residual against the output's rate (a friction or a play shows as a loop or a jump at
-zero rate); the candidates' holdout gap closed, ranked.
+The page leads with the verdict in words (the effect, where it acts, its fitted size
+with units, the gap on HOLDOUT before and after it, as a sentence and as a picture),
+then the evidence (the holdout's outputs measured, replayed by the nominal model and
+with the verdict's effect; the nominal residuals with the operating regimes shaded; the
+residual against the output's rate, where a friction or a play shows as a loop or a
+jump at zero rate; the candidates ranked, the validation figure that ranked them beside
+the holdout figure that took no part), then the details as labelled tables.
 """
 from __future__ import annotations
 
@@ -15,6 +18,9 @@ import json
 from pathlib import Path
 
 import numpy as np
+
+from .descriptions import effect_units
+from .models import MODELS
 
 REGIME_COLOURS = {"velocity_reversal": "#d62728", "low_speed": "#ff7f0e",
                   "high_load": "#9467bd", "slack": "#8c564b", "input_saturation": "#e377c2",
@@ -40,7 +46,7 @@ def _figures(result: dict, series: dict):
         ax.plot(t[shown], measured[shown, i], "k", lw=1.2, label="measured")
         ax.plot(t[shown], nominal[shown, i], "C0", lw=0.9, label="nominal")
         if best is not None:
-            ax.plot(t[shown], best[shown, i], "C3--", lw=0.9, label=f"with {verdict}")
+            ax.plot(t[shown], best[shown, i], "C3--", lw=0.9, label=f"with {_words(verdict)}")
         ax.set_ylabel(name)
         ax.legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("t [s] (holdout)")
@@ -74,18 +80,42 @@ def _figures(result: dict, series: dict):
     figures["hysteresis"] = fig
 
     ranked = result["candidates"][:15]
-    fig, ax = plt.subplots(figsize=(8, 0.3 * len(ranked) + 1.2))
-    labels = [f"{c['effect']} @ {c['location']}" + (" (at bound)" if c["at_bound"] else "")
+    fig, ax = plt.subplots(figsize=(8, 0.42 * len(ranked) + 1.4))
+    labels = [f"{_words(c['effect'])} at {c['location']}" + (" (at bound)" if c["at_bound"]
+                                                               else "")
               + (" (negligible)" if c.get("negligible") else "") for c in ranked]
-    values = [max(c["validation_gap_closed"], -0.2) if np.isfinite(c["validation_gap_closed"])
-              else -0.2 for c in ranked]
-    colours = ["C3" if c["effect"] == verdict and c["location"] == result["verdict"]["location"]
-               else "C7" for c in ranked]
-    ax.barh(range(len(ranked))[::-1], values, color=colours)
-    ax.set_yticks(range(len(ranked))[::-1], labels, fontsize=7)
-    ax.set_xlabel("validation gap closed (TRAIN's part not fitted on: what ranks them)")
+    rows = np.arange(len(ranked))[::-1]
+    for offset, key, colour, label in ((0.2, "validation_gap_closed", "C0",
+                                        "validation part of TRAIN (ranks them)"),
+                                       (-0.2, "holdout_gap_closed", "C7",
+                                        "HOLDOUT (reported, chooses nothing)")):
+        values = [max(c[key], -0.2) if np.isfinite(c[key]) else -0.2 for c in ranked]
+        ax.barh(rows + offset, values, height=0.38, color=colour, label=label)
+    chosen = [i for i, c in enumerate(ranked) if (c["effect"], c["location"]) == (
+        verdict, result["verdict"]["location"])]
+    for i in chosen:
+        ax.axhspan(rows[i] - 0.45, rows[i] + 0.45, color="C3", alpha=0.12, lw=0)
+    ax.set_yticks(rows, labels, fontsize=7)
+    ax.set_xlabel("share of the gap closed (1 = the replay matches the measurement)")
     ax.axvline(0.0, color="k", lw=0.5)
+    ax.legend(loc="lower right", fontsize=7)
     figures["ranking"] = fig
+
+    before = np.array([result["nominal"]["holdout_nrmse"][name] for name in outputs])
+    spread = np.maximum(measured.std(axis=0), 1e-12)
+    bars = [("nominal model", before, "C0")]
+    if best is not None:
+        bars.append((f"with {_words(verdict)}", np.sqrt(np.mean(
+            ((best - measured) / spread) ** 2, axis=0)), "C3"))
+    fig, ax = plt.subplots(figsize=(7, 0.5 * len(outputs) * len(bars) + 1.3))
+    height = 0.8 / len(bars)
+    for k, (label, values, colour) in enumerate(bars):
+        ax.barh(np.arange(len(outputs))[::-1] + (0.4 - (k + 0.5) * height), values,
+                height=height, color=colour, label=label)
+    ax.set_yticks(np.arange(len(outputs))[::-1], outputs)
+    ax.set_xlabel("HOLDOUT replay error, RMS / the output's standard deviation")
+    ax.legend(loc="lower right", fontsize=8)
+    figures["gap"] = fig
     for fig in figures.values():
         fig.tight_layout()
     return figures, plt
@@ -114,48 +144,130 @@ def write_report(result: dict, series: dict, out: Path) -> list[Path]:
         (out / f"{name}.png").write_bytes(buffer.getvalue())
         written.append(out / f"{name}.png")
         inline[name] = base64.b64encode(buffer.getvalue()).decode("ascii")
-    verdict = result["verdict"]
-    headline = (f"no unmodelled effect: {verdict['reason']}" if verdict["effect"] == "none" else
-                f"{verdict['effect']} at {verdict['location']} closes "
-                f"{100 * verdict['gap_closed']:.0f} % of the holdout gap (chosen on TRAIN's "
-                f"validation part, {100 * verdict['selection_gap_closed']:.0f} % there)"
-                + ("" if verdict["confirmed"] else "; not confirmed by the holdout")
-                + f"; confidence {100 * verdict['confidence']:.0f} %"
-                + ("" if verdict["confident"] else " (low)"))
-    rows = "".join(
-        f"<tr><td>{i}</td><td>{html.escape(c['effect'])}</td><td>{html.escape(c['location'])}"
-        f"</td><td>{c['train_gap_closed']:.3f}</td><td>{c['validation_gap_closed']:.3f}</td>"
-        f"<td>{c['holdout_gap_closed']:.3f}</td>"
-        f"<td>{html.escape(json.dumps({k: round(v, 6) for k, v in c['params'].items()}))}</td>"
-        f"<td>{'at bound ' + ', '.join(c['at_bound']) if c['at_bound'] else ''}"
-        f"{' negligible' if c.get('negligible') else ''}</td></tr>"
-        for i, c in enumerate(result["candidates"], start=1))
-    regimes = "".join(f"<tr><td>{r['name']}</td><td>{r['time_share']:.3f}</td>"
-                      f"<td>{r['residual_share']:.3f}</td></tr>"
-                      for r in result["localization"]["regimes"])
-    channels = "".join(f"<tr><td>{c['name']}</td><td>{c['share']:.3f}</td></tr>"
-                       for c in result["localization"]["channels"])
-    images = "".join(f'<h2>{name}</h2><img alt="{name}" src="data:image/png;base64,{data}">'
-                     for name, data in inline.items())
-    nominal = ", ".join(f"{k} {v:.4f}" for k, v in result["nominal"]["holdout_nrmse"].items())
-    page = f"""<!doctype html>
-<html><head><meta charset="utf-8"><title>sim2real diagnosis: {html.escape(result['model'])}</title>
-<style>body{{font-family:sans-serif;max-width:1000px;margin:auto}}
-table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:2px 6px;font-size:13px}}
-img{{max-width:100%}}</style></head><body>
-<h1>sim2real diagnosis: model {html.escape(result['model'])}</h1>
-<p><b>Verdict:</b> {html.escape(headline)}.</p>
-<p>Nominal holdout NRMSE: {html.escape(nominal)}. Replay: {html.escape(json.dumps(result['replay']))}.
-Block: {html.escape(result['localization']['block'])}.</p>
-<h2>Where the gap lies</h2>
-<table><tr><th>channel</th><th>share of residual</th></tr>{channels}</table>
-<table><tr><th>regime</th><th>time share</th><th>residual share</th></tr>{regimes}</table>
-<h2>Candidates, best first</h2>
-<table><tr><th>#</th><th>effect</th><th>location</th><th>train gap closed</th>
-<th>validation gap closed</th><th>holdout gap closed</th><th>parameters</th><th>flags</th></tr>{rows}</table>
-{images}
-</body></html>
-"""
+    page = _page(result, inline)
     (out / "report.html").write_text(page, encoding="utf-8")
     written.append(out / "report.html")
     return written
+
+
+def _words(name: str) -> str:
+    return name.replace("_", " ")
+
+
+def _number(value: float) -> str:
+    return f"{value:.4g}"
+
+
+def _with_unit(value: float, unit: str) -> str:
+    return f"{_number(value)} {unit}".strip()
+
+
+def verdict_in_words(result: dict) -> str:
+    """The verdict as sentences: the effect, where it acts, its fitted size with units,
+    the gap on HOLDOUT before and after it, how it was chosen and how sure it is."""
+    verdict = result["verdict"]
+    if verdict["effect"] == "none":
+        return (f"No unmodelled effect: {verdict['reason']}. Confidence "
+                f"{100 * verdict['confidence']:.0f} % (the share of resamplings of the "
+                f"validation blocks that come to the same).")
+    model = MODELS.get(result["model"])
+    units = effect_units(model, verdict["effect"], verdict["location"]) if model else {}
+    size = ", ".join(f"{name} = {_with_unit(value, units.get(name, ''))}"
+                     for name, value in verdict["params"].items())
+    before = float(np.sqrt(np.mean(np.square(list(result["nominal"]["holdout_nrmse"].values())))))
+    after = before * (1.0 - verdict["gap_closed"])
+    text = (f"{_words(verdict['effect']).capitalize()} at {verdict['location']} ({size}) "
+            f"closes {100 * verdict['gap_closed']:.0f} % of the gap on HOLDOUT: the replay "
+            f"misses the measured outputs by {100 * before:.3g} % of their spread (RMS over "
+            f"their standard deviation) with the nominal model, {100 * after:.3g} % with "
+            f"this effect. It was chosen on TRAIN's "
+            f"validation part, where it closes {100 * verdict['selection_gap_closed']:.0f} %; "
+            f"HOLDOUT took no part in the choice.")
+    if not verdict["confirmed"]:
+        text += " HOLDOUT does not bear it out (it closes under 10 % there)."
+    text += (f" Confidence {100 * verdict['confidence']:.0f} % (the share of resamplings of "
+             f"the validation blocks that choose it)"
+             + ("." if verdict["confident"] else ": low, treat it as a lead, not a finding."))
+    return text
+
+
+def _table(header: tuple[str, ...], rows) -> str:
+    head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(str(cell))}</td>" for cell in row)
+                   + "</tr>" for row in rows)
+    return f"<table><tr>{head}</tr>{body}</table>"
+
+
+def _page(result: dict, inline: dict) -> str:
+    model = MODELS.get(result["model"])
+
+    def image(name: str, caption: str) -> str:
+        return (f'<figure><img alt="{name}" src="data:image/png;base64,{inline[name]}">'
+                f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+
+    def parameters(c: dict) -> str:
+        units = effect_units(model, c["effect"], c["location"]) if model else {}
+        return ", ".join(f"{k} = {_with_unit(v, units.get(k, ''))}"
+                         for k, v in c["params"].items())
+
+    replay = result["replay"]
+    replay_rows = [("method", _words(replay["method"])),
+                   ("segment length (multiple shooting)",
+                    f"{replay['horizon']} s" if replay["method"] == "multiple_shooting"
+                    else "one segment, the whole run"),
+                   ("state smoothing", f"{1e3 * replay['smoothing']:.0f} ms"),
+                   ("joint rates from", "the recording's own rate columns"
+                    if replay["rates"] == "table" else "the positions' derivative")]
+    roles = result.get("roles", {})
+    role_rows = [("fits", "TRAIN outside the validation blocks"),
+                 ("chooses the verdict", f"TRAIN's validation part: "
+                  f"{100 * roles.get('validation_share', 0.0):.0f} % of it, in blocks of "
+                  f"{roles.get('validation_block', 0.0)} s"),
+                 ("reports the verdict's figure", "HOLDOUT, which took no part in any choice")]
+    nominal_rows = [(name, _number(result["nominal"]["train_nrmse"][name]), _number(value))
+                    for name, value in result["nominal"]["holdout_nrmse"].items()]
+    where = result["localization"]
+    candidate_rows = [
+        (i, _words(c["effect"]), c["location"], f"{100 * c['train_gap_closed']:.1f} %",
+         f"{100 * c['validation_gap_closed']:.1f} %", f"{100 * c['holdout_gap_closed']:.1f} %",
+         parameters(c), ("at bound: " + ", ".join(c["at_bound"]) if c["at_bound"] else "")
+         + (" negligible" if c.get("negligible") else ""))
+        for i, c in enumerate(result["candidates"], start=1)]
+    return f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>sim2real diagnosis: {html.escape(result['model'])}</title>
+<style>body{{font-family:sans-serif;max-width:1000px;margin:auto;padding:0 1em;color:#222}}
+.verdict{{font-size:1.15em;background:#f4f6fa;border-left:5px solid #c33;padding:.6em 1em}}
+table{{border-collapse:collapse;margin:.5em 0}}td,th{{border:1px solid #ccc;padding:2px 6px;font-size:13px}}
+th{{background:#eee;text-align:left}}img{{max-width:100%}}figcaption{{font-size:13px;color:#555}}
+</style></head><body>
+<h1>Where the simulation departs from the {html.escape(result['model'])} recording</h1>
+<p class="verdict">{html.escape(verdict_in_words(result))}</p>
+{image("gap", "The gap on HOLDOUT, output by output: the nominal model's replay error "
+              "and, where there is a verdict, the error with its effect added.")}
+<h2>Evidence</h2>
+{image("overlay", "HOLDOUT: measured, replayed by the nominal model and with the verdict.")}
+{image("residuals", "The nominal replay's residual, normalised by each output's spread; "
+                    "shaded: the operating regimes.")}
+{image("hysteresis", "Residual against the output's rate: a friction or a play shows as a "
+                     "loop or a jump at zero rate.")}
+{image("ranking", "The candidates, best first: the validation figure ranked them; the "
+                  "HOLDOUT figure is shown beside it and chose nothing. Shaded: the verdict.")}
+<h2>Details</h2>
+<h3>Data roles</h3>
+{_table(("role", "data"), role_rows)}
+<h3>Replay</h3>
+{_table(("setting", "value"), replay_rows)}
+<h3>Nominal replay error (RMS / the output's standard deviation)</h3>
+{_table(("output", "TRAIN", "HOLDOUT"), nominal_rows)}
+<h3>Where the gap lies (HOLDOUT, nominal model)</h3>
+<p>Block of the chain: {html.escape(where['block'])}.</p>
+{_table(("output", "share of the residual"),
+        ((c["name"], f"{100 * c['share']:.1f} %") for c in where["channels"]))}
+{_table(("regime", "share of the time", "share of the residual"),
+        ((_words(r["name"]), f"{100 * r['time_share']:.1f} %",
+          f"{100 * r['residual_share']:.1f} %") for r in where["regimes"]))}
+<h3>Candidates, best first (share of the gap closed)</h3>
+{_table(("#", "effect", "at", "fitted part of TRAIN", "validation part", "HOLDOUT",
+         "parameters (fitted on TRAIN's fitted part)", "flags"), candidate_rows)}
+</body></html>
+"""
