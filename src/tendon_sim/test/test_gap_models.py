@@ -16,7 +16,7 @@ from ubhand_description.models import three_mass
 from tendon_sim.gap.benchmark import dlr_link_friction_run
 from tendon_sim.gap.data import Experiment
 from tendon_sim.gap.diagnose import diagnose
-from tendon_sim.gap.effects import library
+from tendon_sim.gap.effects import Combination, library
 from tendon_sim.gap.models import DLR_JOINT, MODELS, TENDON_RIG
 from tendon_sim.gap.replay import PidSpec, replay
 
@@ -112,6 +112,22 @@ def test_the_compiled_replay_is_the_python_replay(name):
             slow = replay(model, exp, method, 0.2, effect, theta, engine="python")
             assert np.allclose(fast, slow, rtol=0, atol=1e-4 * span.max(), equal_nan=True), (
                 effect.name, effect.location, method)
+    # Effects together: a force law with a memory (Dahl's) at the first joint, offsets at
+    # every joint, a sensor, an input transformed and a parameter changed, at once.
+    def first(name, location=None):
+        return next(e for e in effects if e.name == name
+                    and (location is None or e.location == location))
+
+    together = [first("dahl_friction"), *(first("offset", j) for j in model.joints),
+                first("backlash"), first("saturation"),
+                next(e for e in effects if e.kind == "parameter")]
+    combination = Combination(tuple(together), tuple(e.initial for e in together),
+                              (True,) * len(together))
+    theta = np.array(combination.initial)
+    for method in ("open_loop", "multiple_shooting"):
+        fast = replay(model, exp, method, 0.2, combination, theta)
+        slow = replay(model, exp, method, 0.2, combination, theta, engine="python")
+        assert np.allclose(fast, slow, rtol=0, atol=1e-4 * span.max(), equal_nan=True), method
     controller = PidSpec(reference=model.outputs[0], measured=model.outputs[0],
                          output=model.inputs[0], kp=2.0, ki=1.0, kd=0.05, u_min=-1.0,
                          u_max=1.0)
@@ -122,3 +138,32 @@ def test_the_compiled_replay_is_the_python_replay(name):
         slow = replay(model, exp, "closed_loop", effect=effect, theta=theta,
                       controller=controller, engine="python")
         assert np.allclose(fast, slow, rtol=0, atol=1e-4 * span.max(), equal_nan=True)
+
+
+def test_a_replay_refuses_what_it_cannot_run_together_and_says_why():
+    model = MODELS["drive"]
+    exp = _experiment(model, 4)
+    effects = library(model, 1.0, {"joint": 1.0}, [1.0], DT / model.substeps, [1.0])
+    laws = [e for e in effects if e.name in ("coulomb_friction", "viscous_friction")]
+    both = Combination(tuple(laws), tuple(e.initial for e in laws), (True, True))
+    with pytest.raises(ValueError, match="two force laws"):
+        replay(model, exp, "open_loop", effect=both, theta=np.array(both.initial))
+
+
+def test_an_offset_adds_to_a_force_law_as_the_two_forces_summed():
+    """Coulomb friction F_c and an offset tau_0 together are the force law
+    -F_c sign(q') + tau_0: the same replay as one force with both terms."""
+    model = MODELS["drive"]
+    exp = _experiment(model, 5)
+    effects = library(model, 1.0, {"joint": 1.0}, [1.0], DT / model.substeps, [1.0])
+    coulomb = next(e for e in effects if e.name == "coulomb_friction")
+    offset = next(e for e in effects if e.name == "offset")
+    pair = Combination((coulomb, offset), ((0.2,), (0.1,)), (True, True))
+    summed = dataclasses.replace(coulomb, apply=lambda theta, q, qd, memory: (
+        coulomb.apply(theta[:1], q, qd, memory) + theta[1]), param_names=("F_c", "tau_0"))
+    for engine in ("compiled", "python"):
+        together = replay(model, exp, "open_loop", effect=pair, theta=np.array([0.2, 0.1]),
+                          engine=engine)
+        one_law = replay(model, exp, "open_loop", effect=summed, theta=np.array([0.2, 0.1]),
+                         engine="python")
+        assert np.allclose(together, one_law, rtol=0, atol=1e-9), engine

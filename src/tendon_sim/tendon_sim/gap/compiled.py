@@ -22,7 +22,7 @@ from ubhand_description.models.jit import njit
 
 # Effect codes, shared with :mod:`.effects`.
 FORCE_CODES = {"coulomb_friction": 1, "stiction": 2, "dahl_friction": 3,
-               "viscous_friction": 4, "offset": 5}
+               "viscous_friction": 4}     # an offset is the constant ``bias``
 SENSOR_CODES = {"quantization": 1, "backlash": 2}
 INPUT_CODES = {"saturation": 1, "time_delay": 2}
 
@@ -60,8 +60,6 @@ def _force(code, theta, qd, memory, constants):
         return -memory
     if code == 4:
         return -theta[0] * qd
-    if code == 5:
-        return theta[0]
     return 0.0
 
 
@@ -90,9 +88,10 @@ def dahl_history(positions, f_c, presliding):
 
 
 @njit
-def _stage(rhs, x, u, q, tau, code, joint, velocity, theta, memory, v):
+def _stage(rhs, x, u, q, tau, bias, code, joint, velocity, theta, memory, v):
+    tau[:] = bias
     if code > 0:
-        tau[joint] = _force(code, theta, x[velocity], memory, v)
+        tau[joint] += _force(code, theta, x[velocity], memory, v)
     return rhs(x, u, tau, q)
 
 
@@ -111,11 +110,13 @@ def _input(code, theta, commands, i, h):
 
 
 @njit
-def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, force_code, joint, position,
-        velocity, force_theta, v, memory0, sensor_code, sensor_column, sensor_theta, y0, simulated,
-        pid, reference, pid_input, pid_measured, input_code, input_theta):
+def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, bias, force_code, joint,
+        position, velocity, force_theta, v, memory0, sensor_code, sensor_column, sensor_theta, y0,
+        simulated, pid, reference, pid_input, pid_measured, input_code, input_theta):
     """Fill ``simulated`` (m, n_outputs), prefilled with the measurement, segment by
-    segment, each sample step in ``substeps`` RK4 steps; ``v`` holds the force law's
+    segment, each sample step in ``substeps`` RK4 steps; ``bias`` (n_joints,) is a
+    constant generalized force at each joint (offsets), added to the force law's at
+    ``joint``; ``v`` holds the force law's
     constants (:mod:`.effects`), ``memory0`` its memory at each segment's start (empty
     for none), ``pid`` is [kp, ki, kd, derivative on measurement (1) or error (0), u_min,
     u_max], empty for no controller."""
@@ -148,19 +149,18 @@ def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, force_code
                 commands[i] = command
                 u_now[pid_input] = _input(input_code, input_theta, commands, i, h)
             for _ in range(substeps):
-                tau[:] = 0.0
                 # Dahl's force over the step: its value half a step of travel ahead.
                 held = memory
                 if force_code == 3:
                     held = _dahl(memory, 0.5 * dt * x[velocity], force_theta)
-                k1 = _stage(rhs, x, u_now, q, tau, force_code, joint, velocity, force_theta,
-                            held, v)
-                k2 = _stage(rhs, x + 0.5 * dt * k1, u_now, q, tau, force_code, joint,
+                k1 = _stage(rhs, x, u_now, q, tau, bias, force_code, joint,
                             velocity, force_theta, held, v)
-                k3 = _stage(rhs, x + 0.5 * dt * k2, u_now, q, tau, force_code, joint,
+                k2 = _stage(rhs, x + 0.5 * dt * k1, u_now, q, tau, bias, force_code,
+                            joint, velocity, force_theta, held, v)
+                k3 = _stage(rhs, x + 0.5 * dt * k2, u_now, q, tau, bias, force_code,
+                            joint, velocity, force_theta, held, v)
+                k4 = _stage(rhs, x + dt * k3, u_now, q, tau, bias, force_code, joint,
                             velocity, force_theta, held, v)
-                k4 = _stage(rhs, x + dt * k3, u_now, q, tau, force_code, joint, velocity,
-                            force_theta, held, v)
                 x_next = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
                 if force_code == 3:
                     memory = _dahl(memory, x_next[position] - x[position], force_theta)

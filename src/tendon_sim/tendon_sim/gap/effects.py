@@ -99,6 +99,80 @@ class Effect:
         return BLOCKS[self.kind]
 
 
+@dataclass(frozen=True)
+class Combination:
+    """Effects acting together (the diagnosis's forward selection): ``parts`` in the
+    order they were chosen, ``values`` the parameters of each, and ``free`` which of
+    them a fit moves (the others held at their values). It offers a fit the free parts'
+    parameters as one vector, in the parts' order, with their bounds; with more than
+    one part free (the joint refit) a fit starts from ``values``, not from a grid.
+
+    A replay applies the parameter changes in order, then the inputs' transformations,
+    sums the forces, and passes the outputs through the sensors in order
+    (:func:`.replay.composable` says which sets a replay can run)."""
+
+    parts: tuple[Effect, ...]
+    values: tuple[tuple[float, ...], ...]
+    free: tuple[bool, ...]
+
+    def _free_parts(self) -> list[Effect]:
+        return [p for p, f in zip(self.parts, self.free) if f]
+
+    def _joined(self, field: str) -> tuple:
+        joined = ()
+        for part in self._free_parts():
+            values = getattr(part, field)
+            joined += tuple(values) if values else (False,) * len(part.param_names)
+        return joined
+
+    @property
+    def param_names(self) -> tuple[str, ...]:
+        return self._joined("param_names")
+
+    @property
+    def lower(self) -> tuple[float, ...]:
+        return self._joined("lower")
+
+    @property
+    def upper(self) -> tuple[float, ...]:
+        return self._joined("upper")
+
+    @property
+    def log_scale(self) -> tuple[bool, ...]:
+        return self._joined("log_scale")
+
+    @property
+    def initial(self) -> tuple[float, ...]:
+        if sum(self.free) == 1:
+            return self._free_parts()[0].initial
+        return tuple(v for values, f in zip(self.values, self.free) if f for v in values)
+
+    @property
+    def grid(self) -> bool:
+        """Whether a fit searches a grid for its start (one part free) or starts at
+        ``values`` (the joint refit of parts already fitted one by one)."""
+        return sum(self.free) == 1
+
+    @property
+    def single(self) -> Effect | None:
+        """The one free part, when there is one."""
+        free = self._free_parts()
+        return free[0] if len(free) == 1 else None
+
+    def pairs(self, theta) -> list[tuple[Effect, np.ndarray]]:
+        """Every part with its parameters, the free ones taken in turn from ``theta``."""
+        theta = np.asarray(theta, dtype=float)
+        out, used = [], 0
+        for part, values, free in zip(self.parts, self.values, self.free):
+            if free:
+                n = len(part.param_names)
+                out.append((part, theta[used:used + n]))
+                used += n
+            else:
+                out.append((part, np.asarray(values, dtype=float)))
+        return out
+
+
 def _smooth_sign(rate, v):
     return np.tanh(rate / v)
 

@@ -1,4 +1,4 @@
-"""Replaying an experiment through a model, with or without one unmodelled effect.
+"""Replaying an experiment through a model, with unmodelled effects or without.
 
 Three ways, all batched over segments (x shape (B, n)) and integrated by RK4 with the
 input held over each sample step, split into the model's ``substeps`` (the plant node's):
@@ -25,7 +25,7 @@ from ubhand_description.core.validation import ConfigError, Field, validate
 
 from . import compiled
 from .data import Experiment
-from .effects import Effect
+from .effects import Combination, Effect
 from .models import GapModel
 
 METHODS = ("open_loop", "multiple_shooting", "closed_loop")
@@ -162,14 +162,25 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     t = exp.t
     m, h = len(t), exp.dt
     u = stack(exp, model.inputs).copy()
-    if effect is not None and effect.kind == "parameter":
-        params = effect.apply(theta, params)
-    input_column = model.inputs.index(effect.location) if (
-        effect is not None and effect.kind == "input") else None
-    in_the_loop = controller is not None and input_column == model.inputs.index(
-        controller.output)
-    if input_column is not None and not in_the_loop:
-        u[:, input_column] = effect.apply(theta, u[:, input_column], t)
+    pairs = effect_pairs(effect, theta)
+    problem = composable([e for e, _ in pairs], controller, model)
+    if problem:
+        raise ValueError(problem)
+    for part, values in pairs:
+        if part.kind == "parameter":
+            params = part.apply(values, params)
+    loop_column = model.inputs.index(controller.output) if controller is not None else None
+    in_loop = None
+    for part, values in pairs:
+        if part.kind != "input":
+            continue
+        column = model.inputs.index(part.location)
+        if column == loop_column:
+            in_loop = (part, values)
+        else:
+            u[:, column] = part.apply(values, u[:, column], t)
+    forces = [(part, values) for part, values in pairs if part.kind == "force"]
+    sensors = [(part, values) for part, values in pairs if part.kind == "sensor"]
     y = stack(exp, model.outputs)
     y_dot = measured_rates(model, exp, smoothing, table_rates)
     if method == "multiple_shooting":
@@ -191,25 +202,28 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         if not (table_rates and has_table_rates(model, exp, every=True)):
             start_rates = np.zeros_like(start_rates)
     x = model.initial_state(start_outputs, start_rates, params)
-    memory0 = None
-    if effect is not None and effect.kind == "force" and effect.memory is not None:
-        joint = model.joints[effect.location]
+    memories = []
+    for part, values in forces:
+        if part.memory is None:
+            memories.append(None)
+            continue
         history = model.initial_state(smoothed, y_dot, params)
-        memory0 = effect.memory(theta, history[:, joint.position])[starts]
+        memories.append(part.memory(values, history[:, model.joints[part.location].position]
+                                    )[starts])
     if getattr(model, "compiled", None) is not None and engine == "compiled":
-        return _run_compiled(model, params, u, y, x, starts, steps, h, effect, theta,
-                             controller, exp, in_the_loop, memory0)
-    force = _force(model, effect, theta, params, memory0)
-    sensor_column = model.outputs.index(effect.location) if (
-        effect is not None and effect.kind == "sensor") else None
-    sensor_memory = (effect.memory(theta, y[starts, sensor_column], None)
-                     if sensor_column is not None else None)
+        return _run_compiled(model, params, u, y, x, starts, steps, h, forces, memories,
+                             sensors, in_loop, controller, exp)
+    applied = [_Force(model, part, values, params, memory)
+               for (part, values), memory in zip(forces, memories)]
+    sensor_columns = [model.outputs.index(part.location) for part, _ in sensors]
+    sensor_memories = [part.memory(values, y[starts, column], None)
+                       for (part, values), column in zip(sensors, sensor_columns)]
     loop = _Pid(controller, model, exp, starts) if controller is not None else None
-    history = _InputHistory(effect, theta, t) if in_the_loop else None
+    history = _InputHistory(*in_loop, t) if in_loop is not None else None
 
     def f(x, u_now):
         dx = model.f(0.0, x, u_now, params)
-        if force is not None:
+        for force in applied:
             force.add(dx, x)
         return dx
 
@@ -224,26 +238,56 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         u_now = u[np.minimum(index, m - 1)].copy()
         if loop is not None:
             command = loop.command(index, reading)
-            column = model.inputs.index(controller.output)
-            u_now[:, column] = history.applied(index, command) if history else command
+            u_now[:, loop_column] = history.applied(index, command) if history else command
         for _ in range(model.substeps):
-            if force is not None:
+            for force in applied:
                 force.hold(x, dt)
             k1 = f(x, u_now)
             k2 = f(x + 0.5 * dt * k1, u_now)
             k3 = f(x + 0.5 * dt * k2, u_now)
             k4 = f(x + dt * k3, u_now)
             x_next = x + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            if force is not None:
+            for force in applied:
                 force.moved(x, x_next)
             x = x_next
         out = np.array(model.output(x, params), dtype=float)
-        if sensor_column is not None:
-            out[:, sensor_column], sensor_memory = effect.apply(theta, out[:, sensor_column],
-                                                                sensor_memory)
+        for k, ((part, values), column) in enumerate(zip(sensors, sensor_columns)):
+            out[:, column], sensor_memories[k] = part.apply(values, out[:, column],
+                                                            sensor_memories[k])
         reading = out
         simulated[index[live] + 1] = out[live]
     return simulated
+
+
+def effect_pairs(effect, theta) -> list[tuple[Effect, np.ndarray]]:
+    """``effect`` (an :class:`.effects.Effect`, a :class:`.effects.Combination` or None)
+    with ``theta`` as (effect, parameters) pairs, one per effect acting."""
+    if effect is None:
+        return []
+    if isinstance(effect, Combination):
+        return effect.pairs(theta)
+    return [(effect, np.asarray(theta, dtype=float))]
+
+
+def composable(effects, controller: "PidSpec | None" = None, model=None) -> str:
+    """Why a replay cannot run ``effects`` together ('' when it can): each at most once;
+    besides constant offsets, at most one force (the compiled loop has one force law);
+    one sensor effect; one effect on the input a declared controller drives."""
+    seen = set()
+    for e in effects:
+        if (e.name, e.location) in seen:
+            return f"{e.name} at {e.location} twice"
+        seen.add((e.name, e.location))
+    laws = [e for e in effects if e.kind == "force" and e.name != "offset"]
+    if len(laws) > 1:
+        return (f"two force laws ({laws[0].name} at {laws[0].location}, {laws[1].name} at "
+                f"{laws[1].location}): a replay adds one besides offsets")
+    if sum(e.kind == "sensor" for e in effects) > 1:
+        return "two sensor effects: a replay passes the outputs through one"
+    if controller is not None and model is not None and sum(
+            e.kind == "input" and e.location == controller.output for e in effects) > 1:
+        return f"two effects on {controller.output}, the input the controller drives"
+    return ""
 
 
 class _Force:
@@ -278,12 +322,6 @@ class _Force:
             position = self.joint.position
             self.memory = self.effect.advance(self.theta, self.memory,
                                               x_next[:, position] - x[:, position])
-
-
-def _force(model, effect, theta, params, memory0):
-    if effect is None or effect.kind != "force":
-        return None
-    return _Force(model, effect, theta, params, memory0)
 
 
 class _Pid:
@@ -331,17 +369,24 @@ class _InputHistory:
 _EMPTY = np.zeros(0)
 
 
-def _run_compiled(model, params, u, y, x0, starts, steps, h, effect, theta, controller, exp,
-                  in_the_loop, memory0):
+def _run_compiled(model, params, u, y, x0, starts, steps, h, forces, memories, sensors,
+                  in_loop, controller, exp):
     code = model.compiled
     if code.pad_inputs:
         u = np.concatenate([u, np.zeros((len(u), code.pad_inputs))], axis=1)
-    theta = np.asarray(theta if theta is not None else _EMPTY, dtype=float)
-    kind = effect.kind if effect is not None else None
-    force_code = compiled.FORCE_CODES[effect.name] if kind == "force" else 0
-    joint = model.joints[effect.location] if kind == "force" else None
-    sensor_code = compiled.SENSOR_CODES[effect.name] if kind == "sensor" else 0
-    input_code = compiled.INPUT_CODES[effect.name] if in_the_loop else 0
+    names = list(model.joints)
+    bias = np.zeros(len(names))
+    law, memory0 = None, None
+    for (part, values), memory in zip(forces, memories):
+        if part.name == "offset":
+            bias[names.index(part.location)] += values[0]
+        else:
+            law, memory0 = (part, values), memory
+    force_code = compiled.FORCE_CODES[law[0].name] if law else 0
+    joint = model.joints[law[0].location] if law else None
+    sensor = sensors[0] if sensors else None
+    sensor_code = compiled.SENSOR_CODES[sensor[0].name] if sensor else 0
+    input_code = compiled.INPUT_CODES[in_loop[0].name] if in_loop else 0
     if controller is not None:
         s = controller
         pid = np.array([s.kp, s.ki, s.kd, 1.0 if s.derivative == "measurement" else 0.0,
@@ -354,13 +399,14 @@ def _run_compiled(model, params, u, y, x0, starts, steps, h, effect, theta, cont
         code.rhs, code.outputs, np.ascontiguousarray(x0, dtype=float),
         np.ascontiguousarray(u, dtype=float), starts.astype(np.int64), int(steps), float(h),
         int(model.substeps),
-        code.pack(params), len(model.joints), force_code,
-        list(model.joints).index(effect.location) if joint else 0,
+        code.pack(params), len(model.joints), bias, force_code,
+        names.index(law[0].location) if law else 0,
         joint.position if joint else 0, joint.velocity if joint else 0,
-        theta if force_code else _EMPTY,
-        np.array(effect.constants if force_code and effect.constants else (1.0, 0.0)),
+        np.asarray(law[1], dtype=float) if law else _EMPTY,
+        np.array(law[0].constants if law and law[0].constants else (1.0, 0.0)),
         np.ascontiguousarray(memory0, dtype=float) if memory0 is not None else _EMPTY,
-        sensor_code, model.outputs.index(effect.location) if sensor_code else 0,
-        theta if sensor_code else _EMPTY, np.ascontiguousarray(y[starts], dtype=float),
+        sensor_code, model.outputs.index(sensor[0].location) if sensor else 0,
+        np.asarray(sensor[1], dtype=float) if sensor else _EMPTY,
+        np.ascontiguousarray(y[starts], dtype=float),
         np.array(y, dtype=float), pid, reference, pid_input, pid_measured, input_code,
-        theta if input_code else _EMPTY)
+        np.asarray(in_loop[1], dtype=float) if in_loop else _EMPTY)
