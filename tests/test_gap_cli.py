@@ -17,6 +17,7 @@ from tendon_sim.gap import cli
 from tendon_sim.gap.benchmark import summarize
 from tendon_sim.gap.data import DataError, load_mcap
 from tendon_sim.gap.models import DRIVE
+from tendon_sim.gap.report import verdict_in_words
 
 matplotlib.use("Agg")
 from matplotlib import pyplot as plt  # noqa: E402
@@ -130,6 +131,24 @@ def test_the_report_leads_with_the_verdict_in_words_with_units(closed_loop_diagn
     assert closed and int(closed.group(1)) == round(100 * result["verdict"]["gap_closed"])
     assert '{"method"' not in page and "multiple_shooting" not in page    # no raw JSON
     assert page.count("data:image/png;base64,") == 5
+
+
+def test_a_verdict_of_two_effects_names_both_with_units_in_the_order_found():
+    effects = [{"effect": "coulomb_friction", "location": "link", "params": {"F_c": 0.02},
+                "selection_gap_closed": 0.45, "gap_closed": 0.44},
+               {"effect": "time_delay", "location": "tau_alpha", "params": {"delay": 0.004},
+                "selection_gap_closed": 0.93, "gap_closed": 0.91}]
+    result = {"model": "dlr_joint", "nominal": {"holdout_nrmse": {"theta": 0.2, "alpha": 0.2}},
+              "verdict": {"effect": "coulomb_friction", "location": "link",
+                          "params": {"F_c": 0.02}, "effects": effects, "gap_closed": 0.9,
+                          "selection_gap_closed": 0.93, "confirmed": True,
+                          "confidence": 0.9, "confident": True}}
+    words = verdict_in_words(result)
+    assert words.startswith("Coulomb friction at link (F_c = 0.02 N m) together with time "
+                            "delay at tau_alpha (delay = 0.004 s) close 90 %"), words
+    assert "45 %, then 93 %" in words
+    # 0.2 of the spread before, a tenth of it left after 90 % closed
+    assert "20 % of their spread" in words and "2 % with these effects" in words
 
 
 @pytest.mark.skipif(shutil.which("chromium") is None,

@@ -113,6 +113,28 @@ def test_a_single_effect_is_named_and_its_parameters_recovered(effect):
     assert verdict["gap_closed"] > 0.7
     for name, value in truth.items():
         assert abs(verdict["params"][name] / value - 1) < 0.10, (name, verdict["params"])
+    # Forward selection adds nothing that does not earn its parameters on validation.
+    assert [e["effect"] for e in verdict["effects"]] == [effect], verdict["effects"]
+
+
+def test_a_friction_and_an_offset_at_once_are_both_found():
+    """Coulomb friction 0.15 N m and a constant torque of 0.08 N m at the joint: each
+    alone leaves most of the gap; both are named, each within 10 %, and together they
+    close what either one alone cannot."""
+    accel = plant(lambda q, qd, u: -0.15 * math.tanh(qd / 0.01) + 0.08)
+    result = diagnose(NOMINAL, simulate(accel, 20.0, seed=1), simulate(accel, 20.0, seed=2),
+                      jobs=2)
+    verdict = result["verdict"]
+    found = {e["effect"]: e for e in verdict["effects"]}
+    assert set(found) == {"coulomb_friction", "offset"}, verdict["effects"]
+    assert abs(found["coulomb_friction"]["params"]["F_c"] / 0.15 - 1) < 0.10
+    assert abs(found["offset"]["params"]["tau_0"] / 0.08 - 1) < 0.10
+    alone = {(c["effect"], c["location"]): c["holdout_gap_closed"] for c in result["candidates"]}
+    assert verdict["gap_closed"] > 0.9
+    assert max(alone[("coulomb_friction", "joint")], alone[("offset", "joint")]) < 0.7
+    # The first one's figure is what it closes alone; the second's, both together.
+    first, second = verdict["effects"]
+    assert first["selection_gap_closed"] < second["selection_gap_closed"]
 
 
 def test_no_effect_gives_none():

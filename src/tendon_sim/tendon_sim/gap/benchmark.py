@@ -12,6 +12,10 @@ In every ``WRONG_SIGN_EVERY``-th round of the models each case reads one of its 
 (an input or an output, drawn) with the other sign convention in both runs, as a user who
 took the model's convention for an angle the wrong way round would: whatever effect it
 was drawn with, the only right answer is "no valid replay", never a verdict.
+
+Pair cases (``--pairs``) draw two effects of different names that a replay can run
+together (:func:`.replay.composable`), each sized as a single one; the right answer names
+both, at their places, in the verdict's effects (a third may come with them).
 """
 from __future__ import annotations
 
@@ -22,9 +26,9 @@ import numpy as np
 
 from .data import Experiment
 from .diagnose import NO_VALID_REPLAY, diagnose, joint_rates
-from .effects import library
+from .effects import Combination, library
 from .models import MODELS, GapModel
-from .replay import replay
+from .replay import composable, replay
 
 SAMPLE_STEP = 1e-3        # [s]
 DURATION = 6.0            # [s] per run
@@ -151,10 +155,11 @@ def dlr_link_friction_run(seconds: float, seed: int, friction: float,
     return Experiment("dlr_joint", np.arange(n) * SAMPLE_STEP, signals)
 
 
-def run_case(model_name: str, seed: int, wrong_sign: bool = False) -> dict:
+def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = False
+             ) -> dict:
     """One blind case: its truth, the verdict, and the diagnosis's gap closed; with
     ``wrong_sign`` one signal, drawn, read with the other sign in both runs (truth: no
-    valid replay, at that signal)."""
+    valid replay, at that signal); with ``pair`` two effects at once."""
     rng = np.random.default_rng(seed)
     scenario = SCENARIOS[model_name]
     model = scenario.model
@@ -170,6 +175,9 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False) -> dict:
     effects = library(model, u_max * gain, rates, list(spans.values()),
                       SAMPLE_STEP / model.substeps, peaks)
     names = sorted({e.name for e in effects})
+    if pair:
+        return _run_pair(scenario, effects, rng, train_template, test_template, seed,
+                         (u_max * gain, u_max, spans))
     drawn = "none" if rng.random() < NONE_SHARE else names[int(rng.integers(len(names)))]
     effect, theta = None, None
     if drawn != "none":
@@ -212,12 +220,49 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False) -> dict:
                            if verdict["effect"] == truth["effect"] else 0.0)}
 
 
+def _run_pair(scenario: Scenario, effects, rng, train_template, test_template, seed,
+              sizes) -> dict:
+    """A pair case of :func:`run_case`: two effects drawn until a replay can run them
+    together, sized as single ones (``sizes``: the largest force, input and the outputs'
+    spans), both runs made with them."""
+    model = scenario.model
+    while True:
+        first, second = (effects[int(i)] for i in rng.choice(len(effects), 2, replace=False))
+        if first.name != second.name and not composable([first, second]):
+            break
+    parts = (first, second)
+    for _ in range(20):
+        values = [_true_parameters(e, rng, *sizes) for e in parts]
+        together = Combination(parts, tuple(map(tuple, values)), (True, True))
+        theta = np.concatenate(values)
+        train = _measured(scenario, train_template, together, theta, rng)
+        test = _measured(scenario, test_template, together, theta, rng)
+        if all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < 1e3
+               for e in (train, test) for n in model.outputs):
+            break
+    truth = [{"effect": e.name, "location": e.location,
+              "params": dict(zip(e.param_names, map(float, v)))} for e, v in zip(parts, values)]
+    verdict = diagnose(model, train, test)["verdict"]
+    named = [(e["effect"], e["location"]) for e in verdict.get("effects", [])]
+    found = [(t["effect"], t["location"]) in named for t in truth]
+    return {"seed": seed, "model": model.name, "pair": True,
+            "truth": {"effect": " + ".join(t["effect"] for t in truth),
+                      "location": " + ".join(t["location"] for t in truth), "effects": truth},
+            "verdict": {"effect": verdict["effect"], "location": verdict["location"],
+                        "gap_closed": verdict["gap_closed"], "effects": named},
+            "correct": all(found), "found": sum(found), "param_error": None,
+            "gap_closed": float(verdict["gap_closed"]) if any(found) else 0.0}
+
+
 def summarize(cases: list[dict]) -> dict:
     """Confusion matrix (every case), and over the cases read with the model's sign
     conventions: top-1 accuracy, false alarms on ``none`` (an effect named where there
     is none; ``no_valid_replay`` names none), the share refused as without a valid replay,
     gap closed, error; over those read with a wrong sign, the share refused (the right
-    answer)."""
+    answer); over the pair cases, the share with both effects found and the mean of the
+    verdict's holdout gap closed where both were."""
+    pairs = [c for c in cases if c.get("pair")]
+    cases = [c for c in cases if not c.get("pair")]
     labels = sorted({c["truth"]["effect"] for c in cases} | {c["verdict"]["effect"]
                                                              for c in cases})
     confusion = {a: {b: 0 for b in labels} for a in labels}
@@ -245,17 +290,28 @@ def summarize(cases: list[dict]) -> dict:
                                     if effect_cases else 0.0),
         "median_param_error": float(np.median(errors)) if errors else None,
         "confusion": confusion,
+        "pair_cases": len(pairs),
+        "pairs_both_found": float(np.mean([c["correct"] for c in pairs])) if pairs else None,
+        "pairs_one_found": (float(np.mean([c["found"] == 1 for c in pairs]))
+                            if pairs else None),
+        "pairs_mean_holdout_gap_closed": (float(np.mean([
+            c["verdict"]["gap_closed"] if c["correct"] else 0.0 for c in pairs]))
+            if pairs else None),
     }
 
 
 def benchmark(cases: int, seed: int, models=("drive", "pendulum"), jobs: int = 1,
-              progress=lambda message: None) -> dict:
-    """Run ``cases`` blind cases (models in turn), ``jobs`` processes at a time."""
+              progress=lambda message: None, pairs: int = 0) -> dict:
+    """Run ``cases`` blind cases and ``pairs`` pair cases (models in turn), ``jobs``
+    processes at a time."""
     # Models in turn; the wrong sign in every WRONG_SIGN_EVERY-th round of them, so each
-    # model has its share.
+    # model has its share. Pair cases come after, on seeds of their own.
     plan = [(models[i % len(models)], seed * 100003 + i,
-             i // len(models) % WRONG_SIGN_EVERY == WRONG_SIGN_EVERY - 1)
+             i // len(models) % WRONG_SIGN_EVERY == WRONG_SIGN_EVERY - 1, False)
             for i in range(cases)]
+    plan += [(models[i % len(models)], seed * 100003 + 50000 + i, False, True)
+             for i in range(pairs)]
+    cases = len(plan)
     results = []
     if jobs > 1:
         import multiprocessing

@@ -126,12 +126,19 @@ def summary(result: dict) -> str:
         lines.append(f"verdict: none ({verdict['reason']}; judged on the validation part "
                      f"of TRAIN, which no candidate was fitted on)")
     else:
-        params = ", ".join(f"{k} = {v:.4g}" for k, v in verdict["params"].items())
-        lines.append(f"verdict: {verdict['effect']} at {verdict['location']} ({params}), "
+        named = [f"{e['effect']} at {e['location']} ("
+                 + ", ".join(f"{k} = {v:.4g}" for k, v in e["params"].items()) + ")"
+                 for e in verdict["effects"]]
+        lines.append(f"verdict: {' + '.join(named)}, "
                      f"closes {100 * verdict['gap_closed']:.0f} % of the holdout gap "
                      f"(chosen on TRAIN's validation part, where it closed "
                      f"{100 * verdict['selection_gap_closed']:.0f} %); "
                      f"block: {result['localization']['block']}")
+        if len(named) > 1:
+            lines.append("one by one (validation, holdout, each with those before it): "
+                         + "; ".join(f"{e['effect']} {100 * e['selection_gap_closed']:.0f} "
+                                     f"%, {100 * e['gap_closed']:.0f} %"
+                                     for e in verdict["effects"]))
         if not verdict["confirmed"]:
             lines.append("not confirmed: on the holdout it closes less than "
                          f"{100 * MIN_GAP_CLOSED:.0f} % of the gap; TRAIN and the holdout "
@@ -147,14 +154,15 @@ def summary(result: dict) -> str:
 
 def _benchmark(args) -> int:
     unknown = sorted(set(args.models) - set(SCENARIOS))
-    if unknown or args.cases < 1:
-        print(f"error: --models {unknown} unknown (known: {sorted(SCENARIOS)}) or --cases "
-              f"{args.cases} < 1.", file=sys.stderr)
+    if unknown or args.cases < 1 or args.pairs < 0:
+        print(f"error: --models {unknown} unknown (known: {sorted(SCENARIOS)}), or --cases "
+              f"{args.cases} < 1, or --pairs {args.pairs} < 0.", file=sys.stderr)
         return 2
     command = (f"sim2real benchmark --cases {args.cases} --seed {args.seed} --models "
-               f"{' '.join(args.models)}")
+               f"{' '.join(args.models)}" + (f" --pairs {args.pairs}" if args.pairs else ""))
     result = benchmark(args.cases, args.seed, tuple(args.models), args.jobs,
-                       progress=lambda message: print(message, file=sys.stderr))
+                       progress=lambda message: print(message, file=sys.stderr),
+                       pairs=args.pairs)
     result["command"] = command
     s = result["summary"]
     out = Path(args.out)
@@ -176,6 +184,11 @@ def _benchmark(args) -> int:
     if s["wrong_sign_cases"]:
         print(f"read with a wrong sign convention: {s['wrong_sign_cases']} cases, refused "
               f"(no valid replay, the right answer) {100 * s['wrong_sign_refused']:.1f} %")
+    if s["pair_cases"]:
+        print(f"pairs of effects: {s['pair_cases']} cases, both found "
+              f"{100 * s['pairs_both_found']:.1f} %, one of the two "
+              f"{100 * s['pairs_one_found']:.1f} %, mean holdout gap closed (both found, "
+              f"else 0) {s['pairs_mean_holdout_gap_closed']:.3f}")
     print(f"written: {out / 'benchmark.json'}")
     return 0
 
@@ -217,9 +230,10 @@ def main(argv=None) -> int:
         description="Replays TRAIN and HOLDOUT through the nominal model and looks for the "
                     "unmodelled effect that closes the gap. Each candidate effect is fitted "
                     "on TRAIN but for 30 % of it (0.5 s blocks spread over the run), the "
-                    "verdict is the one that closes most of those blocks' gap, and what it "
-                    "closes of HOLDOUT, another run that chose nothing, is the figure "
-                    "reported. A nominal replay that diverges, misses an output by more "
+                    "verdict is the one that closes most of those blocks' gap, with up to "
+                    "two more added one by one while each closes at least 10 % of the gap "
+                    "left there (then all fitted together), and what they close of "
+                    "HOLDOUT, another run that chose nothing, is the figure reported. A nominal replay that diverges, misses an output by more "
                     "than three times its spread, moves one against the data or tracks it "
                     "far better with an input reversed is not vouched for: no verdict, exit "
                     "status 3. The models, their signals, units and conventions: sim2real "
@@ -245,6 +259,9 @@ def main(argv=None) -> int:
     bench = commands.add_parser("benchmark", help="blind benchmark on simulated cases")
     bench.add_argument("--cases", type=int, default=40)
     bench.add_argument("--seed", type=int, default=1)
+    bench.add_argument("--pairs", type=int, default=0,
+                       help="cases with two effects at once, after the others (default: "
+                            "%(default)s)")
     bench.add_argument("--models", nargs="+", default=["drive", "pendulum"])
     bench.add_argument("--jobs", type=int, default=2, help="processes (default: %(default)s)")
     bench.add_argument("--out", default="benchmark", help="output folder (default: %(default)s)")

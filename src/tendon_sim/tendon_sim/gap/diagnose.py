@@ -41,8 +41,18 @@ HOLDOUT bears it out (closes at least ``MIN_GAP_CLOSED`` there too);
 validation blocks (each candidate's fit kept) that choose the same verdict,
 ``verdict.confident`` whether it reaches ``CONFIDENCE``. Ranking on HOLDOUT and
 reporting HOLDOUT would report the best of many draws, an optimistic figure by
-construction. A candidate whose fit ended on a bound of a parameter's range is flagged
-``at_bound`` and is never the verdict: its size was not found; nor is one whose size is
+construction.
+
+Forward selection then adds effects, up to ``MAX_EFFECTS`` in all, while what the
+chosen ones leave of the validation part is above ``MIN_NOMINAL_GAP``: every candidate
+a replay can run with them (:func:`.replay.composable`) is fitted with them held, the
+``REFINED`` best on validation are each fitted again together with them, and the one
+whose joint fit closes most (at least ``MIN_GAP_CLOSED``) of the validation gap they
+leave, at a size that is not negligible, is added. All are fitted together on the whole
+of TRAIN at the end; ``verdict.effects`` lists them in the order found.
+
+A candidate whose fit ended on a bound of a parameter's range is flagged ``at_bound``
+and is never the verdict: its size was not found; nor is one whose size is
 ``negligible`` (a 0.1 % inertia mismatch that absorbs an integration error).
 """
 from __future__ import annotations
@@ -56,9 +66,10 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .data import Experiment
-from .effects import Effect, library
+from .effects import Combination, Effect, library
 from .models import GapModel
-from .replay import RATE_WINDOW, PidSpec, has_table_rates, measured_rates, replay, stack
+from .replay import (RATE_WINDOW, PidSpec, composable, has_table_rates, measured_rates,
+                     replay, stack)
 
 MIN_GAP_CLOSED = 0.1
 NO_VALID_REPLAY = "no_valid_replay"   # the verdict's effect when no replay can be vouched for
@@ -92,6 +103,8 @@ GRID_POINTS = 5           # per decade-scaled parameter of a multi-parameter eff
 LINEAR_GRID = (0.1, 0.3)  # per other parameter, as shares of its range
 SCAN_POINTS = 15          # per pass of a one-parameter effect's scan
 FIT_SEGMENTS = 16         # multiple-shooting segments a fit replays (8 s at a 0.5 s horizon)
+MAX_EFFECTS = 3           # forward selection: at most this many effects in a verdict
+REFINED = 3               # forward selection: candidates of a step fitted again jointly
 REGIMES = ("velocity_reversal", "low_speed", "high_load", "slack", "input_saturation",
            "steady_motion")
 
@@ -381,6 +394,7 @@ def fit(model: GapModel, exp: Experiment, effect: Effect, setup: ReplaySetup,
     shooting segment starts from its own first sample)."""
     scaling = _Scaling(effect)
     setup = setup.for_fitting(exp)
+    single = effect.single if isinstance(effect, Combination) else effect
 
     def residual(z):
         r = normalised_residual(model, exp, setup.run(model, exp, effect, scaling.theta(z)))
@@ -395,19 +409,25 @@ def fit(model: GapModel, exp: Experiment, effect: Effect, setup: ReplaySetup,
         # play's width has a narrow minimum with flat ground around it.
         coarse = np.linspace(0.0, 1.0, SCAN_POINTS)
         centres = [(coarse[int(np.argmin([_cost(residual, [z]) for z in coarse]))], coarse[1])]
-        if effect.estimate is not None:
+        if single.estimate is not None:
             # The data's own estimate is close: a tenth of the coarse spacing around it.
-            centres.append((float(scaling.z(effect.estimate(exp.signals[effect.location]))[0]),
+            centres.append((float(scaling.z(single.estimate(exp.signals[single.location]))[0]),
                             0.1 * coarse[1]))
         fine = np.concatenate([np.linspace(max(0.0, c - w), min(1.0, c + w), SCAN_POINTS)
                                for c, w in centres])
         start = np.array([fine[int(np.argmin([_cost(residual, [z]) for z in fine]))]])
-        if effect.kind == "sensor":
+        if single.kind == "sensor":
             return scaling.theta(start)
         result = least_squares(residual, start, bounds=(0.0, 1.0), diff_step=1e-3,
                                max_nfev=10)
         return scaling.theta(result.x if _cost(residual, result.x) < _cost(residual, start)
                              else start)
+    if isinstance(effect, Combination) and not effect.grid:
+        # The joint refit: each part was fitted in its turn, least squares moves them all.
+        result = least_squares(residual, np.clip(initial, 0.0, 1.0), bounds=(0.0, 1.0),
+                               diff_step=1e-3, max_nfev=25)
+        return scaling.theta(result.x if _cost(residual, result.x) <= _cost(residual, initial)
+                             else initial)
     # A grid over every parameter (decades for those scaled so, the lower part of the
     # range for the others: an effect's size is mostly a fraction of the largest force)
     # picks where least squares starts.
@@ -598,12 +618,20 @@ class _Fitting:
                  for r, rms in zip(parts, self.nominal_rms)],
                 tuple(map(float, block_sse(r_train, self.blocks, self.block_count))))
 
-    def fitted(self, index: int) -> tuple:
-        """What a worker sends back (plain values: effects hold closures)."""
+    def fitted(self, index: int, base: tuple = ()) -> tuple:
+        """What a worker sends back (plain values: effects hold closures): effect
+        ``index`` fitted on top of ``base``, the effects already chosen as (index,
+        parameters) pairs held at their values; its own parameters, and the figures of
+        all of them together."""
         effect = self.effects[index]
+        acting = effect
+        if base:
+            acting = Combination(tuple(self.effects[i] for i, _ in base) + (effect,),
+                                 tuple(values for _, values in base) + (effect.initial,),
+                                 (False,) * len(base) + (True,))
         with np.errstate(all="ignore"):
-            theta = fit(self.model, self.train, effect, self.setup, ~self.validating)
-            closed, sse = self.gaps_closed(effect, theta)
+            theta = fit(self.model, self.train, acting, self.setup, ~self.validating)
+            closed, sse = self.gaps_closed(acting, theta)
         return (dict(zip(effect.param_names, map(float, theta))), *closed,
                 _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)),
                 sse)
@@ -622,8 +650,93 @@ def _start_worker(fitting: _Fitting) -> None:
     _worker_fitting = fitting
 
 
-def _fitted_in_worker(index: int) -> tuple:
-    return _worker_fitting.fitted(index)
+def _fitted_in_worker(task: tuple) -> tuple:
+    return _worker_fitting.fitted(*task)
+
+
+def _fit_candidates(fitting: _Fitting, indices: list[int], base: tuple, pool,
+                    progress: Callable[[str], None], label: str) -> list[Candidate]:
+    """Effects ``indices`` each fitted on top of ``base`` (:meth:`_Fitting.fitted`), in
+    ``pool``'s workers when there is one; ranked by their validation figure."""
+    tasks = [(i, base) for i in indices]
+    results = (pool.imap(_fitted_in_worker, tasks) if pool is not None
+               else (fitting.fitted(*task) for task in tasks))
+    candidates = []
+    for n, (i, fitted) in enumerate(zip(indices, results), start=1):
+        effect = fitting.effects[i]
+        progress(f"{label}[{n}/{len(indices)}] fitted {effect.name} at {effect.location}")
+        candidates.append(fitting.scored(i, fitted))
+    return _ranked(candidates)
+
+
+@dataclass(frozen=True)
+class _Step:
+    """An effect forward selection chose: its parameters fitted on TRAIN's fitted part
+    together with those chosen before it, and the validation and HOLDOUT figures of all
+    of them up to it."""
+
+    effect: Effect
+    values: tuple[float, ...]
+    selection: float
+    holdout: float
+
+
+def _refit_together(fitting: _Fitting, steps: list[_Step]) -> list[_Step]:
+    """``steps``' effects fitted again together on TRAIN's fitted part, from their
+    values; each step's figures are those of the effects up to it, at the new values."""
+    together = Combination(tuple(s.effect for s in steps), tuple(s.values for s in steps),
+                           (True,) * len(steps))
+    with np.errstate(all="ignore"):
+        theta = fit(fitting.model, fitting.train, together, fitting.setup, ~fitting.validating)
+    values = [tuple(map(float, v)) for _, v in together.pairs(theta)]
+    out = []
+    for k, step in enumerate(steps):
+        prefix = Combination(tuple(s.effect for s in steps[:k + 1]), tuple(values[:k + 1]),
+                             (False,) * (k + 1))
+        with np.errstate(all="ignore"):
+            (_, selection, holdout), _ = fitting.gaps_closed(prefix, ())
+        out.append(_Step(step.effect, values[k], selection, holdout))
+    return out
+
+
+def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
+                 progress: Callable[[str], None]) -> list[_Step] | None:
+    """Forward selection's next step: of ``step`` (each candidate fitted with the effects
+    ``chosen`` held at their values, ranked on validation), the best ``REFINED`` that
+    may be chosen are each fitted again together with ``chosen`` (a held effect has
+    absorbed part of the one sought, and moves once that is there); the one whose joint
+    fit closes most of the validation gap ``chosen`` leave (before, or at the joint fit's
+    values without it, whichever closes more) is added if it closes at least
+    ``MIN_GAP_CLOSED`` of it and its size still matters (of those within
+    ``PARSIMONY`` of the best, the one with fewest parameters). Returns the steps with
+    it (each at the joint fit's values), or None."""
+    previous = chosen[-1].selection
+    kept = []
+    for candidate in _eligible(step)[:REFINED]:
+        together = _refit_together(fitting, chosen + [_Step(
+            candidate.effect, tuple(candidate.params.values()), 0.0, 0.0)])
+        added = together[-1]
+        # Against the better of what the chosen ones closed before and close at the
+        # joint fit's values without it: a joint fit that only improves them (a
+        # quantizer's step moved onto its lattice) is no gain of the one added.
+        before = max(previous, together[-2].selection)
+        gain = (added.selection - before) / max(1.0 - before, 1e-12)
+        small = added.effect.negligible is not None and added.effect.negligible(
+            np.array(added.values))
+        progress(f"together with {added.effect.name} at {added.effect.location}: "
+                 f"{100 * gain:.0f} % of the validation gap left closed"
+                 + (" (its size: negligible)" if small else ""))
+        if not small and gain >= MIN_GAP_CLOSED:
+            kept.append((gain, together))
+    if not kept:
+        return None
+    top = max(gain for gain, _ in kept)
+    return min((t for gain, t in kept if gain >= top * (1.0 - PARSIMONY)),
+               key=lambda t: len(t[-1].effect.param_names))
+
+
+def _named(effect: Effect, theta) -> dict:
+    return dict(zip(effect.param_names, map(float, theta)))
 
 
 def _intervals(t: np.ndarray, mask: np.ndarray) -> list[list[float]]:
@@ -701,38 +814,65 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     fitting = _Fitting(model, train, validating, holdout, setup, effects,
                        (_rms(nominal_train[~validating]), _rms(nominal_train[validating]),
                         rms_holdout), blocks, block_count)
-    candidates = []
+    pool = None
     if jobs > 1 and len(effects) > 1:
         import multiprocessing
 
-        with multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker,
-                                                      initargs=(fitting,)) as pool:
-            for i, fitted in enumerate(pool.imap(_fitted_in_worker, range(len(effects)))):
-                progress(f"[{i + 1}/{len(effects)}] fitted {effects[i].name} at "
-                         f"{effects[i].location}")
-                candidates.append(fitting.scored(i, fitted))
-    else:
-        for i in range(len(effects)):
-            progress(f"[{i + 1}/{len(effects)}] fitting {effects[i].name} at "
-                     f"{effects[i].location}")
-            candidates.append(fitting.scored(i, fitting.fitted(i)))
-    candidates = _ranked(candidates)
-    best = _pick(candidates, fitting.nominal_rms[1])
+        pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker,
+                                                        initargs=(fitting,))
+    try:
+        candidates = _fit_candidates(fitting, list(range(len(effects))), (), pool, progress,
+                                     "")
+        best = _pick(candidates, fitting.nominal_rms[1])
+        chosen = [] if best is None else [_Step(best.effect, tuple(best.params.values()),
+                                                best.validation_gap_closed,
+                                                best.holdout_gap_closed)]
+        # Forward selection: every further effect fitted with those chosen held at their
+        # fits, the best few fitted again together with them (_next_effect).
+        while chosen and len(chosen) < MAX_EFFECTS:
+            left = fitting.nominal_rms[1] * (1.0 - chosen[-1].selection)
+            if left < MIN_NOMINAL_GAP:
+                # What the chosen ones leave is under the floor a gap must reach at all.
+                progress(f"left on validation: {100 * left:.2f} % of the outputs' spread, "
+                         f"under the {100 * MIN_NOMINAL_GAP:.1f} % floor: nothing to add")
+                break
+            parts = [c.effect for c in chosen]
+            options = [i for i, e in enumerate(effects)
+                       if not composable(parts + [e], setup.controller, model)]
+            base = tuple((effects.index(c.effect), c.values) for c in chosen)
+            step = _fit_candidates(fitting, options, base, pool, progress,
+                                   f"with {' + '.join(e.name for e in parts)}: ")
+            following = _next_effect(fitting, chosen, step, progress)
+            if following is None:
+                break
+            chosen = following
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
     samples_per_block = np.bincount(blocks[validating], minlength=block_count) * len(
         model.outputs)
     survives = confidence(candidates, block_sse(nominal_train, blocks, block_count),
                           samples_per_block, best)
     progress(f"confidence {survives:.2f}: the share of {RESAMPLES} resamplings of the "
              f"validation blocks that choose the same verdict")
-    verdict_theta = verdict_replay = None
+    verdict_pairs = verdict_replay = None
     if best is not None:
-        progress(f"chosen on validation: {best.effect.name} at {best.effect.location}; "
-                 f"fitted again on all of TRAIN")
+        acting = best.effect
+        if len(chosen) > 1:
+            # Interactions (a friction with an offset, a saturation with a delay): the
+            # effects are fitted together, from their values on TRAIN's fitted part.
+            acting = Combination(tuple(c.effect for c in chosen),
+                                 tuple(c.values for c in chosen), (True,) * len(chosen))
+        progress(f"chosen on validation: {' + '.join(c.effect.name for c in chosen)}; "
+                 f"fitted again on all of TRAIN" + (", together" if len(chosen) > 1 else ""))
         with np.errstate(all="ignore"):
-            verdict_theta = fit(model, train, best.effect, setup)
-            verdict_replay = setup.run(model, holdout, best.effect, verdict_theta)
+            verdict_theta = fit(model, train, acting, setup)
+            verdict_replay = setup.run(model, holdout, acting, verdict_theta)
             verdict_gap = 1.0 - _rms(normalised_residual(model, holdout, verdict_replay)
                                      ) / fitting.nominal_rms[2]
+        verdict_pairs = (acting.pairs(verdict_theta) if isinstance(acting, Combination)
+                         else [(acting, verdict_theta)])
     if series is not None:
         series.update(
             t=holdout.t, outputs=model.outputs, inputs=model.inputs,
@@ -764,9 +904,14 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                        for c in candidates],
         "verdict": ({"effect": best.effect.name, "location": best.effect.location,
                      "gap_closed": float(verdict_gap),
-                     "selection_gap_closed": best.validation_gap_closed,
+                     "selection_gap_closed": chosen[-1].selection,
                      "confirmed": bool(verdict_gap >= MIN_GAP_CLOSED),
-                     "params": dict(zip(best.effect.param_names, map(float, verdict_theta))),
+                     "params": _named(*verdict_pairs[0]),
+                     "effects": [{"effect": c.effect.name, "location": c.effect.location,
+                                  "params": _named(part, values),
+                                  "selection_gap_closed": c.selection,
+                                  "gap_closed": c.holdout}
+                                 for c, (part, values) in zip(chosen, verdict_pairs)],
                      "confidence": survives, "confident": survives >= CONFIDENCE}
                     if best is not None else
                     {"effect": "none", "location": "", "gap_closed": 0.0,

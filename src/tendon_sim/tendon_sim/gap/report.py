@@ -36,6 +36,7 @@ def _figures(result: dict, series: dict):
     t, outputs = series["t"], series["outputs"]
     measured, nominal, best = series["measured"], series["nominal"], series["best"]
     verdict = result["verdict"]["effect"]
+    added = " + ".join(_words(e["effect"]) for e in result["verdict"].get("effects", []))
     shown = t <= t[0] + min(10.0, t[-1] - t[0])
     figures = {}
 
@@ -46,7 +47,7 @@ def _figures(result: dict, series: dict):
         ax.plot(t[shown], measured[shown, i], "k", lw=1.2, label="measured")
         ax.plot(t[shown], nominal[shown, i], "C0", lw=0.9, label="nominal")
         if best is not None:
-            ax.plot(t[shown], best[shown, i], "C3--", lw=0.9, label=f"with {_words(verdict)}")
+            ax.plot(t[shown], best[shown, i], "C3--", lw=0.9, label=f"with {added}")
         ax.set_ylabel(name)
         ax.legend(loc="upper right", fontsize=7)
     axes[-1, 0].set_xlabel("t [s] (holdout)")
@@ -105,8 +106,8 @@ def _figures(result: dict, series: dict):
     spread = np.maximum(measured.std(axis=0), 1e-12)
     bars = [("nominal model", before, "C0")]
     if best is not None:
-        bars.append((f"with {_words(verdict)}", np.sqrt(np.mean(
-            ((best - measured) / spread) ** 2, axis=0)), "C3"))
+        bars.append((f"with {added}", np.sqrt(np.mean(((best - measured) / spread) ** 2,
+                                                      axis=0)), "C3"))
     fig, ax = plt.subplots(figsize=(7, 0.5 * len(outputs) * len(bars) + 1.3))
     height = 0.8 / len(bars)
     for k, (label, values, colour) in enumerate(bars):
@@ -171,18 +172,30 @@ def verdict_in_words(result: dict) -> str:
                 f"{100 * verdict['confidence']:.0f} % (the share of resamplings of the "
                 f"validation blocks that come to the same).")
     model = MODELS.get(result["model"])
-    units = effect_units(model, verdict["effect"], verdict["location"]) if model else {}
-    size = ", ".join(f"{name} = {_with_unit(value, units.get(name, ''))}"
-                     for name, value in verdict["params"].items())
+
+    def named(effect: dict) -> str:
+        units = effect_units(model, effect["effect"], effect["location"]) if model else {}
+        size = ", ".join(f"{name} = {_with_unit(value, units.get(name, ''))}"
+                         for name, value in effect["params"].items())
+        return f"{_words(effect['effect'])} at {effect['location']} ({size})"
+
+    effects = verdict["effects"]
     before = float(np.sqrt(np.mean(np.square(list(result["nominal"]["holdout_nrmse"].values())))))
     after = before * (1.0 - verdict["gap_closed"])
-    text = (f"{_words(verdict['effect']).capitalize()} at {verdict['location']} ({size}) "
-            f"closes {100 * verdict['gap_closed']:.0f} % of the gap on HOLDOUT: the replay "
+    together = " together with ".join(named(e) for e in effects)
+    text = (f"{together[0].upper()}{together[1:]} "
+            f"close{'s' if len(effects) == 1 else ''} {100 * verdict['gap_closed']:.0f} % of "
+            f"the gap on HOLDOUT: the replay "
             f"misses the measured outputs by {100 * before:.3g} % of their spread (RMS over "
             f"their standard deviation) with the nominal model, {100 * after:.3g} % with "
-            f"this effect. It was chosen on TRAIN's "
-            f"validation part, where it closes {100 * verdict['selection_gap_closed']:.0f} %; "
-            f"HOLDOUT took no part in the choice.")
+            f"{'this effect' if len(effects) == 1 else 'these effects'}. "
+            + ("It was" if len(effects) == 1 else "They were")
+            + " chosen on TRAIN's validation part, where "
+            + (f"it closes {100 * verdict['selection_gap_closed']:.0f} %"
+               if len(effects) == 1 else
+               "one after the other they close "
+               + ", then ".join(f"{100 * e['selection_gap_closed']:.0f} %" for e in effects))
+            + "; HOLDOUT took no part in the choice.")
     if not verdict["confirmed"]:
         text += " HOLDOUT does not bear it out (it closes under 10 % there)."
     text += (f" Confidence {100 * verdict['confidence']:.0f} % (the share of resamplings of "
