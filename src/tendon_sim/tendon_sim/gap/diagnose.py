@@ -735,6 +735,34 @@ def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
                key=lambda t: len(t[-1].effect.param_names))
 
 
+def _forward_selection(fitting: _Fitting, best: Candidate, pool,
+                       progress: Callable[[str], None]) -> list[_Step]:
+    """The effects of the verdict, ``best`` first (module docstring): every further
+    effect fitted with those chosen held at their fits, the best few fitted again
+    together with them (:func:`_next_effect`), up to ``MAX_EFFECTS``."""
+    effects = fitting.effects
+    chosen = [_Step(best.effect, tuple(best.params.values()), best.validation_gap_closed,
+                    best.holdout_gap_closed)]
+    while len(chosen) < MAX_EFFECTS:
+        left = fitting.nominal_rms[1] * (1.0 - chosen[-1].selection)
+        if left < MIN_NOMINAL_GAP:
+            # What the chosen ones leave is under the floor a gap must reach at all.
+            progress(f"left on validation: {100 * left:.2f} % of the outputs' spread, "
+                     f"under the {100 * MIN_NOMINAL_GAP:.1f} % floor: nothing to add")
+            break
+        parts = [c.effect for c in chosen]
+        options = [i for i, e in enumerate(effects)
+                   if not composable(parts + [e], fitting.setup.controller, fitting.model)]
+        base = tuple((effects.index(c.effect), c.values) for c in chosen)
+        step = _fit_candidates(fitting, options, base, pool, progress,
+                               f"with {' + '.join(e.name for e in parts)}: ")
+        following = _next_effect(fitting, chosen, step, progress)
+        if following is None:
+            break
+        chosen = following
+    return chosen
+
+
 def _named(effect: Effect, theta) -> dict:
     return dict(zip(effect.param_names, map(float, theta)))
 
@@ -824,28 +852,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
         candidates = _fit_candidates(fitting, list(range(len(effects))), (), pool, progress,
                                      "")
         best = _pick(candidates, fitting.nominal_rms[1])
-        chosen = [] if best is None else [_Step(best.effect, tuple(best.params.values()),
-                                                best.validation_gap_closed,
-                                                best.holdout_gap_closed)]
-        # Forward selection: every further effect fitted with those chosen held at their
-        # fits, the best few fitted again together with them (_next_effect).
-        while chosen and len(chosen) < MAX_EFFECTS:
-            left = fitting.nominal_rms[1] * (1.0 - chosen[-1].selection)
-            if left < MIN_NOMINAL_GAP:
-                # What the chosen ones leave is under the floor a gap must reach at all.
-                progress(f"left on validation: {100 * left:.2f} % of the outputs' spread, "
-                         f"under the {100 * MIN_NOMINAL_GAP:.1f} % floor: nothing to add")
-                break
-            parts = [c.effect for c in chosen]
-            options = [i for i, e in enumerate(effects)
-                       if not composable(parts + [e], setup.controller, model)]
-            base = tuple((effects.index(c.effect), c.values) for c in chosen)
-            step = _fit_candidates(fitting, options, base, pool, progress,
-                                   f"with {' + '.join(e.name for e in parts)}: ")
-            following = _next_effect(fitting, chosen, step, progress)
-            if following is None:
-                break
-            chosen = following
+        chosen = [] if best is None else _forward_selection(fitting, best, pool, progress)
     finally:
         if pool is not None:
             pool.close()
