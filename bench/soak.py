@@ -29,7 +29,11 @@ the recording:
   the DAQ bridge's sense to actuate (a sample's reading to its command's DAC write):
   latency p50 / p99 / p99.9, |period error| p99, share of cycles past 1 ms; beside the
   bare-sleep floor this process measures meanwhile (a 1 kHz loop sleeping to absolute
-  deadlines, no ROS: lateness p50 / p99 / p99.9, share late by more than 1 ms).
+  deadlines, no ROS: lateness p50 / p99 / p99.9, share late by more than 1 ms);
+* the machine's own stalls (``bench/stall_watch.py``, a do-nothing 1 kHz loop under
+  SCHED_FIFO above the chain's, beside the graph): how often and how long nothing the
+  guest schedules could run, and whether one spans the silence of the first fault
+  after the first enable (then the machine, not a task, went silent).
 
 A benchmark, not a test: the figures go to the README with the command that gave them.
 """
@@ -38,6 +42,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -120,8 +125,9 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
               fifo: int | None = None, plant_loop: str = "timer", layout: str = "chain",
               robot_state: str = "off"):
     """Run the graph; return {executable: [(t, rss MiB), ...]}, the bare-sleep lateness
-    measured meanwhile [s], and the CPU use over the measured span:
-    {"span_s", "machine_s", "processes": {executable: CPU s}}."""
+    measured meanwhile [s], the CPU use over the measured span:
+    {"span_s", "machine_s", "processes": {executable: CPU s}}, and the machine's stalls
+    (``bench/stall_watch.py``'s report)."""
     command = ["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode", "realtime",
                "--layout", layout, "--config", config, "--output", str(output)]
     if fifo is not None:
@@ -133,8 +139,13 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     floor = []
     start = time.monotonic()
     cpu_start, cpu_end = {}, {}
+    watcher = None
     try:
         time.sleep(5.0)                         # the graph starting up
+        watcher = subprocess.Popen(
+            [sys.executable, str(ROOT / "bench" / "stall_watch.py"), "--seconds",
+             str(max(0.1, seconds - (time.monotonic() - start)))],
+            stdout=subprocess.PIPE, text=True)
         span_start, machine_start = time.monotonic(), _machine_busy_seconds()
         stolen_start = _machine_stolen_seconds()
         for pid, name in _children(process.pid).items():
@@ -152,7 +163,11 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
         stolen = _machine_stolen_seconds() - stolen_start
         for key in cpu_start:
             cpu_end[key] = _cpu_seconds(key[0])
+        stalls = json.loads(watcher.communicate(timeout=30)[0])
     finally:
+        if watcher is not None and watcher.poll() is None:
+            watcher.kill()
+            watcher.wait()
         process.send_signal(signal.SIGTERM)
         _, stderr = process.communicate(timeout=120)
     if process.returncode not in (0, 130):
@@ -161,7 +176,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
                  if name not in ("sleep", "bash") and cpu_end[(pid, name)] is not None
                  and cpu_start[(pid, name)] is not None}
     return memory, np.concatenate(floor), {"span_s": span, "machine_s": machine,
-                                           "stolen_s": stolen, "processes": processes}
+                                           "stolen_s": stolen, "processes": processes}, stalls
 
 
 def cpu_summary(cpu: dict, samples_per_s: float) -> dict:
@@ -221,7 +236,8 @@ def read_recording(path: Path) -> dict:
                 for status in msg.status:
                     values = {kv.key: kv.value for kv in status.values}
                     if status.name.startswith("supervisor") and status.level == 2:
-                        faults.append((log_time, status.message))
+                        faults.append((log_time, status.message,
+                                       float(values.get("fault_time", "nan"))))
                     if status.name.startswith("daq_bridge") and "samples" in values:
                         bridge_samples.append((log_time, int(values["samples"])))
                     if "late_share" in values:
@@ -271,19 +287,48 @@ def heartbeat_summary(recording: dict) -> dict:
             "gap_max_ms": 1e3 * float(gaps.max()), "missed": int(np.sum(gaps > timeout))}
 
 
-def after_first_enable(recording: dict) -> dict:
+def stall_summary(stalls: dict) -> dict:
+    """The machine's stalls: how many (and past 2.5 ms, the 1 kHz streams' timeout),
+    the longest and their total [ms], at the watcher's priority."""
+    durations = np.array([d for _, d in stalls["stalls"]])
+    return {"priority": stalls["priority"], "threshold_ms": 1e3 * stalls["threshold_s"],
+            "count": int(durations.size), "over_2_5ms": int(np.sum(durations > 2.5e-3)),
+            "max_ms": 1e3 * float(durations.max()) if durations.size else 0.0,
+            "total_ms": 1e3 * float(durations.sum())}
+
+
+def stall_during(fault_time: float, reason: str, stalls: dict) -> dict | None:
+    """The machine's stall that overlaps a silence fault's silence (the ``silent for X
+    ms`` of ``reason`` up to ``fault_time``, the supervisor's stamp clock: wall time in
+    realtime), the longest if several: its start before the fault and its length [ms];
+    None for another fault or when none does."""
+    match = re.search(r"silent for ([0-9.]+) ms", reason)
+    if match is None or not np.isfinite(fault_time):
+        return None
+    silent_from = fault_time - 1e-3 * float(match.group(1))
+    overlapping = [(start, d) for start, d in stalls["stalls"]
+                   if start < fault_time and start + d > silent_from]
+    if not overlapping:
+        return None
+    start, duration = max(overlapping, key=lambda stall: stall[1])
+    return {"start_before_fault_ms": 1e3 * (fault_time - start), "duration_ms": 1e3 * duration}
+
+
+def after_first_enable(recording: dict, stalls: dict) -> dict:
     """What went wrong once the supervisor had first enabled the outputs: its fault
-    reports, its disables and the first report's reason (``first_enable_s``: None when
-    it never enabled)."""
+    reports, its disables and the first report's reason, with the machine's stall
+    during its silence if there was one (``first_enable_s``: None when it never
+    enabled)."""
     first = next((t for t, value in recording["enable"] if value), None)
     if first is None:
         return {"first_enable_s": None, "faults": None, "disables": None,
                 "first_fault": None}
-    after = [(t, reason) for t, reason in recording["faults"] if t > first]
+    after = [fault for fault in recording["faults"] if fault[0] > first]
     return {"first_enable_s": first, "faults": len(after),
             "disables": sum(1 for t, value in recording["enable"] if t > first and not value),
-            "first_fault": None if not after else {"after_enable_s": after[0][0] - first,
-                                                   "reason": after[0][1]}}
+            "first_fault": None if not after else {
+                "after_enable_s": after[0][0] - first, "reason": after[0][1],
+                "machine_stall": stall_during(after[0][2], after[0][1], stalls)}}
 
 
 def recorder_summary(recording: dict, path: Path) -> dict:
@@ -331,7 +376,7 @@ def main(argv=None) -> int:
     command = " ".join(["bench/soak.py"] + (argv if argv is not None else sys.argv[1:]))
     output = ROOT / "runs" / f"soak-{time.strftime('%Y%m%d-%H%M%S')}"
     os.makedirs(output.parent, exist_ok=True)
-    memory, floor, cpu = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo,
+    memory, floor, cpu, stalls = run_graph(args.config, 60.0 * args.minutes, output, fifo=args.fifo,
                                    plant_loop=args.plant_loop, layout=args.layout,
                                    robot_state=args.robot_state)
     recording = read_recording(output)
@@ -346,7 +391,8 @@ def main(argv=None) -> int:
                "supervisor_heartbeat": heartbeat_summary(recording),
                "enable": recording["enable"], "faults": recording["faults"][:5],
                "fault_reports": len(recording["faults"]),
-               "after_first_enable": after_first_enable(recording),
+               "after_first_enable": after_first_enable(recording, stalls),
+               "machine_stalls": stall_summary(stalls),
                "node_timing": recording["node_timing"],
                "sleep_floor": {**lateness_summary(floor), "periods": int(floor.size)}}
     print(f"soak ({command})")
@@ -383,13 +429,23 @@ def main(argv=None) -> int:
           f"reports; first: {results['faults'][:1]}")
     print(f"supervisor heartbeat (missed: gaps over the bridge's timeout): "
           f"{results['supervisor_heartbeat']}")
+    machine = results["machine_stalls"]
+    print(f"machine stalls (a do-nothing loop under SCHED_FIFO {machine['priority']} late by "
+          f"more than {machine['threshold_ms']:.1f} ms): {machine['count']}, "
+          f"{machine['over_2_5ms']} past 2.5 ms, longest {machine['max_ms']:.1f} ms, "
+          f"{machine['total_ms']:.0f} ms in all")
     after = results["after_first_enable"]
+    first_fault = after["first_fault"]
+    stall = first_fault and first_fault["machine_stall"]
     print(f"\nmotor_states {rate:.1f} Hz; after the first enable: "
           + ("never enabled" if after["first_enable_s"] is None else
              f"{after['faults']} fault reports, {after['disables']} disables"
-             + ("" if after["first_fault"] is None else
-                f"; the first {after['first_fault']['after_enable_s']:.3f} s after it: "
-                f"{after['first_fault']['reason']}")))
+             + ("" if first_fault is None else
+                f"; the first {first_fault['after_enable_s']:.3f} s after it: "
+                f"{first_fault['reason']}"
+                + ("" if not stall else
+                   f" (the machine itself stalled {stall['duration_ms']:.1f} ms in that "
+                   f"silence, {stall['start_before_fault_ms']:.1f} ms before the fault)"))))
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2), encoding="utf-8")
     if args.keep:

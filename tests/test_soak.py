@@ -30,5 +30,22 @@ def test_the_realtime_soak_runs_the_chain_and_reports_each_process(tmp_path):
     assert "daq_bridge" not in results["cpu"] and "plant" not in results["cpu"]
     assert set(results["after_first_enable"]) == {"first_enable_s", "faults", "disables",
                                                   "first_fault"}
+    assert {"priority", "count", "over_2_5ms", "max_ms", "total_ms"} <= set(
+        results["machine_stalls"])
+    assert "machine stalls" in result.stdout
     assert "motor_states" in result.stdout and "after the first enable" in result.stdout
     assert set((ROOT / "runs").glob("soak-*")) == before      # its bag is not left behind
+
+
+def test_a_silence_is_the_machines_when_a_stall_spans_it():
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from soak import stall_during
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    reason = "motor_states: silent for 4.0 ms (limit 2.5 ms)"      # from 99.996 to 100.0
+    stalls = {"stalls": [[99.990, 0.002], [99.997, 0.003], [100.5, 0.02]]}
+    assert stall_during(100.0, reason, stalls) == pytest.approx(
+        {"start_before_fault_ms": 3.0, "duration_ms": 3.0})
+    assert stall_during(100.0, reason, {"stalls": [[99.990, 0.002], [100.001, 0.01]]}) is None
+    assert stall_during(100.0, "setpoint: late: 10 messages in a row", stalls) is None
