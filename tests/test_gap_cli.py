@@ -157,8 +157,15 @@ def test_the_report_renders_in_a_real_browser(closed_loop_diagnosis, tmp_path):
     """Headless Chromium draws the page: a screenshot that is not blank, as tall as the
     window, with the verdict's red border and the plots' colours on it."""
     shot = tmp_path / "report.png"
+    # The page is self-contained; the browser's own traffic (its updater, safe browsing,
+    # name lookups) must not leave the machine: every host name resolves to nothing and
+    # any request goes to a closed port on loopback.
     subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu",
-                    "--hide-scrollbars", f"--screenshot={shot}", "--window-size=1100,1400",
+                    "--hide-scrollbars", "--no-first-run", "--disable-background-networking",
+                    "--disable-component-update", "--disable-sync", "--disable-default-apps",
+                    "--dns-prefetch-disable", "--host-resolver-rules=MAP * ~NOTFOUND",
+                    "--proxy-server=127.0.0.1:9", f"--user-data-dir={tmp_path / 'profile'}",
+                    f"--screenshot={shot}", "--window-size=1100,1400",
                     (closed_loop_diagnosis / "report.html").as_uri()],
                    check=True, capture_output=True, timeout=120)
     image = plt.imread(shot)[..., :3]
