@@ -151,20 +151,25 @@ def test_a_verdict_of_two_effects_names_both_with_units_in_the_order_found():
     assert "20 % of their spread" in words and "2 % with these effects" in words
 
 
+def _network_namespace_allowed() -> bool:
+    return shutil.which("unshare") is not None and subprocess.run(
+        ["unshare", "-n", "true"], capture_output=True).returncode == 0
+
+
 @pytest.mark.skipif(shutil.which("chromium") is None,
                     reason="Debian's chromium is not installed (apt-get install chromium)")
+@pytest.mark.skipif(not _network_namespace_allowed(),
+                    reason="no network namespace for the browser (unshare -n is refused)")
 def test_the_report_renders_in_a_real_browser(closed_loop_diagnosis, tmp_path):
     """Headless Chromium draws the page: a screenshot that is not blank, as tall as the
     window, with the verdict's red border and the plots' colours on it."""
     shot = tmp_path / "report.png"
-    # The page is self-contained; the browser's own traffic (its updater, safe browsing,
-    # name lookups) must not leave the machine: every host name resolves to nothing and
-    # any request goes to a closed port on loopback.
-    subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu",
+    # The page is self-contained. The browser's own traffic (its updater, name lookups,
+    # the route to a gateway) must not leave the machine, and flags alone did not keep
+    # every packet in: it runs in a network namespace of its own, with no way out.
+    subprocess.run(["unshare", "-n", "chromium", "--headless", "--no-sandbox", "--disable-gpu",
                     "--hide-scrollbars", "--no-first-run", "--disable-background-networking",
-                    "--disable-component-update", "--disable-sync", "--disable-default-apps",
-                    "--dns-prefetch-disable", "--host-resolver-rules=MAP * ~NOTFOUND",
-                    "--proxy-server=127.0.0.1:9", f"--user-data-dir={tmp_path / 'profile'}",
+                    "--disable-component-update", f"--user-data-dir={tmp_path / 'profile'}",
                     f"--screenshot={shot}", "--window-size=1100,1400",
                     (closed_loop_diagnosis / "report.html").as_uri()],
                    check=True, capture_output=True, timeout=120)
