@@ -24,9 +24,10 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from node_support import (ConfigError, Field, StatusReporter, declare_validated,
-                          is_lockstep, joint_state, latched_qos, node_options,
-                          read_partial_joint_state, run_node, stamp_nanoseconds, stream_qos)
+from node_support import (LOCKSTEP_WRITER_DEPTH, ConfigError, Field, StatusReporter,
+                          declare_validated, is_lockstep, joint_state, latched_qos,
+                          node_options, read_partial_joint_state, run_node,
+                          stamp_nanoseconds, stream_qos)
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.dlr_joint_urdf import JOINT_NAMES as DLR_JOINTS, dlr_joint_urdf
 from ubhand_description.core.ub_hand import load_hand
@@ -71,8 +72,14 @@ class RobotStateNode(Node):
         description_pub.publish(String(data=urdf))
         lockstep = is_lockstep(self)
         self._pub = self.create_publisher(JointState, "joint_states", stream_qos(lockstep, True))
-        self.create_subscription(JointState, "motor_states", self._on_reading,
-                                 stream_qos(lockstep))
+        readings = stream_qos(lockstep)
+        if lockstep:
+            # Every reading, as many as the writer keeps: nothing waits for this node, so
+            # the plant runs ahead of it, and a reader of depth 1 that fell behind would
+            # restart its grid at whatever reading came next (measured: 0-20 ms, then
+            # 161, 165, ... ms), not the same whatever the load.
+            readings.depth = LOCKSTEP_WRITER_DEPTH
+        self.create_subscription(JointState, "motor_states", self._on_reading, readings)
         self.status = StatusReporter(self, "robot_state", {"readings": 0, "published": 0,
                                                            "rejected_readings": 0})
 
