@@ -155,6 +155,22 @@ def dlr_link_friction_run(seconds: float, seed: int, friction: float,
     return Experiment("dlr_joint", np.arange(n) * SAMPLE_STEP, signals)
 
 
+def _runs(scenario: Scenario, templates, effect, rng, draw) -> tuple:
+    """TRAIN and TEST made from ``templates`` with ``effect`` (None: the nominal plant)
+    at parameters ``draw()`` gives, drawn again while a run leaves the plant's range (an
+    arm spun up without friction), at most 20 times: (train, test, theta)."""
+    theta = None
+    for _ in range(20):
+        if effect is not None:
+            theta = draw()
+        train, test = (_measured(scenario, template, effect, theta, rng)
+                       for template in templates)
+        if all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < 1e3
+               for e in (train, test) for n in scenario.model.outputs):
+            break
+    return train, test, theta
+
+
 def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = False
              ) -> dict:
     """One blind case: its truth, the verdict, and the diagnosis's gap closed; with
@@ -179,20 +195,13 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
         return _run_pair(scenario, effects, rng, train_template, test_template, seed,
                          (u_max * gain, u_max, spans))
     drawn = "none" if rng.random() < NONE_SHARE else names[int(rng.integers(len(names)))]
-    effect, theta = None, None
+    effect = None
     if drawn != "none":
         choices = [e for e in effects if e.name == drawn]
         effect = choices[int(rng.integers(len(choices)))]
-    for _ in range(20):
-        # A drawn size can make the plant leave its range (an arm spun up without
-        # friction): draw it again.
-        if effect is not None:
-            theta = _true_parameters(effect, rng, u_max * gain, u_max, spans)
-        train = _measured(scenario, train_template, effect, theta, rng)
-        test = _measured(scenario, test_template, effect, theta, rng)
-        if all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < 1e3
-               for e in (train, test) for n in model.outputs):
-            break
+    train, test, theta = _runs(scenario, (train_template, test_template), effect, rng,
+                               lambda: _true_parameters(effect, rng, u_max * gain, u_max,
+                                                        spans))
     truth = {"effect": drawn, "location": effect.location if effect else "",
              "params": dict(zip(effect.param_names, map(float, theta))) if effect else {}}
     if wrong_sign:
@@ -231,17 +240,13 @@ def _run_pair(scenario: Scenario, effects, rng, train_template, test_template, s
         if first.name != second.name and not composable([first, second]):
             break
     parts = (first, second)
-    for _ in range(20):
-        values = [_true_parameters(e, rng, *sizes) for e in parts]
-        together = Combination(parts, tuple(map(tuple, values)), (True, True))
-        theta = np.concatenate(values)
-        train = _measured(scenario, train_template, together, theta, rng)
-        test = _measured(scenario, test_template, together, theta, rng)
-        if all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < 1e3
-               for e in (train, test) for n in model.outputs):
-            break
+    together = Combination(parts, tuple(e.initial for e in parts), (True, True))
+    train, test, theta = _runs(scenario, (train_template, test_template), together, rng,
+                               lambda: np.concatenate([_true_parameters(e, rng, *sizes)
+                                                       for e in parts]))
     truth = [{"effect": e.name, "location": e.location,
-              "params": dict(zip(e.param_names, map(float, v)))} for e, v in zip(parts, values)]
+              "params": dict(zip(e.param_names, map(float, v)))}
+             for e, v in together.pairs(theta)]
     verdict = diagnose(model, train, test)["verdict"]
     named = [(e["effect"], e["location"]) for e in verdict.get("effects", [])]
     found = [(t["effect"], t["location"]) in named for t in truth]

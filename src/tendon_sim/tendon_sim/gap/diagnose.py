@@ -68,8 +68,8 @@ from scipy.optimize import least_squares
 from .data import Experiment
 from .effects import Combination, Effect, library
 from .models import GapModel
-from .replay import (RATE_WINDOW, PidSpec, composable, has_table_rates, measured_rates,
-                     replay, stack)
+from .replay import (RATE_WINDOW, PidSpec, composable, effect_pairs, has_table_rates,
+                     measured_rates, replay, stack)
 
 MIN_GAP_CLOSED = 0.1
 NO_VALID_REPLAY = "no_valid_replay"   # the verdict's effect when no replay can be vouched for
@@ -632,7 +632,7 @@ class _Fitting:
         with np.errstate(all="ignore"):
             theta = fit(self.model, self.train, acting, self.setup, ~self.validating)
             closed, sse = self.gaps_closed(acting, theta)
-        return (dict(zip(effect.param_names, map(float, theta))), *closed,
+        return (_named(effect, theta), *closed,
                 _at_bound(effect, theta), bool(effect.negligible and effect.negligible(theta)),
                 sse)
 
@@ -752,7 +752,7 @@ def _forward_selection(fitting: _Fitting, best: Candidate, pool,
             break
         parts = [c.effect for c in chosen]
         options = [i for i, e in enumerate(effects)
-                   if not composable(parts + [e], fitting.setup.controller, fitting.model)]
+                   if not composable(parts + [e], fitting.setup.controller)]
         base = tuple((effects.index(c.effect), c.values) for c in chosen)
         step = _fit_candidates(fitting, options, base, pool, progress,
                                f"with {' + '.join(e.name for e in parts)}: ")
@@ -878,8 +878,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
             verdict_replay = setup.run(model, holdout, acting, verdict_theta)
             verdict_gap = 1.0 - _rms(normalised_residual(model, holdout, verdict_replay)
                                      ) / fitting.nominal_rms[2]
-        verdict_pairs = (acting.pairs(verdict_theta) if isinstance(acting, Combination)
-                         else [(acting, verdict_theta)])
+        verdict_pairs = effect_pairs(acting, verdict_theta)
     if series is not None:
         series.update(
             t=holdout.t, outputs=model.outputs, inputs=model.inputs,

@@ -163,7 +163,7 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     m, h = len(t), exp.dt
     u = stack(exp, model.inputs).copy()
     pairs = effect_pairs(effect, theta)
-    problem = composable([e for e, _ in pairs], controller, model)
+    problem = composable([e for e, _ in pairs], controller)
     if problem:
         raise ValueError(problem)
     for part, values in pairs:
@@ -269,7 +269,7 @@ def effect_pairs(effect, theta) -> list[tuple[Effect, np.ndarray]]:
     return [(effect, np.asarray(theta, dtype=float))]
 
 
-def composable(effects, controller: "PidSpec | None" = None, model=None) -> str:
+def composable(effects, controller: "PidSpec | None" = None) -> str:
     """Why a replay cannot run ``effects`` together ('' when it can): each at most once;
     besides constant offsets, at most one force (the compiled loop has one force law);
     one sensor effect; one effect on the input a declared controller drives."""
@@ -284,7 +284,7 @@ def composable(effects, controller: "PidSpec | None" = None, model=None) -> str:
                 f"{laws[1].location}): a replay adds one besides offsets")
     if sum(e.kind == "sensor" for e in effects) > 1:
         return "two sensor effects: a replay passes the outputs through one"
-    if controller is not None and model is not None and sum(
+    if controller is not None and sum(
             e.kind == "input" and e.location == controller.output for e in effects) > 1:
         return f"two effects on {controller.output}, the input the controller drives"
     return ""
