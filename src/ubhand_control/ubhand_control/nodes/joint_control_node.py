@@ -5,9 +5,13 @@ Runs once per measurement: each ``motor_states`` sample from the DAQ bridge is a
 with a ``motor_command`` (names = actuators, effort = torque [N m], force [N] or voltage
 [V]) carrying the sample's stamp. The set-point is ``actuator_setpoint`` (position,
 velocity, effort per actuator) or, for ``dlr_linearization``, the joint set-point
-``setpoint`` (theta, stiffness). Until the first set-point arrives, and after a malformed
-measurement, the command is the controller's held one (zero; the hand holds its
-torques); malformed messages are counted, never used. A gap between samples longer than
+``setpoint`` (theta, stiffness). Until the first set-point arrives a realtime task sends
+no command (counted as ``without_setpoint``): the bridge writes its safe state, and the
+supervisor, which enables the outputs only once every stream it watches has kept time,
+cannot enable a loop that has nothing to follow (in the realtime graph the set-point
+crosses processes, and its first delivery may come seconds after the samples'). After a
+malformed measurement the command is the controller's held one (zero; the hand holds
+its torques); malformed messages are counted, never used. A gap between samples longer than
 ``max_sample_gap`` restarts the controller. With the multiplexed hand a measurement may
 name only some motors: those controllers run, with the interval since their own last
 reading, and every command names all motors.
@@ -108,6 +112,7 @@ class JointControlNode(Node):
         self.timing = LoopTiming(c["period"])
         counters = {"cycles": 0, "rejected_measurements": 0, "rejected_setpoints": 0,
                     "rejected_verdicts": 0, "restarts": 0, "held_while_disabled": 0,
+                    "without_setpoint": 0,
                     **self.controller.counters()}
         self.status = StatusReporter(self, "joint control", counters, timing=self.timing)
         self._reference = None
@@ -234,6 +239,9 @@ class JointControlNode(Node):
     def _on_measurement(self, msg: JointState) -> None:
         if not self._ready(msg):
             self._waiting = msg            # answered when its set-point and verdict come
+            return
+        if self._reference is None and not self._lockstep:
+            self.status.counters["without_setpoint"] += 1
             return
         taken = time.monotonic()
         if self._retuned is not None:
