@@ -40,7 +40,7 @@ def test_dlr_messages_out_of_bounds_are_named(stream, msg, words):
 
 def test_hand_tension_angle_and_slack_checks():
     limits = HandLimits(HAND, 0.42, slack_tension=0.1, slack_time=0.1, angle_margin=0.3,
-                        stuck=StuckReadings(0.1, 0.042))
+                        stuck=StuckReadings(0.1, 0.042), engage_time=0.5)
     name = "index_medial_tendon"
     tendon = [t for t in HAND.tendons if t.name == name][0]
     closed = float(tendon_displacement(math.pi / 2, tendon.r, tendon.d, tendon.theta0,
@@ -51,29 +51,43 @@ def test_hand_tension_angle_and_slack_checks():
                                              0.0)
     assert "outside" in limits.violation("motor_states",
                                          Message((name,), (closed + 1.0,), (), (5.0,)), 0.0)
-    # Slack counts only while at least ten times slack_tension is asked, and only after
-    # slack_time.
+    # Slack counts only while at least ten times slack_tension is asked, and, for a
+    # tendon that has been taut (the 20 N above), only after slack_time.
     slack = Message((name,), (1.0,), (), (0.0,))
     assert limits.violation("motor_states", slack, 0.0) == ""
     limits.violation("actuator_setpoint", Message((name,), (1.0,), (0.0,), (5.0,)), 0.0)
     assert limits.violation("motor_states", slack, 0.01) == ""
+    assert limits.violation("motor_states", slack, 0.109) == ""
     assert "slack" in limits.violation("motor_states", slack, 0.11)
     assert "beyond" in limits.violation("motor_command", Message((name,), (), (), (0.5,)), 0.0)
 
 
 def test_slack_is_judged_only_while_the_motors_are_driven():
-    """With the outputs off the safe state lets a tendon go slack: no fault then, and
-    the slack time counts from when the motors are driven again."""
+    """With the outputs off the safe state lets a tendon go slack: no fault then. Once
+    they are enabled a tendon that has not been taut since has engage_time to become
+    so (the loop hears the enable later and winds in the slack); one that was taut and
+    goes slack again has slack_time."""
     limits = HandLimits(HAND, 0.42, slack_tension=0.1, slack_time=0.1, angle_margin=0.3,
-                        stuck=StuckReadings(0.1, 0.042))
+                        stuck=StuckReadings(0.1, 0.042), engage_time=0.5)
     name = "index_medial_tendon"
     limits.violation("actuator_setpoint", Message((name,), (1.0,), (0.0,), (5.0,)), 0.0)
     slack = Message((name,), (1.0,), (), (0.0,))
+    taut = Message((name,), (1.0,), (), (5.0,))
+    limits.violation("motor_states", taut, 0.0)          # taut before the outputs went off
     for t in (0.0, 0.1, 0.2, 0.3):
         assert limits.violation("motor_states", slack, t, driving=False) == ""
-    assert limits.violation("motor_states", slack, 0.31) == ""
-    assert limits.violation("motor_states", slack, 0.40) == ""
-    assert "slack" in limits.violation("motor_states", slack, 0.411)
+    # Enabled at 0.31: still slack at 0.41 and 0.80 is within engage_time...
+    for t in (0.31, 0.41, 0.80):
+        assert limits.violation("motor_states", slack, t) == ""
+    reason = limits.violation("motor_states", slack, 0.811)
+    assert "slack" in reason and "not taut since the outputs were enabled" in reason
+    # ...and a tendon taut after the enable is held to slack_time again.
+    limits.violation("motor_states", slack, 0.9, driving=False)
+    assert limits.violation("motor_states", taut, 1.0) == ""
+    assert limits.violation("motor_states", slack, 1.01) == ""
+    assert limits.violation("motor_states", slack, 1.10) == ""
+    reason = limits.violation("motor_states", slack, 1.111)
+    assert "slack" in reason and "not taut" not in reason
 
 
 def _alpha(value):

@@ -18,7 +18,14 @@ Every device: each field either empty or one value per name, every value finite,
   (``actuator_setpoint`` effort): a position-controlled tendon at its pretension can
   dip slack at will (0.5 N is 10 um of stretch), and a single-acting one does for some
   40 ms when its finger opens fast (measured on the grasp sequences), but one that
-  should pull and stays slack has come off its pulley or broken; every motor angle within what the joint ranges and the largest
+  should pull and stays slack has come off its pulley or broken. A tendon counts as
+  taut at ten times ``slack_tension``; one that has not been taut since the outputs
+  were enabled is given ``engage_time`` instead of ``slack_time``: the safe state lets
+  tendons go slack, and the first driven sample comes only once the joint control task
+  has heard the enable (the supervisor's heartbeat, every 10 ms, through another
+  process) and the bridge's ramp has faded the command in (in realtime soaks the
+  enable reached the loop up to 60 ms after the supervisor's, and a slack tendon was
+  then taut 20-30 ms after that); every motor angle within what the joint ranges and the largest
   tension's stretch allow (eq. (2.1)), with a margin: a motor beyond it has lost its
   tendon or its joint is beyond its range.
 * Rotary pendulum: the arm angle ``alpha`` within +-``arm_range`` and, if a
@@ -244,15 +251,18 @@ class HandLimits(_MotorLimits):
     slack_tension : float
         Below this a taut tendon counts as slack [N].
     slack_time : float
-        How long a tendon must stay slack to be a fault [s].
+        How long a tendon that has been taut must stay slack to be a fault [s].
     angle_margin : float
         Motor angle allowed beyond the range the joints give [rad].
     stuck : StuckReadings
         The stuck-encoder check of the motors.
+    engage_time : float
+        How long a tendon not taut since the outputs were enabled may stay slack [s].
     """
 
     def __init__(self, hand: HandDescription, effort_limit: float, slack_tension: float,
-                 slack_time: float, angle_margin: float, stuck: StuckReadings):
+                 slack_time: float, angle_margin: float, stuck: StuckReadings,
+                 engage_time: float):
         super().__init__(effort_limit, stuck)
         self.tension_limit = hand.actuation["tendon_force_max"]
         self.slack_tension = slack_tension
@@ -268,11 +278,14 @@ class HandLimits(_MotorLimits):
             self.angle_range[t.name] = (h_low / radius - angle_margin,
                                         (h_high + stretch) / radius + angle_margin)
         self.slack_time = slack_time
+        self.engage_time = engage_time
         self._commanded: dict[str, float] = {}
         self._slack_since: dict[str, float] = {}
+        self._taut: set[str] = set()        # taut since the outputs were enabled
 
     def _pause(self) -> None:
         self._slack_since.clear()
+        self._taut.clear()
 
     def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
         if stream == "actuator_setpoint":
@@ -300,15 +313,19 @@ class HandLimits(_MotorLimits):
         return ""
 
     def _slack_check(self, name: str, tension: float, now: float) -> str:
-        asked = self._commanded.get(name, 0.0)
-        if tension > self.slack_tension or asked < 10.0 * self.slack_tension:
+        asked, taut = self._commanded.get(name, 0.0), 10.0 * self.slack_tension
+        if tension >= taut:
+            self._taut.add(name)
+        if tension > self.slack_tension or asked < taut:
             self._slack_since.pop(name, None)
             return ""
         since = self._slack_since.setdefault(name, now)
-        if now - since < self.slack_time:
+        engaged = name in self._taut
+        if now - since < (self.slack_time if engaged else self.engage_time):
             return ""
         return (f"{name} slack: tension {tension:.3f} N for {1e3 * (now - since):.0f} ms "
-                f"while {asked:.1f} N is asked")
+                f"while {asked:.1f} N is asked"
+                + ("" if engaged else " (not taut since the outputs were enabled)"))
 
 
 class PendulumLimits(_MotorLimits):

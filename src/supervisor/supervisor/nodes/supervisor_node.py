@@ -108,6 +108,10 @@ SCHEMA = {
                            doc="ub_hand: a taut tendon below this is slack [N]"),
     "slack_time": Field("float", default=0.1, positive=True,
                         doc="how long a tendon or element must stay slack to be a fault [s]"),
+    "engage_time": Field("float", default=1.0, positive=True,
+                         doc="ub_hand: how long a tendon not taut since the outputs were "
+                             "enabled may stay slack (the loop hears the enable and winds "
+                             "in what the safe state let go) [s]"),
     "arm_range": Field("float", default=5.0, positive=True,
                        doc="pendulum: |alpha| limit [rad] (the swing-up takes the arm "
                            "3.9 rad out)"),
@@ -206,7 +210,7 @@ class SupervisorNode(Node):
             self.limits = PendulumLimits(limit, c["arm_range"], c["pendulum_range"])
         elif c["device"] == "ub_hand":
             self.limits = HandLimits(hand, limit, c["slack_tension"], c["slack_time"],
-                                     c["angle_margin"], stuck)
+                                     c["angle_margin"], stuck, c["engage_time"])
         else:
             self.limits = DlrLimits(description, limit, c["slack_time"], stuck)
         lockstep = is_lockstep(self)
