@@ -36,7 +36,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import null_space
 from scipy.optimize import least_squares
 
 from ubhand_description.models.hand import fingertip_kinematics
@@ -87,7 +86,12 @@ class HandModel:
             columns = np.flatnonzero(np.any(C_f != 0.0, axis=0))
             self._fingers[finger.name] = (finger, rows, C_f, columns)
         self._dh = {f.name: np.ascontiguousarray(f.dh) for f in description.fingers}
-        self._groups = self._tendon_groups()
+        groups = self._tendon_groups()
+        single = [(t[0], j[0]) for t, j in groups if len(t) == len(j) == 1]
+        self._single = tuple(np.array(column, dtype=int).reshape(-1)
+                             for column in zip(*single)) if single else (
+            np.zeros(0, dtype=int), np.zeros(0, dtype=int))
+        self._shared = [(t, j) for t, j in groups if not len(t) == len(j) == 1]
 
     # -- tendons <-> joints ------------------------------------------------------------
     def _tendon_groups(self):
@@ -128,14 +132,22 @@ class HandModel:
         Returns the tensions and whether all of ``tau`` could be applied (False when a
         joint asks a single-acting tendon to push: it is held at the pretension)."""
         tau = np.asarray(tau, dtype=float)
-        A = self.N * self.moment_arms(q)[:, None]                 # (T, J): tau = A^T f
+        rho = self.moment_arms(q)
         f = np.full(self.N.shape[0], self.pretension)
-        feasible = True
-        for tendons, joints in self._groups:
-            block = A[np.ix_(tendons, joints)].T                   # (j, t)
-            solution = np.linalg.lstsq(block, tau[joints], rcond=None)[0]
+        # A tendon alone on its joint (all but the thumb's): tau_j = N_tj rho_t f_t.
+        tendons, joints = self._single
+        f[tendons] = tau[joints] / (self.N[tendons, joints] * rho[tendons])
+        feasible = bool(np.all(f[tendons] >= self.pretension))
+        f[tendons] = np.maximum(f[tendons], self.pretension)
+        A = self.N * rho[:, None]                                 # (T, J): tau = A^T f
+        for tendons, joints in self._shared:
+            block = A[np.ix_(tendons, joints)].T                   # (j, t), rank j
+            # One SVD gives both the least-squares solution and the null space.
+            u, sigma, vh = np.linalg.svd(block)
+            rank = len(joints)
+            solution = vh[:rank].T @ ((u.T @ tau[joints]) / sigma)
             if len(tendons) > len(joints):
-                n0 = null_space(block)[:, 0]
+                n0 = vh[rank]
                 n0 = n0 if n0.sum() > 0 else -n0
                 solution = solution + np.max((self.pretension - solution) / n0) * n0
             elif np.any(solution < self.pretension):
