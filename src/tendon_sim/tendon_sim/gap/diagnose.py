@@ -104,6 +104,13 @@ LINEAR_GRID = (0.1, 0.3)  # per other parameter, as shares of its range
 SCAN_POINTS = 15          # per pass of a one-parameter effect's scan
 FIT_SEGMENTS = 16         # multiple-shooting segments a fit replays (8 s at a 0.5 s horizon)
 MAX_EFFECTS = 3           # forward selection: at most this many effects in a verdict
+# Forward selection: an effect added must close at least this share of the nominal
+# validation gap, besides a MIN_GAP_CLOSED share of what the chosen ones leave. On the
+# DLR demo's recording (link friction alone) a 1 ms delay of one motor's torque closed
+# 41 % of the 5 % of the gap the friction left on validation (2.2 % of the nominal gap)
+# and nothing on HOLDOUT; run as part of the plant, it made the joint's stiffness
+# tracking 28 % off.
+MIN_STEP_SHARE = 0.05
 REFINED = 3               # forward selection: candidates of a step fitted again jointly
 REGIMES = ("velocity_reversal", "low_speed", "high_load", "slack", "input_saturation",
            "steady_motion")
@@ -707,7 +714,8 @@ def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
     absorbed part of the one sought, and moves once that is there); the one whose joint
     fit closes most of the validation gap ``chosen`` leave (before, or at the joint fit's
     values without it, whichever closes more) is added if it closes at least
-    ``MIN_GAP_CLOSED`` of it and its size still matters (of those within
+    ``MIN_GAP_CLOSED`` of it and ``MIN_STEP_SHARE`` of the nominal gap, and its size
+    still matters (of those within
     ``PARSIMONY`` of the best, the one with fewest parameters). Returns the steps with
     it (each at the joint fit's values), or None."""
     previous = chosen[-1].selection
@@ -723,10 +731,12 @@ def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
         gain = (added.selection - before) / max(1.0 - before, 1e-12)
         small = added.effect.negligible is not None and added.effect.negligible(
             np.array(added.values))
+        share = added.selection - before
         progress(f"together with {added.effect.name} at {added.effect.location}: "
-                 f"{100 * gain:.0f} % of the validation gap left closed"
+                 f"{100 * gain:.0f} % of the validation gap left closed, "
+                 f"{100 * share:.1f} % of the nominal one"
                  + (" (its size: negligible)" if small else ""))
-        if not small and gain >= MIN_GAP_CLOSED:
+        if not small and gain >= MIN_GAP_CLOSED and share >= MIN_STEP_SHARE:
             kept.append((gain, together))
     if not kept:
         return None
