@@ -122,22 +122,31 @@ def _parse(argv):
     parser.add_argument("--reality-friction", type=float, default=REALITY_FRICTION,
                         help="Coulomb friction on the link of the plant's reality profile "
                              "[N m]; 0 runs the nominal model (default: %(default)s)")
+    parser.add_argument("--reality-file", default=None, metavar="FILE",
+                        help="run the plant as this corrected model (the corrected.yaml a "
+                             "diagnosis writes) instead of the reality profile, and diagnose "
+                             "the recording against it: the fix fed back into the simulator")
     return parser.parse_args(argv)
 
 
 REALITY_FRICTION = 0.03   # [N m]: a tenth of the link's peak torque in the demo's moves
+CORRECTED = "corrected.yaml"   # beside the diagnosis: the nominal plus the effects found
 SETTLE = 0.5              # [s]: the start-up (outputs enabled, pretension reached) is not data
 
 
-def reality_check(recording: Path, split: float | None = None) -> tuple[dict, Path]:
-    """The sim-to-real diagnosis of a DLR recording against the nominal dlr_joint model:
-    fitted on [SETTLE, split), checked on [split, end]; written beside the recording."""
+def reality_check(recording: Path, split: float | None = None, model=None
+                  ) -> tuple[dict, Path]:
+    """The sim-to-real diagnosis of a DLR recording against ``model`` (default the
+    nominal dlr_joint; a corrected model of :mod:`tendon_sim.gap.export`): fitted on
+    [SETTLE, split), checked on [split, end]; written beside the recording, with the
+    corrected model it leads to (``corrected.yaml``, the plant's ``reality_file``)."""
     from tendon_sim.gap.data import load_mcap
     from tendon_sim.gap.diagnose import diagnose
+    from tendon_sim.gap.export import exported, write_export
     from tendon_sim.gap.models import DLR_JOINT
     from tendon_sim.gap.report import write_diagnosis
 
-    model = DLR_JOINT
+    model = model or DLR_JOINT
     run = load_mcap(recording, [*model.outputs, *model.inputs], model.recording)
     split = split if split is not None else 0.5 * (SETTLE + run.t[-1])
     series = {}
@@ -146,6 +155,8 @@ def reality_check(recording: Path, split: float | None = None) -> tuple[dict, Pa
     result["windows"] = {"train": [SETTLE, split], "holdout": [split, float(run.t[-1])]}
     out = recording.with_name(recording.name + "-diagnosis")
     write_diagnosis(result, series, out)
+    if "library" in result:
+        write_export(exported(result, model), out / CORRECTED)
     return result, out
 
 
@@ -310,7 +321,13 @@ def main(argv=None) -> int:
                               f"ub_hand.")
         duration = args.duration or load_trajectory(traj_file).duration
         overrides = {"recorder": {"output": str(output)}}
-        reality = args.reality_friction > 0.0 and device == "dlr_joint"
+        corrected = None
+        if args.reality_file:
+            from tendon_sim.gap.export import corrected_model
+
+            corrected = corrected_model(args.reality_file)
+            overrides["plant"] = {"reality_file": args.reality_file}
+        reality = args.reality_friction > 0.0 and device == "dlr_joint" and not corrected
         if reality:
             overrides["plant"] = {"reality": "link_friction",
                                   "reality_friction": args.reality_friction}
@@ -337,9 +354,9 @@ def main(argv=None) -> int:
     if device != "dlr_joint":
         print("  diagnosis           (the demo's sim-to-real check is the DLR joint's)")
     elif run.fault is None:
-        print("sim-to-real diagnosis of the recording against the nominal model ...",
-              file=sys.stderr)
-        diagnosis, folder = reality_check(output)
+        print("sim-to-real diagnosis of the recording against the "
+              + ("corrected" if corrected else "nominal") + " model ...", file=sys.stderr)
+        diagnosis, folder = reality_check(output, model=corrected)
         verdict = diagnosis["verdict"]
         train, holdout = diagnosis["windows"]["train"], diagnosis["windows"]["holdout"]
         roles = diagnosis["roles"]
@@ -348,11 +365,16 @@ def main(argv=None) -> int:
                  + ", ".join(f"{k} = {v:.4f}" for k, v in verdict["params"].items())
                  + f"), closes {100 * verdict['gap_closed']:.0f} % of the holdout gap"
                  + ("" if verdict["confirmed"] else " (not confirmed)"))
-        profile = (f"Coulomb friction {args.reality_friction:.3f} N m on the link"
+        profile = (f"the corrected model {args.reality_file}, diagnosed against itself"
+                   if corrected else
+                   f"Coulomb friction {args.reality_friction:.3f} N m on the link"
                    if reality else "none (the nominal model)")
         print(f"""  reality profile     {profile}
   diagnosis           fitted on {train[0]:.2f}-{train[1]:.2f} s but {100 * roles['validation_share']:.0f} % of it in {roles['validation_block']} s blocks, chosen on those, checked on {holdout[0]:.2f}-{holdout[1]:.2f} s: {found}
   report              {folder / 'report.html'}""")
+        if (folder / CORRECTED).is_file():
+            print(f"  corrected model     {folder / CORRECTED} (the simulator with the effects "
+                  f"found: dlr_demo --reality-file {folder / CORRECTED})")
     return 0 if run.fault is None else 1
 
 

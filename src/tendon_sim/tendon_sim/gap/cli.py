@@ -12,17 +12,17 @@ message naming the file, row or column and the fix; nothing is written then.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
-
-import yaml
 
 from ubhand_description.core.validation import ConfigError
 
 from .benchmark import SCENARIOS, benchmark
 from .data import DataError, load_csv, load_mcap
 from .descriptions import describe, nominal_yaml, unused_params
+from .export import exported, fixed_effects, read_document, write_export
 from .diagnose import (CONFIDENCE, HORIZONS, MIN_GAP_CLOSED, NO_VALID_REPLAY, RESAMPLES,
                        diagnose)
 from .models import MODELS, resolve_model
@@ -42,26 +42,16 @@ def _columns(text: str) -> dict:
     return mapping
 
 
-def _params(path: str | None, model_name: str) -> tuple[dict, dict | None]:
+def _params(path: str | None, model_name: str) -> tuple[dict, dict | None, dict]:
+    """``--params``: the nominal parameters, the controller mapping, and the whole
+    document (a corrected model's effects, :mod:`.export`)."""
     if path is None:
-        return {}, None
-    source = Path(path)
-    if not source.is_file():
-        raise ConfigError(f"--params {path}: file not found.")
-    try:
-        data = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
-    except yaml.YAMLError as error:
-        raise ConfigError(f"--params {path}: not YAML ({error}).") from None
-    if not isinstance(data, dict):
-        raise ConfigError(f"--params {path}: expected a mapping {{model, params, controller}}.")
-    unknown = sorted(set(data) - {"model", "params", "controller"})
-    if unknown:
-        raise ConfigError(f"--params {path}: unknown key(s) {unknown}; allowed: model, params, "
-                          f"controller.")
+        return {}, None, {}
+    data = read_document(path)
     if data.get("model", model_name) != model_name:
         raise ConfigError(f"--params {path}: written for model {data['model']!r}, not "
                           f"{model_name!r}.")
-    return dict(data.get("params") or {}), data.get("controller") or None
+    return dict(data.get("params") or {}), data.get("controller") or None, data
 
 
 def _load(path: str, model, columns: dict, extra: list[str]):
@@ -76,8 +66,10 @@ def _load(path: str, model, columns: dict, extra: list[str]):
 def _diagnose(args) -> int:
     try:
         model = resolve_model(args.model)
-        overrides, controller_map = _params(args.params, model.name)
+        overrides, controller_map, document = _params(args.params, model.name)
         model = model.with_params(overrides, f"--params {args.params}")
+        model = dataclasses.replace(model, fixed=fixed_effects(model, document,
+                                                               f"--params {args.params}"))
         for name in sorted(set(overrides) & set(unused_params(model))):
             print(f"warning: --params {args.params}: {name} does not enter the {model.name} "
                   f"model's dynamics; its value changes nothing (sim2real models "
@@ -107,6 +99,8 @@ def _diagnose(args) -> int:
                       method=args.replay, controller=controller, series=series)
     written = write_diagnosis(result, series, Path(args.out))
     refused = result["verdict"]["effect"] == NO_VALID_REPLAY
+    if args.export and not refused:
+        written.append(write_export(exported(result, model), Path(args.export)))
     if refused:
         print(f"no valid replay: {result['verdict']['reason']}; no verdict. Fix: check the "
               f"signals' conventions (sim2real models {model.name}), or give a shorter "
@@ -245,7 +239,12 @@ def main(argv=None) -> int:
     run.add_argument("--model", required=True,
                      help="nominal model: one of the built-in ones (" + ", ".join(MODELS)
                           + ") or package.module:attr of your own")
-    run.add_argument("--params", default=None, help="YAML {model, params: {...}, controller}")
+    run.add_argument("--params", default=None,
+                     help="YAML {model, params: {...}, controller}, or a corrected model "
+                          "written by --export (its effects are then part of the nominal)")
+    run.add_argument("--export", default=None, metavar="FILE",
+                     help="write the nominal plus the effects found as a corrected model: "
+                          "the plant node's reality_file, and a --params for a new diagnosis")
     run.add_argument("--out", default="diagnosis", help="output folder (default: %(default)s)")
     run.add_argument("--columns", default="",
                      help="name=column pairs for CSV headers, name=/topic.field.joint for MCAP")

@@ -761,8 +761,9 @@ def _forward_selection(fitting: _Fitting, best: Candidate, pool,
                      f"under the {100 * MIN_NOMINAL_GAP:.1f} % floor: nothing to add")
             break
         parts = [c.effect for c in chosen]
+        fixed = [e for e, _ in fitting.model.fixed]
         options = [i for i, e in enumerate(effects)
-                   if not composable(parts + [e], fitting.setup.controller)]
+                   if not composable(fixed + parts + [e], fitting.setup.controller)]
         base = tuple((effects.index(c.effect), c.values) for c in chosen)
         step = _fit_candidates(fitting, options, base, pool, progress,
                                f"with {' + '.join(e.name for e in parts)}: ")
@@ -845,9 +846,14 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     peaks = np.abs(stack(train, model.inputs)).max(axis=0)
     scale = float((peaks * gain).max())
     spans = np.ptp(stack(train, model.outputs), axis=0)
+    sized = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
+                    spans, train.dt / model.substeps, peaks)
     if effects is None:
-        effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
-                          spans, train.dt / model.substeps, peaks)
+        effects = sized
+    # A corrected model's own effects are in every replay: a candidate that cannot run
+    # beside them (the same effect again, a second force law) is not offered.
+    fixed = [e for e, _ in model.fixed]
+    effects = [e for e in effects if not composable([*fixed, e], controller)]
     blocks, block_count = numbered_blocks(train.t, validating)
     fitting = _Fitting(model, train, validating, holdout, setup, effects,
                        (_rms(nominal_train[~validating]), _rms(nominal_train[validating]),
@@ -937,4 +943,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                                         setup.method == "closed_loop")}),
         "roles": roles,
         "replay": {**replay_record, "valid": True, "reason": ""},
+        # What the library was sized with: an exported effect is rebuilt from it
+        # (:mod:`.export`), its law's smoothing included.
+        "library": sized[0].sizes,
     }

@@ -74,6 +74,9 @@ class Effect:
         the verdict however much of a tiny gap it closes.
     constants : tuple of float
         Fixed numbers of the law the compiled replay needs (the sign smoothing).
+    sizes : mapping, optional
+        The arguments of :func:`library` that built it (its bounds and its law depend on
+        them): the same call rebuilds the same effect (:mod:`.export`).
     """
 
     name: str
@@ -90,6 +93,7 @@ class Effect:
     constants: tuple[float, ...] = ()
     estimate: Callable | None = None
     negligible: Callable | None = None
+    sizes: dict | None = dataclasses.field(default=None, compare=False, hash=False)
 
     @property
     def block(self) -> str:
@@ -234,7 +238,10 @@ def library(model, scale: float, rates, spans, dt: float, input_peaks=None) -> l
                 p, **{name: getattr(p, name) * theta[0]}),
             negligible=lambda theta: abs(theta[0] - 1.0) < 0.02))
     effects += _structural(model, dt)
-    return effects
+    sizes = {"scale": float(scale), "rates": {k: float(v) for k, v in rates.items()},
+             "spans": [float(v) for v in spans], "dt": float(dt),
+             "input_peaks": None if input_peaks is None else [float(v) for v in input_peaks]}
+    return [dataclasses.replace(e, sizes=sizes) for e in effects]
 
 
 def _friction(joint: str, scale: float, rate_scale: float, step_per_inertia: float

@@ -93,6 +93,9 @@ class GapModel:
     recording : mapping of str to str
         Where the project's graph records each signal, ``/topic.field.joint``, for an
         MCAP input (a user maps the others with ``--columns``).
+    fixed : tuple of (Effect, ndarray)
+        Effects that are part of this model (a corrected model, :mod:`.export`), each
+        with its parameters: every replay runs them before any candidate.
     """
 
     name: str
@@ -114,6 +117,7 @@ class GapModel:
     compiled: Compiled | None = None
     substeps: int = 1
     recording: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    fixed: tuple = ()
 
     def with_params(self, overrides: Mapping[str, float], source: str) -> "GapModel":
         """This model with some parameters replaced (validated: unknown names refused)."""

@@ -162,7 +162,7 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     t = exp.t
     m, h = len(t), exp.dt
     u = stack(exp, model.inputs).copy()
-    pairs = effect_pairs(effect, theta)
+    pairs = [*model.fixed, *effect_pairs(effect, theta)]
     problem = composable([e for e, _ in pairs], controller)
     if problem:
         raise ValueError(problem)
@@ -213,7 +213,7 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     if getattr(model, "compiled", None) is not None and engine == "compiled":
         return _run_compiled(model, params, u, y, x, starts, steps, h, forces, memories,
                              sensors, in_loop, controller, exp)
-    applied = [_Force(model, part, values, params, memory)
+    applied = [JointForce(model, part, values, params, memory)
                for (part, values), memory in zip(forces, memories)]
     sensor_columns = [model.outputs.index(part.location) for part, _ in sensors]
     sensor_memories = [part.memory(values, y[starts, column], None)
@@ -290,7 +290,7 @@ def composable(effects, controller: "PidSpec | None" = None) -> str:
     return ""
 
 
-class _Force:
+class JointForce:
     """A generalized force at one joint, turned into accelerations of every joint."""
 
     def __init__(self, model, effect, theta, params, memory0):

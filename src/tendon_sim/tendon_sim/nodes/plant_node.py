@@ -19,6 +19,7 @@ latest codes.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -37,7 +38,7 @@ from node_support import (ConfigError, DeadlineTask, Field, StatusReporter, Stre
 
 from ubhand_description.models.integrators import ExecutionStats
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
-from ..core.virtual_board import VirtualBoard
+from ..core.virtual_board import PlantModel, VirtualBoard
 
 SCHEMA = {
     "device": Field("str", default="dlr_joint", choices=DEVICES, doc="plant model"),
@@ -89,13 +90,51 @@ SCHEMA = {
                          "'link_friction' (dlr_joint) adds Coulomb friction on the link"),
     "reality_friction": Field("float", default=0.03, low=0.0,
                               doc="the link's Coulomb friction of 'link_friction' [N m]"),
+    "reality_file": Field("str", default="",
+                          doc="a corrected model written by 'sim2real diagnose --export': "
+                              "the plant runs its nominal parameters and every effect it "
+                              "lists ('' = none; dlr_joint and pendulum)"),
 }
+# Devices whose plant and diagnosis model share states, inputs and outputs one to one.
+REALITY_FILE_DEVICES = ("dlr_joint", "pendulum")
 
 
 def build_board(values: dict, budget_spent=None) -> VirtualBoard:
     """The virtual board for validated node parameters (also used by the tests)."""
     model, x0 = build_plant(values, budget_spent)
-    return VirtualBoard(model, load_channel_map(values["channel_map"]), x0)
+    channel_map = load_channel_map(values["channel_map"])
+    if values["reality_file"]:
+        model = with_reality_file(model, x0, values, channel_map.period)
+    return VirtualBoard(model, channel_map, x0)
+
+
+def with_reality_file(model: PlantModel, x0: np.ndarray, values: dict, period: float
+                      ) -> PlantModel:
+    """``model`` stepped as the corrected model of ``reality_file`` (its parameters and
+    effects, :class:`..gap.export.EffectPlant`), its names and start kept."""
+    from ..gap.export import EffectPlant, corrected_model
+
+    path = values["reality_file"]
+    source = f"plant parameter 'reality_file' = {path!r}"
+    if values["device"] not in REALITY_FILE_DEVICES:
+        raise ConfigError(f"{source}: the {values['device']} plant cannot run a corrected "
+                          f"model (only {', '.join(REALITY_FILE_DEVICES)}). Fix: leave it ''.")
+    if values["reality"] or values["integrator"] != "rk4":
+        raise ConfigError(f"{source}: with reality = {values['reality']!r} and integrator = "
+                          f"{values['integrator']!r}; a corrected model brings its own "
+                          f"effects and integration. Fix: reality '' and integrator rk4.")
+    try:
+        corrected = corrected_model(path)
+    except ConfigError as error:
+        raise ConfigError(f"{source}: {error}") from None
+    if corrected.name != values["device"] or len(corrected.states) != len(x0):
+        raise ConfigError(f"{source}: a {corrected.name} model, not the {values['device']} "
+                          f"plant's. Fix: export the diagnosis of this device.")
+    if values["substeps"]:
+        corrected = dataclasses.replace(corrected, substeps=values["substeps"])
+    plant = EffectPlant(corrected, period)
+    return dataclasses.replace(model, step=plant.step, output=plant.output,
+                               params=plant.params)
 
 
 class PlantNode(Node):
