@@ -10,6 +10,7 @@ import subprocess
 import matplotlib
 import numpy as np
 import pytest
+import yaml
 from mcap_ros2.writer import Writer
 
 from supervisor.core.msg_definitions import full_definition
@@ -104,8 +105,24 @@ def closed_loop_diagnosis(tmp_path_factory):
     out = tmp_path / "out"
     assert cli.main(["diagnose", str(tmp_path / "train.csv"), "--holdout",
                      str(tmp_path / "test.csv"), "--model", "drive", "--params", str(params),
-                     "--out", str(out)]) == 0
+                     "--out", str(out), "--export", str(out / "corrected.yaml")]) == 0
     return out
+
+
+def test_the_exported_model_as_params_leaves_nothing_to_find(closed_loop_diagnosis, tmp_path):
+    """The corrected model (the nominal, its controller, the friction found) given back
+    as ``--params``: the same runs now have no effect left to name."""
+    corrected = closed_loop_diagnosis / "corrected.yaml"
+    document = yaml.safe_load(corrected.read_text())
+    assert [e["effect"] for e in document["effects"]] == ["coulomb_friction"]
+    assert document["controller"]["kp"] == 8.0
+    runs = closed_loop_diagnosis.parent
+    assert cli.main(["diagnose", str(runs / "train.csv"), "--holdout", str(runs / "test.csv"),
+                     "--model", "drive", "--params", str(corrected),
+                     "--out", str(tmp_path / "again")]) == 0
+    again = json.loads((tmp_path / "again" / "diagnosis.json").read_text())
+    assert again["replay"]["method"] == "closed_loop"
+    assert again["verdict"]["effect"] == "none", again["candidates"][:3]
 
 
 def test_closed_loop_replay_from_the_params_file_names_the_friction(closed_loop_diagnosis):

@@ -100,7 +100,8 @@ def _diagnose(args) -> int:
     written = write_diagnosis(result, series, Path(args.out))
     refused = result["verdict"]["effect"] == NO_VALID_REPLAY
     if args.export and not refused:
-        written.append(write_export(exported(result, model), Path(args.export)))
+        written.append(write_export(exported(result, model, controller_map),
+                                    Path(args.export)))
     if refused:
         print(f"no valid replay: {result['verdict']['reason']}; no verdict. Fix: check the "
               f"signals' conventions (sim2real models {model.name}), or give a shorter "

@@ -4,6 +4,7 @@
 
     model: dlr_joint              # a built-in model
     params: {J_j: ..., ...}       # the nominal parameters the diagnosis replayed
+    controller: {...}             # the --params file's, if it declared one
     effects:                      # the nominal's own effects, then the verdict's
       - effect: coulomb_friction
         location: link
@@ -45,9 +46,10 @@ SIZES = ("scale", "rates", "spans", "dt", "input_peaks")
 DELAY_REACH = 0.1
 
 
-def exported(result: dict, model: GapModel) -> dict:
+def exported(result: dict, model: GapModel, controller: dict | None = None) -> dict:
     """The corrected-model document (module docstring) of a diagnosis ``result`` of
-    ``model``; a result without a valid replay has no effects to give and is refused."""
+    ``model`` (with the ``--params`` file's ``controller`` mapping, kept for the next
+    diagnosis); a result without a valid replay has no effects to give and is refused."""
     verdict = result["verdict"]
     if "library" not in result:
         raise ConfigError(f"--export: no valid replay ({verdict.get('reason', '')}): no "
@@ -57,9 +59,12 @@ def exported(result: dict, model: GapModel) -> dict:
            for e, theta in model.fixed]
     found = [{"effect": e["effect"], "location": e["location"], "params": dict(e["params"]),
               "library": result["library"]} for e in verdict.get("effects", [])]
-    return {"model": model.name,
-            "params": {k: float(v) for k, v in dataclasses.asdict(model.params).items()},
-            "effects": own + found}
+    document = {"model": model.name,
+                "params": {k: float(v) for k, v in dataclasses.asdict(model.params).items()},
+                "effects": own + found}
+    if controller:
+        document["controller"] = dict(controller)
+    return document
 
 
 def write_export(document: dict, path: Path) -> Path:
