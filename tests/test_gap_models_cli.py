@@ -76,7 +76,7 @@ def test_the_stated_sign_conventions_hold_in_the_models():
 def test_init_writes_a_file_diagnose_reads_back_as_the_defaults(tmp_path, capsys):
     out = tmp_path / "nominal.yaml"
     assert cli.main(["init", "--model", "dlr_joint", "--out", str(out)]) == 0
-    overrides, controller = cli._params(str(out), "dlr_joint")
+    overrides, controller, _ = cli._params(str(out), "dlr_joint")
     model = MODELS["dlr_joint"]
     assert controller is None
     assert model.with_params(overrides, str(out)).params == model.params
