@@ -47,7 +47,7 @@ def _params(path: str | None, model_name: str) -> tuple[dict, dict | None, dict]
     document (a corrected model's effects, :mod:`.export`)."""
     if path is None:
         return {}, None, {}
-    data = read_document(path)
+    data = read_document(path, f"--params {path}")
     if data.get("model", model_name) != model_name:
         raise ConfigError(f"--params {path}: written for model {data['model']!r}, not "
                           f"{model_name!r}.")
@@ -103,7 +103,8 @@ def _diagnose(args) -> int:
         written.append(write_export(exported(result, model, controller_map),
                                     Path(args.export)))
     if refused:
-        print(f"no valid replay: {result['verdict']['reason']}; no verdict. Fix: check the "
+        print(f"no valid replay: {result['verdict']['reason']}; no verdict"
+              + (" and nothing exported" if args.export else "") + ". Fix: check the "
               f"signals' conventions (sim2real models {model.name}), or give a shorter "
               f"--horizon.")
     else:

@@ -73,20 +73,21 @@ def write_export(document: dict, path: Path) -> Path:
     return path
 
 
-def read_document(path: str) -> dict:
-    """A corrected-model (or ``--params``) document, its keys checked."""
-    source = Path(path)
-    if not source.is_file():
-        raise ConfigError(f"{path}: file not found.")
+def read_document(path: str, source: str | None = None) -> dict:
+    """A corrected-model (or ``--params``) document, its keys checked; errors name
+    ``source`` (default: the path)."""
+    source = source or path
+    if not Path(path).is_file():
+        raise ConfigError(f"{source}: file not found.")
     try:
-        data = yaml.safe_load(source.read_text(encoding="utf-8")) or {}
+        data = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
     except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not YAML ({error}).") from None
+        raise ConfigError(f"{source}: not YAML ({error}).") from None
     if not isinstance(data, dict):
-        raise ConfigError(f"{path}: expected a mapping with keys {list(KEYS)}.")
+        raise ConfigError(f"{source}: expected a mapping with keys {list(KEYS)}.")
     unknown = sorted(set(data) - set(KEYS))
     if unknown:
-        raise ConfigError(f"{path}: unknown key(s) {unknown}; allowed: {', '.join(KEYS)}.")
+        raise ConfigError(f"{source}: unknown key(s) {unknown}; allowed: {', '.join(KEYS)}.")
     return data
 
 
