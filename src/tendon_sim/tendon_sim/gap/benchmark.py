@@ -70,6 +70,13 @@ SCENARIOS = {
         rest=(2.0 * (1 / 100.0 + 2 / 7500.0), 2.0 / 100.0, 2.0, 2.0),
         noise=(5e-7, 5e-7, 5e-3, 5e-3), board_step=(1e-6, 1e-6, 100 / 65536, 100 / 65536),
         bias=(2.0,)),
+    # The DLR joint of chapter 5 open loop from rest: each motor at 0.12 N m of
+    # pretension plus +-0.15 N m knots (the elements stay engaged, the link swings about
+    # +-0.2 rad); 4096-line encoders with x4 decoding on the link and both motors (the
+    # graph's channel map).
+    "dlr_joint": Scenario(
+        MODELS["dlr_joint"], amplitude=(0.15, 0.15), rest=(0.0, 0.0, 0.0),
+        noise=(2e-5, 2e-5, 2e-5), board_step=(2 * math.pi / 16384,) * 3, bias=(0.12, 0.12)),
 }
 
 
