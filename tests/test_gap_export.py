@@ -136,3 +136,21 @@ def test_a_corrected_model_of_another_device_or_on_the_hand_is_refused(tmp_path)
         board_from_params_file(CONFIG, {"reality_file": str(path)})
     with pytest.raises(ConfigError, match="only dlr_joint, pendulum"):
         board_from_params_file(ROOT / "config" / "ub_hand.yaml", {"reality_file": str(path)})
+
+
+@pytest.mark.parametrize("config, device", [("dlr_joint.yaml", "dlr_joint"),
+                                            ("pendulum.yaml", "pendulum")])
+def test_a_corrected_model_without_effects_is_the_plant_itself(tmp_path, config, device):
+    """The plant node's own model and its diagnosis model share states, inputs and
+    outputs: a corrected model with no effect steps as the plant does."""
+    path = tmp_path / "nominal.yaml"
+    path.write_text(yaml.safe_dump({"model": device, "params": {}, "effects": []}))
+    plant = board_from_params_file(ROOT / "config" / config).model
+    corrected = board_from_params_file(ROOT / "config" / config,
+                                       {"reality_file": str(path)}).model
+    x = y = np.asarray(board_from_params_file(ROOT / "config" / config).x, dtype=float)
+    u = np.full(len(plant.actuator_names), 0.1)
+    for i in range(500):
+        x, y = plant.step(i * STEP, x, u, STEP), corrected.step(i * STEP, y, u, STEP)
+    assert np.allclose(plant.output(x), corrected.output(y), rtol=1e-9, atol=1e-12)
+    assert np.ptp(plant.output(x)) > 1e-3 or np.abs(plant.output(x)).max() > 1e-3
