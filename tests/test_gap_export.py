@@ -14,7 +14,7 @@ import yaml
 from conftest import ROOT
 from node_support import ConfigError
 from tendon_sim.gap.data import Experiment
-from tendon_sim.gap.diagnose import diagnose
+from tendon_sim.gap.diagnose import choose_replay, diagnose, normalised_residual
 from tendon_sim.gap.export import EffectPlant, corrected_model, exported, write_export
 from tendon_sim.gap.models import DLR_JOINT
 from tendon_sim.gap.replay import replay
@@ -55,10 +55,6 @@ def _run(board, seed: int) -> Experiment:
     return _driven(board.model.step, board.model.output, _torques(seed), f"seed {seed}")
 
 
-def _rms(nrmse: dict) -> float:
-    return float(np.sqrt(np.mean(np.square(list(nrmse.values())))))
-
-
 def test_diagnose_export_rerun_gives_none(tmp_path):
     real = board_from_params_file(CONFIG, {"reality": "link_friction",
                                            "reality_friction": FRICTION})
@@ -77,12 +73,14 @@ def test_diagnose_export_rerun_gives_none(tmp_path):
                      jobs=2)
     assert again["verdict"]["effect"] == "none", again["candidates"][:3]
 
-    # The corrected model against the first run: its HOLDOUT gap closed by the share the
-    # verdict stated (the same fit, the same replay).
-    against_first = diagnose(corrected_model(str(path)), train, holdout, jobs=2)
-    closed = 1 - _rms(against_first["nominal"]["holdout_nrmse"]) / _rms(
-        first["nominal"]["holdout_nrmse"])
-    assert closed == pytest.approx(verdict["gap_closed"], abs=0.03)
+    # The corrected model against the first run, replayed as the first diagnosis replayed
+    # it: its HOLDOUT gap closed by the share the verdict stated.
+    setup = choose_replay(DLR_JOINT, train, "auto", None, None, holdout)
+    fixed = corrected_model(str(path))
+    nominal = normalised_residual(DLR_JOINT, holdout, setup.run(DLR_JOINT, holdout))
+    with_fix = normalised_residual(fixed, holdout, setup.run(fixed, holdout))
+    closed = 1 - np.sqrt(np.nanmean(with_fix ** 2)) / np.sqrt(np.nanmean(nominal ** 2))
+    assert closed == pytest.approx(verdict["gap_closed"], abs=1e-6)
     assert closed > 0.8
 
 
