@@ -37,7 +37,7 @@ from ubhand_description.core.validation import ConfigError
 
 from .effects import library
 from .models import MODELS, GapModel
-from .replay import JointForce, composable
+from .replay import JointForce, advance, composable
 
 KEYS = ("model", "params", "effects", "controller")
 ENTRY_KEYS = {"effect", "location", "params", "library"}
@@ -141,11 +141,10 @@ def corrected_model(path: str) -> GapModel:
 class EffectPlant:
     """A model with effects, advanced one sample at a time: the plant node's "reality".
 
-    The same integration as a replay's (RK4, ``model.substeps`` steps a sample, forces
-    added at the joints, Dahl's memory advanced by each step's travel), inputs through the
+    The same integration as a replay's (:func:`.replay.advance`), inputs through the
     input effects (a time delay looks back on the commands given), outputs through the
     sensor effects. ``x`` has the model's states, shape (n,); ``u`` its inputs, (m,).
-    Stateful: :meth:`output` is to be called once a sample, after :meth:`step`.
+    Stateful: :meth:`output` is to be called once a sample (a play keeps its position).
     """
 
     def __init__(self, model: GapModel, period: float):
@@ -177,29 +176,9 @@ class EffectPlant:
         return u
 
     def step(self, t: float, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
-        model, params = self.model, self.params
         u_now = self._applied(t, np.asarray(u, dtype=float))[None, :]
-        x = np.asarray(x, dtype=float)[None, :]
-        h = dt / model.substeps
-
-        def f(state):
-            dx = model.f(t, state, u_now, params)
-            for force in self.forces:
-                force.add(dx, state)
-            return dx
-
-        for _ in range(model.substeps):
-            for force in self.forces:
-                force.hold(x, h)
-            k1 = f(x)
-            k2 = f(x + 0.5 * h * k1)
-            k3 = f(x + 0.5 * h * k2)
-            k4 = f(x + h * k3)
-            x_next = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            for force in self.forces:
-                force.moved(x, x_next)
-            x = x_next
-        return x[0]
+        return advance(self.model, self.params, self.forces,
+                       np.asarray(x, dtype=float)[None, :], u_now, dt)[0]
 
     def output(self, x: np.ndarray) -> np.ndarray:
         y = np.array(self.model.output(np.asarray(x, dtype=float)[None, :], self.params),

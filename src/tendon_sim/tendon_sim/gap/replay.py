@@ -221,15 +221,8 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     loop = _Pid(controller, model, exp, starts) if controller is not None else None
     history = _InputHistory(*in_loop, t) if in_loop is not None else None
 
-    def f(x, u_now):
-        dx = model.f(0.0, x, u_now, params)
-        for force in applied:
-            force.add(dx, x)
-        return dx
-
     simulated = y.copy()
     reading = y[starts].copy()
-    dt = h / model.substeps
     for j in range(steps):
         index = starts + j
         live = index + 1 < m
@@ -239,17 +232,7 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         if loop is not None:
             command = loop.command(index, reading)
             u_now[:, loop_column] = history.applied(index, command) if history else command
-        for _ in range(model.substeps):
-            for force in applied:
-                force.hold(x, dt)
-            k1 = f(x, u_now)
-            k2 = f(x + 0.5 * dt * k1, u_now)
-            k3 = f(x + 0.5 * dt * k2, u_now)
-            k4 = f(x + dt * k3, u_now)
-            x_next = x + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            for force in applied:
-                force.moved(x, x_next)
-            x = x_next
+        x = advance(model, params, applied, x, u_now, h)
         out = np.array(model.output(x, params), dtype=float)
         for k, ((part, values), column) in enumerate(zip(sensors, sensor_columns)):
             out[:, column], sensor_memories[k] = part.apply(values, out[:, column],
@@ -257,6 +240,32 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         reading = out
         simulated[index[live] + 1] = out[live]
     return simulated
+
+
+def advance(model: GapModel, params, forces: list["JointForce"], x: np.ndarray,
+            u: np.ndarray, h: float) -> np.ndarray:
+    """The batch of states ``x`` (B, n) one sample step ``h`` [s] on, ``u`` (B, m) held:
+    ``model.substeps`` RK4 steps of ``model.f`` with ``forces`` added at their joints,
+    each force's memory advanced by the step's travel."""
+    def f(state):
+        dx = model.f(0.0, state, u, params)
+        for force in forces:
+            force.add(dx, state)
+        return dx
+
+    dt = h / model.substeps
+    for _ in range(model.substeps):
+        for force in forces:
+            force.hold(x, dt)
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x_next = x + (dt / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+        for force in forces:
+            force.moved(x, x_next)
+        x = x_next
+    return x
 
 
 def effect_pairs(effect, theta) -> list[tuple[Effect, np.ndarray]]:
