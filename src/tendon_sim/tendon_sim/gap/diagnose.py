@@ -846,10 +846,10 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     peaks = np.abs(stack(train, model.inputs)).max(axis=0)
     scale = float((peaks * gain).max())
     spans = np.ptp(stack(train, model.outputs), axis=0)
-    sized = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
-                    spans, train.dt / model.substeps, peaks)
     if effects is None:
-        effects = sized
+        effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
+                          spans, train.dt / model.substeps, peaks)
+    sizes = effects[0].sizes
     # A corrected model's own effects are in every replay: a candidate that cannot run
     # beside them (the same effect again, a second force law) is not offered.
     fixed = [e for e, _ in model.fixed]
@@ -945,5 +945,5 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
         "replay": {**replay_record, "valid": True, "reason": ""},
         # What the library was sized with: an exported effect is rebuilt from it
         # (:mod:`.export`), its law's smoothing included.
-        "library": sized[0].sizes,
+        "library": sizes,
     }

@@ -54,6 +54,9 @@ def exported(result: dict, model: GapModel, controller: dict | None = None) -> d
     if "library" not in result:
         raise ConfigError(f"--export: no valid replay ({verdict.get('reason', '')}): no "
                           f"effect was fitted, nothing to export.")
+    if verdict.get("effects") and not result["library"]:
+        raise ConfigError("--export: the effects were not built by the effect library "
+                          "(no sizes to rebuild them from): nothing to export.")
     own = [{"effect": e.name, "location": e.location,
             "params": dict(zip(e.param_names, map(float, theta))), "library": e.sizes}
            for e, theta in model.fixed]
