@@ -87,11 +87,11 @@ class HandModel:
             self._fingers[finger.name] = (finger, rows, C_f, columns)
         self._dh = {f.name: np.ascontiguousarray(f.dh) for f in description.fingers}
         groups = self._tendon_groups()
-        single = [(t[0], j[0]) for t, j in groups if len(t) == len(j) == 1]
-        self._single = tuple(np.array(column, dtype=int).reshape(-1)
-                             for column in zip(*single)) if single else (
-            np.zeros(0, dtype=int), np.zeros(0, dtype=int))
-        self._shared = [(t, j) for t, j in groups if not len(t) == len(j) == 1]
+        lone = [len(t) == len(j) == 1 for t, j in groups]
+        # (tendons, joints) of the tendons alone on their joint, each shape (k,).
+        self._single = np.array([(t[0], j[0]) for (t, j), one in zip(groups, lone) if one],
+                                dtype=int).reshape(-1, 2).T
+        self._shared = [g for g, one in zip(groups, lone) if not one]
 
     # -- tendons <-> joints ------------------------------------------------------------
     def _tendon_groups(self):
