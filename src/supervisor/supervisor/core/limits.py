@@ -143,27 +143,44 @@ class StuckReadings:
 
 
 class _Engagement:
-    """Slack after engagement: a signal counts as slack only once it has been taut, and
-    is a fault when it has stayed slack for ``hold`` seconds."""
+    """Slack after engagement: a signal that has been taut (at least ``taut``) is a fault
+    when it has stayed slack (at most ``slack``) for ``hold`` seconds; one not taut yet
+    is one after ``unengaged_hold``, or never when that is None. ``forget_on_pause``:
+    whether a pause (the motors not driven) also forgets which were taut."""
 
-    def __init__(self, hold: float):
-        self.hold = hold
+    def __init__(self, hold: float, unengaged_hold: float | None = None,
+                 forget_on_pause: bool = False):
+        self.hold, self.unengaged_hold = hold, unengaged_hold
+        self.forget_on_pause = forget_on_pause
         self.engaged: set[str] = set()
         self._since: dict[str, float] = {}
 
-    def check(self, name: str, value: float, taut: float, slack: float, now: float,
-              what: str) -> str:
+    def slack_for(self, name: str, value: float, taut: float, slack: float, now: float,
+                  judged: bool = True) -> tuple[float, bool] | None:
+        """How long ``name`` has been slack at ``now`` [s] and whether it had been taut,
+        once that is a fault; else None. ``judged`` false restarts its timer (slack is
+        not a fault then)."""
         if value >= taut:
             self.engaged.add(name)
-        if value > slack or name not in self.engaged:
+        engaged = name in self.engaged
+        hold = self.hold if engaged else self.unengaged_hold
+        if not judged or value > slack or hold is None:
             self._since.pop(name, None)
-            return ""
+            return None
         since = self._since.setdefault(name, now)
-        return f"{what} for {1e3 * (now - since):.0f} ms" if now - since >= self.hold else ""
+        return (now - since, engaged) if now - since >= hold else None
+
+    def check(self, name: str, value: float, taut: float, slack: float, now: float,
+              what: str) -> str:
+        """:meth:`slack_for` as the fault's reason, ``what`` and how long ('' if none)."""
+        slack_for = self.slack_for(name, value, taut, slack, now)
+        return "" if slack_for is None else f"{what} for {1e3 * slack_for[0]:.0f} ms"
 
     def pause(self) -> None:
         """Restart every slack timer (the motors are not driven)."""
         self._since.clear()
+        if self.forget_on_pause:
+            self.engaged.clear()
 
 
 class _MotorLimits(ABC):
@@ -277,15 +294,12 @@ class HandLimits(_MotorLimits):
                              for phi in (low, high))
             self.angle_range[t.name] = (h_low / radius - angle_margin,
                                         (h_high + stretch) / radius + angle_margin)
-        self.slack_time = slack_time
-        self.engage_time = engage_time
+        # Taut since the outputs were enabled: the safe state lets tendons go slack.
+        self._slack = _Engagement(slack_time, engage_time, forget_on_pause=True)
         self._commanded: dict[str, float] = {}
-        self._slack_since: dict[str, float] = {}
-        self._taut: set[str] = set()        # taut since the outputs were enabled
 
     def _pause(self) -> None:
-        self._slack_since.clear()
-        self._taut.clear()
+        self._slack.pause()
 
     def _device_violation(self, stream: str, msg: Message, now: float, driving: bool) -> str:
         if stream == "actuator_setpoint":
@@ -314,16 +328,12 @@ class HandLimits(_MotorLimits):
 
     def _slack_check(self, name: str, tension: float, now: float) -> str:
         asked, taut = self._commanded.get(name, 0.0), 10.0 * self.slack_tension
-        if tension >= taut:
-            self._taut.add(name)
-        if tension > self.slack_tension or asked < taut:
-            self._slack_since.pop(name, None)
+        slack_for = self._slack.slack_for(name, tension, taut, self.slack_tension, now,
+                                          judged=asked >= taut)
+        if slack_for is None:
             return ""
-        since = self._slack_since.setdefault(name, now)
-        engaged = name in self._taut
-        if now - since < (self.slack_time if engaged else self.engage_time):
-            return ""
-        return (f"{name} slack: tension {tension:.3f} N for {1e3 * (now - since):.0f} ms "
+        seconds, engaged = slack_for
+        return (f"{name} slack: tension {tension:.3f} N for {1e3 * seconds:.0f} ms "
                 f"while {asked:.1f} N is asked"
                 + ("" if engaged else " (not taut since the outputs were enabled)"))
 
