@@ -3,12 +3,15 @@ process, each period's read -> update -> write in one call, the streams still pu
 for the readers outside, the supervisor's verdicts still gating the outputs.
 
 The loop's deadlines are not waited for here: each test runs the chain's period work
-directly, so nothing depends on the wall clock."""
+directly, on a clock of its own (the samples' stamps, which the realtime chain takes from
+the wall clock), so nothing depends on the wall clock."""
 import subprocess
 
 import numpy as np
 import pytest
 import rclpy
+from daq_bridge.nodes import bridge_node
+from node_support import stamp_from_seconds
 from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Header
@@ -16,6 +19,7 @@ from std_msgs.msg import Bool, Header
 from conftest import CONFIG, ROOT
 from node_support import latched_qos, setpoint_qos, stream_qos
 from node_support.core.verdicts import new_token, verdict_frame
+from tendon_sim.nodes import plant_node
 from ubhand_bringup.chain import build_chain
 
 SETPOINT = 0.1          # [rad], both motors
@@ -26,6 +30,12 @@ def chain(context, monkeypatch):
     """The DLR chain built as the ``chain`` executable builds it, plus an outside node
     (a supervisor's or a recorder's view) in the same executor; stopped whatever happens."""
     monkeypatch.chdir(ROOT)
+    # The realtime chain stamps each sample with the wall clock, and the joint control
+    # task's dt comes from the stamps: run faster than 1 kHz, its derivative filter would
+    # see time pass slower than the plant does. Here the stamp is the period's deadline.
+    clock = {"now": 0.0}
+    for module in (bridge_node, plant_node):
+        monkeypatch.setattr(module, "wall_stamp", lambda: stamp_from_seconds(clock["now"]))
     built = []
     executor = EventsExecutor(context=context)
 
@@ -46,6 +56,11 @@ def chain(context, monkeypatch):
             executor.add_node(node)
         return nodes, outside, executor
 
+    def run_period(deadline):
+        clock["now"] = deadline
+        built[0].deadline_task.run(deadline)
+
+    build.run_period = run_period
     yield build
     for node in built:
         executor.remove_node(node)
@@ -126,7 +141,7 @@ def test_each_period_reads_computes_and_writes_in_one_call(chain):
     periods = 400
     for k in range(periods):
         before = len(dac)
-        plant.deadline_task.run(float(k) * 1e-3)
+        chain.run_period(1.0 + k * 1e-3)
         # The sample's command is on the DAC before the period's work returns: no stage
         # waited for a message from another.
         assert len(dac) == before + 1 and len(commands) == k + 1
@@ -165,7 +180,7 @@ def test_only_the_supervisors_verdicts_switch_the_chain_outputs(chain):
 
     def run(periods, start):
         for k in range(start, start + periods):
-            plant.deadline_task.run(k * 1e-3)
+            chain.run_period(1.0 + k * 1e-3)
             executor.spin_once(timeout_sec=0.0)
 
     def written_command():
