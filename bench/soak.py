@@ -17,9 +17,10 @@ the recording:
 * supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
   (``supervisor/heartbeat``, by the stamps it gave it): gaps, and the gaps longer than
   the bridge's default ``heartbeat_timeout`` (missed heartbeats);
-* timing of the 1 ms streams from their stamps (the plant's ``board/inputs``, which
-  carries none, from the times the recorder logged it): rate, gap p50 / p99 / p99.9 /
-  max, the share of gaps above 2 ms; the recorder's delivery (a ``motor_command``
+* timing of the 1 ms streams and the 4 ms set-points from their stamps (the plant's
+  ``board/inputs``, which carries none, from the times the recorder logged it): rate,
+  gap p50 / p99 / p99.9 / max, the share of gaps above 2 ms, the gaps longer than the
+  supervisor's default timeout for the stream (each a silence it faults on); the recorder's delivery (a ``motor_command``
   stamp, which is its sample's, to the time the recorder logged it) p50 / p99 (how far
   behind the recording is: the sense to actuate is the bridge's own report, below);
 * the recorder: ``motor_states`` the bridge says it published (its ``samples`` counter
@@ -56,12 +57,14 @@ import numpy as np
 from run import lateness_summary, sleep_lateness      # bench/run.py, beside this file
 
 ROOT = Path(__file__).resolve().parents[1]
-STREAMS = ("/motor_states", "/motor_command")      # stamped with their sample's time
+# Stamped with their sample's (the 4 ms set-points: their period's) time.
+STREAMS = ("/motor_states", "/motor_command", "/setpoint", "/actuator_setpoint")
 
 
 def _children(pid: int) -> dict[int, str]:
-    """Children of ``pid`` and theirs (the chain's relay process): pid -> executable
-    name (a module run with ``python -m``: the module's)."""
+    """Children of ``pid`` and theirs (the relay processes of the chain and of the
+    tasks): pid -> executable name (a module run with ``python -m``: the module's; a
+    relay: its parent's, then " relay")."""
     found = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -80,7 +83,8 @@ def _children(pid: int) -> dict[int, str]:
         found[int(entry.name)] = Path(program.decode()).name
     for child in list(found):
         if found[child] not in ("sleep", "bash"):
-            found.update(_children(child))
+            found.update({grandchild: f"{found[child]} relay" if name == "node_support.relay"
+                          else name for grandchild, name in _children(child).items()})
     return found
 
 
@@ -253,6 +257,12 @@ def read_recording(path: Path) -> dict:
 
 
 def timing_summary(recording: dict) -> dict:
+    """Each stamped stream's rate and gaps, and how many gaps exceeded the supervisor's
+    default timeout for the stream (each a silence it faults on)."""
+    from supervisor.nodes.supervisor_node import SCHEMA as SUPERVISOR_SCHEMA
+
+    timeouts = dict(zip((f"/{s}" for s in SUPERVISOR_SCHEMA["streams"].default),
+                        SUPERVISOR_SCHEMA["timeouts"].default))
     rows = {}
     for topic, stamps in recording["stamps"].items():
         stamps = np.sort(stamps)
@@ -265,6 +275,9 @@ def timing_summary(recording: dict) -> dict:
                        "gap_p999_ms": 1e3 * float(np.percentile(gaps, 99.9)),
                        "gap_max_ms": 1e3 * float(gaps.max()),
                        "gaps_over_2ms_share": float(np.mean(gaps > 2e-3))}
+        if topic in timeouts:
+            rows[topic]["timeout_ms"] = 1e3 * timeouts[topic]
+            rows[topic]["gaps_over_timeout"] = int(np.sum(gaps > timeouts[topic]))
     if "/motor_command" in recording["stamps"]:
         latency = recording["logged"]["/motor_command"] - recording["stamps"]["/motor_command"]
         rows["recorder_delivery"] = {"p50_ms": 1e3 * float(np.percentile(latency, 50)),
@@ -404,12 +417,14 @@ def main(argv=None) -> int:
         print(f"{name:16s} {row['rss_after_1_min_mib']:14.1f} {row['rss_end_mib']:12.1f} "
               f"{row['growth_mib_per_min']:8.3f}")
     print(f"\n{'stream':24s} {'rate Hz':>8s} {'gap p50':>8s} {'p99':>6s} {'p99.9':>6s} "
-          f"{'max ms':>7s} {'>2 ms':>7s}")
+          f"{'max ms':>7s} {'>2 ms':>7s} {'> timeout':>10s}")
     for name, row in results["timing"].items():
         if "rate_hz" in row:
+            over = (f"{row['gaps_over_timeout']:4d} ({row['timeout_ms']:.1f} ms)"
+                    if "timeout_ms" in row else "")
             print(f"{name:24s} {row['rate_hz']:8.0f} {row['gap_p50_ms']:8.2f} "
                   f"{row['gap_p99_ms']:6.2f} {row['gap_p999_ms']:6.2f} {row['gap_max_ms']:7.1f} "
-                  f"{100 * row['gaps_over_2ms_share']:6.2f}%")
+                  f"{100 * row['gaps_over_2ms_share']:6.2f}% {over}")
     delivery = results["timing"].get("recorder_delivery")
     if delivery:
         print(f"recorder delivery (sample stamp to logged) p50 {delivery['p50_ms']:.2f} ms, "

@@ -19,8 +19,9 @@
 # --duration is simulated seconds (the plant ends there), however long they take.
 # realtime: the plant steps on the wall clock (use_sim_time false).
 # --layout: chain (the realtime default) runs the 1 ms chain -- plant, daq_bridge,
-# joint_control -- as one loop in one process (`chain`, ubhand_bringup.chain) and the
-# other nodes one process each; distributed (the lockstep default, the only lockstep
+# joint_control -- as one loop in one process (`chain`, ubhand_bringup.chain), the 4 ms
+# tasks -- trajectory, kinematics -- as one loop in another (`tasks`,
+# ubhand_bringup.tasks), and the other nodes one process each; distributed (the lockstep default, the only lockstep
 # layout) runs every node in its own process.
 # --fifo PRIO runs the 1 kHz nodes (plant, daq_bridge, joint_control) under SCHED_FIFO at
 # PRIO and the supervisor at PRIO + 10 (chrt; refused where the system does not permit
@@ -137,8 +138,9 @@ start() {  # start <package> <executable> [param:=value ...]  (node-qualified: a
   if [ "$runner" = ros2 ]; then cmd=(ros2 run "$pkg" "$exe"); else cmd=(".venv/bin/$exe"); fi
   local node="$exe" extra=() assignment prefix=()
   for assignment in "use_sim_time:=$sim_time" "$@"; do
-    # The chain's nodes take node-qualified assignments as given (node:param:=value).
-    if [ "$exe" = chain ]; then extra+=(-p "$assignment"); else extra+=(-p "$node:$assignment"); fi
+    # The chain's and the tasks' nodes take node-qualified assignments as given
+    # (node:param:=value).
+    if [ "$exe" = chain ] || [ "$exe" = tasks ]; then extra+=(-p "$assignment"); else extra+=(-p "$node:$assignment"); fi
   done
   if [ -n "$fifo" ]; then
     case "$exe" in
@@ -179,8 +181,12 @@ trap 'stop; exit 130' INT TERM
 echo "graph of $config ($mode), ROS_DOMAIN_ID=$ROS_DOMAIN_ID, localhost only" >&2
 start supervisor recorder "output:=$output"
 start supervisor supervisor
-start ubhand_control trajectory
-start ubhand_control kinematics
+if [ "$layout" = chain ]; then
+  start ubhand_bringup tasks
+else
+  start ubhand_control trajectory
+  start ubhand_control kinematics
+fi
 # robot_description and joint_states for rviz, for the devices that have a URDF (their
 # parameters file has a robot_state section).
 if [ "$robot_state" = on ] && grep -q '^robot_state:' "$config"; then

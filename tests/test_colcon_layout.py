@@ -23,7 +23,7 @@ EXECUTABLES = {
     "daq_bridge": {"daq_bridge"},
     "ubhand_control": {"kinematics", "joint_control", "trajectory", "glove", "dlr_identify",
                        "robot_state", "glove_emulator", "element_identification"},
-    "ubhand_bringup": {"chain", "demo", "dlr_demo", "hand_demo", "two_link_demo",
+    "ubhand_bringup": {"chain", "tasks", "demo", "dlr_demo", "hand_demo", "two_link_demo",
                        "identification_demo"},
     "node_support": set(),
     "tendon_sim": {"plant", "sim2real"},

@@ -24,6 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'chain = ubhand_bringup.chain:main',
+            'tasks = ubhand_bringup.tasks:main',
             'demo = ubhand_bringup.device_demo:main',
             'dlr_demo = ubhand_bringup.demo:main',
             'hand_demo = ubhand_bringup.hand_demo:main',

@@ -10,7 +10,8 @@ publish for it. :class:`StreamRelay` takes over chosen publishers of the chain's
 (its 1 ms streams and its status reports): each message is encoded to its wire form (a
 ``JointState`` by :mod:`.core.cdr`, about 5 us; anything else by rclpy's serializer,
 about 120) into a ring in shared memory (:mod:`.core.ring`; never waits), and a child
-process, ``chain_relay``, publishes the bytes with the publisher's own topic and QoS.
+process (node ``chain_relay`` for the chain, ``tasks_relay`` for the 4 ms tasks) publishes
+the bytes with the publisher's own topic and QoS.
 Stamps are the chain's: a reader judges the samples by them, not by when they come. A
 message longer than a ring slot, or one sent once the relay is gone, is published by
 the chain itself (:attr:`StreamRelay.oversize` counts the former): nothing is dropped.
@@ -68,7 +69,9 @@ class StreamRelay:
     """The chain's side: :meth:`take_over` the chain's outside stream writers, then
     :meth:`start` the relay process; :meth:`stop` ends it (also at exit)."""
 
-    def __init__(self, slots: int = RING_SLOTS, slot_bytes: int = SLOT_BYTES):
+    def __init__(self, name: str = "chain_relay", slots: int = RING_SLOTS,
+                 slot_bytes: int = SLOT_BYTES):
+        self.name = name
         self._ring = RingWriter(slots, slot_bytes)
         self._event = os.eventfd(0, os.EFD_CLOEXEC | os.EFD_NONBLOCK)
         self._topics: list[dict] = []
@@ -115,6 +118,7 @@ class StreamRelay:
         command = [sys.executable, "-m", "node_support.relay", "--ring-fd", str(self._ring.fd),
                    "--event-fd", str(self._event), "--ready-fd", str(ready_writer),
                    "--parent", str(os.getpid()), "--topics", json.dumps(self._topics),
+                   "--name", self.name,
                    "--ros-args", "-r", f"__ns:={namespace}"]
         self.process = subprocess.Popen(command,
                                         pass_fds=(self._ring.fd, self._event, ready_writer))
@@ -127,8 +131,8 @@ class StreamRelay:
         finally:
             os.close(ready)
         if not came_up:
-            print(f"warning: the chain's relay process did not come up within "
-                  f"{START_TIMEOUT:.0f} s; the chain publishes its outside streams itself "
+            print(f"warning: the relay process {self.name} did not come up within "
+                  f"{START_TIMEOUT:.0f} s; its parent publishes its outside streams itself "
                   f"(its loop then waits on DDS)", file=sys.stderr)
             self.stop()
 
@@ -157,8 +161,8 @@ def _message_type(spec: str):
 
 
 def main(argv=None) -> None:
-    """The relay process: publishes what the chain puts in the ring until SIGTERM or
-    until its parent is gone."""
+    """The relay process: publishes what its parent (the chain, the 4 ms tasks) puts in
+    the ring until SIGTERM or until its parent is gone."""
     import argparse
 
     import rclpy
@@ -170,19 +174,20 @@ def main(argv=None) -> None:
 
     argv = sys.argv[1:] if argv is None else argv
     ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
-    parser = argparse.ArgumentParser(prog="chain_relay", description=__doc__)
+    parser = argparse.ArgumentParser(prog="node_support.relay", description=__doc__)
     parser.add_argument("--ring-fd", type=int, required=True)
     parser.add_argument("--event-fd", type=int, required=True)
     parser.add_argument("--ready-fd", type=int, required=True)
     parser.add_argument("--parent", type=int, required=True)
     parser.add_argument("--topics", required=True)
+    parser.add_argument("--name", default="chain_relay", help="the relay's node name")
     args = parser.parse_args(argv[:len(argv) - len(ros_args)])
     stop = []
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
     ring = RingReader(args.ring_fd)
-    rclpy.init(args=["chain_relay", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("chain_relay")
+    rclpy.init(args=[args.name, *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node(args.name)
     topics = json.loads(args.topics)
     publishers = [node.create_publisher(_message_type(t["type"]), t["topic"],
                                         QoSProfile(**t["qos"]))

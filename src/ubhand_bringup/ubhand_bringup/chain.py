@@ -66,7 +66,7 @@ def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
                                      **node_kwargs)
     connect_streams(bridge.streams, joint_control.streams, "motor_states")
     connect_streams(joint_control.streams, bridge.streams, "motor_command")
-    relay = StreamRelay()
+    relay = StreamRelay("chain_relay")
     outside = [bridge.streams.writers["motor_states"],
                joint_control.streams.writers["motor_command"]]
     if bridge.config["backend"] != "sim":
@@ -74,7 +74,7 @@ def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
         bridge.deadline_task = DeadlineTask(bridge.backend.channel_map.period,
                                             lambda _: bridge.poll(), bridge.poll_timer,
                                             priority=LOOP_PRIORITY)
-        return _relayed(relay, [bridge, joint_control], outside)
+        return relay_streams(relay, [bridge, joint_control], outside)
     plant = PlantNode(parameter_overrides=[Parameter("state_decimation",
                                                      value=STATE_DECIMATION)]
                       + parameters("plant", (Parameter("mode", value="realtime"),
@@ -85,17 +85,20 @@ def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
     connect_streams(plant.streams, bridge.streams, "board/inputs", publish_outside=False)
     connect_streams(bridge.streams, plant.streams, "board/dac", publish_outside=False)
     plant.deadline_task.priority = LOOP_PRIORITY
-    return _relayed(relay, [plant, bridge, joint_control],
-                    outside + [plant.streams.writers["plant/state"]])
+    return relay_streams(relay, [plant, bridge, joint_control],
+                         outside + [plant.streams.writers["plant/state"]])
 
 
-def _relayed(relay: StreamRelay, nodes: list, streams: list) -> list:
-    """``nodes``, their outside ``streams`` and status reports published by ``relay``'s
-    process (a report written in the loop would wait on DDS as a sample would)."""
+def relay_streams(relay: StreamRelay, nodes: list, streams: list) -> list:
+    """``nodes``, their outside ``streams`` and status reports (of those that report)
+    published by ``relay``'s process (a report written in the loop would wait on DDS as
+    a sample would)."""
     for stream in streams:
         stream.publisher = relay.take_over(stream.publisher)
     for node in nodes:
-        node.status.publisher = relay.take_over(node.status.publisher)
+        status = getattr(node, "status", None)
+        if status is not None:
+            status.publisher = relay.take_over(status.publisher)
     relay.start(nodes[0].context, nodes[0].get_namespace())
     return nodes
 

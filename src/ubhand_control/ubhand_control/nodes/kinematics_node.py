@@ -34,7 +34,9 @@ rate.
 
 A malformed set-point is refused and counted, and the last good one is kept.
 
-Realtime: the task runs every ``period`` on the latest set-point. Lockstep: it runs on
+Realtime: the task runs every ``period`` on the latest set-point (``cycle``: on its timer,
+``cycle_timer``, when it runs alone; ``tasks`` runs it on absolute deadlines after the
+trajectory's, :mod:`ubhand_bringup.tasks`). Lockstep: it runs on
 each set-point as it comes and stamps its output with the set-point's stamp, so that the
 actuator set-point for a grid point of simulated time does not depend on when this
 process got to it (the impedance mode's measured joints are the newest this process has
@@ -48,10 +50,9 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from node_support import (ConfigError, Field, StatusReporter, declare_validated,
-                                     is_lockstep, joint_state, node_options, read_joint_state,
-                                     read_partial_joint_state, run_node, setpoint_qos,
-                                     stream_qos)
+from node_support import (ConfigError, Field, StatusReporter, Streams, declare_validated,
+                          is_lockstep, joint_state, node_options, read_joint_state,
+                          read_partial_joint_state, run_node, setpoint_qos, stream_qos)
 from ubhand_description.core.dlr_joint import load_dlr_joint
 from ubhand_description.core.ub_hand import load_hand
 
@@ -105,8 +106,9 @@ class KinematicsNode(Node):
                           if self.config["stiffness_threshold"] >= 0
                           else description.limits.stiffness_threshold)
         qos = setpoint_qos(is_lockstep(self))
-        self._pub = self.create_publisher(JointState, "actuator_setpoint", qos)
-        self.create_subscription(JointState, "setpoint", self._on_setpoint, qos)
+        self.streams = Streams(self)
+        self._pub = self.streams.writer(JointState, "actuator_setpoint", qos)
+        self.streams.reader(JointState, "setpoint", self._on_setpoint, qos)
         self.status = StatusReporter(self, "kinematics", {"cycles": 0, "setpoints": 0,
                                                          "rejected_setpoints": 0, "raised": 0})
         self._setpoint = None
@@ -116,8 +118,9 @@ class KinematicsNode(Node):
         self._setpoint_names = (ACTUATOR_NAMES["dlr_joint"] if motors
                                 else SETPOINT_NAMES[self.config["device"]])
         self._stamp = None
-        if not self._lockstep:
-            self.create_timer(self.config["period"], self._cycle)
+        self.cycle = self._cycle
+        self.cycle_timer = (None if self._lockstep
+                            else self.create_timer(self.config["period"], self._cycle))
 
     def _on_setpoint(self, msg: JointState) -> None:
         values, reason = read_joint_state(msg, self._setpoint_names,
@@ -186,9 +189,10 @@ class KinematicsNode(Node):
         except ValueError as error:
             raise ConfigError(f"node '{self.get_name()}' parameters: {error}") from None
         lockstep = is_lockstep(self)
-        self._pub = self.create_publisher(JointState, "actuator_setpoint", setpoint_qos(lockstep))
-        self.create_subscription(JointState, "setpoint", self._on_hand_setpoint,
-                                 setpoint_qos(lockstep))
+        self.streams = Streams(self)
+        self._pub = self.streams.writer(JointState, "actuator_setpoint", setpoint_qos(lockstep))
+        self.streams.reader(JointState, "setpoint", self._on_hand_setpoint,
+                            setpoint_qos(lockstep))
         counters = {"cycles": 0, "setpoints": 0, "rejected_setpoints": 0,
                     "unreachable_targets": 0}
         if c["mode"] == "impedance":
@@ -211,8 +215,9 @@ class KinematicsNode(Node):
         self._frames = {""} | ({f"{h.description.name}_palm" for h in self.hands.hands}
                                if c["mode"] != "joint" else set())
         self._lockstep, self._stamp = lockstep, None
-        if not lockstep:
-            self.create_timer(c["period"], self._hand_cycle)
+        self.cycle = self._hand_cycle
+        self.cycle_timer = (None if lockstep
+                            else self.create_timer(c["period"], self._hand_cycle))
 
     def _on_hand_setpoint(self, msg: JointState) -> None:
         state, reason = read_partial_joint_state(msg, self._accepted, ("position", "velocity"),

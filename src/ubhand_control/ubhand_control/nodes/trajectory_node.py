@@ -4,7 +4,8 @@ Names are the trajectory's channels (for the DLR joint ``theta`` [rad] and ``sti
 [N m/rad]); position = value, velocity = rate. After the end the final values hold.
 
 Realtime: time starts at the node's first cycle, each set-point stamped with the node's
-clock. Lockstep: set-points lie on the grid k ``period`` of simulated time, from 0 (the
+clock (``cycle``: on its timer, ``cycle_timer``, when it runs alone; ``tasks`` runs it on
+absolute deadlines, :mod:`ubhand_bringup.tasks`). Lockstep: set-points lie on the grid k ``period`` of simulated time, from 0 (the
 first at once, for the grid point the clock is at), each the trajectory at its stamp: a
 node that falls behind the clock publishes the newest grid point when it catches up,
 with the same values it would have had on time. Every set-point carries ``frame_id``.
@@ -14,8 +15,8 @@ from __future__ import annotations
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from node_support import (Field, declare_validated, is_lockstep, joint_state, node_options,
-                          run_node, setpoint_qos, stamp_from_seconds)
+from node_support import (Field, Streams, declare_validated, is_lockstep, joint_state,
+                          node_options, run_node, setpoint_qos, stamp_from_seconds)
 
 from ..core.trajectory import load_trajectory
 
@@ -37,11 +38,13 @@ class TrajectoryNode(Node):
         channels = [c for c in self.config["channels"] if c] or None
         self.trajectory = load_trajectory(self.config["trajectory_file"], channels)
         self._lockstep = is_lockstep(self)
-        self._pub = self.create_publisher(JointState, "setpoint", setpoint_qos(self._lockstep))
+        self.streams = Streams(self)
+        self._pub = self.streams.writer(JointState, "setpoint", setpoint_qos(self._lockstep))
         self._start = None
         self._period_ns = round(self.config["period"] * 1e9)
         self._last_tick: int | None = None
-        self.create_timer(self.config["period"], self._cycle)
+        self.cycle = self._cycle
+        self.cycle_timer = self.create_timer(self.config["period"], self._cycle)
         if self._lockstep:
             self._cycle()
 
