@@ -51,3 +51,30 @@ def test_a_loop_under_sched_fifo_where_permitted_and_says_why_not_elsewhere():
                            check=True, timeout=60).stdout.splitlines()
     refused, fifo = ast.literal_eval(lines[0]), lines[1] == "True"
     assert (refused == "" and fifo) or ("Fix:" in refused and not fifo), lines
+
+
+def test_the_loops_process_threads_go_just_below_it():
+    """The middleware's threads hold locks the loop takes when it serves its callbacks:
+    under SCHED_FIFO just below the loop they are never kept from releasing one by the
+    normal scheduler."""
+    import ast
+    import subprocess
+    import sys
+
+    code = ("import os, threading; from node_support.loop import realtime_priority, "
+            "HELPER_PRIORITY_BELOW; done = threading.Event(); "
+            "helper = threading.Thread(target=done.wait); helper.start(); "
+            "refused = realtime_priority(20, helpers=True); "
+            "print(repr(refused)); "
+            "print(repr((os.sched_getscheduler(helper.native_id) == os.SCHED_FIFO, "
+            "os.sched_getparam(helper.native_id).sched_priority, "
+            "os.sched_getparam(0).sched_priority, 20 - HELPER_PRIORITY_BELOW))); "
+            "done.set(); helper.join()")
+    lines = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                           check=True, timeout=60).stdout.splitlines()
+    refused = ast.literal_eval(lines[0])
+    fifo, helper_priority, loop_priority, expected = ast.literal_eval(lines[1])
+    if refused:
+        assert "Fix:" in refused and not fifo
+    else:
+        assert fifo and loop_priority == 20 and helper_priority == expected < loop_priority

@@ -19,7 +19,9 @@ class DeadlineTask:
     in ``wake`` how late each ``run`` started after its deadline. ``serve_between``: the
     node's callbacks are answered as they come between deadlines (a node whose deadline
     work asks for an answer it must act on at once: the bridge's read, then the
-    command's DAC write), instead of all at once just before the next deadline."""
+    command's DAC write), instead of all at once just before the next deadline.
+    ``priority``: the loop's thread under SCHED_FIFO at it, and the process's other
+    threads (the middleware's) just below (:func:`realtime_priority`)."""
 
     period: float
     run: Callable[[float], None]
@@ -60,16 +62,34 @@ def _set_timer_slack(nanoseconds: int) -> None:
         pass
 
 
-def realtime_priority(priority: int) -> str:
+HELPER_PRIORITY_BELOW = 5     # the process's other threads: this far below its loop
+
+
+def realtime_priority(priority: int, helpers: bool = False) -> str:
     """Put the calling thread under SCHED_FIFO at ``priority``, as ros2_control's
     controller manager does its update loop: a 1 kHz loop that other processes can
-    preempt misses its periods whenever the machine is busy. Threads started before
-    (DDS's, the executor's) keep the normal scheduler. Returns '' when done, else why
+    preempt misses its periods whenever the machine is busy. With ``helpers``, every
+    other thread the process has by then (the middleware's receive and event threads)
+    goes under SCHED_FIFO ``HELPER_PRIORITY_BELOW`` lower: they hold locks the loop
+    takes when it serves its callbacks, and one preempted by the normal scheduler while
+    it held one kept the loop waiting for it (measured on the realtime hand graph, a
+    ``perf`` trace of the chain's loop thread: blocked in ``__lll_lock_wait`` 3.3-3.5 ms
+    until the chain's own ``dds.shm`` thread woke it). Returns '' when done, else why
     not (the loop then runs at normal priority)."""
     import os
+    import threading
 
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        if helpers:
+            own = threading.get_native_id()
+            below = os.sched_param(max(1, priority - HELPER_PRIORITY_BELOW))
+            for entry in os.listdir("/proc/self/task"):
+                if int(entry) != own:
+                    try:
+                        os.sched_setscheduler(int(entry), os.SCHED_FIFO, below)
+                    except ProcessLookupError:
+                        pass                    # a thread that ended meanwhile
     except (PermissionError, OSError, AttributeError) as error:
         return (f"SCHED_FIFO {priority} not permitted ({error}); the loop runs at normal "
                 f"priority. Fix: grant CAP_SYS_NICE or an rtprio limit (ulimit -r).")
@@ -92,7 +112,7 @@ def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], boo
         task.timer.cancel()
     _set_timer_slack(1)
     if task.priority is not None:
-        refused = realtime_priority(task.priority)
+        refused = realtime_priority(task.priority, helpers=True)
         if refused:
             import sys
 
