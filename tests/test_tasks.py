@@ -83,11 +83,12 @@ def test_each_period_the_kinematics_works_on_that_periods_setpoint(tasks, config
         executor.spin_once(timeout_sec=0.0)
     assert kinematics.status.counters["setpoints"] == 50
     assert kinematics.status.counters["cycles"] == 50
-    # The readers outside get both streams from the relay process.
+    # The readers outside get both streams from the relay process (its node's name comes
+    # with the graph's discovery, which may lag behind the data).
     assert spin_until(executor, lambda: seen["setpoint"] and seen["actuator_setpoint"])
-    for topic in seen:
-        assert any(info.node_name == "tasks_relay"
-                   for info in outside.get_publishers_info_by_topic(f"/{topic}"))
+    assert spin_until(executor, lambda: all(
+        any(info.node_name == "tasks_relay"
+            for info in outside.get_publishers_info_by_topic(f"/{topic}")) for topic in seen))
 
 
 def taken_setpoint(kinematics) -> dict:
