@@ -1,4 +1,5 @@
-"""Sampling helpers for whole-graph tests, and running a graph's script to its end."""
+"""Sampling helpers for whole-graph tests, running a graph's script to its end, and the
+in-process executor of the loop tests (chain, tasks)."""
 import os
 import signal
 import subprocess
@@ -40,3 +41,37 @@ def run_to_end(command, timeout: float, **kwargs) -> subprocess.CompletedProcess
             os.killpg(process.pid, signal.SIGKILL)
             process.wait()
     return subprocess.CompletedProcess(process.args, process.returncode, stdout, stderr)
+
+
+class InProcessNodes:
+    """Nodes built in the test's own process, served by one events executor; :meth:`stop`
+    takes them out of it and destroys them (call it in a ``finally`` or a fixture's
+    teardown)."""
+
+    def __init__(self, context):
+        from rclpy.experimental import EventsExecutor
+
+        self.executor = EventsExecutor(context=context)
+        self.nodes = []
+
+    def add(self, *nodes) -> None:
+        for node in nodes:
+            self.nodes.append(node)
+            self.executor.add_node(node)
+
+    def stop(self) -> None:
+        for node in self.nodes:
+            self.executor.remove_node(node)
+        self.executor.shutdown(timeout_sec=1.0)
+        for node in reversed(self.nodes):
+            node.destroy_node()
+
+
+def spin_until(executor, predicate, rounds: int = 2000) -> bool:
+    """Serve ``executor``'s callbacks (10 ms bounded waits, ``rounds`` of them at most)
+    until ``predicate()`` holds; whether it does."""
+    for _ in range(rounds):
+        if predicate():
+            return True
+        executor.spin_once(timeout_sec=0.01)
+    return predicate()

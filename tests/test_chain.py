@@ -12,11 +12,11 @@ import pytest
 import rclpy
 from daq_bridge.nodes import bridge_node
 from node_support import stamp_from_seconds
-from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Header
 
 from conftest import CONFIG, ROOT
+from graph_helpers import InProcessNodes, spin_until
 from node_support import latched_qos, setpoint_qos, stream_qos
 from node_support.core.verdicts import new_token, verdict_frame
 from tendon_sim.nodes import plant_node
@@ -36,8 +36,8 @@ def chain(context, monkeypatch):
     clock = {"now": 0.0}
     for module in (bridge_node, plant_node):
         monkeypatch.setattr(module, "wall_stamp", lambda: stamp_from_seconds(clock["now"]))
-    built = []
-    executor = EventsExecutor(context=context)
+    graph = InProcessNodes(context)
+    executor = graph.executor
 
     def build(bridge_overrides=(), joint_control_overrides=()):
         # Realtime rules on the wall clock (stale commands, the heartbeat) are off: the
@@ -51,22 +51,16 @@ def chain(context, monkeypatch):
         # The deadline loop cancels the plant's own timer; here the test is the loop.
         nodes[0].deadline_task.timer.cancel()
         outside = rclpy.create_node("outside", context=context)
-        for node in nodes + [outside]:
-            built.append(node)
-            executor.add_node(node)
+        graph.add(*nodes, outside)
         return nodes, outside, executor
 
     def run_period(deadline):
         clock["now"] = deadline
-        built[0].deadline_task.run(deadline)
+        graph.nodes[0].deadline_task.run(deadline)
 
     build.run_period = run_period
     yield build
-    for node in built:
-        executor.remove_node(node)
-    executor.shutdown(timeout_sec=1.0)
-    for node in reversed(built):
-        node.destroy_node()
+    graph.stop()
 
 
 class Command:
@@ -90,14 +84,6 @@ def capture(bridge, joint_control):
     bridge.streams.writers["board/dac"].direct_readers.append(
         lambda msg: dac.append(np.array(msg.data)))
     return samples, commands, dac
-
-
-def spin_until(executor, predicate, rounds=2000):
-    for _ in range(rounds):
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=0.01)
-    return predicate()
 
 
 def relay_of(bridge):

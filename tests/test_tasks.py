@@ -7,10 +7,10 @@ directly, so nothing asserted depends on the wall clock."""
 import numpy as np
 import pytest
 import rclpy
-from rclpy.experimental import EventsExecutor
 from sensor_msgs.msg import JointState
 
 from conftest import CONFIG, ROOT
+from graph_helpers import InProcessNodes, spin_until
 from node_support import ConfigError, setpoint_qos
 from ubhand_bringup.chain import LOOP_PRIORITY
 from ubhand_bringup.tasks import build_tasks
@@ -23,8 +23,8 @@ def tasks(context, monkeypatch):
     """The tasks' nodes built as the ``tasks`` executable builds them, plus an outside
     node (the supervisor's view) in the same executor; stopped whatever happens."""
     monkeypatch.chdir(ROOT)
-    built = []
-    executor = EventsExecutor(context=context)
+    graph = InProcessNodes(context)
+    executor = graph.executor
 
     def build(config=CONFIG, overrides=None):
         nodes = build_tasks(overrides, context=context,
@@ -33,25 +33,11 @@ def tasks(context, monkeypatch):
         # loop.
         nodes[1].deadline_task.timer.cancel()
         outside = rclpy.create_node("outside", context=context)
-        for node in nodes + [outside]:
-            built.append(node)
-            executor.add_node(node)
+        graph.add(*nodes, outside)
         return nodes, outside, executor
 
     yield build
-    for node in built:
-        executor.remove_node(node)
-    executor.shutdown(timeout_sec=1.0)
-    for node in reversed(built):
-        node.destroy_node()
-
-
-def spin_until(executor, predicate, rounds=2000):
-    for _ in range(rounds):
-        if predicate():
-            return True
-        executor.spin_once(timeout_sec=0.01)
-    return predicate()
+    graph.stop()
 
 
 @pytest.mark.parametrize("config", [CONFIG, HAND_CONFIG], ids=["dlr_joint", "ub_hand"])
