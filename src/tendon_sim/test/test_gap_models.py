@@ -78,7 +78,8 @@ def test_the_tendon_rigs_structural_effects_are_found(effect, location, truth, n
 
 def _experiment(model, seed, n=600):
     """Outputs the nominal model gives for smooth inputs around a working point, each a
-    sine of 1.5-5 Hz: over the 0.6 s every joint reverses (the friction laws' sign)."""
+    sine of 1.5-5 Hz: within 0.17 s every input's rate reverses, and with it the joints'
+    (the friction laws' sign)."""
     rng = np.random.default_rng(seed)
     t = np.arange(n) * DT
     base = {"drive": [0.0], "pendulum": [0.0], "dlr_joint": [0.12, 0.12],
@@ -100,7 +101,9 @@ def test_the_compiled_replay_is_the_python_replay(name):
     """Every effect, open loop and multiple shooting, and the closed loop: the compiled
     loop and the loop any user model runs give the same outputs."""
     model = MODELS[name]
-    exp = _experiment(model, 3)
+    # 0.3 s: two multiple-shooting segments and every rate reversed; the Python loop over
+    # each effect of the library is what this test's time goes to.
+    exp = _experiment(model, 3, n=300)
     y = np.stack([exp.signals[o] for o in model.outputs], axis=1)
     span = np.ptp(y, axis=0) + 1e-6
     effects = library(model, 1.0, {j: 1.0 for j in model.joints}, span, DT / model.substeps,
