@@ -9,9 +9,9 @@ process, the other nodes one process each), samples every process's resident mem
 every 10 s, stops the graph with SIGTERM (so the recorder finishes its file) and reads
 the recording:
 
-* CPU: each process's CPU time over the measured span (after the 5 s start-up), per
-  simulated ms (the plant's samples, ``motor_states``, count the simulated time), and
-  the machine's total over the same span (all processes, this one's sleep loop too);
+* CPU: each process's CPU time over the measured span (after the start-up: 5 s, and in the
+  chain layout until both relay processes run), per simulated ms (the plant's samples,
+  ``motor_states``, count the simulated time), and the machine's total over the same span (all processes, this one's sleep loop too);
 * memory: each process's resident set after the first minute and at the end, and its
   growth rate over that span (least-squares slope) [MiB/min];
 * supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
@@ -59,6 +59,8 @@ from run import lateness_summary, sleep_lateness      # bench/run.py, beside thi
 ROOT = Path(__file__).resolve().parents[1]
 # Stamped with their sample's (the 4 ms set-points: their period's) time.
 STREAMS = ("/motor_states", "/motor_command", "/setpoint", "/actuator_setpoint")
+STARTUP_WAIT = 30.0     # [s]: longest wait for the layout's every process after 5 s
+MIN_SPAN = 5.0          # [s]: the shortest span measured once they run
 
 
 def _children(pid: int) -> dict[int, str]:
@@ -146,6 +148,14 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     watcher = None
     try:
         time.sleep(5.0)                         # the graph starting up
+        # The chain and the tasks start their relays once their nodes are built, which
+        # on a busy machine can take longer: the span measured starts when both run.
+        expected = {"chain relay", "tasks relay"} if layout == "chain" else set()
+        ready_by = time.monotonic() + STARTUP_WAIT
+        while (not expected <= set(_children(process.pid).values())
+               and time.monotonic() < ready_by and process.poll() is None):
+            time.sleep(0.2)
+        seconds = max(seconds, time.monotonic() - start + MIN_SPAN)
         watcher = subprocess.Popen(
             [sys.executable, str(ROOT / "bench" / "stall_watch.py"), "--seconds",
              str(max(0.1, seconds - (time.monotonic() - start)))],
