@@ -11,7 +11,8 @@ the recording:
 
 * CPU: each process's CPU time over the measured span (after the start-up: 5 s, and in the
   chain layout until both relay processes run), per simulated ms (the plant's samples,
-  ``motor_states``, count the simulated time), and the machine's total over the same span (all processes, this one's sleep loop too);
+  ``motor_states``, count the simulated time), and the machine's total over the same
+  span (all processes, this one's sleep loop too);
 * memory: each process's resident set after the first minute and at the end, and its
   growth rate over that span (least-squares slope) [MiB/min];
 * supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
