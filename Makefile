@@ -33,9 +33,8 @@ demo-comedi: $(STAMP)
 setup-comedi: $(STAMP)
 	apt-get install -y libcomedi0 || { echo "apt-get failed: run as root, after apt-get update" >&2; exit 1; }
 
-# Two workers (pytest-xdist), each a test session in a ROS domain of its own (conftest.py).
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -n 2
+	$(VENV)/bin/python -m pytest
 
 clean:
 	rm -rf $(VENV) runs/*/
