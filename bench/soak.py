@@ -21,9 +21,10 @@ the recording:
 * timing of the 1 ms streams and the 4 ms set-points from their stamps (the plant's
   ``board/inputs``, which carries none, from the times the recorder logged it): rate,
   gap p50 / p99 / p99.9 / max, the share of gaps above 2 ms, the gaps longer than the
-  supervisor's default timeout for the stream (each a silence it faults on); the recorder's delivery (a ``motor_command``
-  stamp, which is its sample's, to the time the recorder logged it) p50 / p99 (how far
-  behind the recording is: the sense to actuate is the bridge's own report, below);
+  supervisor's default timeout for the stream (each a silence it faults on); the
+  recorder's delivery (a ``motor_command`` stamp, which is its sample's, to the time the
+  recorder logged it) p50 / p99 (how far behind the recording is: the sense to actuate
+  is the bridge's own report, below);
 * the recorder: ``motor_states`` the bridge says it published (its ``samples`` counter
   on diagnostics, first to last report) against those written in the same span;
 * each 1 kHz node's own timing (its last report on diagnostics, over its last 1000

@@ -21,8 +21,8 @@
 # --layout: chain (the realtime default) runs the 1 ms chain -- plant, daq_bridge,
 # joint_control -- as one loop in one process (`chain`, ubhand_bringup.chain), the 4 ms
 # tasks -- trajectory, kinematics -- as one loop in another (`tasks`,
-# ubhand_bringup.tasks), and the other nodes one process each; distributed (the lockstep default, the only lockstep
-# layout) runs every node in its own process.
+# ubhand_bringup.tasks), and the other nodes one process each; distributed (the lockstep
+# default, the only lockstep layout) runs every node in its own process.
 # --fifo PRIO runs the 1 kHz nodes (plant, daq_bridge, joint_control) under SCHED_FIFO at
 # PRIO and the supervisor at PRIO + 10 (chrt; refused where the system does not permit
 # it). The other nodes, the recorder among them, keep the normal scheduler.

@@ -36,8 +36,8 @@ A malformed set-point is refused and counted, and the last good one is kept.
 
 Realtime: the task runs every ``period`` on the latest set-point (``cycle``: on its timer,
 ``cycle_timer``, when it runs alone; ``tasks`` runs it on absolute deadlines after the
-trajectory's, :mod:`ubhand_bringup.tasks`). Lockstep: it runs on
-each set-point as it comes and stamps its output with the set-point's stamp, so that the
+trajectory's, :mod:`ubhand_bringup.tasks`). Lockstep: it runs on each set-point as it
+comes and stamps its output with the set-point's stamp, so that the
 actuator set-point for a grid point of simulated time does not depend on when this
 process got to it (the impedance mode's measured joints are the newest this process has
 read, and do).
@@ -118,9 +118,14 @@ class KinematicsNode(Node):
         self._setpoint_names = (ACTUATOR_NAMES["dlr_joint"] if motors
                                 else SETPOINT_NAMES[self.config["device"]])
         self._stamp = None
-        self.cycle = self._cycle
+        self._schedule(self._cycle)
+
+    def _schedule(self, cycle) -> None:
+        """``cycle`` as the task's period work; realtime, on its own timer until a loop
+        that runs it takes over (``cycle_timer``)."""
+        self.cycle = cycle
         self.cycle_timer = (None if self._lockstep
-                            else self.create_timer(self.config["period"], self._cycle))
+                            else self.create_timer(self.config["period"], cycle))
 
     def _on_setpoint(self, msg: JointState) -> None:
         values, reason = read_joint_state(msg, self._setpoint_names,
@@ -215,9 +220,7 @@ class KinematicsNode(Node):
         self._frames = {""} | ({f"{h.description.name}_palm" for h in self.hands.hands}
                                if c["mode"] != "joint" else set())
         self._lockstep, self._stamp = lockstep, None
-        self.cycle = self._hand_cycle
-        self.cycle_timer = (None if lockstep
-                            else self.create_timer(c["period"], self._hand_cycle))
+        self._schedule(self._hand_cycle)
 
     def _on_hand_setpoint(self, msg: JointState) -> None:
         state, reason = read_partial_joint_state(msg, self._accepted, ("position", "velocity"),

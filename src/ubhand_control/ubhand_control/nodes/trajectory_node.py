@@ -5,8 +5,9 @@ Names are the trajectory's channels (for the DLR joint ``theta`` [rad] and ``sti
 
 Realtime: time starts at the node's first cycle, each set-point stamped with the node's
 clock (``cycle``: on its timer, ``cycle_timer``, when it runs alone; ``tasks`` runs it on
-absolute deadlines, :mod:`ubhand_bringup.tasks`). Lockstep: set-points lie on the grid k ``period`` of simulated time, from 0 (the
-first at once, for the grid point the clock is at), each the trajectory at its stamp: a
+absolute deadlines, :mod:`ubhand_bringup.tasks`). Lockstep: set-points lie on the grid
+k ``period`` of simulated time, from 0 (the first at once, for the grid point the clock
+is at), each the trajectory at its stamp: a
 node that falls behind the clock publishes the newest grid point when it catches up,
 with the same values it would have had on time. Every set-point carries ``frame_id``.
 """
