@@ -312,9 +312,9 @@ def test_candidates_the_validation_cannot_tell_apart_go_to_the_part_fitted():
 
 
 def test_a_none_verdict_says_why():
-    """No gap to explain and a gap no candidate explains are different findings; under a
-    stiff loop the first also says where the effect would show (issue: 0.02 % under the
-    0.5 % floor was reported as "no candidate earns its parameters")."""
+    """No gap to explain and a gap no candidate explains are different findings (issue:
+    0.02 % under the 0.5 % floor was reported as "no candidate earns its parameters");
+    in closed loop the first says the controller's commands were scored too."""
     from types import SimpleNamespace
 
     from tendon_sim.gap.diagnose import MIN_GAP_CLOSED, MIN_NOMINAL_GAP, Candidate, why_none

@@ -137,10 +137,16 @@ def test_the_compiled_replay_is_the_python_replay(name):
     for effect in [None] + [e for e in effects if e.kind == "input"]:
         theta = None if effect is None else np.array(effect.initial)
         fast = replay(model, exp, "closed_loop", effect=effect, theta=theta,
-                      controller=controller)
+                      controller=controller, commands=True)
         slow = replay(model, exp, "closed_loop", effect=effect, theta=theta,
-                      controller=controller, engine="python")
-        assert np.allclose(fast, slow, rtol=0, atol=1e-4 * span.max(), equal_nan=True)
+                      controller=controller, engine="python", commands=True)
+        assert fast.shape == (len(exp.t), len(model.outputs) + 1)
+        assert np.allclose(fast[:, :-1], slow[:, :-1], rtol=0, atol=1e-4 * span.max(),
+                           equal_nan=True)
+        # The commands, within [u_min, u_max] = [-1, 1]: they differ by what the
+        # outputs do, through kd / h.
+        assert np.allclose(fast[:, -1], slow[:, -1], rtol=0, atol=1e-3)
+        assert np.abs(fast[:-1, -1]).max() <= 1.0
 
 
 def test_a_replay_refuses_what_it_cannot_run_together_and_says_why():

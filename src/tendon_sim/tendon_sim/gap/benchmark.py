@@ -4,9 +4,12 @@ Each case draws a model, one effect of its library (or, in a quarter of the case
 with random parameters of a size that matters, and makes a TRAIN and a TEST run from the
 nominal model plus that effect: open-loop runs from rest driven by smooth random inputs
 (TEST's knots are spaced differently from TRAIN's, so the trajectories differ), sampled
-at 1 kHz, with sensor noise and the board's quantization on every output. Only the two
-runs and the nominal parameters reach :func:`.diagnose.diagnose`; the case's truth is
-compared with its verdict afterwards.
+at 1 kHz, with sensor noise and the board's quantization on every output. A closed-loop
+scenario (``axis``) tracks a smooth random reference instead, under a PD or PID loop of
+gains drawn per case that reads the board (noise and quantization included) as a real
+loop does; its commands are recorded as the input, and the loop is declared to the
+diagnosis. Only the two runs, the nominal parameters and the declared loop reach
+:func:`.diagnose.diagnose`; the case's truth is compared with its verdict afterwards.
 
 In every ``WRONG_SIGN_EVERY``-th round of the models each case reads one of its signals
 (an input or an output, drawn) with the other sign convention in both runs, as a user who
@@ -28,18 +31,21 @@ from .data import Experiment
 from .diagnose import NO_VALID_REPLAY, diagnose, joint_rates
 from .effects import Combination, library
 from .models import MODELS, GapModel
-from .replay import composable, replay
+from .replay import PidSpec, composable, replay
 
 SAMPLE_STEP = 1e-3        # [s]
 DURATION = 6.0            # [s] per run
 NONE_SHARE = 0.25         # of the cases have no effect: enough to measure false alarms
 WRONG_SIGN_EVERY = 10     # every 10th round of the models reads one signal with the other sign
+RAMP_IN = 0.3             # [s] a closed-loop reference's start from the rest position
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """A model set up for the benchmark: its nominal parameters, the input amplitude,
-    where it rests, and its sensors (noise standard deviation and board step per output)."""
+    """A model set up for the benchmark: its nominal parameters, the input amplitude (with
+    a ``controller``: the reference's), where it rests, and its sensors (noise standard
+    deviation and board step per output); ``controller``, a loop whose gains each case
+    draws around (:func:`_loop`)."""
 
     model: GapModel
     amplitude: tuple[float, ...]
@@ -47,6 +53,7 @@ class Scenario:
     noise: tuple[float, ...]
     board_step: tuple[float, ...]
     bias: tuple[float, ...] = ()
+    controller: PidSpec | None = None
 
 
 SCENARIOS = {
@@ -77,6 +84,14 @@ SCENARIOS = {
     "dlr_joint": Scenario(
         MODELS["dlr_joint"], amplitude=(0.15, 0.15), rest=(0.0, 0.0, 0.0),
         noise=(2e-5, 2e-5, 2e-5), board_step=(2 * math.pi / 16384,) * 3, bias=(0.12, 0.12)),
+    # A position axis (the drive's sizes) tracking a reference of +-0.6 rad under a stiff
+    # loop on a 16-bit absolute encoder: the loop holds the angle's error to a fraction of
+    # an effect's, which shows in the commands it gives.
+    "axis": Scenario(
+        MODELS["drive"].with_params({"J": 0.0626, "k_u": 1.0, "F_v": 0.047, "m_g": 1.0},
+                                    "benchmark"),
+        amplitude=(0.6,), rest=(0.0,), noise=(2e-5,), board_step=(2 * math.pi / 65536,),
+        controller=PidSpec(reference="r", measured="q", output="u", kp=200.0, kd=4.0)),
 }
 
 
@@ -86,20 +101,58 @@ def _input(rng, amplitude, spacing, n, bias=0.0):
     return bias + np.interp(position, np.arange(len(knots)), knots)
 
 
+def _loop(scenario: Scenario, rng) -> PidSpec | None:
+    """The case's loop: the scenario's, its natural frequency sqrt(kp k_u / J) drawn in
+    0.6-1.4 times the scenario's, its damping in 0.4-0.9, and in half the cases an
+    integral term (ki = kp times 1-5 1/s)."""
+    base = scenario.controller
+    if base is None:
+        return None
+    p = scenario.model.params
+    kp = base.kp * rng.uniform(0.6, 1.4) ** 2
+    kd = 2.0 * rng.uniform(0.4, 0.9) * math.sqrt(kp * p.J / p.k_u)
+    ki = kp * rng.uniform(1.0, 5.0) if rng.random() < 0.5 else 0.0
+    return PidSpec(base.reference, base.measured, base.output, kp=float(kp), ki=float(ki),
+                   kd=float(kd))
+
+
 def _template(scenario: Scenario, rng, spacing) -> Experiment:
     model = scenario.model
     n = int(round(DURATION / SAMPLE_STEP))
     t = np.arange(n) * SAMPLE_STEP
+    if scenario.controller is not None:
+        # The reference leaves the rest position over RAMP_IN seconds, as a rig's
+        # trajectory starts where the axis is; the loop computes the commands (zeros
+        # until a run records them).
+        ramp = np.minimum(t / RAMP_IN, 1.0) ** 2 * (3.0 - 2.0 * np.minimum(t / RAMP_IN, 1.0))
+        reference = scenario.rest[0] + ramp * _input(rng, scenario.amplitude[0], spacing, n)
+        signals = {scenario.controller.reference: reference,
+                   **{name: np.zeros(n) for name in model.inputs}}
+        signals.update({name: np.full(n, r) for name, r in zip(model.outputs, scenario.rest)})
+        return Experiment("benchmark", t, signals)
     signals = {name: _input(rng, a, spacing, n, scenario.bias[i] if scenario.bias else 0.0)
                for i, (name, a) in enumerate(zip(model.inputs, scenario.amplitude))}
     signals.update({name: np.full(n, r) for name, r in zip(model.outputs, scenario.rest)})
     return Experiment("benchmark", t, signals)
 
 
-def _measured(scenario: Scenario, template: Experiment, effect, theta, rng) -> Experiment:
+def _measured(scenario: Scenario, template: Experiment, effect, theta, rng,
+              controller: PidSpec | None = None) -> Experiment:
     model = scenario.model
-    truth = replay(model, template, "open_loop", effect=effect, theta=theta)
     signals = dict(template.signals)
+    if controller is not None:
+        noise, step = np.array(scenario.noise), np.array(scenario.board_step)
+
+        def board(readings, index):
+            noisy = readings + rng.normal(0.0, noise, readings.shape)
+            return step * np.floor(noisy / step + 0.5)
+
+        truth = replay(model, template, "closed_loop", effect=effect, theta=theta,
+                       controller=controller, engine="python", commands=True, board=board)
+        signals.update(dict(zip(model.outputs, truth[:, :-1].T)))
+        signals[controller.output] = truth[:, -1]
+        return Experiment("benchmark", template.t, signals)
+    truth = replay(model, template, "open_loop", effect=effect, theta=theta)
     for i, name in enumerate(model.outputs):
         noisy = truth[:, i] + rng.normal(0.0, scenario.noise[i], len(truth))
         signals[name] = scenario.board_step[i] * np.floor(noisy / scenario.board_step[i] + 0.5)
@@ -162,7 +215,8 @@ def dlr_link_friction_run(seconds: float, seed: int, friction: float,
     return Experiment("dlr_joint", np.arange(n) * SAMPLE_STEP, signals)
 
 
-def _runs(scenario: Scenario, templates, effect, rng, draw) -> tuple:
+def _runs(scenario: Scenario, templates, effect, rng, draw,
+          controller: PidSpec | None = None) -> tuple:
     """TRAIN and TEST made from ``templates`` with ``effect`` (None: the nominal plant)
     at parameters ``draw()`` gives, drawn again while a run leaves the plant's range (an
     arm spun up without friction), at most 20 times: (train, test, theta)."""
@@ -170,7 +224,7 @@ def _runs(scenario: Scenario, templates, effect, rng, draw) -> tuple:
     for _ in range(20):
         if effect is not None:
             theta = draw()
-        train, test = (_measured(scenario, template, effect, theta, rng)
+        train, test = (_measured(scenario, template, effect, theta, rng, controller)
                        for template in templates)
         if all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < 1e3
                for e in (train, test) for n in scenario.model.outputs):
@@ -188,19 +242,28 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
     model = scenario.model
     train_template = _template(scenario, rng, spacing=0.2)
     test_template = _template(scenario, rng, spacing=0.3)
-    nominal = replay(model, train_template, "open_loop")
+    controller = _loop(scenario, rng)
+    if controller is None:
+        nominal = replay(model, train_template, "open_loop")
+        inputs = train_template.signals
+    else:
+        # Effects sized by the commands the loop gives the nominal plant.
+        nominal = replay(model, train_template, "closed_loop", controller=controller,
+                         commands=True)
+        inputs = {controller.output: nominal[:, -1]}
+        nominal = nominal[:, :-1]
     spans = dict(zip(model.outputs, np.ptp(nominal, axis=0)))
     rates = joint_rates(model, Experiment("nominal", train_template.t, {
         **train_template.signals, **dict(zip(model.outputs, nominal.T))}))
-    u_max = float(max(np.abs(train_template.signals[n]).max() for n in model.inputs))
+    u_max = float(max(np.abs(inputs[n]).max() for n in model.inputs))
     gain = float(np.max(model.input_gain(model.params)))
-    peaks = [float(np.abs(train_template.signals[n]).max()) for n in model.inputs]
+    peaks = [float(np.abs(inputs[n]).max()) for n in model.inputs]
     effects = library(model, u_max * gain, rates, list(spans.values()),
                       SAMPLE_STEP / model.substeps, peaks)
     names = sorted({e.name for e in effects})
     if pair:
-        return _run_pair(scenario, effects, rng, train_template, test_template, seed,
-                         (u_max * gain, u_max, spans))
+        return _run_pair(model_name, effects, rng, train_template, test_template, seed,
+                         (u_max * gain, u_max, spans), controller)
     drawn = "none" if rng.random() < NONE_SHARE else names[int(rng.integers(len(names)))]
     effect = None
     if drawn != "none":
@@ -208,7 +271,7 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
         effect = choices[int(rng.integers(len(choices)))]
     train, test, theta = _runs(scenario, (train_template, test_template), effect, rng,
                                lambda: _true_parameters(effect, rng, u_max * gain, u_max,
-                                                        spans))
+                                                        spans), controller)
     truth = {"effect": drawn, "location": effect.location if effect else "",
              "params": dict(zip(effect.param_names, map(float, theta))) if effect else {}}
     if wrong_sign:
@@ -218,7 +281,7 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
         train, test = train.reversed(reading), test.reversed(reading)
         truth = {"effect": NO_VALID_REPLAY, "location": flipped, "params": {},
                  "drawn_with": drawn}
-    result = diagnose(model, train, test)
+    result = diagnose(model, train, test, controller=controller)
     verdict = result["verdict"]
     if wrong_sign:
         correct = verdict["effect"] == NO_VALID_REPLAY
@@ -236,28 +299,29 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
                            if verdict["effect"] == truth["effect"] else 0.0)}
 
 
-def _run_pair(scenario: Scenario, effects, rng, train_template, test_template, seed,
-              sizes) -> dict:
+def _run_pair(model_name: str, effects, rng, train_template, test_template, seed,
+              sizes, controller: PidSpec | None = None) -> dict:
     """A pair case of :func:`run_case`: two effects drawn until a replay can run them
     together, sized as single ones (``sizes``: the largest force, input and the outputs'
     spans), both runs made with them."""
+    scenario = SCENARIOS[model_name]
     model = scenario.model
     while True:
         first, second = (effects[int(i)] for i in rng.choice(len(effects), 2, replace=False))
-        if first.name != second.name and not composable([first, second]):
+        if first.name != second.name and not composable([first, second], controller):
             break
     parts = (first, second)
     together = Combination(parts, tuple(e.initial for e in parts), (True, True))
     train, test, theta = _runs(scenario, (train_template, test_template), together, rng,
                                lambda: np.concatenate([_true_parameters(e, rng, *sizes)
-                                                       for e in parts]))
+                                                       for e in parts]), controller)
     truth = [{"effect": e.name, "location": e.location,
               "params": dict(zip(e.param_names, map(float, v)))}
              for e, v in together.pairs(theta)]
-    verdict = diagnose(model, train, test)["verdict"]
+    verdict = diagnose(model, train, test, controller=controller)["verdict"]
     named = [(e["effect"], e["location"]) for e in verdict.get("effects", [])]
     found = [(t["effect"], t["location"]) in named for t in truth]
-    return {"seed": seed, "model": model.name, "pair": True,
+    return {"seed": seed, "model": model_name, "pair": True,
             "truth": {"effect": " + ".join(t["effect"] for t in truth),
                       "location": " + ".join(t["location"] for t in truth), "effects": truth},
             "verdict": {"effect": verdict["effect"], "location": verdict["location"],

@@ -112,14 +112,16 @@ def _input(code, theta, commands, i, h):
 @njit
 def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, bias, force_code, joint,
         position, velocity, force_theta, v, memory0, sensor_code, sensor_column, sensor_theta, y0,
-        simulated, pid, reference, pid_input, pid_measured, input_code, input_theta):
+        simulated, pid, reference, pid_input, pid_measured, input_code, input_theta,
+        commanded):
     """Fill ``simulated`` (m, n_outputs), prefilled with the measurement, segment by
     segment, each sample step in ``substeps`` RK4 steps; ``bias`` (n_joints,) is a
     constant generalized force at each joint (offsets), added to the force law's at
     ``joint``; ``v`` holds the force law's
     constants (:mod:`.effects`), ``memory0`` its memory at each segment's start (empty
     for none), ``pid`` is [kp, ki, kd, derivative on measurement (1) or error (0), u_min,
-    u_max], empty for no controller."""
+    u_max], empty for no controller; ``commanded`` (m,), unless empty, gets the command
+    the controller gave at each sample it drove."""
     m = u.shape[0]
     dt = h / substeps
     tau = np.zeros(n_joints)
@@ -147,6 +149,8 @@ def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, bias, forc
                 if command == unclipped:
                     integral += error * h
                 commands[i] = command
+                if commanded.size > 0:
+                    commanded[i] = command
                 u_now[pid_input] = _input(input_code, input_theta, commands, i, h)
             for _ in range(substeps):
                 # Dahl's force over the step: its value half a step of travel ahead.

@@ -64,12 +64,13 @@ from typing import Callable
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.signal import savgol_filter
 
 from .data import Experiment
 from .effects import Combination, Effect, library
 from .models import GapModel
 from .replay import (RATE_WINDOW, PidSpec, composable, effect_pairs, has_table_rates,
-                     measured_rates, replay, stack)
+                     measured_rates, replay, smoothing_window, stack)
 
 MIN_GAP_CLOSED = 0.1
 NO_VALID_REPLAY = "no_valid_replay"   # the verdict's effect when no replay can be vouched for
@@ -125,10 +126,36 @@ class ReplaySetup:
     segments: tuple | None = None
     table_rates: bool = True
 
-    def run(self, model, exp, effect=None, theta=None):
+    def channels(self, model) -> tuple[str, ...]:
+        """The signals a replay is scored on: the outputs, and in closed loop the input
+        the controller drives (an effect a stiff loop keeps out of the outputs shows in
+        the command it had to give)."""
+        if self.method == "closed_loop" and self.controller is not None:
+            return (*model.outputs, self.controller.output)
+        return tuple(model.outputs)
+
+    def run(self, model, exp, effect=None, theta=None, scored: bool = False):
+        """The replay's outputs, shape (m, n_outputs); ``scored``: its
+        :meth:`channels`, shape (m, len(channels))."""
         return replay(model, exp, self.method, self.horizon, effect, theta, self.controller,
                       smoothing=self.smoothing, table_rates=self.table_rates,
-                      segments=None if self.segments is None else np.array(self.segments))
+                      segments=None if self.segments is None else np.array(self.segments),
+                      commands=scored and len(self.channels(model)) > len(model.outputs))
+
+    def residual(self, model, exp, effect=None, theta=None) -> np.ndarray:
+        """The normalised residual of the replay on its :meth:`channels`."""
+        return self.scored(model, exp, self.run(model, exp, effect, theta, True))
+
+    def scored(self, model, exp, simulated) -> np.ndarray:
+        """The normalised residual of ``simulated`` (a replay run ``scored``), shape
+        (m, len(channels)). The command's is smoothed over the state's window: the
+        recorded command carries the sensors' noise through the controller's gains (its
+        derivative term's kd / h most), which the replay, reading the model, has not."""
+        residual = normalised_residual(model, exp, simulated, self.channels(model))
+        if residual.shape[1] > len(model.outputs) and np.all(np.isfinite(residual[:, -1])):
+            residual[:, -1] = savgol_filter(residual[:, -1],
+                                            smoothing_window(exp, self.smoothing), 2)
+        return residual
 
     def for_fitting(self, exp) -> "ReplaySetup":
         """The setup a fit replays: in multiple shooting at most ``FIT_SEGMENTS``
@@ -143,9 +170,11 @@ class ReplaySetup:
         return dataclasses.replace(self, segments=tuple(int(i) for i in chosen))
 
 
-def normalised_residual(model: GapModel, exp: Experiment, simulated: np.ndarray) -> np.ndarray:
-    """(simulated - measured) / std(measured), per output, shape (m, n_outputs)."""
-    y = stack(exp, model.outputs)
+def normalised_residual(model: GapModel, exp: Experiment, simulated: np.ndarray,
+                        channels=None) -> np.ndarray:
+    """(simulated - measured) / std(measured) per channel (default: the outputs), shape
+    (m, len(channels))."""
+    y = stack(exp, model.outputs if channels is None else channels)
     return (simulated - y) / np.maximum(y.std(axis=0), 1e-12)
 
 
@@ -164,8 +193,8 @@ def _rms_per_output(r: np.ndarray) -> np.ndarray:
 def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
                  simulated: np.ndarray, reversals: bool = True) -> str:
     """Why the nominal replay ``simulated`` of ``exp`` cannot be vouched for ('' when it
-    can): it diverges (non-finite), misses an output by more than ``VALID_NRMSE`` times
-    its spread, or moves an output against the measurement (its increments, within each
+    can): it diverges (non-finite), misses a channel by more than ``VALID_NRMSE`` times
+    its spread, or moves one against the measurement (its increments, within each
     multiple-shooting segment or over ``SIGN_WINDOW`` otherwise, correlated below
     ``SIGN_CORRELATION`` with the measured ones), or replays it ``SIGN_RATIO`` times
     better with an input's sign reversed (open loop and multiple shooting: a closed loop
@@ -173,16 +202,19 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
     a swinging pendulum's own motion correlates with itself either way, and only the
     part the input drives shows the sign). ``reversals`` False skips those two, a replay
     per signal each: the choices of method and horizon, which the replay finally chosen
-    must pass with them."""
+    must pass with them. ``simulated`` run ``scored`` in closed loop holds the
+    controller's commands too, which are checked as the outputs are (a command recorded
+    with the other sign)."""
     if not np.all(np.isfinite(simulated)):
         return f"the nominal replay of {exp.source} diverges (non-finite values)"
-    nrmse = _rms_per_output(normalised_residual(model, exp, simulated))
+    channels = setup.channels(model)[:simulated.shape[1]]
+    nrmse = _rms_per_output(normalised_residual(model, exp, simulated, channels))
     worst = int(np.argmax(nrmse))
     if nrmse[worst] > VALID_NRMSE:
-        return (f"the nominal replay of {exp.source} misses {model.outputs[worst]} by "
+        return (f"the nominal replay of {exp.source} misses {channels[worst]} by "
                 f"{nrmse[worst]:.1f} times its spread (NRMSE; a replay that tracks misses it by "
                 f"at most {VALID_NRMSE:g})")
-    total = float(np.sum(nrmse))
+    total = float(np.sum(nrmse[:len(model.outputs)]))
     reversed_signals = [(name, [name]) for name in model.inputs
                         if setup.method != "closed_loop"]
     reversed_signals += [(name, [name, f"{name}_dot"]) for name in model.outputs]
@@ -195,7 +227,7 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
                     f"with {name} reversed (NRMSE {np.sum(reversed_nrmse):.3f} against "
                     f"{total:.3f}): {name}, or the outputs it drives, has the other sign "
                     f"convention (sim2real models {model.name} gives the model's)")
-    measured = stack(exp, model.outputs)
+    measured = stack(exp, channels)
     m = len(exp.t)
     if setup.method == "multiple_shooting":
         steps = max(1, int(round(setup.horizon / exp.dt)))
@@ -206,7 +238,7 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
     else:
         w = max(1, int(round(SIGN_WINDOW / exp.dt)))
         d_sim, d_meas = simulated[w:] - simulated[:-w], measured[w:] - measured[:-w]
-    for i, name in enumerate(model.outputs):
+    for i, name in enumerate(channels):
         norm = np.sqrt(np.sum(d_sim[:, i] ** 2) * np.sum(d_meas[:, i] ** 2))
         correlation = float(np.sum(d_sim[:, i] * d_meas[:, i]) / norm) if norm > 0 else 0.0
         if correlation < SIGN_CORRELATION:
@@ -404,7 +436,7 @@ def fit(model: GapModel, exp: Experiment, effect: Effect, setup: ReplaySetup,
     single = effect.single if isinstance(effect, Combination) else effect
 
     def residual(z):
-        r = normalised_residual(model, exp, setup.run(model, exp, effect, scaling.theta(z)))
+        r = setup.residual(model, exp, effect, scaling.theta(z))
         if samples is not None:
             r = r[samples]
         # A replay that diverges is a bad fit, not a failure: its residual is capped.
@@ -557,13 +589,11 @@ def why_none(candidates: list[Candidate], nominal_nrmse: float, closed_loop: boo
     validation figure), in words: a nominal model with no gap to explain is not the same
     finding as a gap no candidate explains."""
     if nominal_nrmse < MIN_NOMINAL_GAP:
-        why = (f"the nominal model replays TRAIN's validation part within "
-               f"{100 * nominal_nrmse:.2f} % of the outputs' spread (under the "
-               f"{100 * MIN_NOMINAL_GAP:.1f} % floor): there is no gap to explain")
-        if closed_loop:
-            why += ("; in closed loop an effect the controller compensates shows in the "
-                    "commands it gave, and the recorded commands are not scored")
-        return why
+        scored = ("the outputs' and the controller's commands' spread" if closed_loop
+                  else "the outputs' spread")
+        return (f"the nominal model replays TRAIN's validation part within "
+                f"{100 * nominal_nrmse:.2f} % of {scored} (under the "
+                f"{100 * MIN_NOMINAL_GAP:.1f} % floor): there is no gap to explain")
     eligible = _eligible(candidates)
     if not eligible:
         return ("every candidate's fit ended on a bound of its range or changed the replay "
@@ -616,10 +646,8 @@ class _Fitting:
         """1 - RMS(residual with the effect) / RMS(nominal residual) on each part (0 where
         the nominal replay is exact: there is no gap to close), and the squared residuals
         in each validation block."""
-        r_train = normalised_residual(self.model, self.train, self.setup.run(
-            self.model, self.train, effect, theta))
-        r_holdout = normalised_residual(self.model, self.holdout, self.setup.run(
-            self.model, self.holdout, effect, theta))
+        r_train = self.setup.residual(self.model, self.train, effect, theta)
+        r_holdout = self.setup.residual(self.model, self.holdout, effect, theta)
         parts = (r_train[~self.validating], r_train[self.validating], r_holdout)
         return ([1.0 - _rms(r) / rms if rms > 0.0 else 0.0
                  for r, rms in zip(parts, self.nominal_rms)],
@@ -811,18 +839,21 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     setup = choose_replay(model, train, method, horizon, controller, holdout)
     progress(f"replay: {setup.method}" + (f", horizon {setup.horizon} s"
                                           if setup.method == "multiple_shooting" else ""))
-    train_replay = setup.run(model, train)
-    nominal_train = normalised_residual(model, train, train_replay)
-    holdout_replay = setup.run(model, holdout)
-    nominal_holdout = normalised_residual(model, holdout, holdout_replay)
+    channels = setup.channels(model)
+    outputs = len(model.outputs)
+    train_scored = setup.run(model, train, scored=True)
+    nominal_train = setup.scored(model, train, train_scored)
+    holdout_scored = setup.run(model, holdout, scored=True)
+    nominal_holdout = setup.scored(model, holdout, holdout_scored)
+    holdout_replay = holdout_scored[:, :outputs]
     rms_train, rms_holdout = _rms(nominal_train), _rms(nominal_holdout)
     progress(f"state smoothing {setup.smoothing * 1e3:.0f} ms"
              + ("" if setup.table_rates else ", rates from the positions' derivative")
              + f"; nominal NRMSE train "
              f"{rms_train:.4f}, holdout {rms_holdout:.4f}")
-    nominal = {"holdout_nrmse": dict(zip(model.outputs,
+    nominal = {"holdout_nrmse": dict(zip(channels,
                                          map(float, _rms_per_output(nominal_holdout)))),
-               "train_nrmse": dict(zip(model.outputs,
+               "train_nrmse": dict(zip(channels,
                                        map(float, _rms_per_output(nominal_train))))}
     replay_record = {"method": setup.method, "horizon": setup.horizon,
                      "smoothing": setup.smoothing,
@@ -831,8 +862,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     roles = {"validation_share": float(validating.mean()),
              "validation_block": VALIDATION_BLOCK,
              "validation": _intervals(train.t, validating)}     # TRAIN's time [s]
-    fault = (replay_fault(model, train, setup, train_replay)
-             or replay_fault(model, holdout, setup, holdout_replay))
+    fault = (replay_fault(model, train, setup, train_scored)
+             or replay_fault(model, holdout, setup, holdout_scored))
     if fault:
         progress(f"no valid replay: {fault}")
         return {"model": model.name, "nominal": nominal, "localization": None,
@@ -874,7 +905,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
             pool.close()
             pool.join()
     samples_per_block = np.bincount(blocks[validating], minlength=block_count) * len(
-        model.outputs)
+        channels)
     survives = confidence(candidates, block_sse(nominal_train, blocks, block_count),
                           samples_per_block, best)
     progress(f"confidence {survives:.2f}: the share of {RESAMPLES} resamplings of the "
@@ -891,9 +922,10 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                  f"fitted again on all of TRAIN" + (", together" if len(chosen) > 1 else ""))
         with np.errstate(all="ignore"):
             verdict_theta = fit(model, train, acting, setup)
-            verdict_replay = setup.run(model, holdout, acting, verdict_theta)
-            verdict_gap = 1.0 - _rms(normalised_residual(model, holdout, verdict_replay)
+            verdict_replay = setup.run(model, holdout, acting, verdict_theta, scored=True)
+            verdict_gap = 1.0 - _rms(setup.scored(model, holdout, verdict_replay)
                                      ) / fitting.nominal_rms[2]
+            verdict_replay = verdict_replay[:, :outputs]
         verdict_pairs = effect_pairs(acting, verdict_theta)
     if series is not None:
         series.update(
@@ -910,13 +942,13 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
         "localization": {
             "channels": sorted(({"name": name, "share": float(e / max(channel_energy.sum(),
                                                                       1e-300))}
-                                for name, e in zip(model.outputs, channel_energy)),
+                                for name, e in zip(channels, channel_energy)),
                                key=lambda c: c["share"], reverse=True),
             "regimes": regimes(model, holdout, nominal_holdout, setup.table_rates),
             "block": best.effect.block if best is not None else chain_block(
-                model, nominal_holdout),
-            "chain_block": chain_block(model, nominal_holdout),
-            "residual_tests": residual_tests(model, holdout, nominal_holdout),
+                model, nominal_holdout[:, :outputs]),
+            "chain_block": chain_block(model, nominal_holdout[:, :outputs]),
+            "residual_tests": residual_tests(model, holdout, nominal_holdout[:, :outputs]),
         },
         "candidates": [{"effect": c.effect.name, "location": c.effect.location,
                         "params": c.params, "train_gap_closed": c.train_gap_closed,

@@ -11,7 +11,9 @@ input held over each sample step, split into the model's ``substeps`` (the plant
   cannot drift away; the recorded inputs drive it in between.
 * ``closed_loop``: one segment; the declared controller (:class:`PidSpec`) computes the
   input it names from a recorded reference and the simulated measurement, as the real
-  loop did; other inputs come from the recording.
+  loop did; other inputs come from the recording. The commands it gave can be returned
+  beside the outputs (``commands``): under a stiff loop an effect hardly moves the
+  outputs and shows in the effort the loop had to spend instead.
 """
 from __future__ import annotations
 
@@ -78,7 +80,9 @@ def stack(exp: Experiment, names) -> np.ndarray:
     return np.stack([exp.signals[n] for n in names], axis=1)
 
 
-def _window(exp: Experiment, smoothing: float) -> int:
+def smoothing_window(exp: Experiment, smoothing: float) -> int:
+    """The Savitzky-Golay window of ``smoothing`` seconds in samples: odd, at least 5,
+    at most the record."""
     window = max(5, int(round(smoothing / exp.dt)) | 1)
     if window > len(exp.t):
         window = len(exp.t) - (1 - len(exp.t) % 2)
@@ -128,7 +132,7 @@ def measured_rates(model: GapModel, exp: Experiment, smoothing: float = RATE_WIN
 
 def _rates(model: GapModel, exp: Experiment, smoothing: float, table_rates: bool
            ) -> np.ndarray:
-    window = _window(exp, smoothing)
+    window = smoothing_window(exp, smoothing)
     rates = []
     for name in model.outputs:
         if table_rates and f"{name}_dot" in exp.signals:
@@ -144,20 +148,26 @@ def smoothed_outputs(model: GapModel, exp: Experiment, smoothing: float = RATE_W
     read-only: a state started there is off by a fraction of a quantizer's step, not by up
     to half of it."""
     return _filtered("outputs", model, exp, smoothing, False, lambda: savgol_filter(
-        stack(exp, model.outputs), _window(exp, smoothing), 2, axis=0))
+        stack(exp, model.outputs), smoothing_window(exp, smoothing), 2, axis=0))
 
 
 def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
            horizon: float = 0.5, effect: Effect | None = None, theta=None,
            controller: PidSpec | None = None, engine: str = "compiled",
-           smoothing: float = RATE_WINDOW, segments=None, table_rates: bool = True
-           ) -> np.ndarray:
+           smoothing: float = RATE_WINDOW, segments=None, table_rates: bool = True,
+           commands: bool = False, board=None) -> np.ndarray:
     """Outputs simulated by ``method``, shape (m, n_outputs); each segment's first sample
     equals the measurement; its rates are the table's where ``table_rates`` (see
     :func:`measured_rates`). ``segments`` (indices into the multiple-shooting segments)
     replays only those; the others' samples stay the measurement. ``engine`` "compiled"
     runs a built-in model's compiled loop (:mod:`.compiled`), "python" the loop below,
-    which any model of the protocol can use."""
+    which any model of the protocol can use. ``commands`` with a ``controller``: one
+    more column, the command the controller gave at each sample (before any effect on
+    its input acts; the last sample's, which drives nothing, is the recorded one),
+    shape (m, n_outputs + 1). ``board(readings, index)``, python engine only: what a
+    board reads of the outputs (B, n_outputs) at samples ``index`` (B,), noise and
+    quantization, which the controller then sees and the replay returns (a rig made
+    from the model, as the blind benchmark makes its closed-loop runs)."""
     params = model.params
     t = exp.t
     m, h = len(t), exp.dt
@@ -210,9 +220,15 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         history = model.initial_state(smoothed, y_dot, params)
         memories.append(part.memory(values, history[:, model.joints[part.location].position]
                                     )[starts])
+    # The recorded command where the loop gives none (the last sample).
+    commanded = (u[:, loop_column].copy() if commands and controller is not None
+                 else None)
+    if board is not None and engine != "python":
+        raise ValueError("a board reading the outputs needs engine='python'")
     if getattr(model, "compiled", None) is not None and engine == "compiled":
-        return _run_compiled(model, params, u, y, x, starts, steps, h, forces, memories,
-                             sensors, in_loop, controller, exp)
+        simulated = _run_compiled(model, params, u, y, x, starts, steps, h, forces,
+                                  memories, sensors, in_loop, controller, exp, commanded)
+        return simulated if commanded is None else np.column_stack([simulated, commanded])
     applied = [JointForce(model, part, values, params, memory)
                for (part, values), memory in zip(forces, memories)]
     sensor_columns = [model.outputs.index(part.location) for part, _ in sensors]
@@ -231,15 +247,19 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         u_now = u[np.minimum(index, m - 1)].copy()
         if loop is not None:
             command = loop.command(index, reading)
+            if commanded is not None:
+                commanded[index[live]] = command[live]
             u_now[:, loop_column] = history.applied(index, command) if history else command
         x = advance(model, params, applied, x, u_now, h)
         out = np.array(model.output(x, params), dtype=float)
         for k, ((part, values), column) in enumerate(zip(sensors, sensor_columns)):
             out[:, column], sensor_memories[k] = part.apply(values, out[:, column],
                                                             sensor_memories[k])
+        if board is not None:
+            out = board(out, np.minimum(index + 1, m - 1))
         reading = out
         simulated[index[live] + 1] = out[live]
-    return simulated
+    return simulated if commanded is None else np.column_stack([simulated, commanded])
 
 
 def advance(model: GapModel, params, forces: list["JointForce"], x: np.ndarray,
@@ -379,7 +399,7 @@ _EMPTY = np.zeros(0)
 
 
 def _run_compiled(model, params, u, y, x0, starts, steps, h, forces, memories, sensors,
-                  in_loop, controller, exp):
+                  in_loop, controller, exp, commanded=None):
     code = model.compiled
     if code.pad_inputs:
         u = np.concatenate([u, np.zeros((len(u), code.pad_inputs))], axis=1)
@@ -418,4 +438,5 @@ def _run_compiled(model, params, u, y, x0, starts, steps, h, forces, memories, s
         np.asarray(sensor[1], dtype=float) if sensor else _EMPTY,
         np.ascontiguousarray(y[starts], dtype=float),
         np.array(y, dtype=float), pid, reference, pid_input, pid_measured, input_code,
-        np.asarray(in_loop[1], dtype=float) if in_loop else _EMPTY)
+        np.asarray(in_loop[1], dtype=float) if in_loop else _EMPTY,
+        commanded if commanded is not None else _EMPTY)
