@@ -332,3 +332,46 @@ def test_a_none_verdict_says_why():
                                0.1, closed_loop=False)
     short = why_none([candidate(0.5 * MIN_GAP_CLOSED)], 0.1, closed_loop=False)
     assert "coulomb at joint, closes 5 %" in short and "under the 10 %" in short
+
+
+def test_a_step_fits_again_jointly_the_first_rounds_best_even_at_a_bound(monkeypatch):
+    """Forward selection: an effect chosen first takes up part of the next one, which,
+    fitted with the chosen one held at that size, then ranks low; it is fitted again
+    jointly all the same when it was among the first round's best, its fit there at a
+    bound or not (the share it took up inflated it), and chosen when that joint fit
+    closes most of the gap left."""
+    from types import SimpleNamespace
+
+    from tendon_sim.gap import diagnose as gap
+
+    def effect(name):
+        return SimpleNamespace(name=name, location="joint", param_names=("p",),
+                               negligible=None)
+
+    saturation, dahl, play, mismatch, delay = map(
+        effect, ("saturation", "dahl", "play", "mismatch", "delay"))
+
+    def candidate(e, validated, at_bound=()):
+        return gap.Candidate(e, {"p": 1.0}, validated, validated, validated,
+                             at_bound=at_bound)
+
+    held_step = [candidate(play, 0.84), candidate(mismatch, 0.83), candidate(delay, 0.82),
+                 candidate(dahl, 0.70)]
+    first_round = [candidate(saturation, 0.84), candidate(dahl, 0.61, at_bound=("p",)),
+                   candidate(play, 0.10)]
+    refitted = []
+
+    def refit_together(fitting, steps):
+        refitted.append(steps[-1].effect.name)
+        closed = 0.95 if steps[-1].effect is dahl else 0.80
+        return [*steps[:-1], gap._Step(steps[-1].effect, (1.0,), closed, closed)]
+
+    monkeypatch.setattr(gap, "_refit_together", refit_together)
+    chosen = [gap._Step(saturation, (0.3,), 0.80, 0.40)]
+    steps = gap._next_effect(None, chosen, held_step, lambda message: None, first_round)
+    assert refitted == ["play", "mismatch", "delay", "dahl"]
+    assert [s.effect.name for s in steps] == ["saturation", "dahl"]
+    # Without the first round, only the held step's best three are tried: none adds.
+    refitted.clear()
+    assert gap._next_effect(None, chosen, held_step, lambda message: None) is None
+    assert refitted == ["play", "mismatch", "delay"]

@@ -46,7 +46,8 @@ construction.
 Forward selection then adds effects, up to ``MAX_EFFECTS`` in all, while what the
 chosen ones leave of the validation part is above ``MIN_NOMINAL_GAP``: every candidate
 a replay can run with them (:func:`.replay.composable`) is fitted with them held, the
-``REFINED`` best on validation are each fitted again together with them, and the one
+``REFINED`` best on validation, and the ``REFINED`` best of the first round (each effect
+fitted by itself), are each fitted again together with them, and the one
 whose joint fit closes most (at least ``MIN_GAP_CLOSED``) of the validation gap they
 leave, at a size that is not negligible, is added. All are fitted together on the whole
 of TRAIN at the end; ``verdict.effects`` lists them in the order found.
@@ -735,11 +736,17 @@ def _refit_together(fitting: _Fitting, steps: list[_Step]) -> list[_Step]:
 
 
 def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
-                 progress: Callable[[str], None]) -> list[_Step] | None:
+                 progress: Callable[[str], None], alone: list[Candidate] = ()
+                 ) -> list[_Step] | None:
     """Forward selection's next step: of ``step`` (each candidate fitted with the effects
     ``chosen`` held at their values, ranked on validation), the best ``REFINED`` that
-    may be chosen are each fitted again together with ``chosen`` (a held effect has
-    absorbed part of the one sought, and moves once that is there); the one whose joint
+    may be chosen, and of ``alone`` (the first round: each effect fitted by itself,
+    ranked on validation) the best ``REFINED`` that ``step`` offers, at their values
+    alone and whether their fit found a size or not, are each fitted again together
+    with ``chosen`` (a held effect has absorbed part of the one sought, and moves once
+    that is there: a saturation fitted alone takes up a Dahl friction beside it, and
+    with the saturation held at that size the friction only makes things worse, while
+    the two fitted together find both); the one whose joint
     fit closes most of the validation gap ``chosen`` leave (before, or at the joint fit's
     values without it, whichever closes more) is added if it closes at least
     ``MIN_GAP_CLOSED`` of it and ``MIN_STEP_SHARE`` of the nominal gap, and its size
@@ -747,10 +754,15 @@ def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
     ``PARSIMONY`` of the best, the one with fewest parameters). Returns the steps with
     it (each at the joint fit's values), or None."""
     previous = chosen[-1].selection
+    offered = {id(c.effect) for c in step}
+    starts = [(c.effect, c.params) for c in _eligible(step)[:REFINED]]
+    starts += [(c.effect, c.params)
+               for c in [c for c in alone if id(c.effect) in offered][:REFINED]
+               if all(c.effect is not effect for effect, _ in starts)]
     kept = []
-    for candidate in _eligible(step)[:REFINED]:
+    for effect, params in starts:
         together = _refit_together(fitting, chosen + [_Step(
-            candidate.effect, tuple(candidate.params.values()), 0.0, 0.0)])
+            effect, tuple(params.values()), 0.0, 0.0)])
         added = together[-1]
         # Against the better of what the chosen ones closed before and close at the
         # joint fit's values without it: a joint fit that only improves them (a
@@ -774,10 +786,12 @@ def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
 
 
 def _forward_selection(fitting: _Fitting, best: Candidate, pool,
-                       progress: Callable[[str], None]) -> list[_Step]:
+                       progress: Callable[[str], None], alone: list[Candidate] = ()
+                       ) -> list[_Step]:
     """The effects of the verdict, ``best`` first (module docstring): every further
-    effect fitted with those chosen held at their fits, the best few fitted again
-    together with them (:func:`_next_effect`), up to ``MAX_EFFECTS``."""
+    effect fitted with those chosen held at their fits, the best few of those and of
+    ``alone`` (the first round) fitted again together with them (:func:`_next_effect`),
+    up to ``MAX_EFFECTS``."""
     effects = fitting.effects
     chosen = [_Step(best.effect, tuple(best.params.values()), best.validation_gap_closed,
                     best.holdout_gap_closed)]
@@ -795,7 +809,7 @@ def _forward_selection(fitting: _Fitting, best: Candidate, pool,
         base = tuple((effects.index(c.effect), c.values) for c in chosen)
         step = _fit_candidates(fitting, options, base, pool, progress,
                                f"with {' + '.join(e.name for e in parts)}: ")
-        following = _next_effect(fitting, chosen, step, progress)
+        following = _next_effect(fitting, chosen, step, progress, alone)
         if following is None:
             break
         chosen = following
@@ -899,7 +913,8 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
         candidates = _fit_candidates(fitting, list(range(len(effects))), (), pool, progress,
                                      "")
         best = _pick(candidates, fitting.nominal_rms[1])
-        chosen = [] if best is None else _forward_selection(fitting, best, pool, progress)
+        chosen = [] if best is None else _forward_selection(fitting, best, pool, progress,
+                                                            candidates)
     finally:
         if pool is not None:
             pool.close()
