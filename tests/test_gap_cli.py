@@ -146,6 +146,7 @@ def test_the_report_leads_with_the_verdict_in_words_with_units(closed_loop_diagn
     closed = re.search(r"closes (\d+) % of the gap on HOLDOUT", words)
     result = json.loads((closed_loop_diagnosis / "diagnosis.json").read_text())
     assert closed and int(closed.group(1)) == round(100 * result["verdict"]["gap_closed"])
+    assert "misses the measured outputs and commands by" in words    # closed loop scores both
     assert '{"method"' not in page and "multiple_shooting" not in page    # no raw JSON
     assert page.count("data:image/png;base64,") == 5
 

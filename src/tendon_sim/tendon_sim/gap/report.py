@@ -182,11 +182,14 @@ def verdict_in_words(result: dict) -> str:
     effects = verdict["effects"]
     before = float(np.sqrt(np.mean(np.square(list(result["nominal"]["holdout_nrmse"].values())))))
     after = before * (1.0 - verdict["gap_closed"])
+    # In closed loop the controller's commands are scored too (diagnose.ReplaySetup).
+    scored = ("outputs and commands" if result.get("replay", {}).get("method") == "closed_loop"
+              else "outputs")
     together = " together with ".join(named(e) for e in effects)
     text = (f"{together[0].upper()}{together[1:]} "
             f"close{'s' if len(effects) == 1 else ''} {100 * verdict['gap_closed']:.0f} % of "
             f"the gap on HOLDOUT: the replay "
-            f"misses the measured outputs by {100 * before:.3g} % of their spread (RMS over "
+            f"misses the measured {scored} by {100 * before:.3g} % of their spread (RMS over "
             f"their standard deviation) with the nominal model, {100 * after:.3g} % with "
             f"{'this effect' if len(effects) == 1 else 'these effects'}. "
             + ("It was" if len(effects) == 1 else "They were")
