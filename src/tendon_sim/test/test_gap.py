@@ -143,6 +143,15 @@ def test_no_effect_gives_none():
     assert result["verdict"]["effect"] == "none" and result["verdict"]["reason"]
 
 
+def test_a_diagnosis_offered_no_candidate_says_none():
+    """``effects=[]`` (a caller that only wants the replay checked, or the loops
+    compiled, as bench/gap_speed.py does) is no verdict, not a crash."""
+    accel = plant(lambda q, qd, u: -0.1 * np.tanh(qd / 0.01))
+    result = diagnose(NOMINAL, simulate(accel, 4.0, seed=3), simulate(accel, 4.0, seed=4),
+                      effects=[])
+    assert result["verdict"]["effect"] == "none" and result["candidates"] == []
+
+
 def test_diagnosis_json_has_the_fixed_keys(tmp_path):
     accel, _ = CASES["offset"]
     for name, seed in (("train", 5), ("test", 6)):

@@ -894,7 +894,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
     if effects is None:
         effects = library(model, max(scale, 1e-9), joint_rates(model, train, setup.table_rates),
                           spans, train.dt / model.substeps, peaks)
-    sizes = effects[0].sizes
+    sizes = effects[0].sizes if effects else None
     # A corrected model's own effects are in every replay: a candidate that cannot run
     # beside them (the same effect again, a second force law) is not offered.
     fixed = [e for e, _ in model.fixed]
