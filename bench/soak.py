@@ -17,7 +17,8 @@ the recording:
   growth rate over that span (least-squares slope) [MiB/min];
 * supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
   (``supervisor/heartbeat``, by the stamps it gave it): gaps, and the gaps longer than
-  the bridge's default ``heartbeat_timeout`` (missed heartbeats);
+  the bridge's default ``heartbeat_timeout`` (missed heartbeats), and the heartbeat
+  silences the bridge itself reported on ``diagnostics`` (``bridge_reported``);
 * timing of the 1 ms streams and the 4 ms set-points from their stamps (the plant's
   ``board/inputs``, which carries none, from the times the recorder logged it): rate,
   gap p50 / p99 / p99.9 / max, the share of gaps above 2 ms, the gaps longer than the
@@ -230,6 +231,7 @@ def read_recording(path: Path) -> dict:
     stamps, logged = defaultdict(list), defaultdict(list)
     counts: dict[str, int] = defaultdict(int)
     enable, faults, bridge_samples, heartbeats = [], [], [], []
+    heartbeat_silences: dict[str, float] = {}     # the bridge's report -> when first logged
     node_timing: dict[str, dict] = {}
     from node_support.core.bag import bag_file
 
@@ -254,6 +256,10 @@ def read_recording(path: Path) -> dict:
                     if status.name.startswith("supervisor") and status.level == 2:
                         faults.append((log_time, status.message,
                                        float(values.get("fault_time", "nan"))))
+                    if (status.name.startswith("daq_bridge") and status.level == 2
+                            and "heartbeat silent" in status.message):
+                        # Repeated in every report until the supervisor enables again.
+                        heartbeat_silences.setdefault(status.message, log_time)
                     if status.name.startswith("daq_bridge") and "samples" in values:
                         bridge_samples.append((log_time, int(values["samples"])))
                     if "late_share" in values:
@@ -265,7 +271,8 @@ def read_recording(path: Path) -> dict:
     return {"stamps": {k: np.array(v) for k, v in stamps.items()},
             "logged": {k: np.array(v) for k, v in logged.items()}, "counts": dict(counts),
             "enable": enable, "faults": faults, "bridge_samples": bridge_samples,
-            "node_timing": node_timing, "heartbeats": np.array(heartbeats)}
+            "node_timing": node_timing, "heartbeats": np.array(heartbeats),
+            "heartbeat_silences": sorted((t, m) for m, t in heartbeat_silences.items())}
 
 
 def timing_summary(recording: dict) -> dict:
@@ -299,14 +306,18 @@ def timing_summary(recording: dict) -> dict:
 
 def heartbeat_summary(recording: dict) -> dict:
     """The supervisor's heartbeat as it stamped it: gaps, and how many exceeded the
-    bridge's ``heartbeat_timeout`` (its default; a missed heartbeat)."""
+    bridge's ``heartbeat_timeout`` (its default; a missed heartbeat); and the silences the
+    bridge itself reported (``bridge_reported``: what switched its outputs off)."""
     from daq_bridge.nodes.bridge_node import SCHEMA as BRIDGE_SCHEMA
 
     timeout = BRIDGE_SCHEMA["heartbeat_timeout"].default
     gaps = np.diff(np.sort(recording["heartbeats"]))
+    reported = len(recording.get("heartbeat_silences", ()))
     if gaps.size == 0:
-        return {"beats": int(recording["heartbeats"].size), "timeout_ms": 1e3 * timeout}
+        return {"beats": int(recording["heartbeats"].size), "timeout_ms": 1e3 * timeout,
+                "bridge_reported": reported}
     return {"beats": int(gaps.size + 1), "timeout_ms": 1e3 * timeout,
+            "bridge_reported": reported,
             "gap_p50_ms": 1e3 * float(np.percentile(gaps, 50)),
             "gap_p99_ms": 1e3 * float(np.percentile(gaps, 99)),
             "gap_max_ms": 1e3 * float(gaps.max()), "missed": int(np.sum(gaps > timeout))}
