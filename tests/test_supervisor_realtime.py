@@ -300,7 +300,8 @@ def test_a_stream_that_stops_while_the_others_go_on_is_a_fault_past_the_allowanc
             _publish_and_take(tasks, k, 1, streams=("motor_states",))
             assert watchdog.fault is None, (k, watchdog.fault)
         _publish_and_take(tasks, 53, 1, streams=("motor_states",))
-        assert_fault(watchdog, "motor_command", "silent for 13.0 ms (limit 2.5 ms)", 53)
+        assert_fault(watchdog, "motor_command", "silent for 13.0 ms (limit 2.5 ms), behind "
+                     "the newest stamp (allowance 10.0 ms)", 53)
 
 
 @pytest.mark.parametrize("ahead, behind", [
@@ -330,7 +331,7 @@ def test_a_stream_that_skips_samples_is_a_fault_the_moment_it_is_back():
     with armed_tasks(3600.0) as tasks:
         _publish_and_take(tasks, 44, 1)
         assert_fault(tasks.supervisor.watchdog, "motor_states",
-                     "silent for 4.0 ms (limit 2.5 ms)", 44)
+                     "silent for 4.0 ms (limit 2.5 ms) in its own stamps", 44)
 
 
 @pytest.mark.parametrize("allowance", [3600.0, 0.0])

@@ -164,7 +164,8 @@ def test_with_a_skew_a_stream_behind_another_is_silent_only_past_timeout_plus_sk
     w.heard("a", 0.013)
     w.check(0.013)
     assert w.fault is not None and w.fault.source == "b"
-    assert w.fault.reason == "silent for 13.0 ms (limit 2.0 ms)"
+    assert w.fault.reason == ("silent for 13.0 ms (limit 2.0 ms), behind the newest stamp "
+                              "(allowance 10.0 ms)")
 
 
 def test_with_a_skew_a_gap_in_a_streams_own_stamps_is_judged_when_it_is_back():
@@ -187,4 +188,4 @@ def test_with_a_skew_a_gap_in_a_streams_own_stamps_is_judged_when_it_is_back():
     assert w.enabled
     w.heard("a", 0.020)
     assert w.fault is not None and w.fault.time == 0.020
-    assert w.fault.reason == "silent for 4.0 ms (limit 2.5 ms)"
+    assert w.fault.reason == "silent for 4.0 ms (limit 2.5 ms) in its own stamps"

@@ -31,6 +31,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 
+# Realtime silences say which rule found them: a gap in the stream's own stamps (it
+# skipped samples, or this process lost them), or its last stamp too far behind the
+# newest stamp of any stream (it stopped, or its messages come late).
+OWN_STAMPS = " in its own stamps"
+
+
 @dataclass
 class Stream:
     """A watched stream: its timeout [s] and when it was last heard [s]."""
@@ -111,7 +117,7 @@ class Watchdog:
             gap = stamp - stream.last
             if gap > stream.timeout:
                 if self.armed:
-                    self._latch(stamp, name, _silence(gap, stream.timeout))
+                    self._latch(stamp, name, _silence(gap, stream.timeout) + OWN_STAMPS)
                 else:
                     self._steady_since = None
         if self.lateness is not None and arrival is not None:
@@ -150,9 +156,12 @@ class Watchdog:
         """Fault conditions that hold at ``now``: (source, reason) pairs."""
         conditions = list(self._signal_faults.items())
         silent = set(self.silent(now))
+        behind = ("" if self.skew is None else
+                  f", behind the newest stamp (allowance {1e3 * self.skew:.1f} ms)")
         for stream in self.streams.values():
             if stream.name in silent:
-                conditions.append((stream.name, _silence(now - stream.last, stream.timeout)))
+                conditions.append((stream.name,
+                                   _silence(now - stream.last, stream.timeout) + behind))
             elif self.lateness is not None and stream.late_run >= self.lateness.count:
                 conditions.append((stream.name, f"late: {stream.late_run} messages in a row "
                                                 f"more than {1e3 * self.lateness.tolerance:.1f}"
