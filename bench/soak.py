@@ -17,7 +17,8 @@ the recording:
   growth rate over that span (least-squares slope) [MiB/min];
 * supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
   (``supervisor/heartbeat``, by the stamps it gave it): gaps, and the gaps longer than
-  the bridge's default ``heartbeat_timeout`` (missed heartbeats), and the heartbeat
+  the bridge's default ``heartbeat_timeout`` (missed heartbeats; ``missed_after_enable``
+  those after the first enable, the only ones the bridge acts on), and the heartbeat
   silences the bridge itself reported on ``diagnostics`` (``bridge_reported``);
 * timing of the 1 ms streams and the 4 ms set-points from their stamps (the plant's
   ``board/inputs``, which carries none, from the times the recorder logged it): rate,
@@ -311,16 +312,23 @@ def heartbeat_summary(recording: dict) -> dict:
     from daq_bridge.nodes.bridge_node import SCHEMA as BRIDGE_SCHEMA
 
     timeout = BRIDGE_SCHEMA["heartbeat_timeout"].default
-    gaps = np.diff(np.sort(recording["heartbeats"]))
+    beats = np.sort(recording["heartbeats"])
+    gaps = np.diff(beats)
     reported = len(recording.get("heartbeat_silences", ()))
     if gaps.size == 0:
-        return {"beats": int(recording["heartbeats"].size), "timeout_ms": 1e3 * timeout,
+        return {"beats": int(beats.size), "timeout_ms": 1e3 * timeout,
                 "bridge_reported": reported}
+    # The bridge watches the heartbeat only while enabled: a gap that ends before the
+    # first enable (the supervisor starting up: 336-340 ms in hand soaks) switched
+    # nothing off.
+    first = next((t for t, value in recording["enable"] if value), None)
+    after = gaps[beats[1:] > first] if first is not None else gaps[:0]
     return {"beats": int(gaps.size + 1), "timeout_ms": 1e3 * timeout,
             "bridge_reported": reported,
             "gap_p50_ms": 1e3 * float(np.percentile(gaps, 50)),
             "gap_p99_ms": 1e3 * float(np.percentile(gaps, 99)),
-            "gap_max_ms": 1e3 * float(gaps.max()), "missed": int(np.sum(gaps > timeout))}
+            "gap_max_ms": 1e3 * float(gaps.max()), "missed": int(np.sum(gaps > timeout)),
+            "missed_after_enable": int(np.sum(after > timeout))}
 
 
 def stall_summary(stalls: dict) -> dict:

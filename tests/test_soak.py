@@ -48,3 +48,23 @@ def test_a_silence_is_the_machines_when_a_stall_spans_it():
         {"start_before_fault_ms": 3.0, "duration_ms": 3.0})
     assert stall_during(100.0, reason, {"stalls": [[99.990, 0.002], [100.001, 0.01]]}) is None
     assert stall_during(100.0, "setpoint: late: 10 messages in a row", stalls) is None
+
+
+def test_only_heartbeats_missed_once_the_outputs_are_enabled_count_against_the_bridge():
+    """A 10 ms heartbeat with a 346 ms gap while the supervisor starts up, before its
+    first enable at t = 2 s, and one of 90 ms after it: both are over the bridge's
+    50 ms, but the bridge watches the heartbeat only while enabled."""
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from soak import heartbeat_summary
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    beats = np.concatenate([np.arange(0.0, 1.0, 0.01), np.arange(1.336, 3.0, 0.01),
+                            np.arange(3.08, 4.0, 0.01)])
+    summary = heartbeat_summary({"heartbeats": beats, "enable": [(0.5, False), (2.0, True)]})
+    assert summary["missed"] == 2 and summary["missed_after_enable"] == 1
+    assert summary["gap_max_ms"] == pytest.approx(346.0, abs=0.5)
+    never = heartbeat_summary({"heartbeats": beats, "enable": [(0.5, False)]})
+    assert never["missed_after_enable"] == 0
