@@ -321,7 +321,7 @@ def heartbeat_summary(recording: dict) -> dict:
     # The bridge watches the heartbeat only while enabled: a gap that ends before the
     # first enable (the supervisor starting up: 336-340 ms in hand soaks) switched
     # nothing off.
-    first = next((t for t, value in recording["enable"] if value), None)
+    first = first_enable(recording)
     after = gaps[beats[1:] > first] if first is not None else gaps[:0]
     return {"beats": int(gaps.size + 1), "timeout_ms": 1e3 * timeout,
             "bridge_reported": reported,
@@ -358,12 +358,17 @@ def stall_during(fault_time: float, reason: str, stalls: dict) -> dict | None:
     return {"start_before_fault_ms": 1e3 * (fault_time - start), "duration_ms": 1e3 * duration}
 
 
+def first_enable(recording: dict) -> float | None:
+    """When the supervisor first enabled the outputs (the recorder's time) [s], or None."""
+    return next((t for t, value in recording["enable"] if value), None)
+
+
 def after_first_enable(recording: dict, stalls: dict) -> dict:
     """What went wrong once the supervisor had first enabled the outputs: its fault
     reports, its disables and the first report's reason, with the machine's stall
     during its silence if there was one (``first_enable_s``: None when it never
     enabled)."""
-    first = next((t for t, value in recording["enable"] if value), None)
+    first = first_enable(recording)
     if first is None:
         return {"first_enable_s": None, "faults": None, "disables": None,
                 "first_fault": None}

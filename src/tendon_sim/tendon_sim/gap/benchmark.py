@@ -124,14 +124,14 @@ def _template(scenario: Scenario, rng, spacing) -> Experiment:
         # The reference leaves the rest position over RAMP_IN seconds, as a rig's
         # trajectory starts where the axis is; the loop computes the commands (zeros
         # until a run records them).
-        ramp = np.minimum(t / RAMP_IN, 1.0) ** 2 * (3.0 - 2.0 * np.minimum(t / RAMP_IN, 1.0))
+        share = np.minimum(t / RAMP_IN, 1.0)
+        ramp = share ** 2 * (3.0 - 2.0 * share)             # smoothstep: no jerk at its ends
         reference = scenario.rest[0] + ramp * _input(rng, scenario.amplitude[0], spacing, n)
         signals = {scenario.controller.reference: reference,
                    **{name: np.zeros(n) for name in model.inputs}}
-        signals.update({name: np.full(n, r) for name, r in zip(model.outputs, scenario.rest)})
-        return Experiment("benchmark", t, signals)
-    signals = {name: _input(rng, a, spacing, n, scenario.bias[i] if scenario.bias else 0.0)
-               for i, (name, a) in enumerate(zip(model.inputs, scenario.amplitude))}
+    else:
+        signals = {name: _input(rng, a, spacing, n, scenario.bias[i] if scenario.bias else 0.0)
+                   for i, (name, a) in enumerate(zip(model.inputs, scenario.amplitude))}
     signals.update({name: np.full(n, r) for name, r in zip(model.outputs, scenario.rest)})
     return Experiment("benchmark", t, signals)
 

@@ -127,11 +127,17 @@ class ReplaySetup:
     segments: tuple | None = None
     table_rates: bool = True
 
+    @property
+    def scores_commands(self) -> bool:
+        """Whether the controller's commands are scored beside the outputs (closed loop:
+        an effect a stiff loop keeps out of the outputs shows in the command it had to
+        give)."""
+        return self.method == "closed_loop" and self.controller is not None
+
     def channels(self, model) -> tuple[str, ...]:
-        """The signals a replay is scored on: the outputs, and in closed loop the input
-        the controller drives (an effect a stiff loop keeps out of the outputs shows in
-        the command it had to give)."""
-        if self.method == "closed_loop" and self.controller is not None:
+        """The signals a replay is scored on: the outputs, and when it
+        :attr:`scores_commands` the input the controller drives."""
+        if self.scores_commands:
             return (*model.outputs, self.controller.output)
         return tuple(model.outputs)
 
@@ -141,7 +147,7 @@ class ReplaySetup:
         return replay(model, exp, self.method, self.horizon, effect, theta, self.controller,
                       smoothing=self.smoothing, table_rates=self.table_rates,
                       segments=None if self.segments is None else np.array(self.segments),
-                      commands=scored and len(self.channels(model)) > len(model.outputs))
+                      commands=scored and self.scores_commands)
 
     def residual(self, model, exp, effect=None, theta=None) -> np.ndarray:
         """The normalised residual of the replay on its :meth:`channels`."""
@@ -153,7 +159,7 @@ class ReplaySetup:
         recorded command carries the sensors' noise through the controller's gains (its
         derivative term's kd / h most), which the replay, reading the model, has not."""
         residual = normalised_residual(model, exp, simulated, self.channels(model))
-        if residual.shape[1] > len(model.outputs) and np.all(np.isfinite(residual[:, -1])):
+        if self.scores_commands and np.all(np.isfinite(residual[:, -1])):
             residual[:, -1] = savgol_filter(residual[:, -1],
                                             smoothing_window(exp, self.smoothing), 2)
         return residual
