@@ -26,7 +26,7 @@ from .export import exported, fixed_effects, read_document, write_export
 from .diagnose import (CONFIDENCE, HORIZONS, MIN_GAP_CLOSED, NO_VALID_REPLAY, RESAMPLES,
                        diagnose)
 from .models import MODELS, resolve_model
-from .replay import METHODS, pid_from_mapping
+from .replay import METHODS, controller_from_mapping
 from .report import write_diagnosis
 
 
@@ -74,11 +74,12 @@ def _diagnose(args) -> int:
             print(f"warning: --params {args.params}: {name} does not enter the {model.name} "
                   f"model's dynamics; its value changes nothing (sim2real models "
                   f"{model.name} lists what each parameter does).", file=sys.stderr)
-        controller = (pid_from_mapping(controller_map, model, f"--params {args.params}")
+        controller = (controller_from_mapping(controller_map, model,
+                                              f"--params {args.params}")
                       if controller_map else None)
         columns = _columns(args.columns)
-        extra = [controller.reference] if controller and controller.reference not in (
-            *model.inputs, *model.outputs) else []
+        extra = [name for name in (controller.reads if controller else ())
+                 if name not in (*model.inputs, *model.outputs)]
         train = _load(args.train, model, columns, extra)
         holdout = _load(args.holdout, model, columns, extra)
         if Path(args.train).resolve() == Path(args.holdout).resolve():

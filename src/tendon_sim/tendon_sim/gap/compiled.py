@@ -96,7 +96,9 @@ def _stage(rhs, x, u, q, tau, bias, code, joint, velocity, theta, memory, v):
 
 
 @njit(cache=True)
-def _input(code, theta, commands, i, h):
+def loop_input(code, theta, commands, i, h):
+    """The input effect ``code`` (1 saturation, 2 delay) on the loop's ``commands`` at
+    sample ``i`` (the commands up to ``i`` given), step ``h`` [s]."""
     if code == 1:
         return min(max(commands[i], -theta[0]), theta[0])
     if code == 2:
@@ -123,7 +125,6 @@ def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, bias, forc
     u_max], empty for no controller; ``commanded`` (m,), unless empty, gets the command
     the controller gave at each sample it drove."""
     m = u.shape[0]
-    dt = h / substeps
     tau = np.zeros(n_joints)
     for b in range(x0.shape[0]):
         x = x0[b].copy()
@@ -151,32 +152,79 @@ def run(rhs, outputs, x0, u, starts, steps, h, substeps, q, n_joints, bias, forc
                 commands[i] = command
                 if commanded.size > 0:
                     commanded[i] = command
-                u_now[pid_input] = _input(input_code, input_theta, commands, i, h)
-            for _ in range(substeps):
-                # Dahl's force over the step: its value half a step of travel ahead.
-                held = memory
-                if force_code == 3:
-                    held = _dahl(memory, 0.5 * dt * x[velocity], force_theta)
-                k1 = _stage(rhs, x, u_now, q, tau, bias, force_code, joint,
-                            velocity, force_theta, held, v)
-                k2 = _stage(rhs, x + 0.5 * dt * k1, u_now, q, tau, bias, force_code,
-                            joint, velocity, force_theta, held, v)
-                k3 = _stage(rhs, x + 0.5 * dt * k2, u_now, q, tau, bias, force_code,
-                            joint, velocity, force_theta, held, v)
-                k4 = _stage(rhs, x + dt * k3, u_now, q, tau, bias, force_code, joint,
-                            velocity, force_theta, held, v)
-                x_next = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-                if force_code == 3:
-                    memory = _dahl(memory, x_next[position] - x[position], force_theta)
-                x = x_next
+                u_now[pid_input] = loop_input(input_code, input_theta, commands, i, h)
+            x, memory = advance(rhs, x, u_now, h, substeps, q, tau, bias, force_code, joint,
+                                position, velocity, force_theta, v, memory)
             reading = outputs(x, q)
-            if sensor_code == 1:
-                step = sensor_theta[0]
-                reading[sensor_column] = step * math.floor(reading[sensor_column] / step + 0.5)
-            elif sensor_code == 2:
-                half = 0.5 * sensor_theta[0]
-                sensor_memory = min(max(sensor_memory, reading[sensor_column] - half),
-                                    reading[sensor_column] + half)
-                reading[sensor_column] = sensor_memory
+            sensor_memory = sense(sensor_code, sensor_theta, reading, sensor_column,
+                                  sensor_memory)
             simulated[i + 1] = reading
     return simulated
+
+
+@njit
+def advance(rhs, x, u_now, h, substeps, q, tau, bias, force_code, joint, position, velocity,
+            force_theta, v, memory):
+    """The state ``x`` (n,) and the force law's memory one sample step ``h`` on, in
+    ``substeps`` RK4 steps with ``u_now`` held (:func:`run` has the arguments)."""
+    dt = h / substeps
+    for _ in range(substeps):
+        # Dahl's force over the step: its value half a step of travel ahead.
+        held = memory
+        if force_code == 3:
+            held = _dahl(memory, 0.5 * dt * x[velocity], force_theta)
+        k1 = _stage(rhs, x, u_now, q, tau, bias, force_code, joint,
+                    velocity, force_theta, held, v)
+        k2 = _stage(rhs, x + 0.5 * dt * k1, u_now, q, tau, bias, force_code,
+                    joint, velocity, force_theta, held, v)
+        k3 = _stage(rhs, x + 0.5 * dt * k2, u_now, q, tau, bias, force_code,
+                    joint, velocity, force_theta, held, v)
+        k4 = _stage(rhs, x + dt * k3, u_now, q, tau, bias, force_code, joint,
+                    velocity, force_theta, held, v)
+        x_next = x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        if force_code == 3:
+            memory = _dahl(memory, x_next[position] - x[position], force_theta)
+        x = x_next
+    return x, memory
+
+
+@njit(cache=True)
+def sense(code, theta, reading, column, memory):
+    """The sensor effect on ``reading[column]``, in place: a quantizer (1) or a play (2,
+    whose ``memory`` is returned)."""
+    if code == 1:
+        step = theta[0]
+        reading[column] = step * math.floor(reading[column] / step + 0.5)
+    elif code == 2:
+        half = 0.5 * theta[0]
+        memory = min(max(memory, reading[column] - half), reading[column] + half)
+        reading[column] = memory
+    return memory
+
+
+_STEPPERS: dict = {}
+
+
+def stepper(rhs, outputs):
+    """A compiled sample step of the plant ``rhs`` / ``outputs`` for a loop driven from
+    Python (one call a sample): ``step(x, u_now, h, substeps, q, tau, bias, force_code,
+    joint, position, velocity, force_theta, v, memory, sensor_code, sensor_theta,
+    sensor_column, sensor_memory) -> (x, memory, reading, sensor_memory)``
+    (:func:`advance`, then :func:`sense` on the outputs). The model's functions are
+    compiled into it: passed from Python on every call, numba would type them anew each
+    time, which cost more than the step."""
+    key = (rhs, outputs)
+    if key not in _STEPPERS:
+        @njit
+        def step(x, u_now, h, substeps, q, tau, bias, force_code, joint, position, velocity,
+                 force_theta, v, memory, sensor_code, sensor_theta, sensor_column,
+                 sensor_memory):
+            x, memory = advance(rhs, x, u_now, h, substeps, q, tau, bias, force_code, joint,
+                                position, velocity, force_theta, v, memory)
+            reading = outputs(x, q)
+            sensor_memory = sense(sensor_code, sensor_theta, reading, sensor_column,
+                                  sensor_memory)
+            return x, memory, reading, sensor_memory
+
+        _STEPPERS[key] = step
+    return _STEPPERS[key]

@@ -248,5 +248,11 @@ def nominal_yaml(model) -> str:
         lines.append(f"  {field.name}: {value}    # [{quantity.unit}] {quantity.meaning}{note}")
     lines += ["# A closed-loop run: declare the controller that made it, e.g.",
               "# controller: {type: pid, reference: <column>, measured: <output>, "
-              "output: <input>, kp: ..., ki: ..., kd: ...}"]
+              "output: <input>, kp: ..., ki: ..., kd: ...}",
+              "# or any loop with reset() and update(measured, reference, dt) -> command:",
+              "# controller: {type: object, object: package.module:attr, parameters: {...},",
+              "#              measured: [<output>, ...], reference: [<column>, ...], "
+              "output: [<input>, ...]}",
+              "# (this project's: object: ubhand_control.core.replayed:JointControl, with the",
+              "# joint_control node's parameters)"]
     return "\n".join(lines) + "\n"

@@ -70,7 +70,7 @@ from scipy.signal import savgol_filter
 from .data import Experiment
 from .effects import Combination, Effect, library
 from .models import GapModel
-from .replay import (RATE_WINDOW, PidSpec, composable, effect_pairs, has_table_rates,
+from .replay import (RATE_WINDOW, ObjectSpec, PidSpec, composable, effect_pairs, has_table_rates,
                      measured_rates, replay, smoothing_window, stack)
 
 MIN_GAP_CLOSED = 0.1
@@ -122,7 +122,7 @@ REGIMES = ("velocity_reversal", "low_speed", "high_load", "slack", "input_satura
 class ReplaySetup:
     method: str
     horizon: float
-    controller: PidSpec | None = None
+    controller: PidSpec | ObjectSpec | None = None
     smoothing: float = RATE_WINDOW
     segments: tuple | None = None
     table_rates: bool = True
@@ -136,9 +136,9 @@ class ReplaySetup:
 
     def channels(self, model) -> tuple[str, ...]:
         """The signals a replay is scored on: the outputs, and when it
-        :attr:`scores_commands` the input the controller drives."""
+        :attr:`scores_commands` the inputs the controller drives."""
         if self.scores_commands:
-            return (*model.outputs, self.controller.output)
+            return (*model.outputs, *self.controller.drives)
         return tuple(model.outputs)
 
     def run(self, model, exp, effect=None, theta=None, scored: bool = False):
@@ -159,9 +159,12 @@ class ReplaySetup:
         recorded command carries the sensors' noise through the controller's gains (its
         derivative term's kd / h most), which the replay, reading the model, has not."""
         residual = normalised_residual(model, exp, simulated, self.channels(model))
-        if self.scores_commands and np.all(np.isfinite(residual[:, -1])):
-            residual[:, -1] = savgol_filter(residual[:, -1],
-                                            smoothing_window(exp, self.smoothing), 2)
+        if self.scores_commands:
+            driven = len(self.controller.drives)
+            commands = residual[:, -driven:]
+            if np.all(np.isfinite(commands)):
+                residual[:, -driven:] = savgol_filter(
+                    commands, smoothing_window(exp, self.smoothing), 2, axis=0)
         return residual
 
     def for_fitting(self, exp) -> "ReplaySetup":
@@ -257,8 +260,8 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
 
 
 def choose_replay(model: GapModel, train: Experiment, method: str, horizon: float | None,
-                  controller: PidSpec | None, holdout: Experiment | None = None
-                  ) -> ReplaySetup:
+                  controller: PidSpec | ObjectSpec | None,
+                  holdout: Experiment | None = None) -> ReplaySetup:
     """The replay ``method`` names, or for ``auto`` the one the module docstring says
     (open loop must hold on the holdout too: nothing is fitted in choosing). ``horizon``
     None: :func:`choose_horizon`."""
@@ -835,7 +838,8 @@ def _intervals(t: np.ndarray, mask: np.ndarray) -> list[list[float]]:
 def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
              horizon: float | None = None,
              progress: Callable[[str], None] = lambda message: None, method: str = "auto",
-             controller: PidSpec | None = None, effects: list[Effect] | None = None,
+             controller: PidSpec | ObjectSpec | None = None,
+             effects: list[Effect] | None = None,
              series: dict | None = None, jobs: int = 1, validation: float = VALIDATION
              ) -> dict:
     """The diagnosis as the ``diagnosis.json`` mapping (see the issue's fixed keys).

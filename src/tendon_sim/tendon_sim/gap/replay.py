@@ -9,14 +9,18 @@ input held over each sample step, split into the model's ``substeps`` (the plant
   their rates: the table's ``<output>_dot`` or a derivative, both smoothed over
   ``smoothing`` seconds) every ``horizon`` seconds, so a plant that integrates its input
   cannot drift away; the recorded inputs drive it in between.
-* ``closed_loop``: one segment; the declared controller (:class:`PidSpec`) computes the
-  input it names from a recorded reference and the simulated measurement, as the real
-  loop did; other inputs come from the recording. The commands it gave can be returned
-  beside the outputs (``commands``): under a stiff loop an effect hardly moves the
-  outputs and shows in the effort the loop had to spend instead.
+* ``closed_loop``: one segment; the declared controller computes the inputs it drives
+  from recorded references and the simulated measurement, as the real loop did; other
+  inputs come from the recording. The controller is the textbook PID (:class:`PidSpec`,
+  compiled) or any object with ``reset()`` and ``update(measured, reference, dt)``
+  (:class:`ObjectSpec`, ``package.module:attr``: a user's, or the project's own through
+  :mod:`ubhand_control.core.replayed`). The commands it gave can be returned beside the
+  outputs (``commands``): under a stiff loop an effect hardly moves the outputs and
+  shows in the effort the loop had to spend instead.
 """
 from __future__ import annotations
 
+import importlib
 import math
 from dataclasses import dataclass
 
@@ -32,6 +36,7 @@ from .models import GapModel
 
 METHODS = ("open_loop", "multiple_shooting", "closed_loop")
 RATE_WINDOW = 0.02    # [s]: default Savitzky-Golay window of the state that starts a segment
+TRIAL_STEP = 1e-3     # [s]: the step of the sample an object controller answers when declared
 
 
 @dataclass(frozen=True)
@@ -50,6 +55,62 @@ class PidSpec:
     u_min: float = -math.inf
     u_max: float = math.inf
 
+    @property
+    def drives(self) -> tuple[str, ...]:
+        """The model inputs the controller gives."""
+        return (self.output,)
+
+    @property
+    def reads(self) -> tuple[str, ...]:
+        """The recorded signals it follows, beside the measurement."""
+        return (self.reference,)
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """``controller: {type: object, object: package.module:attr, parameters: {...},
+    measured: [...], reference: [...], output: [...]}``: ``attr(**parameters)`` builds
+    the controller, one per replayed segment: an object with ``reset()`` and
+    ``update(measured, reference, dt) -> command``, where ``measured`` (n_measured,) is
+    the named outputs as the board reads them [SI], ``reference`` (n_reference,) the named
+    recorded signals at that sample, ``dt`` the sample step [s], and ``command``
+    (n_output,) the named inputs until the next sample. It must read no clock: the
+    replay calls it on recorded time, once a sample, between steps of the compiled plant
+    (a built-in model) or of the Python loop."""
+
+    target: str
+    measured: tuple[str, ...]
+    reference: tuple[str, ...]
+    output: tuple[str, ...]
+    parameters: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def drives(self) -> tuple[str, ...]:
+        return self.output
+
+    @property
+    def reads(self) -> tuple[str, ...]:
+        return self.reference
+
+    def build(self):
+        """A new controller, reset."""
+        controller = load_object(self.target, "controller.object")(**dict(self.parameters))
+        controller.reset()
+        return controller
+
+
+def load_object(target: str, source: str):
+    """``package.module:attr`` imported."""
+    module, _, attr = target.partition(":")
+    if not module or not attr:
+        raise ConfigError(f"{source} {target!r} is not package.module:attr. Fix: name the "
+                          f"module and the attribute, e.g. my_rig.control:PositionLoop.")
+    try:
+        return getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError) as error:
+        raise ConfigError(f"{source} {target!r}: cannot load it ({error}). Fix: give "
+                          f"package.module:attr of something importable from here.") from None
+
 
 PID_SCHEMA = {
     "type": Field("str", choices=("pid",)),
@@ -60,8 +121,54 @@ PID_SCHEMA = {
 }
 
 
+OBJECT_SCHEMA = {
+    "type": Field("str", choices=("object",)), "object": Field("str"),
+    "measured": Field("str_list"), "reference": Field("str_list", default=[]),
+    "output": Field("str_list"),
+}
+
+
+def controller_from_mapping(values, model: GapModel, source: str) -> "PidSpec | ObjectSpec":
+    """Validate a ``controller`` mapping against the model's signal names; an object
+    controller is built once, so that a wrong target or parameter shows here."""
+    if not isinstance(values, dict) or values.get("type") != "object":
+        return pid_from_mapping(values, model, source)
+    values = dict(values)
+    parameters = values.pop("parameters", None) or {}
+    if not isinstance(parameters, dict) or not all(isinstance(k, str) for k in parameters):
+        raise ConfigError(f"{source}: controller.parameters: expected a mapping of the "
+                          f"constructor's keyword arguments to values, got {parameters!r}.")
+    config = validate(source, values, OBJECT_SCHEMA)
+    for key, names, kind in (("measured", model.outputs, "output"),
+                             ("output", model.inputs, "input")):
+        for name in config[key]:
+            if name not in names:
+                raise ConfigError(f"{source}: controller.{key} {name!r} is not an {kind} "
+                                  f"of model {model.name} {list(names)}.")
+    if len(set(config["output"])) != len(config["output"]) or not config["output"]:
+        raise ConfigError(f"{source}: controller.output {config['output']}: expected one or "
+                          f"more different inputs of model {model.name}.")
+    spec = ObjectSpec(config["object"], tuple(config["measured"]), tuple(config["reference"]),
+                      tuple(config["output"]), tuple(sorted(parameters.items())))
+    try:
+        command = np.asarray(spec.build().update(np.zeros(len(spec.measured)),
+                                                 np.zeros(len(spec.reference)), TRIAL_STEP))
+    except ConfigError:
+        raise
+    except Exception as error:    # a user's code: whatever it raises is a refusal
+        raise ConfigError(f"{source}: controller.object {spec.target} (parameters "
+                          f"{dict(spec.parameters)}) failed to build or to answer a first "
+                          f"sample of zeros: {error}") from None
+    if command.shape != (len(spec.output),):
+        raise ConfigError(f"{source}: controller.object {spec.target} answers a sample with "
+                          f"{command.size} values; controller.output names "
+                          f"{len(spec.output)} ({', '.join(spec.output)}). Fix one of them.")
+    return spec
+
+
 def pid_from_mapping(values, model: GapModel, source: str) -> PidSpec:
-    """Validate a ``controller`` mapping against the model's signal names."""
+    """Validate a ``controller: {type: pid, ...}`` mapping against the model's signal
+    names."""
     config = validate(source, values, PID_SCHEMA)
     config.pop("type")
     if config["measured"] not in model.outputs:
@@ -153,7 +260,7 @@ def smoothed_outputs(model: GapModel, exp: Experiment, smoothing: float = RATE_W
 
 def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
            horizon: float = 0.5, effect: Effect | None = None, theta=None,
-           controller: PidSpec | None = None, engine: str = "compiled",
+           controller: "PidSpec | ObjectSpec | None" = None, engine: str = "compiled",
            smoothing: float = RATE_WINDOW, segments=None, table_rates: bool = True,
            commands: bool = False, board=None) -> np.ndarray:
     """Outputs simulated by ``method``, shape (m, n_outputs); each segment's first sample
@@ -161,10 +268,11 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     :func:`measured_rates`). ``segments`` (indices into the multiple-shooting segments)
     replays only those; the others' samples stay the measurement. ``engine`` "compiled"
     runs a built-in model's compiled loop (:mod:`.compiled`), "python" the loop below,
-    which any model of the protocol can use. ``commands`` with a ``controller``: one
-    more column, the command the controller gave at each sample (before any effect on
-    its input acts; the last sample's, which drives nothing, is the recorded one),
-    shape (m, n_outputs + 1). ``board(readings, index)``, python engine only: what a
+    which any model of the protocol can use. ``commands`` with a ``controller``:
+    a column more for each input it drives, the command it gave at each sample (before
+    any effect on that input acts; the last sample's, which drives nothing, is the
+    recorded one), shape (m, n_outputs + n_driven). ``board(readings, index)``, python
+    engine only: what a
     board reads of the outputs (B, n_outputs) at samples ``index`` (B,), noise and
     quantization, which the controller then sees and the replay returns (a rig made
     from the model, as the blind benchmark makes its closed-loop runs)."""
@@ -179,13 +287,14 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     for part, values in pairs:
         if part.kind == "parameter":
             params = part.apply(values, params)
-    loop_column = model.inputs.index(controller.output) if controller is not None else None
+    loop_columns = ([model.inputs.index(name) for name in controller.drives]
+                    if controller is not None else [])
     in_loop = None
     for part, values in pairs:
         if part.kind != "input":
             continue
         column = model.inputs.index(part.location)
-        if column == loop_column:
+        if column in loop_columns:
             in_loop = (part, values)
         else:
             u[:, column] = part.apply(values, u[:, column], t)
@@ -221,21 +330,31 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
         memories.append(part.memory(values, history[:, model.joints[part.location].position]
                                     )[starts])
     # The recorded command where the loop gives none (the last sample).
-    commanded = (u[:, loop_column].copy() if commands and controller is not None
+    commanded = (u[:, loop_columns].copy() if commands and controller is not None
                  else None)
     if board is not None and engine != "python":
         raise ValueError("a board reading the outputs needs engine='python'")
     if getattr(model, "compiled", None) is not None and engine == "compiled":
+        if isinstance(controller, ObjectSpec):
+            simulated = _run_stepped(model, params, u, y, x, starts, steps, h, forces,
+                                     memories, sensors, in_loop, controller, exp, commanded)
+            return simulated if commanded is None else np.column_stack([simulated, commanded])
+        recorded = None if commanded is None else np.ascontiguousarray(commanded[:, 0])
         simulated = _run_compiled(model, params, u, y, x, starts, steps, h, forces,
-                                  memories, sensors, in_loop, controller, exp, commanded)
-        return simulated if commanded is None else np.column_stack([simulated, commanded])
+                                  memories, sensors, in_loop, controller, exp, recorded)
+        return simulated if recorded is None else np.column_stack([simulated, recorded])
     applied = [JointForce(model, part, values, params, memory)
                for (part, values), memory in zip(forces, memories)]
     sensor_columns = [model.outputs.index(part.location) for part, _ in sensors]
     sensor_memories = [part.memory(values, y[starts, column], None)
                        for (part, values), column in zip(sensors, sensor_columns)]
-    loop = _Pid(controller, model, exp, starts) if controller is not None else None
+    if isinstance(controller, ObjectSpec):
+        loop = _ObjectLoop(controller, model, exp, starts)
+    else:
+        loop = _Pid(controller, model, exp, starts) if controller is not None else None
     history = _InputHistory(*in_loop, t) if in_loop is not None else None
+    delayed = (controller.drives.index(in_loop[0].location) if in_loop is not None
+               else None)
 
     simulated = y.copy()
     reading = y[starts].copy()
@@ -246,10 +365,13 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
             break
         u_now = u[np.minimum(index, m - 1)].copy()
         if loop is not None:
-            command = loop.command(index, reading)
+            command = loop.command(index, reading)         # (B, n_driven)
             if commanded is not None:
                 commanded[index[live]] = command[live]
-            u_now[:, loop_column] = history.applied(index, command) if history else command
+            if history is not None:
+                command = command.copy()
+                command[:, delayed] = history.applied(index, command[:, delayed])
+            u_now[:, loop_columns] = command
         x = advance(model, params, applied, x, u_now, h)
         out = np.array(model.output(x, params), dtype=float)
         for k, ((part, values), column) in enumerate(zip(sensors, sensor_columns)):
@@ -298,7 +420,7 @@ def effect_pairs(effect, theta) -> list[tuple[Effect, np.ndarray]]:
     return [(effect, np.asarray(theta, dtype=float))]
 
 
-def composable(effects, controller: "PidSpec | None" = None) -> str:
+def composable(effects, controller: "PidSpec | ObjectSpec | None" = None) -> str:
     """Why a replay cannot run ``effects`` together ('' when it can): each at most once;
     besides constant offsets, at most one force (the compiled loop has one force law);
     one sensor effect; one effect on the input a declared controller drives."""
@@ -314,8 +436,9 @@ def composable(effects, controller: "PidSpec | None" = None) -> str:
     if sum(e.kind == "sensor" for e in effects) > 1:
         return "two sensor effects: a replay passes the outputs through one"
     if controller is not None and sum(
-            e.kind == "input" and e.location == controller.output for e in effects) > 1:
-        return f"two effects on {controller.output}, the input the controller drives"
+            e.kind == "input" and e.location in controller.drives for e in effects) > 1:
+        return (f"two effects on the inputs the controller drives "
+                f"({', '.join(controller.drives)}): a replay applies one")
     return ""
 
 
@@ -375,6 +498,34 @@ class _Pid:
         command = np.clip(unclipped, s.u_min, s.u_max)
         self.integral = np.where(command == unclipped, self.integral + error * self.h,
                                  self.integral)
+        return command[:, None]
+
+
+class _ObjectLoop:
+    """An :class:`ObjectSpec` controller per segment, reading the simulated measurement."""
+
+    def __init__(self, spec: ObjectSpec, model: GapModel, exp: Experiment, starts):
+        self.spec, self.h = spec, exp.dt
+        self.controllers = [spec.build() for _ in starts]
+        self.columns = [model.outputs.index(name) for name in spec.measured]
+        self.reference = (stack(exp, spec.reference) if spec.reference
+                          else np.zeros((len(exp.t), 0)))
+        self.last = len(exp.t) - 1
+
+    def command(self, index, reading):
+        """The commands (B, n_output) at samples ``index`` (B,) for ``reading`` (B,
+        n_outputs), one segment's controller each."""
+        return np.stack([self.command_one(b, i, reading[b]) for b, i in enumerate(index)])
+
+    def command_one(self, segment: int, index: int, reading) -> np.ndarray:
+        """Segment ``segment``'s command (n_output,) at sample ``index``."""
+        command = np.asarray(self.controllers[segment].update(
+            reading[self.columns], self.reference[min(index, self.last)].copy(), self.h),
+            dtype=float)
+        if command.shape != (len(self.spec.output),):
+            raise ValueError(f"controller {self.spec.target} returned a command of shape "
+                             f"{command.shape}; expected ({len(self.spec.output)},), one "
+                             f"value for each of {list(self.spec.output)}")
         return command
 
 
@@ -398,23 +549,63 @@ class _InputHistory:
 _EMPTY = np.zeros(0)
 
 
+@dataclass(frozen=True)
+class _CompiledPlant:
+    """A built-in model's compiled loop's view of the plant and its effects: the force
+    law, the offsets as a bias, the sensor effect (:func:`.compiled.run`'s arguments)."""
+
+    rhs: object
+    outputs: object
+    q: np.ndarray
+    substeps: int
+    n_joints: int
+    bias: np.ndarray
+    force_code: int
+    joint: int
+    position: int
+    velocity: int
+    force_theta: np.ndarray
+    constants: np.ndarray
+    memory0: np.ndarray
+    sensor_code: int
+    sensor_column: int
+    sensor_theta: np.ndarray
+    pad_inputs: int
+
+    @classmethod
+    def of(cls, model, params, forces, memories, sensors) -> "_CompiledPlant":
+        code = model.compiled
+        names = list(model.joints)
+        bias = np.zeros(len(names))
+        law, memory0 = None, None
+        for (part, values), memory in zip(forces, memories):
+            if part.name == "offset":
+                bias[names.index(part.location)] += values[0]
+            else:
+                law, memory0 = (part, values), memory
+        joint = model.joints[law[0].location] if law else None
+        sensor = sensors[0] if sensors else None
+        return cls(
+            code.rhs, code.outputs, code.pack(params), int(model.substeps), len(names), bias,
+            compiled.FORCE_CODES[law[0].name] if law else 0,
+            names.index(law[0].location) if law else 0,
+            joint.position if joint else 0, joint.velocity if joint else 0,
+            np.asarray(law[1], dtype=float) if law else _EMPTY,
+            np.array(law[0].constants if law and law[0].constants else (1.0, 0.0)),
+            np.ascontiguousarray(memory0, dtype=float) if memory0 is not None else _EMPTY,
+            compiled.SENSOR_CODES[sensor[0].name] if sensor else 0,
+            model.outputs.index(sensor[0].location) if sensor else 0,
+            np.asarray(sensor[1], dtype=float) if sensor else _EMPTY, code.pad_inputs)
+
+    def padded(self, u: np.ndarray) -> np.ndarray:
+        if self.pad_inputs:
+            u = np.concatenate([u, np.zeros((len(u), self.pad_inputs))], axis=1)
+        return np.ascontiguousarray(u, dtype=float)
+
+
 def _run_compiled(model, params, u, y, x0, starts, steps, h, forces, memories, sensors,
                   in_loop, controller, exp, commanded=None):
-    code = model.compiled
-    if code.pad_inputs:
-        u = np.concatenate([u, np.zeros((len(u), code.pad_inputs))], axis=1)
-    names = list(model.joints)
-    bias = np.zeros(len(names))
-    law, memory0 = None, None
-    for (part, values), memory in zip(forces, memories):
-        if part.name == "offset":
-            bias[names.index(part.location)] += values[0]
-        else:
-            law, memory0 = (part, values), memory
-    force_code = compiled.FORCE_CODES[law[0].name] if law else 0
-    joint = model.joints[law[0].location] if law else None
-    sensor = sensors[0] if sensors else None
-    sensor_code = compiled.SENSOR_CODES[sensor[0].name] if sensor else 0
+    plant = _CompiledPlant.of(model, params, forces, memories, sensors)
     input_code = compiled.INPUT_CODES[in_loop[0].name] if in_loop else 0
     if controller is not None:
         s = controller
@@ -424,19 +615,53 @@ def _run_compiled(model, params, u, y, x0, starts, steps, h, forces, memories, s
         pid_input, pid_measured = model.inputs.index(s.output), model.outputs.index(s.measured)
     else:
         pid, reference, pid_input, pid_measured = _EMPTY, _EMPTY, 0, 0
+    p = plant
     return compiled.run(
-        code.rhs, code.outputs, np.ascontiguousarray(x0, dtype=float),
-        np.ascontiguousarray(u, dtype=float), starts.astype(np.int64), int(steps), float(h),
-        int(model.substeps),
-        code.pack(params), len(model.joints), bias, force_code,
-        names.index(law[0].location) if law else 0,
-        joint.position if joint else 0, joint.velocity if joint else 0,
-        np.asarray(law[1], dtype=float) if law else _EMPTY,
-        np.array(law[0].constants if law and law[0].constants else (1.0, 0.0)),
-        np.ascontiguousarray(memory0, dtype=float) if memory0 is not None else _EMPTY,
-        sensor_code, model.outputs.index(sensor[0].location) if sensor else 0,
-        np.asarray(sensor[1], dtype=float) if sensor else _EMPTY,
+        p.rhs, p.outputs, np.ascontiguousarray(x0, dtype=float), p.padded(u),
+        starts.astype(np.int64), int(steps), float(h), p.substeps, p.q, p.n_joints, p.bias,
+        p.force_code, p.joint, p.position, p.velocity, p.force_theta, p.constants, p.memory0,
+        p.sensor_code, p.sensor_column, p.sensor_theta,
         np.ascontiguousarray(y[starts], dtype=float),
         np.array(y, dtype=float), pid, reference, pid_input, pid_measured, input_code,
         np.asarray(in_loop[1], dtype=float) if in_loop else _EMPTY,
         commanded if commanded is not None else _EMPTY)
+
+
+def _run_stepped(model, params, u, y, x0, starts, steps, h, forces, memories, sensors,
+                 in_loop, controller, exp, commanded=None):
+    """:func:`_run_compiled` for an :class:`ObjectSpec` controller: the compiled plant
+    advanced one sample at a time, the controller called in between."""
+    p = _CompiledPlant.of(model, params, forces, memories, sensors)
+    u = p.padded(u)
+    m = len(u)
+    simulated = np.array(y, dtype=float)
+    loop = _ObjectLoop(controller, model, exp, starts)
+    columns = [model.inputs.index(name) for name in controller.drives]
+    delayed = controller.drives.index(in_loop[0].location) if in_loop else None
+    input_code = compiled.INPUT_CODES[in_loop[0].name] if in_loop else 0
+    input_theta = np.asarray(in_loop[1], dtype=float) if in_loop else _EMPTY
+    tau = np.zeros(p.n_joints)
+    step = compiled.stepper(p.rhs, p.outputs)
+    h = float(h)
+    for b, start in enumerate(starts):
+        x = np.ascontiguousarray(x0[b], dtype=float)
+        memory = p.memory0[b] if p.memory0.size else 0.0
+        reading = simulated[start].copy()
+        sensor_memory = reading[p.sensor_column] if p.sensor_code else 0.0
+        history = np.zeros(m)
+        for i in range(start, min(start + steps, m - 1)):
+            command = loop.command_one(b, i, reading)
+            if commanded is not None:
+                commanded[i] = command
+            u_now = u[i].copy()
+            u_now[columns] = command
+            if delayed is not None:
+                history[i] = command[delayed]
+                u_now[columns[delayed]] = compiled.loop_input(input_code, input_theta,
+                                                              history, i, h)
+            x, memory, reading, sensor_memory = step(
+                x, u_now, h, p.substeps, p.q, tau, p.bias, p.force_code, p.joint, p.position,
+                p.velocity, p.force_theta, p.constants, memory, p.sensor_code, p.sensor_theta,
+                p.sensor_column, sensor_memory)
+            simulated[i + 1] = reading
+    return simulated
