@@ -203,9 +203,13 @@ def cpu_summary(cpu: dict, samples_per_s: float) -> dict:
     simulated_ms = samples_per_s * cpu["span_s"]
     rows = {name: {"cpu_ms_per_simulated_ms": 1e3 * seconds / simulated_ms,
                    "cores": seconds / cpu["span_s"]} for name, seconds in cpu["processes"].items()}
+    # /proc/stat's busy time can fall below what the processes' own counters add up to
+    # (seen once: 0.26 cores beside processes of 1.21); such a total is left out (None).
+    consistent = cpu["machine_s"] >= sum(cpu["processes"].values())
     rows["machine (all processes)"] = {
-        "cpu_ms_per_simulated_ms": 1e3 * cpu["machine_s"] / simulated_ms,
-        "cores": cpu["machine_s"] / cpu["span_s"]}
+        "cpu_ms_per_simulated_ms": (1e3 * cpu["machine_s"] / simulated_ms if consistent
+                                    else None),
+        "cores": cpu["machine_s"] / cpu["span_s"] if consistent else None}
     rows["stolen by the host (steal)"] = {
         "cpu_ms_per_simulated_ms": 1e3 * cpu["stolen_s"] / simulated_ms,
         "cores": cpu["stolen_s"] / cpu["span_s"]}
@@ -447,7 +451,10 @@ def main(argv=None) -> int:
     print(f"soak ({command})")
     print(f"\n{'process':24s} {'CPU ms / sim ms':>16s} {'cores':>6s}")
     for name, row in results["cpu"].items():
-        print(f"{name:24s} {row['cpu_ms_per_simulated_ms']:16.3f} {row['cores']:6.2f}")
+        if row["cores"] is None:
+            print(f"{name:24s} {'n/a':>16s} {'n/a':>6s}  (/proc/stat below the processes' sum)")
+        else:
+            print(f"{name:24s} {row['cpu_ms_per_simulated_ms']:16.3f} {row['cores']:6.2f}")
     print(f"\n{'process':16s} {'RSS 1 min MiB':>14s} {'RSS end MiB':>12s} {'MiB/min':>8s}")
     for name, row in results["memory"].items():
         print(f"{name:16s} {row['rss_after_1_min_mib']:14.1f} {row['rss_end_mib']:12.1f} "

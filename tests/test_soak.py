@@ -68,3 +68,21 @@ def test_only_heartbeats_missed_once_the_outputs_are_enabled_count_against_the_b
     assert summary["gap_max_ms"] == pytest.approx(346.0, abs=0.5)
     never = heartbeat_summary({"heartbeats": beats, "enable": [(0.5, False)]})
     assert never["missed_after_enable"] == 0
+
+
+def test_a_machine_total_below_its_processes_own_sum_is_not_reported():
+    """/proc/stat once gave 0.26 busy cores while the graph's processes' own counters added
+    up to 1.21: an impossible total is left out, a possible one kept."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from soak import cpu_summary
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    cpu = {"span_s": 60.0, "stolen_s": 0.0, "processes": {"chain": 26.0, "supervisor": 19.0}}
+    undercounted = cpu_summary({**cpu, "machine_s": 15.8}, 1000.0)
+    assert undercounted["machine (all processes)"] == {"cpu_ms_per_simulated_ms": None,
+                                                       "cores": None}
+    assert undercounted["chain"]["cores"] == pytest.approx(26.0 / 60.0)
+    counted = cpu_summary({**cpu, "machine_s": 96.0}, 1000.0)
+    assert counted["machine (all processes)"]["cores"] == pytest.approx(1.6)
+    assert counted["machine (all processes)"]["cpu_ms_per_simulated_ms"] == pytest.approx(1.6)
