@@ -26,6 +26,7 @@ from .export import exported, fixed_effects, read_document, write_export
 from .diagnose import (CONFIDENCE, HORIZONS, MIN_GAP_CLOSED, NO_VALID_REPLAY, RESAMPLES,
                        diagnose)
 from .models import MODELS, resolve_model
+from .recorded import recorded_controller
 from .replay import METHODS, controller_from_mapping
 from .report import write_diagnosis
 
@@ -54,10 +55,14 @@ def _params(path: str | None, model_name: str) -> tuple[dict, dict | None, dict]
     return dict(data.get("params") or {}), data.get("controller") or None, data
 
 
+def _is_recording(path: str) -> bool:
+    return path.endswith(".mcap") or Path(path).is_dir()
+
+
 def _load(path: str, model, columns: dict, extra: list[str]):
     names = [*model.inputs, *model.outputs, *extra]
     rates = [f"{name}_dot" for name in model.outputs]
-    if path.endswith(".mcap") or Path(path).is_dir():
+    if _is_recording(path):
         sources = {**getattr(model, "recording", {}), **columns}
         return load_mcap(path, names, sources, optional=[r for r in rates if r in sources])
     return load_csv(path, names, columns, optional=rates)
@@ -74,10 +79,18 @@ def _diagnose(args) -> int:
             print(f"warning: --params {args.params}: {name} does not enter the {model.name} "
                   f"model's dynamics; its value changes nothing (sim2real models "
                   f"{model.name} lists what each parameter does).", file=sys.stderr)
+        columns = _columns(args.columns)
+        if controller_map == {"type": "recorded"}:
+            if not all(_is_recording(path) for path in (args.train, args.holdout)):
+                raise ConfigError(f"--params {args.params}: controller: {{type: recorded}} "
+                                  f"replays the controller a recording of the graph was "
+                                  f"made with; TRAIN and --holdout must be recordings "
+                                  f"(.mcap or bag folders). Fix: declare the controller.")
+            controller_map, set_points = recorded_controller(model, args.train, args.holdout)
+            columns = {**set_points, **columns}
         controller = (controller_from_mapping(controller_map, model,
                                               f"--params {args.params}")
                       if controller_map else None)
-        columns = _columns(args.columns)
         extra = [name for name in (controller.reads if controller else ())
                  if name not in (*model.inputs, *model.outputs)]
         train = _load(args.train, model, columns, extra)
@@ -89,6 +102,8 @@ def _diagnose(args) -> int:
         if args.horizon is not None and not args.horizon > 0.0:
             raise ConfigError(f"--horizon {args.horizon}: expected a positive number of "
                               f"seconds, or leave it out to have it chosen.")
+        if args.jobs < 1:
+            raise ConfigError(f"--jobs {args.jobs}: expected at least 1 process.")
         if args.replay == "closed_loop" and controller is None:
             raise ConfigError("--replay closed_loop needs a controller in --params.")
     except (ConfigError, DataError) as error:
@@ -97,7 +112,8 @@ def _diagnose(args) -> int:
     series = {}
     result = diagnose(model, train, holdout, args.horizon,
                       progress=lambda message: print(message, file=sys.stderr),
-                      method=args.replay, controller=controller, series=series)
+                      method=args.replay, controller=controller, series=series,
+                      jobs=args.jobs)
     written = write_diagnosis(result, series, Path(args.out))
     refused = result["verdict"]["effect"] == NO_VALID_REPLAY
     if args.export and not refused:
@@ -244,7 +260,9 @@ def main(argv=None) -> int:
                           + ") or package.module:attr of your own")
     run.add_argument("--params", default=None,
                      help="YAML {model, params: {...}, controller}, or a corrected model "
-                          "written by --export (its effects are then part of the nominal)")
+                          "written by --export (its effects are then part of the nominal); "
+                          "controller: {type: recorded} replays a graph recording through "
+                          "the joint control it was made with")
     run.add_argument("--export", default=None, metavar="FILE",
                      help="write the nominal plus the effects found as a corrected model: "
                           "the plant node's reality_file, and a --params for a new diagnosis")
@@ -258,6 +276,8 @@ def main(argv=None) -> int:
                             "and whose error grows no faster than an unmodelled force's)")
     run.add_argument("--replay", default="auto", choices=("auto", *METHODS),
                      help="replay method (default: %(default)s: chosen from the data)")
+    run.add_argument("--jobs", type=int, default=1,
+                     help="processes the candidates are fitted in (default: %(default)s)")
     bench = commands.add_parser("benchmark", help="blind benchmark on simulated cases")
     bench.add_argument("--cases", type=int, default=40)
     bench.add_argument("--seed", type=int, default=1)

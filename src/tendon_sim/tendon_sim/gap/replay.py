@@ -508,6 +508,7 @@ class _ObjectLoop:
         self.spec, self.h = spec, exp.dt
         self.controllers = [spec.build() for _ in starts]
         self.columns = [model.outputs.index(name) for name in spec.measured]
+        # This loop's own copy: a row handed to a controller is never read again.
         self.reference = (stack(exp, spec.reference) if spec.reference
                           else np.zeros((len(exp.t), 0)))
         self.last = len(exp.t) - 1
@@ -520,7 +521,7 @@ class _ObjectLoop:
     def command_one(self, segment: int, index: int, reading) -> np.ndarray:
         """Segment ``segment``'s command (n_output,) at sample ``index``."""
         command = np.asarray(self.controllers[segment].update(
-            reading[self.columns], self.reference[min(index, self.last)].copy(), self.h),
+            reading[self.columns], self.reference[min(index, self.last)], self.h),
             dtype=float)
         if command.shape != (len(self.spec.output),):
             raise ValueError(f"controller {self.spec.target} returned a command of shape "
