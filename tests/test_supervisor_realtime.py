@@ -356,3 +356,36 @@ def test_a_graph_gone_silent_is_judged_at_the_wall_clock_after_the_delivery_allo
             assert not graph.supervisor.watchdog.enabled
     finally:
         graph.close()
+
+
+def test_a_supervisor_behind_its_queue_is_no_graph_gone_silent():
+    """Messages wait in the supervisor's readers, stamped longer ago than their timeout
+    plus the allowance (0 here): a supervisor kept from its queue, as on a machine that
+    gives it no CPU for a while. Its wall-clock check, which judges a graph gone silent,
+    takes them instead and judges them at their stamps: no fault. With the readers
+    empty, the same check finds the silence."""
+    graph = Tasks([Parameter("timeouts", value=[0.5, 0.5, 0.5, 0.5]),
+                   Parameter("late_tolerance", value=LATE_TOLERANCE),
+                   Parameter("delivery_allowance", value=0.0),
+                   Parameter("check_period", value=30.0)])
+    try:
+        supervisor, watchdog = graph.supervisor, graph.supervisor.watchdog
+        for _ in range(8):
+            graph.sample()
+        assert graph.spin_until(lambda: watchdog.armed, 5.0) and watchdog.fault is None
+        heard = watchdog.streams["motor_states"].count
+        for _ in range(5):                       # 1 ms apart, none taken
+            stamp = supervisor.get_clock().now().to_msg()
+            graph._publish("motor_states", stamp, **SAMPLE_FIELDS["motor_states"])
+            graph._publish("motor_command", stamp, **SAMPLE_FIELDS["motor_command"])
+            time.sleep(0.001)
+        time.sleep(2.0)           # past the 0.5 s timeout; ample for the messages to arrive
+        supervisor._check()       # the check timer, twice, before any message is taken
+        supervisor._check()
+        assert watchdog.fault is None, watchdog.fault
+        assert watchdog.streams["motor_states"].count == heard + 5
+        supervisor._check()
+        supervisor._check()
+        assert watchdog.fault is not None and watchdog.fault.reason.startswith("silent for")
+    finally:
+        graph.close()

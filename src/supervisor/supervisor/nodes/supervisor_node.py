@@ -38,8 +38,9 @@ thus means behind the newest sample (a joint control task answering an old one),
 stream stamped slower than its period; a bridge late against the wall clock reports it
 itself (``timing_reporters``). The wall clock judges only a graph gone silent
 altogether: checked every ``check_period`` once no message has come for as long, a
-silence latches when a second check in a row still sees it (the first may be this
-process's own delay, with messages waiting in its queue), and it too is judged
+silence latches when a second check in a row still sees it and the readers hold no
+message (messages waiting there mean this process is behind on its queue, not that
+the graph is silent: they are taken and judged at their stamps), and it too is judged
 ``delivery_allowance`` back from the wall clock: the 1 kHz streams come through the
 chain's relay process (:mod:`node_support.relay`), which the machine may keep from
 running for tens of ms while the chain itself keeps time. A stopped chain shows in its
@@ -375,23 +376,36 @@ class SupervisorNode(Node):
         backlog = [(stamp, self._stream_order[name], name, msg)]
         newest = stamp * 1e-9 if self._present is None else max(self._present, stamp * 1e-9)
         if any(other != name for other in self.watchdog.silent(newest, skewed=False)):
-            for other, subscription in self._stream_readers.items():
-                for _ in range(REALTIME_READER_DEPTH):
-                    with subscription.handle:
-                        waiting = subscription.handle.take_message(subscription.msg_type,
-                                                                    subscription.raw)
-                    if waiting is None:
-                        break
-                    message = waiting[0]
-                    taken = stamp_nanoseconds(message.header.stamp)
-                    backlog.append((taken, self._stream_order[other], other, message))
-                    if taken > stamp:
-                        # Up to this message's stamp only: the readers are taken one
-                        # after another while messages keep coming, and the one taken
-                        # last would otherwise run ahead of the others by the time the
-                        # others took (measured: 5-10 samples), which makes those late.
-                        break
-            backlog.sort(key=lambda entry: entry[:2])
+            backlog += self._waiting(up_to=stamp)
+        self._judge_in_order(backlog)
+
+    def _waiting(self, up_to: int | None = None) -> list:
+        """The messages waiting in the stream readers, taken: (stamp [ns], order in
+        'streams', stream, message), from each reader up to its first message stamped
+        after ``up_to`` [ns] (None: all)."""
+        taken_messages = []
+        for name, subscription in self._stream_readers.items():
+            for _ in range(REALTIME_READER_DEPTH):
+                with subscription.handle:
+                    waiting = subscription.handle.take_message(subscription.msg_type,
+                                                                subscription.raw)
+                if waiting is None:
+                    break
+                message = waiting[0]
+                taken = stamp_nanoseconds(message.header.stamp)
+                taken_messages.append((taken, self._stream_order[name], name, message))
+                if up_to is not None and taken > up_to:
+                    # Up to this message's stamp only: the readers are taken one after
+                    # another while messages keep coming, and the one taken last would
+                    # otherwise run ahead of the others by the time the others took
+                    # (measured: 5-10 samples), which makes those late.
+                    break
+        return taken_messages
+
+    def _judge_in_order(self, backlog: list) -> None:
+        """Realtime: each of ``backlog`` (:meth:`_waiting`'s entries) heard and judged,
+        in the samples' order."""
+        backlog.sort(key=lambda entry: entry[:2])
         for stamp, _, stream, message in backlog:
             # At once, not at the next check: this message may make its stream late.
             if self._take(stream, message, stamp):
@@ -510,9 +524,15 @@ class SupervisorNode(Node):
 
     def _check(self) -> None:
         """Wall clock, realtime: no message for ``check_period``. The first check after
-        the last message only suspects a silence (module docstring); the next judges it."""
+        the last message only suspects a silence (module docstring); the next judges it,
+        unless messages wait in the readers: then this process is behind on its queue
+        and the graph is not silent, and they are judged at their stamps instead."""
         if not self._silence_suspected:
             self._silence_suspected = True
+            return
+        waiting = self._waiting()
+        if waiting:
+            self._judge_in_order(waiting)
             return
         self.watchdog.check(self._wall_judgement())
         self._publish_enable()
