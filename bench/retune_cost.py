@@ -24,17 +24,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def _values(config: str) -> dict:
     """joint_control's validated configuration from a parameters file."""
+    from ubhand_control.core.controllers import flat_parameters
     from ubhand_control.nodes.joint_control_node import SCHEMA
     from ubhand_description.core.validation import validate
 
     params = yaml.safe_load((ROOT / config).read_text())["joint_control"]["ros__parameters"]
-    flat = {}
-    for key, value in params.items():
-        if isinstance(value, dict):
-            flat.update({f"{key}.{k}": v for k, v in value.items()})
-        else:
-            flat[key] = value
-    return validate(config, flat, SCHEMA)
+    return validate(config, flat_parameters(params), SCHEMA)
 
 
 def _times_ms(build, repeat: int, before=lambda: None) -> dict:

@@ -434,6 +434,18 @@ def parameter_schema() -> dict[str, Field]:
     return schema
 
 
+def flat_parameters(parameters: Mapping[str, Any]) -> dict[str, Any]:
+    """A parameters YAML's nested groups (``actuator_pid: {kp: ...}``) under the names the
+    node declares (``actuator_pid.kp``); the common ones as they are."""
+    flat = {}
+    for key, value in parameters.items():
+        if isinstance(value, Mapping):
+            flat.update({f"{key}.{name}": v for name, v in value.items()})
+        else:
+            flat[key] = value
+    return flat
+
+
 def check_group_names(source: str, names) -> None:
     """Refuse a kind's parameter given without its group, naming the groups it is in.
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from ubhand_description.core.validation import ConfigError, validate
 
-from .controllers import build, check_group_names, parameter_schema
+from .controllers import build, check_group_names, flat_parameters, parameter_schema
 
 
 class JointControl:
@@ -49,12 +49,7 @@ class JointControl:
 
     def __init__(self, **parameters):
         source = "controller.parameters (the joint_control node's)"
-        flat = {}
-        for key, value in parameters.items():
-            if isinstance(value, dict):
-                flat.update({f"{key}.{name}": v for name, v in value.items()})
-            else:
-                flat[key] = value
+        flat = flat_parameters(parameters)
         check_group_names(source, flat)
         values = validate(source, flat, parameter_schema())
         try:
