@@ -135,3 +135,14 @@ def test_runs_of_different_controllers_or_without_their_parameters_are_refused(
     assert _diagnose(tmp_path, holdout="bare.mcap") == 2
     assert "no 'joint_control: ros__parameters:' section" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_an_unknown_controller_type_names_the_three(tmp_path, capsys):
+    (tmp_path / "params.yaml").write_text("model: dlr_joint\ncontroller: {type: lqr}\n")
+    (tmp_path / "a.csv").write_text("t,tau_alpha,tau_beta,theta,alpha,beta\n")
+    assert cli.main(["diagnose", str(tmp_path / "a.csv"), "--holdout", str(tmp_path / "a.csv"),
+                     "--model", "dlr_joint", "--params", str(tmp_path / "params.yaml"),
+                     "--out", str(tmp_path / "out")]) == 2
+    error = capsys.readouterr().err
+    assert "controller.type 'lqr'" in error
+    assert all(kind in error for kind in ("pid", "object", "recorded"))

@@ -10,6 +10,7 @@
   <exec_depend>ubhand_description</exec_depend>
   <exec_depend>node_support</exec_depend>
   <exec_depend>daq_bridge</exec_depend>
+  <exec_depend>ubhand_control</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

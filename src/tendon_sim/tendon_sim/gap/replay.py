@@ -131,7 +131,12 @@ OBJECT_SCHEMA = {
 def controller_from_mapping(values, model: GapModel, source: str) -> "PidSpec | ObjectSpec":
     """Validate a ``controller`` mapping against the model's signal names; an object
     controller is built once, so that a wrong target or parameter shows here."""
-    if not isinstance(values, dict) or values.get("type") != "object":
+    kind = values.get("type") if isinstance(values, dict) else None
+    if kind not in ("pid", "object"):
+        raise ConfigError(f"{source}: controller.type {kind!r}: expected pid (the textbook "
+                          f"PID), object (package.module:attr of your own) or recorded "
+                          f"(alone: the joint control a graph recording was made with).")
+    if kind == "pid":
         return pid_from_mapping(values, model, source)
     values = dict(values)
     parameters = values.pop("parameters", None) or {}
