@@ -4,7 +4,7 @@
 # after that the set-up is a no-op until requirements.txt or a package's metadata change.
 PYTHON ?= python3.11
 VENV := .venv
-PACKAGES := ubhand_description node_support supervisor daq_bridge tendon_sim ubhand_control ubhand_bringup
+PACKAGES := ubhand_description node_support supervisor daq_bridge ubhand_control tendon_sim ubhand_bringup
 STAMP := $(VENV)/.installed
 
 .PHONY: setup setup-comedi demo demo-comedi test clean

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ["ubhand_description", "node_support", "supervisor", "daq_bridge", "tendon_sim",
-            "ubhand_control", "ubhand_bringup"]
+PACKAGES = ["ubhand_description", "node_support", "supervisor", "daq_bridge", "ubhand_control",
+            "tendon_sim", "ubhand_bringup"]
 
 
 def sources(package: str):
