@@ -611,7 +611,7 @@ class _CompiledPlant:
 
 def _run_compiled(model, params, u, y, x0, starts, steps, h, forces, memories, sensors,
                   in_loop, controller, exp, commanded=None):
-    plant = _CompiledPlant.of(model, params, forces, memories, sensors)
+    p = _CompiledPlant.of(model, params, forces, memories, sensors)
     input_code = compiled.INPUT_CODES[in_loop[0].name] if in_loop else 0
     if controller is not None:
         s = controller
@@ -621,7 +621,6 @@ def _run_compiled(model, params, u, y, x0, starts, steps, h, forces, memories, s
         pid_input, pid_measured = model.inputs.index(s.output), model.outputs.index(s.measured)
     else:
         pid, reference, pid_input, pid_measured = _EMPTY, _EMPTY, 0, 0
-    p = plant
     return compiled.run(
         p.rhs, p.outputs, np.ascontiguousarray(x0, dtype=float), p.padded(u),
         starts.astype(np.int64), int(steps), float(h), p.substeps, p.q, p.n_joints, p.bias,
