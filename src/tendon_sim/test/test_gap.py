@@ -355,7 +355,7 @@ def test_a_step_fits_again_jointly_the_first_rounds_best_even_at_a_bound(monkeyp
 
     def effect(name):
         return SimpleNamespace(name=name, location="joint", param_names=("p",),
-                               negligible=None)
+                               lower=(0.0,), upper=(2.0,), negligible=None)
 
     saturation, dahl, play, mismatch, delay = map(
         effect, ("saturation", "dahl", "play", "mismatch", "delay"))
@@ -369,11 +369,13 @@ def test_a_step_fits_again_jointly_the_first_rounds_best_even_at_a_bound(monkeyp
     first_round = [candidate(saturation, 0.84), candidate(dahl, 0.61, at_bound=("p",)),
                    candidate(play, 0.10)]
     refitted = []
+    dahl_size = [1.0]
 
     def refit_together(fitting, steps):
         refitted.append(steps[-1].effect.name)
         closed = 0.95 if steps[-1].effect is dahl else 0.80
-        return [*steps[:-1], gap._Step(steps[-1].effect, (1.0,), closed, closed)]
+        size = dahl_size[0] if steps[-1].effect is dahl else 1.0
+        return [*steps[:-1], gap._Step(steps[-1].effect, (size,), closed, closed)]
 
     monkeypatch.setattr(gap, "_refit_together", refit_together)
     chosen = [gap._Step(saturation, (0.3,), 0.80, 0.40)]
@@ -384,3 +386,134 @@ def test_a_step_fits_again_jointly_the_first_rounds_best_even_at_a_bound(monkeyp
     refitted.clear()
     assert gap._next_effect(None, chosen, held_step, lambda message: None) is None
     assert refitted == ["play", "mismatch", "delay"]
+    # A joint fit that ends on a bound of the friction's range has not found its size.
+    dahl_size[0] = 2.0
+    assert gap._next_effect(None, chosen, held_step, lambda message: None, first_round) is None
+
+
+def _swap_rig(monkeypatch, figures: dict, at_bound=()):
+    """A fitting whose joint refits close ``figures[(first, second)]`` of the validation
+    gap (and whose effects named in ``at_bound`` end on a bound), for :func:`_swaps`."""
+    from types import SimpleNamespace
+
+    from tendon_sim.gap import diagnose as gap
+
+    def effect(name, kind, location, parameters):
+        return SimpleNamespace(name=name, kind=kind, location=location,
+                               param_names=("p",) * parameters, lower=(0.0,) * parameters,
+                               upper=(2.0,) * parameters, initial=(1.0,) * parameters,
+                               negligible=None)
+
+    effects = [effect("coulomb", "force", "alpha", 1), effect("stiction", "force", "alpha", 3),
+               effect("viscous", "force", "theta", 1), effect("mismatch", "parameter", "I2", 1),
+               effect("mismatch", "parameter", "m2", 1)]
+    refitted = []
+
+    def refit_together(fitting, steps):
+        key = tuple(f"{s.effect.name}@{s.effect.location}" for s in steps)
+        refitted.append(key)
+        size = 0.0 if steps[0].effect.name in at_bound else 1.0
+        closed = figures[key]
+        return [gap._Step(s.effect, (size,) * len(s.effect.param_names), closed, closed,
+                          (1.0 - closed,)) for s in steps]
+
+    monkeypatch.setattr(gap, "_refit_together", refit_together)
+    monkeypatch.setattr(gap, "composable", lambda parts, controller: "")
+    fitting = SimpleNamespace(effects=effects, model=SimpleNamespace(fixed=()),
+                              setup=SimpleNamespace(controller=None))
+    chosen = [gap._Step(effects[0], (1.0,), 0.50, 0.50), gap._Step(effects[3], (1.0,), 0.82, 0.8)]
+    return gap, fitting, chosen, refitted
+
+
+def test_a_friction_law_chosen_alone_gives_way_to_the_one_its_neighbour_reveals(monkeypatch):
+    """Forward selection's first effect is chosen alone and takes up what the second
+    explains: a Coulomb friction chosen for a stiction keeps the wrong parameter's
+    mismatch beside it. Each effect replaced in turn by another of its kind at its place
+    (another law at that joint, another parameter), fitted jointly with the other, finds
+    the pair; a law at another joint is not offered in its place."""
+    figures = {("coulomb@alpha", "mismatch@I2"): 0.82, ("stiction@alpha", "mismatch@I2"): 0.88,
+               ("coulomb@alpha", "mismatch@m2"): 0.84, ("stiction@alpha", "mismatch@m2"): 0.95}
+    gap, fitting, chosen, refitted = _swap_rig(monkeypatch, figures)
+    kept, compared = gap._swaps(fitting, chosen, None, lambda message: None)
+    assert [(s.effect.name, s.effect.location) for s in kept] == [
+        ("stiction", "alpha"), ("mismatch", "m2")]
+    assert all("viscous@theta" not in key for key in refitted)
+    # The last round compared the kept pair with each of its replacements, and stopped.
+    assert any(o is kept for o in compared) and len(compared) == 3
+
+
+def test_a_law_that_degenerates_beside_its_neighbour_gives_way_to_the_simpler_one(monkeypatch):
+    """A stiction whose fit beside a length's mismatch closes what a Coulomb friction
+    closes there (its breakaway under its sliding level) gives way to the law with fewer
+    parameters; a replacement that ends on a bound of its range is never put in."""
+    figures = {("coulomb@alpha", "mismatch@I2"): 0.965, ("stiction@alpha", "mismatch@I2"): 0.97,
+               ("coulomb@alpha", "mismatch@m2"): 0.5, ("stiction@alpha", "mismatch@m2"): 0.5}
+    gap, fitting, chosen, _ = _swap_rig(monkeypatch, figures)
+    chosen = [gap._Step(fitting.effects[1], (1.0,) * 3, 0.6, 0.6),
+              gap._Step(fitting.effects[3], (1.0,), 0.97, 0.9)]
+    kept, _ = gap._swaps(fitting, chosen, None, lambda message: None)
+    assert [s.effect.name for s in kept] == ["coulomb", "mismatch"]
+    gap, fitting, _, _ = _swap_rig(monkeypatch, figures, at_bound=("coulomb",))
+    kept, _ = gap._swaps(fitting, chosen, None, lambda message: None)
+    assert kept is chosen
+
+
+def test_the_confidence_of_several_effects_is_how_often_they_beat_their_replacements():
+    """A set that closes more than its replacement in every validation block survives
+    every resampling; one that wins overall on one block of four only in the resamplings
+    that draw that block often enough."""
+    from types import SimpleNamespace
+
+    from tendon_sim.gap import diagnose as gap
+
+    def option(parameters, sse):
+        effect = SimpleNamespace(param_names=("p",) * parameters)
+        return [gap._Step(effect, (1.0,) * parameters, 0.0, 0.0, tuple(sse))]
+
+    nominal = np.ones(4)
+    better = option(1, [0.1, 0.1, 0.1, 0.1])
+    worse = option(1, [0.5, 0.5, 0.5, 0.5])
+    assert gap.set_confidence([better, worse], 0, nominal) == 1.0
+    assert gap.set_confidence([better, worse], 1, nominal) == 0.0
+    lucky = option(1, [0.0, 0.6, 0.6, 0.6])      # 1 - sqrt(0.45) = 0.33 against 0.29
+    steady = option(1, [0.5, 0.5, 0.5, 0.5])
+    share = gap.set_confidence([lucky, steady], 0, nominal)
+    assert 0.2 < share < 0.9
+
+
+def test_an_unsure_first_choice_is_followed_by_its_runners_up_too(monkeypatch):
+    """Two effects that each replay nothing alone (a saturation of an input and a
+    mismatch of its gain) lose the first round to a third that replays a little, which
+    forward selection then cannot get past. When the first round's choice does not
+    survive resampling, forward selection also starts from the runners-up, and the pair
+    one of them ends with is the verdict; a confident first choice is followed alone."""
+    from types import SimpleNamespace
+
+    from tendon_sim.gap import diagnose as gap
+
+    def effect(name):
+        return SimpleNamespace(name=name, location="u", param_names=("p",))
+
+    offset, saturation, gain, play = map(effect, ("offset", "saturation", "gain", "play"))
+    first_round = [gap.Candidate(e, {"p": 1.0}, closed, closed, closed)
+                   for e, closed in ((offset, 0.18), (saturation, 0.05), (play, 0.01))]
+    ends = {"offset": [gap._Step(offset, (1.0,), 0.18, 0.0)],
+            "saturation": [gap._Step(saturation, (1.0,), 0.05, 0.0),
+                           gap._Step(gain, (1.0,), 0.85, 0.0)],
+            "play": [gap._Step(play, (1.0,), 0.01, 0.0)]}
+    started = []
+
+    def forward_selection(fitting, seed, pool, progress, alone):
+        started.append(seed.effect.name)
+        chosen = ends[seed.effect.name]
+        return chosen, [chosen]
+
+    monkeypatch.setattr(gap, "_forward_selection", forward_selection)
+    chosen, _ = gap._selected(None, first_round[0], 0.58, first_round, None,
+                              lambda message: None)
+    assert [s.effect.name for s in chosen] == ["saturation", "gain"]
+    assert started == ["offset", "saturation", "play"]
+    started.clear()
+    chosen, _ = gap._selected(None, first_round[0], 0.9, first_round, None,
+                              lambda message: None)
+    assert [s.effect.name for s in chosen] == ["offset"] and started == ["offset"]

@@ -49,8 +49,17 @@ a replay can run with them (:func:`.replay.composable`) is fitted with them held
 ``REFINED`` best on validation, and the ``REFINED`` best of the first round (each effect
 fitted by itself), are each fitted again together with them, and the one
 whose joint fit closes most (at least ``MIN_GAP_CLOSED``) of the validation gap they
-leave, at a size that is not negligible, is added. All are fitted together on the whole
-of TRAIN at the end; ``verdict.effects`` lists them in the order found.
+leave, at a size that is not negligible, is added. Of several, each is then replaced in
+turn by every effect that may stand in for it (another force law at its joint, another
+parameter's mismatch), fitted jointly with the others, and the set with the fewest
+parameters within ``PARSIMONY`` of the best on validation is kept, until none replaces
+it: the first was chosen alone and took up what the second explains. When the first
+round's choice is not confident (below ``CONFIDENCE``), forward selection also starts
+from the next ``REFINED - 1`` that may be the verdict, and a set of several effects one
+of them ends with is kept when the same rule prefers it (two effects that replay nothing
+alone are reached only so). All are fitted together on the whole of TRAIN at the end;
+``verdict.effects`` lists them in the order found, and the confidence of several is how
+often resampling keeps them against their replacements.
 
 A candidate whose fit ended on a bound of a parameter's range is flagged ``at_bound``
 and is never the verdict: its size was not found; nor is one whose size is
@@ -724,6 +733,7 @@ class _Step:
     values: tuple[float, ...]
     selection: float
     holdout: float
+    block_sse: tuple[float, ...] = ()     # all of them up to it: squared residuals per block
 
 
 def _refit_together(fitting: _Fitting, steps: list[_Step]) -> list[_Step]:
@@ -739,8 +749,8 @@ def _refit_together(fitting: _Fitting, steps: list[_Step]) -> list[_Step]:
         prefix = Combination(tuple(s.effect for s in steps[:k + 1]), tuple(values[:k + 1]),
                              (False,) * (k + 1))
         with np.errstate(all="ignore"):
-            (_, selection, holdout), _ = fitting.gaps_closed(prefix, ())
-        out.append(_Step(step.effect, values[k], selection, holdout))
+            (_, selection, holdout), sse = fitting.gaps_closed(prefix, ())
+        out.append(_Step(step.effect, values[k], selection, holdout, sse))
     return out
 
 
@@ -759,7 +769,7 @@ def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
     fit closes most of the validation gap ``chosen`` leave (before, or at the joint fit's
     values without it, whichever closes more) is added if it closes at least
     ``MIN_GAP_CLOSED`` of it and ``MIN_STEP_SHARE`` of the nominal gap, and its size
-    still matters (of those within
+    was found (no parameter on a bound) and still matters (of those within
     ``PARSIMONY`` of the best, the one with fewest parameters). Returns the steps with
     it (each at the joint fit's values), or None."""
     previous = chosen[-1].selection
@@ -780,12 +790,15 @@ def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
         gain = (added.selection - before) / max(1.0 - before, 1e-12)
         small = added.effect.negligible is not None and added.effect.negligible(
             np.array(added.values))
+        # As in the first round: a fit that ended on a bound did not find a size.
+        bound = _at_bound(added.effect, np.array(added.values))
         share = added.selection - before
         progress(f"together with {added.effect.name} at {added.effect.location}: "
                  f"{100 * gain:.0f} % of the validation gap left closed, "
                  f"{100 * share:.1f} % of the nominal one"
-                 + (" (its size: negligible)" if small else ""))
-        if not small and gain >= MIN_GAP_CLOSED and share >= MIN_STEP_SHARE:
+                 + (" (its size: negligible)" if small else "")
+                 + (f" ({', '.join(bound)} on a bound)" if bound else ""))
+        if not small and not bound and gain >= MIN_GAP_CLOSED and share >= MIN_STEP_SHARE:
             kept.append((gain, together))
     if not kept:
         return None
@@ -794,13 +807,121 @@ def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
                key=lambda t: len(t[-1].effect.param_names))
 
 
+def _standing_in(effects: list, chosen: list[_Step], k: int, fixed: list,
+                 controller: PidSpec | ObjectSpec | None) -> list[int]:
+    """The effects that may take the place of ``chosen[k]``: of its kind, at its place
+    (another force law at its joint, another transformation of its input or reading;
+    for a parameter's mismatch, any other parameter's), not chosen already, and that a
+    replay can run with the others."""
+    held = chosen[k].effect
+    others = [s.effect for i, s in enumerate(chosen) if i != k]
+    return [i for i, e in enumerate(effects)
+            if e.kind == held.kind and (e.kind == "parameter" or e.location == held.location)
+            and all(e is not s.effect for s in chosen)
+            and not composable([*fixed, *others, e], controller)]
+
+
+def _refit_indexed(fitting: _Fitting, task: tuple) -> list[tuple]:
+    """:func:`_refit_together` of effects given by their index in ``fitting.effects``
+    and their starting values (what a worker can be sent), its steps as plain values."""
+    indices, values = task
+    steps = _refit_together(fitting, [_Step(fitting.effects[i], v, 0.0, 0.0)
+                                      for i, v in zip(indices, values)])
+    return [(s.values, s.selection, s.holdout, s.block_sse) for s in steps]
+
+
+def _refit_in_worker(task: tuple) -> list[tuple]:
+    return _refit_indexed(_worker_fitting, task)
+
+
+def _simplest(options: list[list[_Step]], figures: np.ndarray | None = None) -> int:
+    """Of sets of effects, the index of the one with the fewest parameters among those
+    whose validation figure (all of them together; ``figures``, one per set, in place
+    of theirs) comes within ``PARSIMONY`` of the best, then the best of those."""
+    if figures is None:
+        figures = np.array([o[-1].selection for o in options])
+    figures = np.where(np.isfinite(figures), figures, -np.inf)
+    top = figures.max()
+    ties = [i for i in range(len(options)) if figures[i] >= top * (1.0 - PARSIMONY)]
+    return min(ties, key=lambda i: (sum(len(s.effect.param_names) for s in options[i]),
+                                    -figures[i]))
+
+
+def set_confidence(options: list[list[_Step]], kept: int, nominal_sse: np.ndarray,
+                   resamples: int = RESAMPLES, seed: int = 0) -> float:
+    """The share of bootstrap resamplings of the validation blocks (as
+    :func:`confidence`, each set's fit kept) in which :func:`_simplest` still chooses
+    set ``kept`` among ``options``: a verdict of several effects against the sets with
+    one of them replaced by another that may stand in for it."""
+    rng = np.random.default_rng(seed)
+    count = len(nominal_sse)
+    sse = np.array([o[-1].block_sse for o in options]).reshape(len(options), count)
+    agree = 0
+    for _ in range(resamples):
+        weights = np.bincount(rng.integers(0, count, count), minlength=count)
+        nominal = float(weights @ nominal_sse)
+        with np.errstate(all="ignore"):
+            figures = (1.0 - np.sqrt((sse @ weights) / nominal) if nominal > 0
+                       else np.zeros(len(options)))
+        agree += _simplest(options, figures) == kept
+    return agree / resamples
+
+
+def _swaps(fitting: _Fitting, chosen: list[_Step], pool, progress: Callable[[str], None],
+           alone: list[Candidate] = ()) -> tuple[list[_Step], list[list[_Step]]]:
+    """``chosen`` with each effect in turn replaced by those that may stand in for it
+    (:func:`_standing_in`), each set fitted jointly from the first round's values of
+    the one put in; the set :func:`_simplest` prefers is kept (with a size found for
+    the one put in), and the search goes on from it until ``chosen`` stays. Returns
+    the set kept and the sets of the last round, the kept one among them.
+
+    The first effect was chosen alone, and took up what its neighbours left: a stiction
+    fitted beside a length's mismatch degenerates to the Coulomb friction it was chosen
+    for (its breakaway under its sliding level), and a Coulomb friction chosen for a
+    stiction keeps the wrong parameter's mismatch beside it."""
+    effects = fitting.effects
+    fixed = [e for e, _ in fitting.model.fixed]
+    starts = {id(c.effect): tuple(c.params.values()) for c in alone}
+    # Each round keeps a set preferred to the last; the cap guards against a cycle
+    # among sets the parsimony rule calls ties.
+    for _ in range(MAX_EFFECTS * len(chosen)):
+        trials = []
+        for k in range(len(chosen)):
+            for i in _standing_in(effects, chosen, k, fixed, fitting.setup.controller):
+                indices = [effects.index(s.effect) for s in chosen]
+                values = [s.values for s in chosen]
+                indices[k], values[k] = i, starts.get(id(effects[i]), effects[i].initial)
+                trials.append((k, tuple(indices), tuple(values)))
+        tasks = [(indices, values) for _, indices, values in trials]
+        results = (pool.map(_refit_in_worker, tasks) if pool is not None
+                   else [_refit_indexed(fitting, task) for task in tasks])
+        options = [chosen]
+        for (k, indices, _), steps in zip(trials, results):
+            put_in = effects[indices[k]]
+            size = np.array(steps[k][0])
+            if _at_bound(put_in, size) or (put_in.negligible and put_in.negligible(size)):
+                continue
+            options.append([_Step(effects[i], *step) for i, step in zip(indices, steps)])
+        kept = options[_simplest(options)]
+        if kept is chosen:
+            break
+        progress(f"in place of {' + '.join(s.effect.name for s in chosen)}: "
+                 f"{' + '.join(f'{s.effect.name} at {s.effect.location}' for s in kept)}, "
+                 f"{100 * kept[-1].selection:.0f} % of the validation gap closed against "
+                 f"{100 * chosen[-1].selection:.0f} %")
+        chosen = kept
+    return chosen, options
+
+
 def _forward_selection(fitting: _Fitting, best: Candidate, pool,
                        progress: Callable[[str], None], alone: list[Candidate] = ()
-                       ) -> list[_Step]:
-    """The effects of the verdict, ``best`` first (module docstring): every further
+                       ) -> tuple[list[_Step], list[list[_Step]]]:
+    """The effects of the verdict (module docstring): ``best`` first, every further
     effect fitted with those chosen held at their fits, the best few of those and of
     ``alone`` (the first round) fitted again together with them (:func:`_next_effect`),
-    up to ``MAX_EFFECTS``."""
+    up to ``MAX_EFFECTS``; of several, each then replaced in turn by those that may
+    stand in for it (:func:`_swaps`). Returns them and the sets they were last
+    compared with (:func:`set_confidence`), themselves among them."""
     effects = fitting.effects
     chosen = [_Step(best.effect, tuple(best.params.values()), best.validation_gap_closed,
                     best.holdout_gap_closed)]
@@ -822,7 +943,29 @@ def _forward_selection(fitting: _Fitting, best: Candidate, pool,
         if following is None:
             break
         chosen = following
-    return chosen
+    return _swaps(fitting, chosen, pool, progress, alone) if len(chosen) > 1 else (
+        chosen, [chosen])
+
+
+def _selected(fitting: _Fitting, best: Candidate, survives: float,
+              candidates: list[Candidate], pool, progress: Callable[[str], None]
+              ) -> tuple[list[_Step], list[list[_Step]]]:
+    """:func:`_forward_selection` from ``best``; when the first round's choice is not
+    confident (``survives`` under ``CONFIDENCE``), also from each of the next
+    ``REFINED - 1`` that may be the verdict, and of the sets of several effects these
+    end with, the one :func:`_simplest` prefers beside ``best``'s. Two effects that
+    each replay nothing alone (a saturation of an input and a mismatch of its gain)
+    are reached only from the one of them ranked below the best."""
+    selections = [_forward_selection(fitting, best, pool, progress, candidates)]
+    if survives < CONFIDENCE:
+        for seed in [c for c in _eligible(candidates) if c is not best][:REFINED - 1]:
+            progress(f"the first round's choice is not confident ({survives:.2f}): "
+                     f"also from {seed.effect.name} at {seed.effect.location}")
+            chosen, compared = _forward_selection(fitting, seed, pool, progress, candidates)
+            # A runner-up by itself is the first round's to judge (:func:`_pick`).
+            if len(chosen) > 1:
+                selections.append((chosen, compared))
+    return selections[_simplest([chosen for chosen, _ in selections])]
 
 
 def _named(effect: Effect, theta) -> dict:
@@ -919,25 +1062,29 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
 
         pool = multiprocessing.get_context("fork").Pool(jobs, initializer=_start_worker,
                                                         initargs=(fitting,))
+    samples_per_block = np.bincount(blocks[validating], minlength=block_count) * len(
+        channels)
+    nominal_sse = block_sse(nominal_train, blocks, block_count)
     try:
         candidates = _fit_candidates(fitting, list(range(len(effects))), (), pool, progress,
                                      "")
         best = _pick(candidates, fitting.nominal_rms[1])
-        chosen = [] if best is None else _forward_selection(fitting, best, pool, progress,
-                                                            candidates)
+        survives = confidence(candidates, nominal_sse, samples_per_block, best)
+        chosen, compared = ([], []) if best is None else _selected(
+            fitting, best, survives, candidates, pool, progress)
     finally:
         if pool is not None:
             pool.close()
             pool.join()
-    samples_per_block = np.bincount(blocks[validating], minlength=block_count) * len(
-        channels)
-    survives = confidence(candidates, block_sse(nominal_train, blocks, block_count),
-                          samples_per_block, best)
+    if len(chosen) > 1:
+        survives = set_confidence(compared, next(i for i, o in enumerate(compared)
+                                                 if o is chosen), nominal_sse)
     progress(f"confidence {survives:.2f}: the share of {RESAMPLES} resamplings of the "
              f"validation blocks that choose the same verdict")
     verdict_pairs = verdict_replay = None
+    first = chosen[0].effect if chosen else None
     if best is not None:
-        acting = best.effect
+        acting = first
         if len(chosen) > 1:
             # Interactions (a friction with an offset, a saturation with a delay): the
             # effects are fitted together, from their values on TRAIN's fitted part.
@@ -970,7 +1117,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                                 for name, e in zip(channels, channel_energy)),
                                key=lambda c: c["share"], reverse=True),
             "regimes": regimes(model, holdout, nominal_holdout, setup.table_rates),
-            "block": best.effect.block if best is not None else chain_block(
+            "block": first.block if first is not None else chain_block(
                 model, nominal_holdout[:, :outputs]),
             "chain_block": chain_block(model, nominal_holdout[:, :outputs]),
             "residual_tests": residual_tests(model, holdout, nominal_holdout[:, :outputs]),
@@ -981,7 +1128,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                         "holdout_gap_closed": c.holdout_gap_closed,
                         "at_bound": list(c.at_bound), "negligible": c.negligible}
                        for c in candidates],
-        "verdict": ({"effect": best.effect.name, "location": best.effect.location,
+        "verdict": ({"effect": first.name, "location": first.location,
                      "gap_closed": float(verdict_gap),
                      "selection_gap_closed": chosen[-1].selection,
                      "confirmed": bool(verdict_gap >= MIN_GAP_CLOSED),
