@@ -137,6 +137,33 @@ def test_the_benchmarks_closed_loop_runs_are_a_loop_on_the_boards_reading():
     assert np.allclose(u[:-1], law[:-1], rtol=0, atol=1e-9 * np.abs(law).max())
 
 
+def test_the_benchmarks_cascade_runs_are_that_loop_on_the_boards_reading():
+    """The ``axis`` cases with a cascade: the recorded command is, sample by sample, a
+    velocity loop's on the reading's filtered difference, around a position loop's on
+    the recorded reference, at the PID's gains (velocity gain kd, position gain kp /
+    kd); the loop is declared as a user's object would be."""
+    from tendon_sim.gap.benchmark import SCENARIOS, _loop, _measured, _template
+
+    scenario = SCENARIOS["axis"]
+    rng = np.random.default_rng(5)
+    template = _template(scenario, rng, spacing=0.2)
+    loop = _loop(scenario, rng, filter_time=0.003)
+    gains = dict(loop.parameters)
+    assert loop.target.endswith(":CascadeLoop") and loop.drives == ("u",)
+    exp = _measured(scenario, template, None, None, rng, loop)
+    q, u, r = exp.signals["q"], exp.signals["u"], exp.signals["r"]
+    assert np.ptp(q) > 0.5                 # it tracks the +-0.6 rad reference
+    share = DT / (0.003 + DT)
+    velocity, integral, law = 0.0, 0.0, np.empty(len(q))
+    for i in range(len(q)):
+        if i:
+            velocity += share * ((q[i] - q[i - 1]) / DT - velocity)
+        error = gains["position_gain"] * (r[i] - q[i]) - velocity
+        integral += error * DT
+        law[i] = gains["velocity_gain"] * error + gains["integral_gain"] * integral
+    assert np.allclose(u[:-1], law[:-1], rtol=0, atol=1e-9 * np.abs(law).max())
+
+
 # A user's module: a PID with the declared PidSpec's law, and a cascade (position loop
 # around a velocity loop on a filtered derivative) that PidSpec cannot express.
 RIG_LOOPS = textwrap.dedent('''

@@ -6,8 +6,10 @@ nominal model plus that effect: open-loop runs from rest driven by smooth random
 (TEST's knots are spaced differently from TRAIN's, so the trajectories differ), sampled
 at 1 kHz, with sensor noise and the board's quantization on every output. A closed-loop
 scenario (``axis``) tracks a smooth random reference instead, under a PD or PID loop of
-gains drawn per case that reads the board (noise and quantization included) as a real
-loop does; its commands are recorded as the input, and the loop is declared to the
+gains drawn per case, or in ``CASCADE_SHARE`` of the cases a position loop around a
+velocity loop on a filtered derivative (:class:`CascadeLoop`, declared as a user's
+``package.module:attr``), that reads the board (noise and quantization included) as a
+real loop does; its commands are recorded as the input, and the loop is declared to the
 diagnosis. Only the two runs, the nominal parameters and the declared loop reach
 :func:`.diagnose.diagnose`; the case's truth is compared with its verdict afterwards.
 
@@ -31,13 +33,14 @@ from .data import Experiment
 from .diagnose import NO_VALID_REPLAY, diagnose, joint_rates
 from .effects import Combination, library
 from .models import MODELS, GapModel
-from .replay import PidSpec, composable, replay
+from .replay import ObjectSpec, PidSpec, composable, replay
 
 SAMPLE_STEP = 1e-3        # [s]
 DURATION = 6.0            # [s] per run
 NONE_SHARE = 0.25         # of the cases have no effect: enough to measure false alarms
 WRONG_SIGN_EVERY = 10     # every 10th round of the models reads one signal with the other sign
 RAMP_IN = 0.3             # [s] a closed-loop reference's start from the rest position
+CASCADE_SHARE = 1 / 3     # of the closed-loop cases run a cascade (CascadeLoop), not a PID
 
 
 @dataclass(frozen=True)
@@ -101,10 +104,41 @@ def _input(rng, amplitude, spacing, n, bias=0.0):
     return bias + np.interp(position, np.arange(len(knots)), knots)
 
 
-def _loop(scenario: Scenario, rng) -> PidSpec | None:
+class CascadeLoop:
+    """A position loop around a velocity loop on a filtered derivative, a drive's usual
+    structure, which a PID cannot express: the velocity wanted is ``position_gain``
+    [1/s] times the angle's error; the velocity, the reading's difference over a sample
+    through a first-order filter of ``filter_time`` [s]; the command, ``velocity_gain``
+    [command per rad/s] times the velocity's error plus ``integral_gain`` [command per
+    rad] times its integral. ``update((q,), (r,), dt) -> (u,)``; reads no clock."""
+
+    def __init__(self, position_gain: float, velocity_gain: float, filter_time: float,
+                 integral_gain: float = 0.0):
+        self.position_gain, self.velocity_gain = position_gain, velocity_gain
+        self.filter_time, self.integral_gain = filter_time, integral_gain
+        self.reset()
+
+    def reset(self) -> None:
+        self.previous, self.velocity, self.integral = None, 0.0, 0.0
+
+    def update(self, measured, reference, dt: float) -> np.ndarray:
+        q = float(measured[0])
+        if self.previous is not None:
+            self.velocity += dt / (self.filter_time + dt) * (
+                (q - self.previous) / dt - self.velocity)
+        self.previous = q
+        error = self.position_gain * (float(reference[0]) - q) - self.velocity
+        self.integral += error * dt
+        return np.array([self.velocity_gain * error + self.integral_gain * self.integral])
+
+
+def _loop(scenario: Scenario, rng, filter_time: float | None = None
+          ) -> PidSpec | ObjectSpec | None:
     """The case's loop: the scenario's, its natural frequency sqrt(kp k_u / J) drawn in
     0.6-1.4 times the scenario's, its damping in 0.4-0.9, and in half the cases an
-    integral term (ki = kp times 1-5 1/s)."""
+    integral term (ki = kp times 1-5 1/s). With ``filter_time`` [s], the same gains as
+    a :class:`CascadeLoop` (velocity gain kd, position gain kp / kd, the integral on the
+    velocity's error) whose velocity is filtered with that time constant."""
     base = scenario.controller
     if base is None:
         return None
@@ -112,6 +146,12 @@ def _loop(scenario: Scenario, rng) -> PidSpec | None:
     kp = base.kp * rng.uniform(0.6, 1.4) ** 2
     kd = 2.0 * rng.uniform(0.4, 0.9) * math.sqrt(kp * p.J / p.k_u)
     ki = kp * rng.uniform(1.0, 5.0) if rng.random() < 0.5 else 0.0
+    if filter_time is not None:
+        parameters = {"position_gain": kp / kd, "velocity_gain": kd,
+                      "integral_gain": ki * kd / kp, "filter_time": filter_time}
+        return ObjectSpec(f"{__name__}:CascadeLoop", (base.measured,), (base.reference,),
+                          (base.output,),
+                          tuple(sorted((k, float(v)) for k, v in parameters.items())))
     return PidSpec(base.reference, base.measured, base.output, kp=float(kp), ki=float(ki),
                    kd=float(kd))
 
@@ -137,7 +177,7 @@ def _template(scenario: Scenario, rng, spacing) -> Experiment:
 
 
 def _measured(scenario: Scenario, template: Experiment, effect, theta, rng,
-              controller: PidSpec | None = None) -> Experiment:
+              controller: PidSpec | ObjectSpec | None = None) -> Experiment:
     model = scenario.model
     signals = dict(template.signals)
     if controller is not None:
@@ -150,7 +190,7 @@ def _measured(scenario: Scenario, template: Experiment, effect, theta, rng,
         truth = replay(model, template, "closed_loop", effect=effect, theta=theta,
                        controller=controller, engine="python", commands=True, board=board)
         signals.update(dict(zip(model.outputs, truth[:, :-1].T)))
-        signals[controller.output] = truth[:, -1]
+        signals[controller.drives[0]] = truth[:, -1]
         return Experiment("benchmark", template.t, signals)
     truth = replay(model, template, "open_loop", effect=effect, theta=theta)
     for i, name in enumerate(model.outputs):
@@ -216,7 +256,7 @@ def dlr_link_friction_run(seconds: float, seed: int, friction: float,
 
 
 def _runs(scenario: Scenario, templates, effect, rng, draw,
-          controller: PidSpec | None = None) -> tuple:
+          controller: PidSpec | ObjectSpec | None = None) -> tuple:
     """TRAIN and TEST made from ``templates`` with ``effect`` (None: the nominal plant)
     at parameters ``draw()`` gives, drawn again while a run leaves the plant's range (an
     arm spun up without friction), at most 20 times: (train, test, theta)."""
@@ -242,7 +282,10 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
     model = scenario.model
     train_template = _template(scenario, rng, spacing=0.2)
     test_template = _template(scenario, rng, spacing=0.3)
-    controller = _loop(scenario, rng)
+    # Drawn apart, so that a case's other draws do not depend on its loop's kind.
+    style = np.random.default_rng([seed, 1])
+    cascade = style.random() < CASCADE_SHARE
+    controller = _loop(scenario, rng, style.uniform(0.001, 0.004) if cascade else None)
     if controller is None:
         nominal = replay(model, train_template, "open_loop")
         inputs = train_template.signals
@@ -250,7 +293,7 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
         # Effects sized by the commands the loop gives the nominal plant.
         nominal = replay(model, train_template, "closed_loop", controller=controller,
                          commands=True)
-        inputs = {controller.output: nominal[:, -1]}
+        inputs = {controller.drives[0]: nominal[:, -1]}
         nominal = nominal[:, :-1]
     spans = dict(zip(model.outputs, np.ptp(nominal, axis=0)))
     rates = joint_rates(model, Experiment("nominal", train_template.t, {
@@ -292,15 +335,22 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
     if correct and truth["params"]:
         error = float(np.mean([abs(verdict["params"][k] / v - 1.0)
                                for k, v in truth["params"].items() if v != 0.0]))
-    return {"seed": seed, "model": model_name, "truth": truth,
+    return {"seed": seed, "model": model_name, "loop": _kind(controller), "truth": truth,
             "verdict": {k: verdict[k] for k in ("effect", "location", "gap_closed")},
             "correct": bool(correct), "param_error": error,
             "gap_closed": (float(verdict["gap_closed"])
                            if verdict["effect"] == truth["effect"] else 0.0)}
 
 
+def _kind(controller) -> str | None:
+    """The case's loop, as its record names it."""
+    if controller is None:
+        return None
+    return "cascade" if isinstance(controller, ObjectSpec) else "pid"
+
+
 def _run_pair(model_name: str, effects, rng, train_template, test_template, seed,
-              sizes, controller: PidSpec | None = None) -> dict:
+              sizes, controller: PidSpec | ObjectSpec | None = None) -> dict:
     """A pair case of :func:`run_case`: two effects drawn until a replay can run them
     together, sized as single ones (``sizes``: the largest force, input and the outputs'
     spans), both runs made with them."""
@@ -321,7 +371,7 @@ def _run_pair(model_name: str, effects, rng, train_template, test_template, seed
     verdict = diagnose(model, train, test, controller=controller)["verdict"]
     named = [(e["effect"], e["location"]) for e in verdict.get("effects", [])]
     found = [(t["effect"], t["location"]) in named for t in truth]
-    return {"seed": seed, "model": model_name, "pair": True,
+    return {"seed": seed, "model": model_name, "loop": _kind(controller), "pair": True,
             "truth": {"effect": " + ".join(t["effect"] for t in truth),
                       "location": " + ".join(t["location"] for t in truth), "effects": truth},
             "verdict": {"effect": verdict["effect"], "location": verdict["location"],
@@ -414,6 +464,7 @@ def _line(i, n, result):
     if "drawn_with" in truth:
         truth = {**truth, "effect": f"{truth['drawn_with']}, {truth['location']} reversed",
                  "location": ""}
-    return (f"[{i}/{n}] {mark} {result['model']}: {truth['effect']} {truth['location']} -> "
+    model = result["model"] + (" (cascade)" if result.get("loop") == "cascade" else "")
+    return (f"[{i}/{n}] {mark} {model}: {truth['effect']} {truth['location']} -> "
             f"{verdict['effect']} {verdict['location']} ({verdict['gap_closed']:.2f})")
 
