@@ -169,6 +169,19 @@ def test_a_verdict_of_two_effects_names_both_with_units_in_the_order_found():
     assert "20 % of their spread" in words and "2 % with these effects" in words
 
 
+def test_a_confidence_just_under_its_threshold_does_not_read_as_on_it():
+    """159 of 200 resamplings are 79.5 %, under the 80 % a confident verdict needs: the
+    summary and the report must not print it as 80 % beside "low: below 80 %"."""
+    verdict = {"effect": "none", "location": "", "reason": "no gap", "gap_closed": 0.0,
+               "selection_gap_closed": 0.0, "confidence": 159 / 200, "confident": False}
+    result = {"model": "drive", "verdict": verdict,
+              "nominal": {"holdout_nrmse": {"q": 0.001}},
+              "replay": {"valid": True, "method": "multiple_shooting"}}
+    line = next(l for l in cli.summary(result).splitlines() if l.startswith("confidence"))
+    assert line.startswith("confidence: 79.5 % of 200") and "low: below 80 %" in line
+    assert "Confidence 79.5 %" in verdict_in_words(result)
+
+
 def _network_namespace_allowed() -> bool:
     return shutil.which("unshare") is not None and subprocess.run(
         ["unshare", "-n", "true"], capture_output=True).returncode == 0

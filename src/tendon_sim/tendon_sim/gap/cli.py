@@ -28,7 +28,7 @@ from .diagnose import (CONFIDENCE, HORIZONS, MIN_GAP_CLOSED, NO_VALID_REPLAY, RE
 from .models import MODELS, resolve_model
 from .recorded import recorded_controller
 from .replay import METHODS, controller_from_mapping
-from .report import write_diagnosis
+from .report import confidence_percent, write_diagnosis
 
 
 def _columns(text: str) -> dict:
@@ -157,8 +157,8 @@ def summary(result: dict) -> str:
                          f"{100 * MIN_GAP_CLOSED:.0f} % of the gap; TRAIN and the holdout "
                          "disagree on this effect (another effect, or several, or a run "
                          "the model does not replay)")
-    lines.append(f"confidence: {100 * verdict['confidence']:.0f} % of {RESAMPLES} resamplings "
-                 f"of TRAIN's validation blocks choose this verdict"
+    lines.append(f"confidence: {confidence_percent(verdict['confidence'])} % of {RESAMPLES} "
+                 f"resamplings of TRAIN's validation blocks choose this verdict"
                  + ("" if verdict["confident"] else
                     f" (low: below {100 * CONFIDENCE:.0f} %; more or longer runs, or another "
                     f"effect too, would tell)"))
