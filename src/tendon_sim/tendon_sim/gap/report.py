@@ -22,12 +22,6 @@ import numpy as np
 from .descriptions import effect_units
 from .models import MODELS
 
-
-def confidence_percent(share: float) -> str:
-    """A confidence (a share of resamplings, in steps of 0.5 %) in percent as it must be
-    read against its threshold: 0.795 is "79.5", not "80"."""
-    return f"{round(100 * share, 1):g}"
-
 REGIME_COLOURS = {"velocity_reversal": "#d62728", "low_speed": "#ff7f0e",
                   "high_load": "#9467bd", "slack": "#8c564b", "input_saturation": "#e377c2",
                   "steady_motion": None}
@@ -169,14 +163,20 @@ def _with_unit(value: float, unit: str) -> str:
     return f"{_number(value)} {unit}".strip()
 
 
+def confidence_percent(share: float) -> str:
+    """A confidence (a share of resamplings, in steps of 0.5 %) in percent as it must be
+    read against its threshold: 0.795 is "79.5", not "80"."""
+    return f"{round(100 * share, 1):g}"
+
+
 def verdict_in_words(result: dict) -> str:
     """The verdict as sentences: the effect, where it acts, its fitted size with units,
     the gap on HOLDOUT before and after it, how it was chosen and how sure it is."""
     verdict = result["verdict"]
     if verdict["effect"] == "none":
         return (f"No unmodelled effect: {verdict['reason']}. Confidence "
-                f"{confidence_percent(verdict['confidence'])} % (the share of resamplings of the "
-                f"validation blocks that come to the same).")
+                f"{confidence_percent(verdict['confidence'])} % (the share of resamplings "
+                f"of the validation blocks that come to the same).")
     model = MODELS.get(result["model"])
 
     def named(effect: dict) -> str:
@@ -207,8 +207,8 @@ def verdict_in_words(result: dict) -> str:
             + "; HOLDOUT took no part in the choice.")
     if not verdict["confirmed"]:
         text += " HOLDOUT does not bear it out (it closes under 10 % there)."
-    text += (f" Confidence {confidence_percent(verdict['confidence'])} % (the share of resamplings of "
-             f"the validation blocks that choose it)"
+    text += (f" Confidence {confidence_percent(verdict['confidence'])} % (the share of "
+             f"resamplings of the validation blocks that choose it)"
              + ("." if verdict["confident"] else ": low, treat it as a lead, not a finding."))
     return text
 
