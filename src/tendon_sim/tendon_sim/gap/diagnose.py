@@ -396,6 +396,22 @@ def block_sse(residual: np.ndarray, blocks: np.ndarray, count: int) -> np.ndarra
     return np.where(broken > 0, np.inf, sums)
 
 
+def _resampled(sse: np.ndarray, nominal_sse: np.ndarray, resamples: int, seed: int):
+    """Bootstrap resamplings of the validation blocks, drawn with replacement: for each,
+    the blocks' weights (count,), the nominal replay's squared residuals under them, and
+    the gap each of ``sse``'s rows (one per fit, (count,) squared residuals) closes
+    under them (0 where the weights leave no nominal residual: nothing to close)."""
+    rng = np.random.default_rng(seed)
+    count = len(nominal_sse)
+    for _ in range(resamples):
+        weights = np.bincount(rng.integers(0, count, count), minlength=count)
+        nominal = float(weights @ nominal_sse)
+        with np.errstate(all="ignore"):
+            gaps = (1.0 - np.sqrt((sse @ weights) / nominal) if nominal > 0
+                    else np.zeros(len(sse)))
+        yield weights, nominal, gaps
+
+
 def confidence(candidates: list[Candidate], nominal_sse: np.ndarray, samples: np.ndarray,
                verdict: Candidate | None, resamples: int = RESAMPLES, seed: int = 0
                ) -> float:
@@ -403,16 +419,11 @@ def confidence(candidates: list[Candidate], nominal_sse: np.ndarray, samples: np
     replacement, each candidate's fit kept) in which :func:`_pick` chooses the same
     verdict (``None``: ``none``). ``nominal_sse``, ``samples``: the nominal replay's
     squared residuals and the residual entries (samples x outputs) in each block."""
-    rng = np.random.default_rng(seed)
-    count = len(nominal_sse)
     chosen = None if verdict is None else (verdict.effect.name, verdict.effect.location)
-    sse = np.array([c.block_sse for c in candidates]).reshape(len(candidates), count)
+    sse = np.array([c.block_sse for c in candidates]).reshape(len(candidates),
+                                                              len(nominal_sse))
     agree = 0
-    for _ in range(resamples):
-        weights = np.bincount(rng.integers(0, count, count), minlength=count)
-        nominal = float(weights @ nominal_sse)
-        with np.errstate(all="ignore"):
-            gaps = 1.0 - np.sqrt((sse @ weights) / nominal) if nominal > 0 else 0 * sse[:, 0]
+    for weights, nominal, gaps in _resampled(sse, nominal_sse, resamples, seed):
         drawn = _ranked(dataclasses.replace(c, validation_gap_closed=float(g))
                         for c, g in zip(candidates, gaps))
         pick = _pick(drawn, np.sqrt(nominal / max(float(weights @ samples), 1.0)))
@@ -853,18 +864,10 @@ def set_confidence(options: list[list[_Step]], kept: int, nominal_sse: np.ndarra
     :func:`confidence`, each set's fit kept) in which :func:`_simplest` still chooses
     set ``kept`` among ``options``: a verdict of several effects against the sets with
     one of them replaced by another that may stand in for it."""
-    rng = np.random.default_rng(seed)
-    count = len(nominal_sse)
-    sse = np.array([o[-1].block_sse for o in options]).reshape(len(options), count)
-    agree = 0
-    for _ in range(resamples):
-        weights = np.bincount(rng.integers(0, count, count), minlength=count)
-        nominal = float(weights @ nominal_sse)
-        with np.errstate(all="ignore"):
-            figures = (1.0 - np.sqrt((sse @ weights) / nominal) if nominal > 0
-                       else np.zeros(len(options)))
-        agree += _simplest(options, figures) == kept
-    return agree / resamples
+    sse = np.array([o[-1].block_sse for o in options]).reshape(len(options),
+                                                               len(nominal_sse))
+    return sum(_simplest(options, figures) == kept
+               for _, _, figures in _resampled(sse, nominal_sse, resamples, seed)) / resamples
 
 
 def _swaps(fitting: _Fitting, chosen: list[_Step], pool, progress: Callable[[str], None],
@@ -885,11 +888,11 @@ def _swaps(fitting: _Fitting, chosen: list[_Step], pool, progress: Callable[[str
     # Each round keeps a set preferred to the last; the cap guards against a cycle
     # among sets the parsimony rule calls ties.
     for _ in range(MAX_EFFECTS * len(chosen)):
+        held = [effects.index(s.effect) for s in chosen]
         trials = []
         for k in range(len(chosen)):
             for i in _standing_in(effects, chosen, k, fixed, fitting.setup.controller):
-                indices = [effects.index(s.effect) for s in chosen]
-                values = [s.values for s in chosen]
+                indices, values = list(held), [s.values for s in chosen]
                 indices[k], values[k] = i, starts.get(id(effects[i]), effects[i].initial)
                 trials.append((k, tuple(indices), tuple(values)))
         tasks = [(indices, values) for _, indices, values in trials]
@@ -1083,7 +1086,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
              f"validation blocks that choose the same verdict")
     verdict_pairs = verdict_replay = None
     first = chosen[0].effect if chosen else None
-    if best is not None:
+    if first is not None:
         acting = first
         if len(chosen) > 1:
             # Interactions (a friction with an offset, a saturation with a delay): the
@@ -1139,7 +1142,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                                   "gap_closed": c.holdout}
                                  for c, (part, values) in zip(chosen, verdict_pairs)],
                      "confidence": survives, "confident": survives >= CONFIDENCE}
-                    if best is not None else
+                    if first is not None else
                     {"effect": "none", "location": "", "gap_closed": 0.0,
                      "selection_gap_closed": 0.0, "confidence": survives,
                      "confident": survives >= CONFIDENCE,
