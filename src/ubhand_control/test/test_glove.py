@@ -141,10 +141,13 @@ def test_a_disconnected_port_holds_then_stops_safely(glove):
     assert glove.node.status.error and "safe stop" in glove.node.status.message
     silence = float(glove.node.status.message.split("for ")[1].split(" s")[0])
     assert silence >= glove.node.calibration.timeout           # not before it (ms rounding)
-    count = len(glove.received)
     assert all(np.allclose(p, [0.5, 0.3]) for p in glove.received[-3:])   # held, no jump
+    # Stopped publishing: counted where the node publishes, since a sample published
+    # just before the stop may still be on its way to the listener.
+    published, publish = [], glove.node._pub.publish
+    glove.node._pub.publish = lambda msg: (published.append(msg), publish(msg))
     glove.spin_until(lambda: False, timeout=0.2)
-    assert len(glove.received) == count                                  # stopped publishing
+    assert published == []
 
 
 def test_a_recorded_session_replays_through_the_calibration(tmp_path):
