@@ -78,3 +78,48 @@ def test_the_loops_process_threads_go_just_below_it():
         assert "Fix:" in refused and not fifo
     else:
         assert fifo and loop_priority == 20 and helper_priority == expected < loop_priority
+
+
+def test_the_idle_state_request_is_the_limit_written_and_kept_open(tmp_path):
+    import os
+    import struct
+
+    from node_support.loop import hold_wakeup_latency
+
+    device = tmp_path / "cpu_dma_latency"
+    device.write_bytes(b"")
+    fd, refused = hold_wakeup_latency(7, str(device))
+    try:
+        assert refused == "" and os.fstat(fd)      # open: the kernel keeps the request
+        assert struct.unpack("=i", device.read_bytes()) == (7,)   # [us], a native int32
+    finally:
+        os.close(fd)
+    fd, refused = hold_wakeup_latency(0, str(tmp_path / "missing" / "cpu_dma_latency"))
+    assert fd is None and "cannot be opened" in refused and "Fix:" in refused
+
+
+def test_a_realtime_loop_holds_the_idle_state_request_while_it_runs(monkeypatch, tmp_path):
+    """The request ends when the loop does: a graph stopped gives the CPUs back their
+    idle states."""
+    import os
+
+    from node_support import DeadlineTask, loop
+
+    def is_open(fd):
+        try:
+            return os.fstat(fd) is not None
+        except OSError:
+            return False
+
+    request = os.open(tmp_path / "request", os.O_WRONLY | os.O_CREAT)
+    monkeypatch.setattr(loop, "realtime_priority", lambda *_, **__: "")
+    monkeypatch.setattr(loop, "hold_wakeup_latency", lambda: (request, ""))
+
+    class Executor:
+        def spin_once(self, timeout_sec):
+            pass
+
+    held = []
+    task = DeadlineTask(1e-3, lambda _: held.append(is_open(request)), priority=10)
+    run_deadline_loop(Executor(), task, lambda: len(held) < 3)
+    assert held == [True] * 3 and not is_open(request)

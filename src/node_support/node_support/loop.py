@@ -21,7 +21,9 @@ class DeadlineTask:
     work asks for an answer it must act on at once: the bridge's read, then the
     command's DAC write), instead of all at once just before the next deadline.
     ``priority``: the loop's thread under SCHED_FIFO at it, and the process's other
-    threads (the middleware's) just below (:func:`realtime_priority`)."""
+    threads (the middleware's) just below (:func:`realtime_priority`); while such a loop
+    runs, no CPU idles in a state slower to leave than ``WAKEUP_LATENCY_LIMIT``
+    (:func:`hold_wakeup_latency`)."""
 
     period: float
     run: Callable[[float], None]
@@ -96,6 +98,39 @@ def realtime_priority(priority: int, helpers: bool = False) -> str:
     return ""
 
 
+# [us]: the idle states a realtime loop allows the CPUs while it runs. 0 keeps an idle CPU
+# polling. On this machine (a KVM guest, the haltpoll idle driver) an idle CPU halts and
+# a sleeping loop's timer then waits for the host to resume it: a 1 kHz loop sleeping to
+# absolute deadlines under SCHED_FIFO 50 woke more than 1 ms late in 2.3-4.1 % of its
+# periods, with the limit at 0 in 0.05-0.20 % (bench/wakeup_latency.py, docs/benchmarks.md).
+WAKEUP_LATENCY_LIMIT = 0
+CPU_LATENCY_DEVICE = "/dev/cpu_dma_latency"
+
+
+def hold_wakeup_latency(limit_us: int = WAKEUP_LATENCY_LIMIT,
+                        device: str = CPU_LATENCY_DEVICE) -> tuple[int | None, str]:
+    """Ask the kernel's PM QoS to keep every CPU out of idle states whose exit latency
+    exceeds ``limit_us`` [us], for as long as the returned file descriptor stays open
+    (the request ends with it, also when the process dies), as cyclictest does for its
+    measurement. Returns ``(fd, '')``, or ``(None, why not)`` when ``device`` cannot be
+    written (the CPUs then idle as the system chooses)."""
+    import os
+    import struct
+
+    try:
+        fd = os.open(device, os.O_WRONLY)
+    except OSError as error:
+        return None, (f"{device}: cannot be opened ({error.strerror}); idle CPUs may halt "
+                      f"and wake the loop late. Fix: run as root or grant write access to "
+                      f"{device}.")
+    try:
+        os.write(fd, struct.pack("=i", limit_us))
+    except OSError as error:
+        os.close(fd)
+        return None, f"{device}: the request {limit_us} us was refused ({error.strerror})."
+    return fd, ""
+
+
 def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], bool],
                       lead: float = DEADLINE_LEAD) -> None:
     """Run ``task`` on absolute deadlines (:func:`next_deadline`) while ``keep_going()``:
@@ -107,33 +142,42 @@ def run_deadline_loop(executor, task: DeadlineTask, keep_going: Callable[[], boo
     is due (its inputs from outside the loop come at a few hundred a second:
     set-points, the supervisor's enable and heartbeat, its own status timers). With
     ``task.serve_between`` the executor is waited on instead of the sleep, so callbacks
-    are served as they come. Timer slack is set to 1 ns."""
+    are served as they come. Timer slack is set to 1 ns. A loop with a ``priority`` holds
+    :func:`hold_wakeup_latency` until it returns."""
+    import os
+    import sys
+
     if task.timer is not None:
         task.timer.cancel()
     _set_timer_slack(1)
+    latency_request = None
     if task.priority is not None:
         refused = realtime_priority(task.priority, helpers=True)
-        if refused:
-            import sys
-
-            print(f"warning: {refused}", file=sys.stderr)
-    deadline = time.perf_counter() + task.period
-    while keep_going():
-        remaining = deadline - time.perf_counter()
-        if task.serve_between:
-            while remaining > lead:
-                executor.spin_once(timeout_sec=remaining - lead)
-                remaining = deadline - time.perf_counter()
-        elif remaining > lead:
-            time.sleep(remaining - lead)
-        while time.perf_counter() < deadline:
-            pass
-        task.wake.cycle(time.perf_counter(), deadline)
-        task.run(deadline)
-        # One callback a period: a poll costs ~30 us here, polling the whole slack would
-        # cost the loop a tenth of a core.
-        executor.spin_once(timeout_sec=0.0)
-        deadline = next_deadline(deadline, time.perf_counter(), task.period)
+        latency_request, latency_refused = hold_wakeup_latency()
+        for warning in (refused, latency_refused):
+            if warning:
+                print(f"warning: {warning}", file=sys.stderr)
+    try:
+        deadline = time.perf_counter() + task.period
+        while keep_going():
+            remaining = deadline - time.perf_counter()
+            if task.serve_between:
+                while remaining > lead:
+                    executor.spin_once(timeout_sec=remaining - lead)
+                    remaining = deadline - time.perf_counter()
+            elif remaining > lead:
+                time.sleep(remaining - lead)
+            while time.perf_counter() < deadline:
+                pass
+            task.wake.cycle(time.perf_counter(), deadline)
+            task.run(deadline)
+            # One callback a period: a poll costs ~30 us here, polling the whole slack
+            # would cost the loop a tenth of a core.
+            executor.spin_once(timeout_sec=0.0)
+            deadline = next_deadline(deadline, time.perf_counter(), task.period)
+    finally:
+        if latency_request is not None:
+            os.close(latency_request)
 
 
 def check_params_files(argv) -> None:
