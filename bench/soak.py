@@ -23,7 +23,8 @@ the recording:
 * timing of the 1 ms streams and the 4 ms set-points from their stamps (the plant's
   ``board/inputs``, which carries none, from the times the recorder logged it): rate,
   gap p50 / p99 / p99.9 / max, the share of gaps above 2 ms, the gaps longer than the
-  supervisor's default timeout for the stream (each a silence it faults on); the
+  supervisor's default timeout for the stream (each a silence it faults on) and how many
+  of those a machine stall (below) overlaps; the
   recorder's delivery (a ``motor_command`` stamp, which is its sample's, to the time the
   recorder logged it) p50 / p99 (how far behind the recording is: the sense to actuate
   is the bridge's own report, below);
@@ -36,9 +37,9 @@ the recording:
   bare-sleep floor this process measures meanwhile (a 1 kHz loop sleeping to absolute
   deadlines, no ROS: lateness p50 / p99 / p99.9, share late by more than 1 ms);
 * the machine's own stalls (``bench/stall_watch.py``, a do-nothing 1 kHz loop under
-  SCHED_FIFO above the chain's, beside the graph): how often and how long nothing the
-  guest schedules could run, and whether one spans the silence of the first fault
-  after the first enable (then the machine, not a task, went silent).
+  SCHED_FIFO above the chain's on each CPU, beside the graph): how often and how long
+  a CPU could run nothing the guest schedules, and whether one spans the silence of the
+  first fault after the first enable (then the machine, not a task, went silent).
 
 A benchmark, not a test: the figures go to the README with the command that gave them.
 """
@@ -137,7 +138,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     """Run the graph; return {executable: [(t, rss MiB), ...]}, the bare-sleep lateness
     measured meanwhile [s], the CPU use over the measured span:
     {"span_s", "machine_s", "processes": {executable: CPU s}}, and the machine's stalls
-    (``bench/stall_watch.py``'s report)."""
+    (:func:`merged_stalls` of a ``bench/stall_watch.py`` on each CPU)."""
     command = ["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode", "realtime",
                "--layout", layout, "--config", config, "--output", str(output)]
     if fifo is not None:
@@ -149,7 +150,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     floor = []
     start = time.monotonic()
     cpu_start, cpu_end = {}, {}
-    watcher = None
+    watchers = []
     try:
         time.sleep(5.0)                         # the graph starting up
         # The chain and the tasks start their relays once their nodes are built, which
@@ -160,10 +161,10 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
                and time.monotonic() < ready_by and process.poll() is None):
             time.sleep(0.2)
         seconds = max(seconds, time.monotonic() - start + MIN_SPAN)
-        watcher = subprocess.Popen(
+        watchers = [subprocess.Popen(
             [sys.executable, str(ROOT / "bench" / "stall_watch.py"), "--seconds",
-             str(max(0.1, seconds - (time.monotonic() - start)))],
-            stdout=subprocess.PIPE, text=True)
+             str(max(0.1, seconds - (time.monotonic() - start))), "--cpu", str(cpu)],
+            stdout=subprocess.PIPE, text=True) for cpu in sorted(os.sched_getaffinity(0))]
         span_start, machine_start = time.monotonic(), _machine_busy_seconds()
         stolen_start = _machine_stolen_seconds()
         for pid, name in _children(process.pid).items():
@@ -181,11 +182,12 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
         stolen = _machine_stolen_seconds() - stolen_start
         for key in cpu_start:
             cpu_end[key] = _cpu_seconds(key[0])
-        stalls = json.loads(watcher.communicate(timeout=30)[0])
+        stalls = merged_stalls([json.loads(w.communicate(timeout=30)[0]) for w in watchers])
     finally:
-        if watcher is not None and watcher.poll() is None:
-            watcher.kill()
-            watcher.wait()
+        for watcher in watchers:
+            if watcher.poll() is None:
+                watcher.kill()
+                watcher.wait()
         process.send_signal(signal.SIGTERM)
         _, stderr = process.communicate(timeout=120)
     if process.returncode not in (0, 130):
@@ -280,9 +282,11 @@ def read_recording(path: Path) -> dict:
             "heartbeat_silences": sorted((t, m) for m, t in heartbeat_silences.items())}
 
 
-def timing_summary(recording: dict) -> dict:
+def timing_summary(recording: dict, stalls: dict | None = None) -> dict:
     """Each stamped stream's rate and gaps, and how many gaps exceeded the supervisor's
-    default timeout for the stream (each a silence it faults on)."""
+    default timeout for the stream (each a silence it faults on); with the machine's
+    ``stalls`` (``bench/stall_watch.py``'s report), how many of those a stall overlaps
+    (``gaps_over_timeout_in_stall``: the machine, not the task, was not running)."""
     from supervisor.nodes.supervisor_node import SCHEMA as SUPERVISOR_SCHEMA
 
     timeouts = dict(zip((f"/{s}" for s in SUPERVISOR_SCHEMA["streams"].default),
@@ -301,7 +305,13 @@ def timing_summary(recording: dict) -> dict:
                        "gaps_over_2ms_share": float(np.mean(gaps > 2e-3))}
         if topic in timeouts:
             rows[topic]["timeout_ms"] = 1e3 * timeouts[topic]
-            rows[topic]["gaps_over_timeout"] = int(np.sum(gaps > timeouts[topic]))
+            over = gaps > timeouts[topic]
+            rows[topic]["gaps_over_timeout"] = int(np.sum(over))
+            if stalls is not None:
+                rows[topic]["gaps_over_timeout_in_stall"] = sum(
+                    any(start < end and start + duration > begin
+                        for start, duration in stalls["stalls"])
+                    for begin, end in zip(stamps[:-1][over], stamps[1:][over]))
     if "/motor_command" in recording["stamps"]:
         latency = recording["logged"]["/motor_command"] - recording["stamps"]["/motor_command"]
         rows["recorder_delivery"] = {"p50_ms": 1e3 * float(np.percentile(latency, 50)),
@@ -335,14 +345,34 @@ def heartbeat_summary(recording: dict) -> dict:
             "missed_after_enable": int(np.sum(after > timeout))}
 
 
+def merged_stalls(reports: list[dict]) -> dict:
+    """The stalls of one watch per CPU (``bench/stall_watch.py --cpu``'s reports) as one
+    report: a stall is a span in which at least one CPU was not running, overlapping
+    stalls of the CPUs one span. The priority is the lowest the watches got (None if one
+    was refused SCHED_FIFO)."""
+    spans = sorted((start, start + duration) for report in reports
+                   for start, duration in report["stalls"])
+    merged: list[list[float]] = []
+    for start, end in spans:
+        if merged and start <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], end)
+        else:
+            merged.append([start, end])
+    priorities = [report["priority"] for report in reports]
+    return {"priority": None if None in priorities else min(priorities),
+            "threshold_s": reports[0]["threshold_s"], "cpus": [r["cpu"] for r in reports],
+            "stalls": [[start, end - start] for start, end in merged]}
+
+
 def stall_summary(stalls: dict) -> dict:
     """The machine's stalls: how many (and past 2.5 ms, the 1 kHz streams' timeout),
-    the longest and their total [ms], at the watcher's priority."""
+    the longest and their total [ms], at the watcher's priority, and each stall
+    (``stalls``: [wall-clock start, duration] [s])."""
     durations = np.array([d for _, d in stalls["stalls"]])
     return {"priority": stalls["priority"], "threshold_ms": 1e3 * stalls["threshold_s"],
             "count": int(durations.size), "over_2_5ms": int(np.sum(durations > 2.5e-3)),
             "max_ms": 1e3 * float(durations.max()) if durations.size else 0.0,
-            "total_ms": 1e3 * float(durations.sum())}
+            "total_ms": 1e3 * float(durations.sum()), "stalls": stalls["stalls"]}
 
 
 def stall_during(fault_time: float, reason: str, stalls: dict) -> dict | None:
@@ -433,7 +463,7 @@ def main(argv=None) -> int:
                                    plant_loop=args.plant_loop, layout=args.layout,
                                    robot_state=args.robot_state)
     recording = read_recording(output)
-    timing = timing_summary(recording)
+    timing = timing_summary(recording, stalls)
     rate = timing.get("/motor_states", {}).get("rate_hz", float("nan"))
     results = {"command": command, "config": args.config, "minutes": args.minutes,
                "layout": args.layout, "fifo": args.fifo, "plant_loop": args.plant_loop,
@@ -460,10 +490,11 @@ def main(argv=None) -> int:
         print(f"{name:16s} {row['rss_after_1_min_mib']:14.1f} {row['rss_end_mib']:12.1f} "
               f"{row['growth_mib_per_min']:8.3f}")
     print(f"\n{'stream':24s} {'rate Hz':>8s} {'gap p50':>8s} {'p99':>6s} {'p99.9':>6s} "
-          f"{'max ms':>7s} {'>2 ms':>7s} {'> timeout':>10s}")
+          f"{'max ms':>7s} {'>2 ms':>7s} {'> timeout':>10s} {'in a stall':>10s}")
     for name, row in results["timing"].items():
         if "rate_hz" in row:
-            over = (f"{row['gaps_over_timeout']:4d} ({row['timeout_ms']:.1f} ms)"
+            over = (f"{row['gaps_over_timeout']:4d} ({row['timeout_ms']:.1f} ms) "
+                    f"{row.get('gaps_over_timeout_in_stall', 0):10d}"
                     if "timeout_ms" in row else "")
             print(f"{name:24s} {row['rate_hz']:8.0f} {row['gap_p50_ms']:8.2f} "
                   f"{row['gap_p99_ms']:6.2f} {row['gap_p999_ms']:6.2f} {row['gap_max_ms']:7.1f} "
@@ -488,7 +519,8 @@ def main(argv=None) -> int:
     print(f"supervisor heartbeat (missed: gaps over the bridge's timeout): "
           f"{results['supervisor_heartbeat']}")
     machine = results["machine_stalls"]
-    print(f"machine stalls (a do-nothing loop under SCHED_FIFO {machine['priority']} late by "
+    print(f"machine stalls (a do-nothing loop on each CPU under SCHED_FIFO "
+          f"{machine['priority']} late by "
           f"more than {machine['threshold_ms']:.1f} ms): {machine['count']}, "
           f"{machine['over_2_5ms']} past 2.5 ms, longest {machine['max_ms']:.1f} ms, "
           f"{machine['total_ms']:.0f} ms in all")

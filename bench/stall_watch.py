@@ -1,6 +1,6 @@
 """Machine stalls: when a thread nothing can preempt was kept from running anyway.
 
-    python3 bench/stall_watch.py --seconds 60 [--priority 95] [--threshold 0.0015]
+    python3 bench/stall_watch.py --seconds 60 [--priority 95] [--threshold 0.0015] [--cpu N]
 
 A 1 kHz loop sleeping to absolute deadlines (the last 50 us spun) under SCHED_FIFO at
 ``--priority``, above the chain's loop (``ubhand_bringup/chain.py``), doing nothing else:
@@ -8,8 +8,10 @@ the guest's scheduler cannot keep it from its deadline, so a wake-up late by mor
 ``--threshold`` is the machine itself not running (the virtual machine's host, firmware,
 the kernel with interrupts off). Prints one JSON object: the priority it got (null when
 SCHED_FIFO is refused: then its stalls include the scheduler's), the periods, and every
-stall as [wall-clock start (time.time() seconds), duration (s)]. No ROS: used by
-``bench/soak.py`` to tell a task's silence from the machine's.
+stall as [wall-clock start (time.time() seconds), duration (s)]. With ``--cpu`` the loop
+stays on that CPU: the host stops each virtual CPU on its own, and a thread on the other
+one sees nothing of it. No ROS: used by ``bench/soak.py`` (one watch on each CPU) to tell
+a task's silence from the machine's.
 """
 from __future__ import annotations
 
@@ -48,7 +50,10 @@ def main(argv=None) -> int:
     parser.add_argument("--priority", type=int, default=95)
     parser.add_argument("--threshold", type=float, default=1.5e-3,
                         help="lateness that counts as a stall [s] (default: %(default)s)")
+    parser.add_argument("--cpu", type=int, default=None, help="watch this CPU only")
     args = parser.parse_args(argv)
+    if args.cpu is not None:
+        os.sched_setaffinity(0, {args.cpu})
     priority = args.priority
     try:
         os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
@@ -61,7 +66,7 @@ def main(argv=None) -> int:
         pass
     stalls = watch(args.seconds, args.threshold)
     print(json.dumps({"priority": priority, "threshold_s": args.threshold,
-                      "seconds": args.seconds, "stalls": stalls}))
+                      "seconds": args.seconds, "cpu": args.cpu, "stalls": stalls}))
     return 0
 
 

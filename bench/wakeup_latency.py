@@ -51,7 +51,8 @@ def summary(late: np.ndarray) -> dict:
     p50, p99, p999 = 1e6 * np.percentile(late, [50, 99, 99.9])
     return {"periods": int(late.size), "p50_us": float(p50), "p99_us": float(p99),
             "p999_us": float(p999), "max_us": float(1e6 * late.max()),
-            "late_over_1ms_share": float(np.mean(late > 1e-3))}
+            "late_over_1ms_share": float(np.mean(late > 1e-3)),
+            "late_over_2_5ms_per_min": float(np.sum(late > 2.5e-3) / (late.size * PERIOD / 60))}
 
 
 def main(argv=None) -> int:
@@ -93,16 +94,17 @@ def main(argv=None) -> int:
     print(f"wake-up latency ({command}), SCHED_FIFO {priority}, "
           f"held = idle states within {WAKEUP_LATENCY_LIMIT} us\n")
     print(f"{'round':14s} {'p50 us':>8s} {'p99 us':>8s} {'p99.9 us':>9s} {'max us':>8s}"
-          f" {'> 1 ms':>7s}")
+          f" {'> 1 ms':>7s} {'> 2.5 ms a min':>15s}")
     for number, row in enumerate(rounds):
         label = f"{number // 2 + 1} {row['condition']}"
         print(f"{label:14s} {row['p50_us']:8.0f} {row['p99_us']:8.0f} {row['p999_us']:9.0f}"
-              f" {row['max_us']:8.0f} {100 * row['late_over_1ms_share']:6.2f}%")
+              f" {row['max_us']:8.0f} {100 * row['late_over_1ms_share']:6.2f}%"
+              f" {row['late_over_2_5ms_per_min']:15.1f}")
     for condition in ("free", "held"):
         row = results[condition]
         print(f"{'all ' + condition:14s} {row['p50_us']:8.0f} {row['p99_us']:8.0f} "
               f"{row['p999_us']:9.0f} {row['max_us']:8.0f} "
-              f"{100 * row['late_over_1ms_share']:6.2f}%")
+              f"{100 * row['late_over_1ms_share']:6.2f}% {row['late_over_2_5ms_per_min']:15.1f}")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as stream:
             json.dump(results, stream, indent=1)

@@ -50,6 +50,26 @@ def test_a_silence_is_the_machines_when_a_stall_spans_it():
     assert stall_during(100.0, "setpoint: late: 10 messages in a row", stalls) is None
 
 
+def test_a_gap_over_its_timeout_counts_as_the_machines_when_a_stall_overlaps_it():
+    """motor_states at 1 kHz with two 4 ms gaps over the 2.5 ms timeout: a 3 ms stall of
+    the machine inside the first, none in the second (one ends before it, one starts
+    after it)."""
+    import numpy as np
+
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from soak import timing_summary
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    stamps = np.concatenate([np.arange(0, 10) * 1e-3, 13e-3 + np.arange(0, 10) * 1e-3,
+                             26e-3 + np.arange(0, 10) * 1e-3]) + 100.0
+    recording = {"stamps": {"/motor_states": stamps}, "logged": {}}
+    stalls = {"stalls": [[100.0095, 0.003], [100.0210, 0.0005], [100.0261, 0.002]]}
+    row = timing_summary(recording, stalls)["/motor_states"]
+    assert row["gaps_over_timeout"] == 2 and row["gaps_over_timeout_in_stall"] == 1
+    assert "gaps_over_timeout_in_stall" not in timing_summary(recording)["/motor_states"]
+
+
 def test_only_heartbeats_missed_once_the_outputs_are_enabled_count_against_the_bridge():
     """A 10 ms heartbeat with a 346 ms gap while the supervisor starts up, before its
     first enable at t = 2 s, and one of 90 ms after it: both are over the bridge's
@@ -86,3 +106,20 @@ def test_a_machine_total_below_its_processes_own_sum_is_not_reported():
     counted = cpu_summary({**cpu, "machine_s": 96.0}, 1000.0)
     assert counted["machine (all processes)"]["cores"] == pytest.approx(1.6)
     assert counted["machine (all processes)"]["cpu_ms_per_simulated_ms"] == pytest.approx(1.6)
+
+
+def test_the_stalls_of_each_cpu_merge_into_the_spans_some_cpu_stood_still():
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from soak import merged_stalls
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    first = {"priority": 95, "threshold_s": 0.0015, "cpu": 0,
+             "stalls": [[10.0, 0.002], [20.0, 0.003]]}
+    second = {"priority": 95, "threshold_s": 0.0015, "cpu": 1,
+              "stalls": [[10.001, 0.004], [30.0, 0.002]]}
+    merged = merged_stalls([first, second])
+    spans = [value for stall in merged["stalls"] for value in stall]
+    assert spans == pytest.approx([10.0, 0.005, 20.0, 0.003, 30.0, 0.002])
+    assert merged["priority"] == 95 and merged["cpus"] == [0, 1]
+    assert merged_stalls([first, {**second, "priority": None}])["priority"] is None

@@ -101,8 +101,10 @@ def realtime_priority(priority: int, helpers: bool = False) -> str:
 # [us]: the idle states a realtime loop allows the CPUs while it runs. 0 keeps an idle CPU
 # polling. On this machine (a KVM guest, the haltpoll idle driver) an idle CPU halts and
 # a sleeping loop's timer then waits for the host to resume it: a 1 kHz loop sleeping to
-# absolute deadlines under SCHED_FIFO 50 woke more than 1 ms late in 2.3-4.1 % of its
-# periods, with the limit at 0 in 0.05-0.20 % (bench/wakeup_latency.py, docs/benchmarks.md).
+# absolute deadlines under SCHED_FIFO 50 woke more than 1 ms late in 0.45 % of its
+# periods, with the limit at 0 in 0.02 % (bench/wakeup_latency.py); on a busy host the hand
+# graph carried 953-988 samples a second against 571-904 without (docs/benchmarks.md).
+# The price: CPUs that never halt are preempted by the host instead, here 3 ms every 4 s.
 WAKEUP_LATENCY_LIMIT = 0
 CPU_LATENCY_DEVICE = "/dev/cpu_dma_latency"
 
