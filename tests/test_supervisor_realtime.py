@@ -323,15 +323,34 @@ def test_streams_delivered_out_of_step_are_neither_silent_nor_late(stamped_tasks
     assert watchdog.enabled, watchdog.fault
 
 
-def test_a_stream_that_skips_samples_is_a_fault_the_moment_it_is_back():
-    """Every stream skips samples 41 to 43 (a chain that stopped for 4 ms) and comes
-    back at 44. However far behind one another the streams may come (an allowance of
-    an hour), their own stamps show the 4 ms silence, over the 2.5 ms timeout: the fault
-    is stamped with the sample they came back with."""
+def test_a_stream_that_skips_a_few_samples_misses_them_one_that_skips_more_is_a_fault():
+    """Every stream skips samples 41 to 43 (the chain, or the machine, kept from running
+    for 4 ms) and comes back at 44: over the 2.5 ms timeout, within the 20 ms gap limit,
+    a miss. Then every stream skips 45 to 67 and comes back at 68: 24 ms, over the gap
+    limit, a silence, however far behind one another the streams may come (an allowance
+    of an hour): the fault is stamped with the sample they came back with."""
     with armed_tasks(3600.0) as tasks:
+        watchdog = tasks.supervisor.watchdog
         _publish_and_take(tasks, 44, 1)
-        assert_fault(tasks.supervisor.watchdog, "motor_states",
-                     "silent for 4.0 ms (limit 2.5 ms) in its own stamps", 44)
+        assert watchdog.enabled, watchdog.fault
+        assert watchdog.streams["motor_states"].missed == 1
+        _publish_and_take(tasks, 68, 1)
+        assert_fault(watchdog, "motor_states",
+                     "silent for 24.0 ms (limit 20.0 ms) in its own stamps", 68)
+
+
+def test_a_stream_that_misses_more_than_miss_limit_times_in_a_second_is_a_fault():
+    """The 1 kHz streams come every 4 ms from sample 40 on (three samples missed each
+    time; the 4 ms set-points keep their period): the first three misses pass, the
+    fourth within a second is a fault."""
+    with armed_tasks(3600.0) as tasks:
+        watchdog = tasks.supervisor.watchdog
+        for k in (44, 48, 52):
+            _publish_and_take(tasks, k, 1)
+            assert watchdog.enabled, (k, watchdog.fault)
+        _publish_and_take(tasks, 56, 1)
+        assert_fault(watchdog, "motor_states", "4 gaps over 2.5 ms within 1 s (limit 3), "
+                     "the last 4.0 ms in its own stamps", 56)
 
 
 @pytest.mark.parametrize("allowance", [3600.0, 0.0])

@@ -1,4 +1,6 @@
 """Watchdog rules: arming, timeouts, signal faults, latching, refused resets."""
+import pytest
+
 from supervisor.core.watchdog import Lateness, Watchdog
 
 
@@ -189,3 +191,31 @@ def test_with_a_skew_a_gap_in_a_streams_own_stamps_is_judged_when_it_is_back():
     w.heard("a", 0.020)
     assert w.fault is not None and w.fault.time == 0.020
     assert w.fault.reason == "silent for 4.0 ms (limit 2.5 ms) in its own stamps"
+
+
+def test_with_a_gap_limit_a_gap_up_to_it_is_a_miss_and_misses_count_within_a_second():
+    """One miss a stream may have within a second (``miss_limit`` 1): two 4 ms gaps 1.2 s
+    apart pass, a third 0.5 s after the second is a fault; a gap over the 20 ms limit
+    is a silence at once, whatever the count."""
+    def armed():
+        w = Watchdog({"a": 0.0025}, skew=1.0, gap_limit=0.020, miss_limit=1)
+        for k in range(5):
+            w.heard("a", k * 1e-3)
+            w.check(k * 1e-3)
+        assert w.enabled
+        return w
+
+    w = armed()
+    missed_at = (8, 1208, 1708)              # [ms]: each 4 ms after the stamp before it
+    for k in range(5, 1709):
+        if not any(0 < m - k < 4 for m in missed_at):
+            w.heard("a", k * 1e-3)
+        assert (w.fault is None) == (k < 1708), k
+    assert w.streams["a"].missed == 3
+    assert w.fault.time == pytest.approx(1.708)
+    assert w.fault.reason == ("2 gaps over 2.5 ms within 1 s (limit 1), the last 4.0 ms "
+                              "in its own stamps")
+    w = armed()
+    w.heard("a", 0.025)                      # 21 ms after the stamp at 4 ms
+    assert w.fault is not None and w.streams["a"].missed == 0
+    assert w.fault.reason == "silent for 21.0 ms (limit 20.0 ms) in its own stamps"

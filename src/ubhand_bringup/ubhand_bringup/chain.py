@@ -41,7 +41,8 @@ REALTIME = [Parameter("use_sim_time", value=False)]
 # period and every reader of it more; the true state is for plots, not for control.
 STATE_DECIMATION = 10
 # The loop thread's SCHED_FIFO priority, where permitted (ros2_control's controller
-# manager takes 50 for its update loop); the rest of the process keeps the normal one.
+# manager takes 50 for its update loop); the process's other threads go just below it
+# (node_support.loop.realtime_priority).
 LOOP_PRIORITY = 50
 
 

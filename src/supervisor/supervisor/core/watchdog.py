@@ -11,7 +11,10 @@ the node feeds it arrivals and signal checks and publishes what it decides.
   another: a stream is silent when its own stamps skip more than its timeout (judged the
   moment it is back, from its stamps alone), or when "now" (the caller's present) is
   more than its timeout plus ``skew`` past its last stamp (a stream that stops while
-  others go on).
+  others go on). With a ``gap_limit``, a gap in its own stamps over the timeout but not
+  over ``gap_limit`` is a miss instead (samples missed by a task, or by the whole
+  machine, kept from running for a few periods, that runs on time again): a fault only
+  when the stream has more than ``miss_limit`` of them within ``MISS_WINDOW``.
 * In realtime (the caller gives a :class:`Lateness`), a stream is late when ``count``
   messages in a row each arrived more than ``tolerance`` after their stamp, beyond the
   ``skew`` (arrival: the caller's present; the realtime supervisor's is the newest stamp
@@ -28,6 +31,7 @@ the node feeds it arrivals and signal checks and publishes what it decides.
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 
@@ -35,6 +39,7 @@ from dataclasses import dataclass, field
 # skipped samples, or this process lost them), or its last stamp too far behind the
 # newest stamp of any stream (it stopped, or its messages come late).
 OWN_STAMPS = " in its own stamps"
+MISS_WINDOW = 1.0       # [s]: the span over which a stream's misses are counted
 
 
 @dataclass
@@ -48,6 +53,8 @@ class Stream:
     count: int = 0
     late_run: int = 0
     worst_lateness: float = 0.0
+    missed: int = 0
+    recent_misses: deque = field(default_factory=deque)
 
 
 @dataclass(frozen=True)
@@ -85,6 +92,12 @@ class Watchdog:
     skew : float, optional
         Realtime: how far behind one another the streams' messages may be delivered [s]
         (module docstring); None (lockstep): every stream is judged at "now".
+    gap_limit : float, optional
+        Realtime (with a ``skew``): the longest gap in a stream's own stamps that is a
+        miss rather than a silence [s]; None: every gap over the timeout is a silence.
+    miss_limit : int, optional
+        With a ``gap_limit``: the misses a stream may have within ``MISS_WINDOW``; one
+        more is a fault.
     """
 
     timeouts: dict[str, float]
@@ -92,6 +105,8 @@ class Watchdog:
     lateness: Lateness | None = None
     steady: float = 0.0
     skew: float | None = None
+    gap_limit: float | None = None
+    miss_limit: int = 0
     streams: dict[str, Stream] = field(init=False)
     fault: Fault | None = field(default=None, init=False)
     armed: bool = field(default=False, init=False)
@@ -111,15 +126,19 @@ class Watchdog:
         """Record one message of stream ``name`` stamped ``stamp`` that arrived at
         ``arrival`` [s] (judged for lateness when both that and a :class:`Lateness`
         are given; with a ``skew``, a gap in the stream's stamps longer than its timeout
-        is a silence). The stream's last stamp is the newest heard."""
+        is a silence, or with a ``gap_limit`` up to it a miss). The stream's last stamp is the newest heard."""
         stream = self.streams[name]
         if self.skew is not None and stream.last is not None:
             gap = stamp - stream.last
             if gap > stream.timeout:
-                if self.armed:
-                    self._latch(stamp, name, _silence(gap, stream.timeout) + OWN_STAMPS)
-                else:
+                if not self.armed:
                     self._steady_since = None
+                elif self.gap_limit is None:
+                    self._latch(stamp, name, _silence(gap, stream.timeout) + OWN_STAMPS)
+                elif gap > self.gap_limit:
+                    self._latch(stamp, name, _silence(gap, self.gap_limit) + OWN_STAMPS)
+                else:
+                    self._miss(stream, stamp, gap)
         if self.lateness is not None and arrival is not None:
             lateness = arrival - stamp - (self.skew or 0.0)
             if stream.last is not None and stream.period > 0.0:
@@ -129,6 +148,18 @@ class Watchdog:
         if stream.last is None or stamp > stream.last:
             stream.last = stamp
         stream.count += 1
+
+    def _miss(self, stream: Stream, stamp: float, gap: float) -> None:
+        stream.missed += 1
+        misses = stream.recent_misses
+        misses.append(stamp)
+        while misses[0] <= stamp - MISS_WINDOW:
+            misses.popleft()
+        if len(misses) > self.miss_limit:
+            self._latch(stamp, stream.name,
+                        f"{len(misses)} gaps over {1e3 * stream.timeout:.1f} ms within "
+                        f"{MISS_WINDOW:.0f} s (limit {self.miss_limit}), the last "
+                        f"{1e3 * gap:.1f} ms{OWN_STAMPS}")
 
     def signal(self, source: str, ok: bool, reason: str, now: float) -> None:
         """Report the outcome of a signal check; a failure latches a fault."""

@@ -18,18 +18,23 @@ latched) announces the state to everyone else; it switches nothing. An ``enable`
 supervisor did not send is a fault ("enable: ... foreign"), and ``false`` is published
 again at once.
 
-Realtime: each stream has a timeout; a stream whose messages come ``late_count`` times
-in a row more than ``late_tolerance`` after their sample or their period is late; a node
-in ``timing_reporters`` whose ``late_share`` exceeds ``late_share_limit`` is a fault; the
-heartbeat goes out every ``heartbeat_period``. Each message is judged at the newest
+Realtime: each stream has a timeout; a gap in a stream's own stamps over it but not
+over ``gap_limit`` is a miss (the stream's ``missed`` on ``diagnostics``), a fault only
+when the stream has more than ``miss_limit`` within a second: on this machine nearly
+every such gap is the host keeping a CPU from running for 3-10 ms (docs/benchmarks.md),
+which no task can help and after which the chain runs on time again. A stream whose
+messages come ``late_count`` times in a row more than ``late_tolerance`` after their
+sample or their period is late; a node in ``timing_reporters`` whose ``late_share``
+exceeds ``late_share_limit`` is a fault; the heartbeat goes out every
+``heartbeat_period``. Each message is judged at the newest
 stamp heard on any stream (the samples' clock), not at the wall clock: on a busy machine
 this process can be kept from its queue for tens of ms, and judged at the wall clock the
 first message taken after such a delay made every other stream look silent and every
 message late. Nor do the streams come in step (each has its own DDS reader and its own
 path: measured, the set-points straight from their task 13 ms ahead of the samples
-through the chain's relay): a stream is silent when its own stamps skip more than its
-timeout, judged the moment it is back, or when the newest stamp of any stream is past
-its last by its timeout plus ``delivery_allowance`` (a stream that stops while the
+through the chain's relay): a stream is silent when its own stamps skip more than
+``gap_limit``, judged the moment it is back, or when the newest stamp of any stream is
+past its last by its timeout plus ``delivery_allowance`` (a stream that stops while the
 others go on); a message is late behind the newest stamp only beyond that allowance.
 A message that makes another stream look silent at its stamp has the messages still
 waiting in the readers, up to its stamp, taken first, and all are judged in stamp order
@@ -154,6 +159,14 @@ SCHEMA = {
                                     "stream that stops while others go on, or a graph "
                                     "gone silent, is judged [s]; a gap in a stream's own "
                                     "stamps is judged at once"),
+    "gap_limit": Field("float", default=0.02, positive=True,
+                       doc="realtime: the longest gap in a stream's own stamps that counts "
+                           "as missed samples (a task, or the machine, kept from running "
+                           "for a few periods) rather than a stopped task [s]; a gap over "
+                           "a stream's timeout and up to this is a miss"),
+    "miss_limit": Field("int", default=3, low=0,
+                        doc="realtime: misses a stream may have within any 1 s; one more "
+                            "is a fault"),
     "heartbeat_period": Field("float", default=0.01, positive=True,
                               doc="interval of supervisor/heartbeat, which the bridge watches "
                                   "[s]"),
@@ -220,7 +233,8 @@ class SupervisorNode(Node):
                                  None if lockstep else Lateness(c["late_tolerance"],
                                                                 c["late_count"]),
                                  0.0 if lockstep else c["steady_before_enable"],
-                                 None if lockstep else c["delivery_allowance"])
+                                 None if lockstep else c["delivery_allowance"],
+                                 None if lockstep else c["gap_limit"], c["miss_limit"])
         self._lockstep = lockstep
         self.barrier = None
         self._stream_readers = {}
@@ -591,6 +605,7 @@ class SupervisorNode(Node):
         if fault is not None:
             values += [("fault_time", f"{fault.time:.6f}"), ("fault_source", fault.source)]
         values += [(f"{s.name}.count", s.count) for s in self.watchdog.streams.values()]
+        values += [(f"{s.name}.missed", s.missed) for s in self.watchdog.streams.values()]
         if self.last_reset_answer:
             values.append(("last_reset", self.last_reset_answer))
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values]
