@@ -2,9 +2,9 @@
 
     .venv/bin/python bench/wakeup_latency.py [--rounds 3] [--seconds 8] [--json FILE]
 
-A loop sleeping to absolute deadlines as the realtime loops do (``run_deadline_loop``:
-slept to ``DEADLINE_LEAD`` before each deadline, the rest spun), under SCHED_FIFO at the
-chain's priority, doing nothing else, for ``--seconds`` a round; the rounds alternate
+A loop sleeping to absolute deadlines as the realtime loops do (``bench/stall_watch.py``'s:
+slept to 50 us before each deadline, the rest spun), under SCHED_FIFO at the chain's
+priority, doing nothing else, for ``--seconds`` a round; the rounds alternate
 between holding ``hold_wakeup_latency`` (no CPU idles in a state slower to leave than
 ``WAKEUP_LATENCY_LIMIT``) and not, so that both see the same machine. Prints the
 lateness after each deadline (p50 / p99 / p99.9 / max [us], share of periods late by
@@ -18,33 +18,20 @@ import argparse
 import json
 import os
 import sys
-import time
 
 import numpy as np
 
-from node_support.loop import (DEADLINE_LEAD, WAKEUP_LATENCY_LIMIT, _set_timer_slack,
-                               hold_wakeup_latency)
+from node_support.loop import WAKEUP_LATENCY_LIMIT, _set_timer_slack, hold_wakeup_latency
+from stall_watch import watch          # bench/stall_watch.py, beside this file
 from ubhand_bringup.chain import LOOP_PRIORITY
 
-PERIOD = 1e-3    # [s]
+PERIOD = 1e-3    # [s], the stall watch's
 
 
 def lateness(seconds: float) -> np.ndarray:
-    """Each deadline's wake-up lateness [s] over ``seconds`` of a 1 kHz loop; a wake-up
-    more than a period late starts a new grid, as ``next_deadline`` does."""
-    late = []
-    deadline = time.perf_counter() + PERIOD
-    end = deadline + seconds
-    while deadline < end:
-        remaining = deadline - time.perf_counter()
-        if remaining > DEADLINE_LEAD:
-            time.sleep(remaining - DEADLINE_LEAD)
-        while time.perf_counter() < deadline:
-            pass
-        woke = time.perf_counter()
-        late.append(woke - deadline)
-        deadline = deadline + PERIOD if woke - deadline <= PERIOD else woke + PERIOD
-    return np.asarray(late)
+    """Each deadline's wake-up lateness [s] over ``seconds`` of the stall watch's loop
+    (every wake-up kept, however early)."""
+    return np.array([late for _, late in watch(seconds, threshold=-1.0)])
 
 
 def summary(late: np.ndarray) -> dict:
