@@ -141,14 +141,6 @@ def test_a_supervisor_stream_that_is_not_a_topic_name_is_refused(context):
         start(SupervisorNode, context, streams=["", "", "", ""])
 
 
-def test_a_supervisor_gap_limit_below_a_streams_timeout_is_refused(context):
-    """A gap over a stream's timeout is a miss up to gap_limit: a limit below the 4 ms
-    set-points' 10.5 ms timeout would leave them no miss at all."""
-    with pytest.raises(ConfigError, match="'gap_limit' 0.005 s is below the longest of "
-                                          r"'timeouts' \(0.0105 s\)"):
-        start(SupervisorNode, context, gap_limit=0.005)
-
-
 @pytest.mark.parametrize("node_class", list(VALID))
 def test_a_runtime_change_is_refused_with_the_reason_not_accepted_and_ignored(node_class,
                                                                                context):

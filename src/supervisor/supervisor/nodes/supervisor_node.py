@@ -208,12 +208,6 @@ class SupervisorNode(Node):
                 raise ConfigError(f"node '{self.get_name()}' parameters: '{key}' has "
                                   f"{len(c[key])} values for {len(c['streams'])} streams. "
                                   f"Fix: give one value per stream.")
-        if c["gap_limit"] < max(c["timeouts"], default=0.0):
-            raise ConfigError(f"node '{self.get_name()}' parameters: 'gap_limit' "
-                              f"{c['gap_limit']} s is below the longest of 'timeouts' "
-                              f"({max(c['timeouts'])} s): a stream's gaps over its timeout "
-                              f"are misses up to it. Fix: give a gap_limit of at least "
-                              f"{max(c['timeouts'])} s.")
         if c["device"] == "ub_hand":
             hand = load_hand(c["description_file"] or None)
             limit = c["effort_limit"] if c["effort_limit"] > 0 else (
