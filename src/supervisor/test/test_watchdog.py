@@ -219,3 +219,17 @@ def test_with_a_gap_limit_a_gap_up_to_it_is_a_miss_and_misses_count_within_a_sec
     w.heard("a", 0.025)                      # 21 ms after the stamp at 4 ms
     assert w.fault is not None and w.streams["a"].missed == 0
     assert w.fault.reason == "silent for 21.0 ms (limit 20.0 ms) in its own stamps"
+
+
+def test_a_stream_whose_timeout_is_over_the_gap_limit_has_no_misses():
+    """A 0.5 s timeout beside a 20 ms gap limit: a gap over the timeout is a silence, named
+    after the timeout."""
+    w = Watchdog({"a": 0.5}, skew=1.0, gap_limit=0.020, miss_limit=3)
+    for t in (0.0, 0.1, 0.2):
+        w.heard("a", t)
+        w.check(t)
+    assert w.enabled
+    w.heard("a", 0.4)                        # 0.2 s: within the timeout, neither
+    w.heard("a", 1.0)
+    assert w.streams["a"].missed == 0
+    assert w.fault.reason == "silent for 600.0 ms (limit 500.0 ms) in its own stamps"

@@ -94,7 +94,8 @@ class Watchdog:
         (module docstring); None (lockstep): every stream is judged at "now".
     gap_limit : float, optional
         Realtime (with a ``skew``): the longest gap in a stream's own stamps that is a
-        miss rather than a silence [s]; None: every gap over the timeout is a silence.
+        miss rather than a silence [s] (a stream with a longer timeout has no misses);
+        None: every gap over the timeout is a silence.
     miss_limit : int, optional
         With a ``gap_limit``: the misses a stream may have within ``MISS_WINDOW``; one
         more is a fault.
@@ -131,12 +132,11 @@ class Watchdog:
         if self.skew is not None and stream.last is not None:
             gap = stamp - stream.last
             if gap > stream.timeout:
+                limit = max(stream.timeout, self.gap_limit or 0.0)
                 if not self.armed:
                     self._steady_since = None
-                elif self.gap_limit is None:
-                    self._latch(stamp, name, _silence(gap, stream.timeout) + OWN_STAMPS)
-                elif gap > self.gap_limit:
-                    self._latch(stamp, name, _silence(gap, self.gap_limit) + OWN_STAMPS)
+                elif gap > limit:
+                    self._latch(stamp, name, _silence(gap, limit) + OWN_STAMPS)
                 else:
                     self._miss(stream, stamp, gap)
         if self.lateness is not None and arrival is not None:

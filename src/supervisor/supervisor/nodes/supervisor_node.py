@@ -163,7 +163,8 @@ SCHEMA = {
                        doc="realtime: the longest gap in a stream's own stamps that counts "
                            "as missed samples (a task, or the machine, kept from running "
                            "for a few periods) rather than a stopped task [s]; a gap over "
-                           "a stream's timeout and up to this is a miss"),
+                           "a stream's timeout and up to this is a miss (a stream with a "
+                           "longer timeout has none)"),
     "miss_limit": Field("int", default=3, low=0,
                         doc="realtime: misses a stream may have within any 1 s; one more "
                             "is a fault"),
