@@ -23,8 +23,8 @@ the recording:
 * timing of the 1 ms streams and the 4 ms set-points from their stamps (the plant's
   ``board/inputs``, which carries none, from the times the recorder logged it): rate,
   gap p50 / p99 / p99.9 / max, the share of gaps above 2 ms, the gaps longer than the
-  supervisor's default timeout for the stream (each a silence it faults on) and how many
-  of those a machine stall (below) overlaps; the
+  supervisor's default timeout for the stream (each a miss, or a silence it faults on)
+  and how many of those a machine stall (below) overlaps; the
   recorder's delivery (a ``motor_command`` stamp, which is its sample's, to the time the
   recorder logged it) p50 / p99 (how far behind the recording is: the sense to actuate
   is the bridge's own report, below);
@@ -284,8 +284,8 @@ def read_recording(path: Path) -> dict:
 
 def timing_summary(recording: dict, stalls: dict | None = None) -> dict:
     """Each stamped stream's rate and gaps, and how many gaps exceeded the supervisor's
-    default timeout for the stream (each a silence it faults on); with the machine's
-    ``stalls`` (``bench/stall_watch.py``'s report), how many of those a stall overlaps
+    default timeout for the stream (each a miss, or a silence it faults on); with the
+    machine's ``stalls`` (:func:`merged_stalls`), how many of those a stall overlaps
     (``gaps_over_timeout_in_stall``: the machine, not the task, was not running)."""
     from supervisor.nodes.supervisor_node import SCHEMA as SUPERVISOR_SCHEMA
 

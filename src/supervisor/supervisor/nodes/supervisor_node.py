@@ -131,7 +131,8 @@ SCHEMA = {
                                           "setpoint"], doc="JointState topics to watch"),
     "timeouts": Field("float_list", default=[0.0025, 0.0025, 0.0105, 0.0105], positive=True,
                       doc="longest silence per stream [s] (the 1 kHz streams': one "
-                          "missed sample passes, two in a row do not)"),
+                          "missed sample passes, two in a row do not; in realtime a "
+                          "longer gap in its own stamps is a miss up to gap_limit)"),
     "periods": Field("float_list", default=[0.001, 0.001, 0.004, 0.004], positive=True,
                      doc="nominal period per stream [s]"),
     "late_tolerance": Field("float", default=0.001, positive=True,
