@@ -309,8 +309,7 @@ def timing_summary(recording: dict, stalls: dict | None = None) -> dict:
             rows[topic]["gaps_over_timeout"] = int(np.sum(over))
             if stalls is not None:
                 rows[topic]["gaps_over_timeout_in_stall"] = sum(
-                    any(start < end and start + duration > begin
-                        for start, duration in stalls["stalls"])
+                    bool(stalls_overlapping(stalls, begin, end))
                     for begin, end in zip(stamps[:-1][over], stamps[1:][over]))
     if "/motor_command" in recording["stamps"]:
         latency = recording["logged"]["/motor_command"] - recording["stamps"]["/motor_command"]
@@ -375,6 +374,13 @@ def stall_summary(stalls: dict) -> dict:
             "total_ms": 1e3 * float(durations.sum()), "stalls": stalls["stalls"]}
 
 
+def stalls_overlapping(stalls: dict, begin: float, end: float) -> list[list[float]]:
+    """The machine's stalls ([start, duration] [s]) that overlap the span ``begin`` to
+    ``end`` [s, wall clock]."""
+    return [stall for stall in stalls["stalls"]
+            if stall[0] < end and stall[0] + stall[1] > begin]
+
+
 def stall_during(fault_time: float, reason: str, stalls: dict) -> dict | None:
     """The machine's stall that overlaps a silence fault's silence (the ``silent for X
     ms`` of ``reason`` up to ``fault_time``, the supervisor's stamp clock: wall time in
@@ -383,9 +389,8 @@ def stall_during(fault_time: float, reason: str, stalls: dict) -> dict | None:
     match = re.search(r"silent for ([0-9.]+) ms", reason)
     if match is None or not np.isfinite(fault_time):
         return None
-    silent_from = fault_time - 1e-3 * float(match.group(1))
-    overlapping = [(start, d) for start, d in stalls["stalls"]
-                   if start < fault_time and start + d > silent_from]
+    overlapping = stalls_overlapping(stalls, fault_time - 1e-3 * float(match.group(1)),
+                                     fault_time)
     if not overlapping:
         return None
     start, duration = max(overlapping, key=lambda stall: stall[1])

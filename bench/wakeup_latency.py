@@ -25,13 +25,13 @@ from node_support.loop import WAKEUP_LATENCY_LIMIT, _set_timer_slack, hold_wakeu
 from stall_watch import watch          # bench/stall_watch.py, beside this file
 from ubhand_bringup.chain import LOOP_PRIORITY
 
-PERIOD = 1e-3    # [s], the stall watch's
+PERIOD = 1e-3    # [s]
 
 
 def lateness(seconds: float) -> np.ndarray:
     """Each deadline's wake-up lateness [s] over ``seconds`` of the stall watch's loop
     (every wake-up kept, however early)."""
-    return np.array([late for _, late in watch(seconds, threshold=-1.0)])
+    return np.array([late for _, late in watch(seconds, threshold=-1.0, period=PERIOD)])
 
 
 def summary(late: np.ndarray) -> dict:
