@@ -12,11 +12,13 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from conftest import ROOT
 from daq_bridge.nodes.bridge_node import BridgeNode
 from node_support import ConfigError
+from node_support.core.cdr import JointStateDecoder
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
 from ubhand_control.nodes.joint_control_node import JointControlNode
@@ -97,8 +99,27 @@ def test_kinematics_survives_any_setpoint_and_publishes_finite_setpoints(context
 def test_supervisor_survives_any_stream_message(context, messages):
     node = SupervisorNode(context=context)
     for stream, msg in messages:
-        node._on_stream(stream, msg)
+        node._on_stream(stream, serialize_message(msg))      # taken as its wire bytes
     node._check()
+    node.destroy_node()
+
+
+@SETTINGS
+@given(data=st.lists(st.binary(max_size=80), min_size=1, max_size=8))
+def test_supervisor_refuses_bytes_that_are_no_joint_state(context, data):
+    node = SupervisorNode(context=context)
+    valid = 0
+    for message in data:
+        try:
+            JointStateDecoder().decode(message)
+            valid += 1
+        except ValueError:
+            pass
+        node._on_stream("motor_states", message)
+    assert node.undecodable == len(data) - valid
+    if node.undecodable:
+        assert not node.watchdog.enabled
+        assert "no JointState" in node.watchdog.fault.reason
     node.destroy_node()
 
 

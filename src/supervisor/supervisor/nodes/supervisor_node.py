@@ -72,7 +72,11 @@ samples, is a fault. Each judged sample's verdict is published at once.
 
 Both clocks: a message stamped more than ``FUTURE_LIMIT`` ahead of this supervisor's
 clock (once it has one) is a fault of its own stream, counted (``future_stamps``) and not
-used: judged, it would make every other stream look silent for as long.
+used: judged, it would make every other stream look silent for as long. The streams are
+taken as their wire bytes and decoded here (:class:`node_support.core.cdr.JointStateDecoder`:
+rclpy's conversion to a message object was a fifth of this process's CPU on the hand's
+2500 messages a second); bytes that are no JointState are a fault of their stream too,
+counted (``undecodable``) and not used.
 """
 from __future__ import annotations
 
@@ -96,10 +100,11 @@ from ubhand_description.core.ub_hand import load_hand
 from ..core.limits import DlrLimits, HandLimits, Message, PendulumLimits, StuckReadings
 from ..core.sample_barrier import SampleBarrier
 from ..core.watchdog import Lateness, Watchdog
+from node_support.core.cdr import DecodedJointState, JointStateDecoder
 from node_support.core.verdicts import new_token, verdict_frame
 from node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
                           node_options, run_node, setpoint_qos, stamp_from_nanoseconds,
-                          stamp_nanoseconds, stamp_seconds, stream_qos)
+                          stream_qos)
 
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
@@ -240,6 +245,7 @@ class SupervisorNode(Node):
         self._lockstep = lockstep
         self.barrier = None
         self._stream_readers = {}
+        self._decoders = {name: JointStateDecoder() for name in c["streams"]}
         self._stream_order = {name: k for k, name in enumerate(c["streams"])}
         for name in c["streams"]:
             if lockstep:
@@ -254,7 +260,8 @@ class SupervisorNode(Node):
                 qos = setpoint_qos(False) if name in SETPOINT_STREAMS else stream_qos(False)
                 qos.depth = REALTIME_READER_DEPTH
             self._stream_readers[name] = self.create_subscription(
-                JointState, name, lambda msg, name=name: self._on_stream(name, msg), qos)
+                JointState, name, lambda data, name=name: self._on_stream(name, data), qos,
+                raw=True)
         if lockstep:
             if "motor_states" not in c["streams"]:
                 raise ConfigError(f"node '{self.get_name()}' parameters: in lockstep the "
@@ -275,6 +282,7 @@ class SupervisorNode(Node):
         self._sent_enables: deque[bool] = deque()
         self.foreign_enables = 0
         self.future_stamps = 0
+        self.undecodable = 0
         self.create_subscription(Bool, "enable", self._on_enable_topic,
                                  latched_qos(depth=10))
         self._diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
@@ -341,12 +349,24 @@ class SupervisorNode(Node):
         # it is read for every 1 kHz message.
         return time.time_ns() * 1e-9
 
-    def _limit_violation(self, name: str, msg: JointState) -> str:
+    def _limit_violation(self, name: str, msg: DecodedJointState) -> str:
         """Why ``msg`` on stream ``name`` is unacceptable ('' when it is fine)."""
-        return self.limits.violation(name, Message(tuple(msg.name), tuple(msg.position),
-                                                   tuple(msg.velocity), tuple(msg.effort)),
-                                     stamp_seconds(msg.header.stamp),
-                                     driving=self.watchdog.enabled)
+        return self.limits.violation(name, Message(msg.name, msg.position, msg.velocity,
+                                                   msg.effort),
+                                     msg.stamp * 1e-9, driving=self.watchdog.enabled)
+
+    def _decoded(self, name: str, data: bytes) -> DecodedJointState | None:
+        """Stream ``name``'s message ``data`` (wire bytes) decoded; None, and a fault of
+        the stream, when they are no JointState."""
+        try:
+            return self._decoders[name].decode(data)
+        except ValueError as error:
+            self.undecodable += 1
+            self.watchdog.signal(name, False, f"a message that is no JointState ({error}; "
+                                              f"undecodable: {self.undecodable}): not used",
+                                 self._now())
+            self._publish_enable()
+            return None
 
     def _on_clock_jump(self, jump) -> None:
         if not self.watchdog.armed:
@@ -372,8 +392,11 @@ class SupervisorNode(Node):
         self._publish_enable()
         return True
 
-    def _on_stream(self, name: str, msg: JointState) -> None:
-        stamp = stamp_nanoseconds(msg.header.stamp)
+    def _on_stream(self, name: str, data: bytes) -> None:
+        msg = self._decoded(name, data)
+        if msg is None:
+            return
+        stamp = msg.stamp
         if self._lockstep:
             if self._from_the_future(name, stamp, self.get_clock().now().nanoseconds):
                 return
@@ -407,8 +430,10 @@ class SupervisorNode(Node):
                                                                 subscription.raw)
                 if waiting is None:
                     break
-                message = waiting[0]
-                taken = stamp_nanoseconds(message.header.stamp)
+                message = self._decoded(name, waiting[0])
+                if message is None:
+                    continue
+                taken = message.stamp
                 taken_messages.append((taken, self._stream_order[name], name, message))
                 if up_to is not None and taken > up_to:
                     # Up to this message's stamp only: the readers are taken one after
@@ -432,7 +457,7 @@ class SupervisorNode(Node):
         self._silence_suspected = False
         self._check_timer.reset()
 
-    def _take(self, name: str, msg: JointState, stamp: int) -> bool:
+    def _take(self, name: str, msg: DecodedJointState, stamp: int) -> bool:
         """Realtime: one message of stream ``name`` stamped ``stamp`` [ns] heard and its
         contents checked, at the samples' clock (module docstring: the wall clock would
         count this process's own queue against the tasks); False when it is refused."""
@@ -608,6 +633,7 @@ class SupervisorNode(Node):
             values += [("fault_time", f"{fault.time:.6f}"), ("fault_source", fault.source)]
         values += [(f"{s.name}.count", s.count) for s in self.watchdog.streams.values()]
         values += [(f"{s.name}.missed", s.missed) for s in self.watchdog.streams.values()]
+        values += [("future_stamps", self.future_stamps), ("undecodable", self.undecodable)]
         if self.last_reset_answer:
             values.append(("last_reset", self.last_reset_answer))
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values]
