@@ -12,7 +12,8 @@ the recording:
 * CPU: each process's CPU time over the measured span (after the start-up: 5 s, and in the
   chain layout until both relay processes run), per simulated ms (the plant's samples,
   ``motor_states``, count the simulated time), and the machine's total over the same
-  span (all processes, this one's sleep loop too);
+  span (all processes, this one's sleep loop too); each process's wait on a run queue
+  (ms a second, its threads' together: runnable, kept from a CPU);
 * memory: each process's resident set after the first minute and at the end, and its
   growth rate over that span (least-squares slope) [MiB/min];
 * supervisor: every change of ``enable`` and the faults it reported; its own heartbeat
@@ -104,6 +105,23 @@ def _cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def _waited_seconds(pid: int) -> float | None:
+    """How long the threads of ``pid`` have waited on a run queue so far, runnable but
+    not running (their ``schedstat``'s second field) [s]: a process the scheduler keeps
+    from a CPU, as opposed to one busy with its own work."""
+    try:
+        tasks = list(Path(f"/proc/{pid}/task").iterdir())
+    except OSError:
+        return None
+    waited = 0
+    for task in tasks:
+        try:
+            waited += int((task / "schedstat").read_text().split()[1])
+        except (OSError, IndexError, ValueError):
+            pass                            # a thread that ended meanwhile
+    return 1e-9 * waited
+
+
 def _cpu_totals() -> list[int]:
     """/proc/stat's first line: user nice system idle iowait irq softirq steal ... [ticks]."""
     return [int(v) for v in Path("/proc/stat").read_text().splitlines()[0].split()[1:]]
@@ -137,7 +155,8 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
               robot_state: str = "off"):
     """Run the graph; return {executable: [(t, rss MiB), ...]}, the bare-sleep lateness
     measured meanwhile [s], the CPU use over the measured span:
-    {"span_s", "machine_s", "processes": {executable: CPU s}}, and the machine's stalls
+    {"span_s", "machine_s", "processes": {executable: CPU s}, "waited": {executable: s on
+    a run queue}}, and the machine's stalls
     (:func:`merged_stalls` of a ``bench/stall_watch.py`` on each CPU)."""
     command = ["bash", str(ROOT / "scripts" / "dlr_graph.sh"), "--mode", "realtime",
                "--layout", layout, "--config", config, "--output", str(output)]
@@ -149,7 +168,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     memory: dict[str, list] = defaultdict(list)
     floor = []
     start = time.monotonic()
-    cpu_start, cpu_end = {}, {}
+    cpu_start, cpu_end, waited_start, waited_end = {}, {}, {}, {}
     watchers = []
     try:
         time.sleep(5.0)                         # the graph starting up
@@ -169,6 +188,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
         stolen_start = _machine_stolen_seconds()
         for pid, name in _children(process.pid).items():
             cpu_start[(pid, name)] = _cpu_seconds(pid)
+            waited_start[(pid, name)] = _waited_seconds(pid)
         while time.monotonic() - start < seconds:
             left = max(0.01, seconds - (time.monotonic() - start))
             floor.append(sleep_lateness(int(1e3 * min(sample_every, left))))
@@ -182,6 +202,7 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
         stolen = _machine_stolen_seconds() - stolen_start
         for key in cpu_start:
             cpu_end[key] = _cpu_seconds(key[0])
+            waited_end[key] = _waited_seconds(key[0])
         stalls = merged_stalls([json.loads(w.communicate(timeout=30)[0]) for w in watchers])
     finally:
         for watcher in watchers:
@@ -195,8 +216,12 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     processes = {name: cpu_end[(pid, name)] - cpu_start[(pid, name)] for pid, name in cpu_end
                  if name not in ("sleep", "bash") and cpu_end[(pid, name)] is not None
                  and cpu_start[(pid, name)] is not None}
+    waited = {name: max(0.0, waited_end[(pid, name)] - waited_start[(pid, name)])
+              for pid, name in waited_end if name in processes
+              and None not in (waited_end[(pid, name)], waited_start[(pid, name)])}
     return memory, np.concatenate(floor), {"span_s": span, "machine_s": machine,
-                                           "stolen_s": stolen, "processes": processes}, stalls
+                                           "stolen_s": stolen, "processes": processes,
+                                           "waited": waited}, stalls
 
 
 def cpu_summary(cpu: dict, samples_per_s: float) -> dict:
@@ -204,7 +229,10 @@ def cpu_summary(cpu: dict, samples_per_s: float) -> dict:
     CPU use and the plant's sample rate (realtime: simulated ms a wall second)."""
     simulated_ms = samples_per_s * cpu["span_s"]
     rows = {name: {"cpu_ms_per_simulated_ms": 1e3 * seconds / simulated_ms,
-                   "cores": seconds / cpu["span_s"]} for name, seconds in cpu["processes"].items()}
+                   "cores": seconds / cpu["span_s"],
+                   "waited_ms_per_s": (1e3 * cpu["waited"][name] / cpu["span_s"]
+                                       if name in cpu.get("waited", {}) else None)}
+            for name, seconds in cpu["processes"].items()}
     # /proc/stat's busy time can fall below what the processes' own counters add up to
     # (seen once: 0.26 cores beside processes of 1.21); such a total is left out (None).
     consistent = cpu["machine_s"] >= sum(cpu["processes"].values())
@@ -484,12 +512,15 @@ def main(argv=None) -> int:
                "node_timing": recording["node_timing"],
                "sleep_floor": {**lateness_summary(floor), "periods": int(floor.size)}}
     print(f"soak ({command})")
-    print(f"\n{'process':24s} {'CPU ms / sim ms':>16s} {'cores':>6s}")
+    print(f"\n{'process':24s} {'CPU ms / sim ms':>16s} {'cores':>6s} "
+          f"{'run queue ms/s':>15s}")
     for name, row in results["cpu"].items():
         if row["cores"] is None:
             print(f"{name:24s} {'n/a':>16s} {'n/a':>6s}  (/proc/stat below the processes' sum)")
         else:
-            print(f"{name:24s} {row['cpu_ms_per_simulated_ms']:16.3f} {row['cores']:6.2f}")
+            waited = row.get("waited_ms_per_s")
+            print(f"{name:24s} {row['cpu_ms_per_simulated_ms']:16.3f} {row['cores']:6.2f} "
+                  + (f"{waited:15.1f}" if waited is not None else ""))
     print(f"\n{'process':16s} {'RSS 1 min MiB':>14s} {'RSS end MiB':>12s} {'MiB/min':>8s}")
     for name, row in results["memory"].items():
         print(f"{name:16s} {row['rss_after_1_min_mib']:14.1f} {row['rss_end_mib']:12.1f} "

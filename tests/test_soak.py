@@ -2,6 +2,8 @@
 and reports every process and its verdict. What it measures depends on the machine's
 load: only that the run completes and says what it saw is asserted."""
 import json
+import os
+import subprocess
 import sys
 
 import pytest
@@ -106,6 +108,34 @@ def test_a_machine_total_below_its_processes_own_sum_is_not_reported():
     counted = cpu_summary({**cpu, "machine_s": 96.0}, 1000.0)
     assert counted["machine (all processes)"]["cores"] == pytest.approx(1.6)
     assert counted["machine (all processes)"]["cpu_ms_per_simulated_ms"] == pytest.approx(1.6)
+
+
+def test_two_processes_on_one_cpu_have_each_waited_while_the_other_ran():
+    """Two processes that each need 0.3 s of CPU, both on one CPU: while both are
+    runnable one waits whenever the other runs, so between them they wait at least
+    about as long as the first to finish ran (the scheduler's slices only move it)."""
+    sys.path.insert(0, str(ROOT / "bench"))
+    try:
+        from soak import _waited_seconds
+    finally:
+        sys.path.remove(str(ROOT / "bench"))
+    cpu = min(os.sched_getaffinity(0))
+    spin = "import time\nwhile time.process_time() < 0.3: pass"
+    spinners = [subprocess.Popen([sys.executable, "-c", spin],
+                                 preexec_fn=lambda: os.sched_setaffinity(0, {cpu}))
+                for _ in range(2)]
+    try:
+        waited = [0.0, 0.0]
+        while any(p.poll() is None for p in spinners):
+            for k, process in enumerate(spinners):
+                seen = _waited_seconds(process.pid)
+                waited[k] = seen if seen is not None else waited[k]
+    finally:
+        for process in spinners:
+            process.kill()
+            process.wait()
+    assert sum(waited) > 0.15
+    assert _waited_seconds(spinners[0].pid) is None         # gone: nothing to read
 
 
 def test_the_stalls_of_each_cpu_merge_into_the_spans_some_cpu_stood_still():
