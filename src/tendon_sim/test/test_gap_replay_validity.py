@@ -103,6 +103,28 @@ def test_an_upright_plant_is_replayed_on_segments_it_can_track():
     assert result["verdict"]["effect"] == "none"
 
 
+def test_an_unstable_mode_that_grows_within_the_shortest_segment_gets_no_verdict():
+    """Upright with an unstable mode of 160 1/s (e-fold in 6.3 ms), balanced by a PD loop
+    whose commands are the recorded input: over the shortest horizon (50 ms) a start's
+    error grows e^8 times, yet the replay stays within 3 times the angle's spread, and a
+    Dahl friction fitted to the divergence was the verdict. Between 25 and 50 ms the
+    nominal error grows faster than the square of the segment's length, which no
+    unmodelled force makes: no verdict."""
+    rate, inertia = 160.0, 0.002
+    stiffness = rate ** 2 * inertia                     # |m_g| [N m / rad]
+    upright = DRIVE.with_params({"J": inertia, "k_u": 1.0, "F_v": 0.047,
+                                 "m_g": -stiffness}, "test")
+    damping = 2 * 0.7 * rate * inertia
+
+    def loop(q, q_dot):
+        return -2.0 * stiffness * q - damping * q_dot
+    train, holdout = (run(upright, 6.0, seed, loop=loop, amplitude=0.5 * stiffness)
+                      for seed in (3, 4))
+    result = diagnose(upright, train, holdout)
+    assert not result["replay"]["valid"] and result["verdict"]["effect"] == NO_VALID_REPLAY
+    assert "drifts from q as the segments' length to the power" in result["replay"]["reason"]
+
+
 def test_a_pendulum_angle_read_with_the_other_sign_is_not_vouched_for():
     """The rotary pendulum hanging, its arm driven by a random voltage (the benchmark's
     scenario), theta read with the other sign. The pendulum's own swing correlates with

@@ -213,15 +213,21 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
                  simulated: np.ndarray, reversals: bool = True) -> str:
     """Why the nominal replay ``simulated`` of ``exp`` cannot be vouched for ('' when it
     can): it diverges (non-finite), misses a channel by more than ``VALID_NRMSE`` times
-    its spread, or moves one against the measurement (its increments, within each
+    its spread, drifts from one faster than its multiple-shooting horizon to
+    ``GROWTH_EXPONENT`` (its NRMSE at the horizon against half of it: an unmodelled
+    force drifts a replay as the square of the time, and faster is a mode of the model
+    that grows within a segment, an unstable one that no segment this long can hold; the
+    shortest of ``HORIZONS`` has no shorter one to be chosen against), or moves one
+    against the measurement (its increments, within each
     multiple-shooting segment or over ``SIGN_WINDOW`` otherwise, correlated below
     ``SIGN_CORRELATION`` with the measured ones), or replays it ``SIGN_RATIO`` times
     better with an input's sign reversed (open loop and multiple shooting: a closed loop
     computes its input) or with one output's measurement reversed (and its measured rate:
     a swinging pendulum's own motion correlates with itself either way, and only the
-    part the input drives shows the sign). ``reversals`` False skips those two, a replay
-    per signal each: the choices of method and horizon, which the replay finally chosen
-    must pass with them. ``simulated`` run ``scored`` in closed loop holds the
+    part the input drives shows the sign). ``reversals`` False skips those two and the
+    drift, a replay per signal each and one more: the choices of method and horizon
+    (which compare horizons themselves), which the replay finally chosen must pass with
+    them. ``simulated`` run ``scored`` in closed loop holds the
     controller's commands too, which are checked as the outputs are (a command recorded
     with the other sign)."""
     if not np.all(np.isfinite(simulated)):
@@ -233,6 +239,21 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
         return (f"the nominal replay of {exp.source} misses {channels[worst]} by "
                 f"{nrmse[worst]:.1f} times its spread (NRMSE; a replay that tracks misses it by "
                 f"at most {VALID_NRMSE:g})")
+    if reversals and setup.method == "multiple_shooting":
+        half = dataclasses.replace(setup, horizon=0.5 * setup.horizon)
+        half_nrmse = _rms_per_output(normalised_residual(model, exp, half.run(model, exp),
+                                                         channels))
+        with np.errstate(all="ignore"):
+            growth = (np.log(np.maximum(nrmse, 1e-12) / np.maximum(half_nrmse, 1e-12))
+                      / np.log(2.0))
+        worst = int(np.argmax(growth))
+        if growth[worst] > GROWTH_EXPONENT:
+            return (f"the nominal replay of {exp.source} drifts from {channels[worst]} as "
+                    f"the segments' length to the power {growth[worst]:.1f} between "
+                    f"{1e3 * half.horizon:.0f} and {1e3 * setup.horizon:.0f} ms (an "
+                    f"unmodelled force drifts it as the square, at most "
+                    f"{GROWTH_EXPONENT:g}): the model has a mode, an unstable one, that "
+                    f"grows within a segment")
     total = float(np.sum(nrmse[:len(model.outputs)]))
     reversed_signals = [(name, [name]) for name in model.inputs
                         if setup.method != "closed_loop"]
