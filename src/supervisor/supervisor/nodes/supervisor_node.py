@@ -74,9 +74,9 @@ Both clocks: a message stamped more than ``FUTURE_LIMIT`` ahead of this supervis
 clock (once it has one) is a fault of its own stream, counted (``future_stamps``) and not
 used: judged, it would make every other stream look silent for as long. The streams are
 taken as their wire bytes and decoded here (:class:`node_support.core.cdr.JointStateDecoder`:
-rclpy's conversion to a message object was a fifth of this process's CPU on the hand's
-2500 messages a second); bytes that are no JointState are a fault of their stream too,
-counted (``undecodable``) and not used.
+rclpy's conversion to a message object was about a quarter of what this process spent
+on each of the hand's 2500 messages a second, ``bench/stream_intake.py``); bytes that are
+no JointState are a fault of their stream too, counted (``undecodable``) and not used.
 """
 from __future__ import annotations
 
