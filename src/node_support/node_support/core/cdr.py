@@ -20,6 +20,9 @@ import struct
 from typing import NamedTuple, Sequence
 
 ENCAPSULATION = b"\x00\x01\x00\x00"        # CDR, little-endian, no options
+# CDR aligns each value to its size counted from the payload's start, after the
+# encapsulation header: the decoder's offsets are the payload's.
+_PAYLOAD = len(ENCAPSULATION)
 _STAMP = struct.Struct("<iI")
 _COUNT = struct.Struct("<I")
 
@@ -131,11 +134,6 @@ class JointStateDecoder:
             fields.append(doubles.unpack_from(data, at))
             offset += 8 * count
         return DecodedJointState(sec * 1_000_000_000 + nanosec, *self._head, *fields)
-
-
-# CDR aligns each value to its size counted from the payload's start, after the
-# encapsulation header: the offsets below are the payload's.
-_PAYLOAD = len(ENCAPSULATION)
 
 
 def _read_uint32(data: bytes, offset: int) -> tuple[int, int]:

@@ -127,7 +127,8 @@ class Watchdog:
         """Record one message of stream ``name`` stamped ``stamp`` that arrived at
         ``arrival`` [s] (judged for lateness when both that and a :class:`Lateness`
         are given; with a ``skew``, a gap in the stream's stamps longer than its timeout
-        is a silence, or with a ``gap_limit`` up to it a miss). The stream's last stamp is the newest heard."""
+        is a silence, or with a ``gap_limit`` up to it a miss). The stream's last stamp
+        is the newest heard."""
         stream = self.streams[name]
         if self.skew is not None and stream.last is not None:
             gap = stamp - stream.last

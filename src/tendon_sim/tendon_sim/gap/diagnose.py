@@ -243,9 +243,7 @@ def replay_fault(model: GapModel, exp: Experiment, setup: ReplaySetup,
         half = dataclasses.replace(setup, horizon=0.5 * setup.horizon)
         half_nrmse = _rms_per_output(normalised_residual(model, exp, half.run(model, exp),
                                                          channels))
-        with np.errstate(all="ignore"):
-            growth = (np.log(np.maximum(nrmse, 1e-12) / np.maximum(half_nrmse, 1e-12))
-                      / np.log(2.0))
+        growth = _growth_power(half_nrmse, nrmse, 2.0)
         worst = int(np.argmax(growth))
         if growth[worst] > GROWTH_EXPONENT:
             return (f"the nominal replay of {exp.source} drifts from {channels[worst]} as "
@@ -318,6 +316,14 @@ def choose_replay(model: GapModel, train: Experiment, method: str, horizon: floa
     return open_loop
 
 
+def _growth_power(shorter: np.ndarray, longer: np.ndarray, ratio: float) -> np.ndarray:
+    """The power of the horizon at which each output's NRMSE grows from ``shorter`` to
+    ``longer``, replayed at horizons ``ratio`` apart (errors floored at 1e-12)."""
+    with np.errstate(all="ignore"):
+        return (np.log(np.maximum(longer, 1e-12) / np.maximum(shorter, 1e-12))
+                / np.log(ratio))
+
+
 def choose_horizon(model: GapModel, train: Experiment, setup: ReplaySetup
                    ) -> tuple[ReplaySetup, np.ndarray]:
     """``setup`` at the longest of ``HORIZONS`` reached from the shortest while each
@@ -329,9 +335,7 @@ def choose_horizon(model: GapModel, train: Experiment, setup: ReplaySetup
     errors = [_rms_per_output(normalised_residual(model, train, r)) for r in replays]
     chosen = 0
     for i in range(1, len(ordered)):
-        with np.errstate(all="ignore"):
-            growth = (np.log(np.maximum(errors[i], 1e-12) / np.maximum(errors[i - 1], 1e-12))
-                      / np.log(ordered[i] / ordered[i - 1]))
+        growth = _growth_power(errors[i - 1], errors[i], ordered[i] / ordered[i - 1])
         if not np.all(growth <= GROWTH_EXPONENT) or replay_fault(
                 model, train, runs[i], replays[i], reversals=False):
             break
