@@ -25,6 +25,7 @@ _HOMES = {
     "is_lockstep": ".parameters", "node_options": ".parameters",
     "LOCKSTEP_WRITER_DEPTH": ".qos", "latched_qos": ".qos", "setpoint_qos": ".qos",
     "stream_qos": ".qos",
+    "SimulatedTicks": ".simulated_ticks",
     "StatusReporter": ".status",
     "Streams": ".streams", "connect_streams": ".streams",
 }

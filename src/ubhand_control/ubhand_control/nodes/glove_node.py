@@ -13,8 +13,8 @@ supervisor's set-point timeout then disables the outputs) and reports ERROR; a l
 is re-opened every ``reopen_period``, and publishing resumes with the next good record.
 
 Lockstep: simulated time advances only once every source has spoken for its grid point,
-so the glove publishes on the grid k ``period`` from t = 0, stamped with the grid point
-(the rest posture until the first good record, whose ``timeout`` counts from the start).
+so the glove publishes on the grid k ``period`` from t = 0 as /clock reaches it
+(:class:`node_support.SimulatedTicks`), stamped with the grid point (the rest posture until the first good record, whose ``timeout`` counts from the start).
 A serial glove answers on the wall clock, so which cycle takes which record can differ
 between two runs; a recorded session (``csv_file``) is read by simulated time and does
 not.
@@ -25,9 +25,9 @@ import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from node_support import (Field, StatusReporter, declare_validated, is_lockstep,
-                          joint_state, node_options, run_node, setpoint_qos,
-                          stamp_from_seconds)
+from node_support import (Field, SimulatedTicks, StatusReporter, declare_validated,
+                          is_lockstep, joint_state, node_options, run_node, setpoint_qos,
+                          stamp_from_nanoseconds)
 
 from ..core.glove import REQUEST, FrameParser, load_calibration, load_glove_csv
 
@@ -61,15 +61,10 @@ class GloveNode(Node):
         self._last_good = None
         self._last_open_attempt = None
         self.stopped = False
-        self._lockstep = is_lockstep(self)
-        self._period_ns = round(c["period"] * 1e9)
-        self._last_tick = None
-        self.create_timer(c["period"], self._cycle)
-        if self._lockstep:
-            self._cycle()
-
-    def _now(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
+        if is_lockstep(self):
+            self.ticks = SimulatedTicks(self, round(c["period"] * 1e9), self._tick)
+        else:
+            self.create_timer(c["period"], self._cycle)
 
     # -- sources ---------------------------------------------------------------------
     def _open(self, now: float) -> None:
@@ -120,17 +115,16 @@ class GloveNode(Node):
         return [raw[index]] if index >= 0 else []
 
     # -- the task --------------------------------------------------------------------
+    def _tick(self, tick: int) -> None:
+        """Lockstep: the grid point ``tick`` [ns], stamped with it."""
+        if self._last_good is None:
+            self._last_good = tick * 1e-9               # the timeout counts from the start
+        self._run(tick * 1e-9, stamp_from_nanoseconds(tick))
+
     def _cycle(self) -> None:
-        stamp = None
-        if self._lockstep:
-            tick = self.get_clock().now().nanoseconds // self._period_ns * self._period_ns
-            if self._last_tick is not None and tick <= self._last_tick:
-                return
-            if self._last_tick is None:
-                self._last_good = tick * 1e-9       # the timeout counts from the start
-            self._last_tick = tick
-            stamp = stamp_from_seconds(tick * 1e-9)
-        now = self._now()
+        self._run(self.get_clock().now().nanoseconds * 1e-9, None)
+
+    def _run(self, now: float, stamp) -> None:
         records = self._replay_records(now) if self.replay else self._serial_records(now)
         if records:
             self.angles, refused = self.calibration.apply(records[-1], self.angles)

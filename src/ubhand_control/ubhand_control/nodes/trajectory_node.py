@@ -7,17 +7,19 @@ Realtime: time starts at the node's first cycle, each set-point stamped with the
 clock (``cycle``: on its timer, ``cycle_timer``, when it runs alone; ``tasks`` runs it on
 absolute deadlines, :mod:`ubhand_bringup.tasks`). Lockstep: set-points lie on the grid
 k ``period`` of simulated time, from 0 (the first at once, for the grid point the clock
-is at), each the trajectory at its stamp: a
-node that falls behind the clock publishes the newest grid point when it catches up,
-with the same values it would have had on time. Every set-point carries ``frame_id``.
+is at), each the trajectory at its stamp, published as /clock reaches it
+(:class:`node_support.SimulatedTicks`; no timer): a node that falls behind the clock
+publishes the newest grid point when it catches up, with the same values it would have
+had on time. Every set-point carries ``frame_id``.
 """
 from __future__ import annotations
 
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from node_support import (Field, Streams, declare_validated, is_lockstep, joint_state,
-                          node_options, run_node, setpoint_qos, stamp_from_seconds)
+from node_support import (Field, SimulatedTicks, Streams, declare_validated, is_lockstep,
+                          joint_state, node_options, run_node, setpoint_qos,
+                          stamp_from_nanoseconds)
 
 from ..core.trajectory import load_trajectory
 
@@ -42,23 +44,19 @@ class TrajectoryNode(Node):
         self.streams = Streams(self)
         self._pub = self.streams.writer(JointState, "setpoint", setpoint_qos(self._lockstep))
         self._start = None
-        self._period_ns = round(self.config["period"] * 1e9)
-        self._last_tick: int | None = None
         self.cycle = self._cycle
-        self.cycle_timer = self.create_timer(self.config["period"], self._cycle)
         if self._lockstep:
-            self._cycle()
+            self.cycle_timer = None
+            self.ticks = SimulatedTicks(self, round(self.config["period"] * 1e9), self._tick)
+        else:
+            self.cycle_timer = self.create_timer(self.config["period"], self._cycle)
+
+    def _tick(self, tick: int) -> None:
+        values, rates = self.trajectory.sample(tick * 1e-9)
+        self._publish(values, rates, stamp_from_nanoseconds(tick))
 
     def _cycle(self) -> None:
         now = self.get_clock().now()
-        if self._lockstep:
-            tick = now.nanoseconds // self._period_ns * self._period_ns
-            if self._last_tick is not None and tick <= self._last_tick:
-                return
-            self._last_tick = tick
-            values, rates = self.trajectory.sample(tick * 1e-9)
-            self._publish(values, rates, stamp_from_seconds(tick * 1e-9))
-            return
         if self._start is None:
             self._start = now
         t = (now - self._start).nanoseconds * 1e-9
