@@ -14,7 +14,8 @@ is re-opened every ``reopen_period``, and publishing resumes with the next good 
 
 Lockstep: simulated time advances only once every source has spoken for its grid point,
 so the glove publishes on the grid k ``period`` from t = 0 as /clock reaches it
-(:class:`node_support.SimulatedTicks`), stamped with the grid point (the rest posture until the first good record, whose ``timeout`` counts from the start).
+(:class:`node_support.SimulatedTicks`), stamped with the grid point (the rest posture
+until the first good record, whose ``timeout`` counts from the start).
 A serial glove answers on the wall clock, so which cycle takes which record can differ
 between two runs; a recorded session (``csv_file``) is read by simulated time and does
 not.
