@@ -33,8 +33,10 @@ demo-comedi: $(STAMP)
 setup-comedi: $(STAMP)
 	apt-get install -y libcomedi0 || { echo "apt-get failed: run as root, after apt-get update" >&2; exit 1; }
 
+# Two workers: most tests wait on a graph's processes or on DDS, and on two cores the suite
+# takes about half as long (docs/benchmarks.md); each worker has a ROS domain of its own.
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest
+	$(VENV)/bin/python -m pytest -n 2
 
 clean:
 	rm -rf $(VENV) runs/*/
