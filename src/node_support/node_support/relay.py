@@ -21,6 +21,7 @@ gone); its ``diagnostics`` report what it relayed and what the ring lost.
 from __future__ import annotations
 
 import atexit
+import gc
 import json
 import os
 import select
@@ -200,6 +201,12 @@ def main(argv=None) -> None:
     while time.monotonic() < ready_by and any(
             p.get_subscription_count() < t["readers"] for p, t in zip(publishers, topics)):
         executor.spin_once(timeout_sec=0.05)
+    # What start-up built (rclpy and the message types, some 36 k objects) lives as long
+    # as the process; frozen, the collector's full passes skip it, as in every node's
+    # process (node_support.loop.run_nodes). Unfrozen, each pass, about one in 25 s, held
+    # the relay's streams back 20-34 ms (gc callbacks in DLR soaks; 0.03-0.05 ms frozen).
+    gc.collect()
+    gc.freeze()
     ring.read = ring.written()      # the chain's loop starts after this: nothing is skipped
     os.write(args.ready_fd, b"r")
     os.close(args.ready_fd)
