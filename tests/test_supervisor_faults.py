@@ -79,6 +79,22 @@ def test_stalled_joint_control_task_disables_outputs_within_3ms(make_graph):
     assert stays_safe(run)
 
 
+def test_a_supervisor_kept_from_running_does_not_take_its_wait_for_a_stopped_task(
+        make_graph):
+    """Lockstep: held up five times its stall timeout (the machine kept this process from
+    running), it finds what the tasks sent meanwhile in its readers, and nothing trips."""
+    graph = make_graph(HOLD, overrides=FAST_TIMEOUT)
+    record(graph, 0.4)
+    supervisor = graph.nodes["supervisor"]
+    assert supervisor.watchdog.enabled
+    graph.remove("supervisor")
+    graph.spin_until(lambda: False, 5 * FAST_TIMEOUT["supervisor"]["stall_timeout"])
+    graph.executor.add_node(supervisor)
+    record(graph, 0.45)
+    assert supervisor.watchdog.fault is None, supervisor.watchdog.fault
+    assert supervisor.watchdog.enabled
+
+
 def test_fault_latches_and_reset_is_refused_while_the_task_is_still_down(make_graph):
     graph = make_graph(HOLD, overrides=FAST_TIMEOUT)
     record(graph, 0.4)

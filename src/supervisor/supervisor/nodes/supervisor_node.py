@@ -63,7 +63,10 @@ t's tick on the stream's period); readers keep every message, so a supervisor th
 behind judges the same samples in the same order, only later. Before the outputs are
 first enabled it waits for every stream as long as it takes (tasks start in any order;
 ``diagnostics`` says which it waits for). After that, a stream that owes a message for
-longer than ``stall_timeout`` wall seconds belongs to a task that has stopped:
+longer than ``stall_timeout`` wall seconds belongs to a task that has stopped (seconds
+this supervisor watched: a check of its own that comes late counts two check periods at
+most; and what its readers already hold is taken first, so that a supervisor the
+machine kept from running does not take its own wait for a stopped task):
 it is a fault named after the stream (the one furthest upstream when several wait:
 ``streams`` are listed from the samples upstream), and the sample is judged without it.
 Simulated
@@ -111,6 +114,7 @@ SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
 # [s] Far above any lag between /clock and the streams under load, far below a stamp
 # that is wrong.
 FUTURE_LIMIT = 1.0
+STALL_CHECK_PERIOD = 0.05   # [s] wall: how often lockstep looks for a task that has stopped
 SCHEMA = {
     "device": Field("str", default="dlr_joint", choices=("dlr_joint", "ub_hand", "pendulum"),
                     doc="whose limits the streams are checked against"),
@@ -270,8 +274,9 @@ class SupervisorNode(Node):
             self.barrier = SampleBarrier(
                 {n: round(p * 1e9) for n, p in zip(c["streams"], c["periods"])},
                 "motor_states")
-            self._waiting_since: tuple[int, float] | None = None
-            self.create_timer(0.05, self._guard_stalls,
+            # (sample, wall seconds owed so far, the guard's last check [s, monotonic])
+            self._waiting_since: tuple[int, float, float] | None = None
+            self.create_timer(STALL_CHECK_PERIOD, self._guard_stalls,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_service(Trigger, "supervisor/reset", self._on_reset)
         self.create_subscription(DiagnosticArray, "diagnostics", self._on_diagnostics, 100)
@@ -503,7 +508,8 @@ class SupervisorNode(Node):
 
     def _guard_stalls(self) -> None:
         """Wall clock, lockstep: a stream that has owed a sample's message for
-        ``stall_timeout`` belongs to a task that has stopped."""
+        ``stall_timeout`` of watched time belongs to a task that has stopped (module
+        docstring)."""
         sample = self.barrier.next_sample()
         if sample is None:
             # No sample to judge, but a stream shows time went on: the samples stopped.
@@ -520,16 +526,24 @@ class SupervisorNode(Node):
                 return
         wall = time.monotonic()
         if self._waiting_since is None or self._waiting_since[0] != sample:
-            self._waiting_since = (sample, wall)
+            self._waiting_since = (sample, 0.0, wall)
             return
-        if wall - self._waiting_since[1] < self.config["stall_timeout"]:
+        # Only time this guard watched counts: a check that comes late (this process or
+        # the whole machine held up) adds two check periods at most, so a supervisor
+        # kept from running does not take its own wait for a stopped task.
+        _, owed, last = self._waiting_since
+        owed += min(wall - last, 2 * STALL_CHECK_PERIOD)
+        self._waiting_since = (sample, owed, wall)
+        if owed < self.config["stall_timeout"]:
             return
+        if self._take_waiting(missing):
+            return                          # it had come, behind this process's queue
         if not self.watchdog.armed:
             # Starting up, tasks come up in any order and as slowly as they must: the
             # outputs stay off until every stream has delivered, and no time passes.
             self._waiting_for = sorted(missing)
             self._publish_diagnostics()
-            self._waiting_since = (sample, wall)
+            self._waiting_since = (sample, 0.0, wall)
             return
         # The fault names the stream furthest upstream: a set-point source that stopped
         # leaves the command waiting too ('streams' run from the samples upstream).
@@ -539,6 +553,22 @@ class SupervisorNode(Node):
                                               f"(wall): its task has stopped", sample * 1e-9)
         self.barrier.stall(missing)
         self._judge_ready()
+
+    def _take_waiting(self, streams: list[str]) -> bool:
+        """Lockstep: take what the readers of ``streams`` hold, each message as it would
+        have come; whether there was any."""
+        taken = False
+        for name in streams:
+            subscription = self._stream_readers[name]
+            while True:
+                with subscription.handle:
+                    waiting = subscription.handle.take_message(subscription.msg_type,
+                                                                subscription.raw)
+                if waiting is None:
+                    break
+                taken = True
+                self._on_stream(name, waiting[0])
+        return taken
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         """An ERROR from a fault reporter (a board read/write error) is a fault; its next
