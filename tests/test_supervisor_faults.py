@@ -95,6 +95,25 @@ def test_a_supervisor_kept_from_running_does_not_take_its_wait_for_a_stopped_tas
     assert supervisor.watchdog.enabled
 
 
+def test_a_plant_kept_from_running_does_not_step_on_its_timeout(make_graph):
+    """Lockstep: the plant held up five times its lockstep_timeout finds the bridge's DAC
+    write in its reader and steps on it, not on the held codes, also when its watchdog's
+    tick is served before the write."""
+    timeout = 0.2
+    graph = make_graph(HOLD, overrides={"plant": {"lockstep_timeout": timeout,
+                                                  **AT_REST["plant"]},
+                                        "supervisor": {"stall_timeout": 60.0}})
+    record(graph, 0.4)
+    plant = graph.plant
+    graph.remove("plant")
+    graph.spin_until(lambda: False, 5 * timeout)
+    plant._watchdog()
+    graph.executor.add_node(plant)
+    record(graph, 0.45)
+    assert plant.late_commands == 0 and not plant.status.error, plant.status.message
+    assert graph.nodes["supervisor"].watchdog.enabled
+
+
 def test_fault_latches_and_reset_is_refused_while_the_task_is_still_down(make_graph):
     graph = make_graph(HOLD, overrides=FAST_TIMEOUT)
     record(graph, 0.4)

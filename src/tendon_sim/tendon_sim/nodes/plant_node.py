@@ -9,9 +9,12 @@ max over the periods so far), as the thesis's realtime simulator did (7.4.3).
 
 Lockstep mode: owns simulated time, publishes ``/clock`` and the board inputs, and steps
 one sample period per DAC write, and on nothing else: a slow node delays the run, never
-changes it. Only when no write has come for ``lockstep_timeout`` wall seconds (a chain
-that has stopped for good: the supervisor and the bridge have their own, shorter
-guards, so this is the bridge itself gone) does it step with the held codes, counting
+changes it. Only when no write has come for ``lockstep_timeout`` wall seconds that it
+watched (a watchdog tick of its own that comes late counts two check periods at most,
+and a write its reader holds is taken first: a plant the machine kept from running does
+not take its own wait for a stopped chain) -- a chain that has stopped for good: the
+supervisor and the bridge have their own, shorter guards, so this is the bridge itself
+gone -- does it step with the held codes, counting
 ``late_commands`` and reporting an ERROR that names the wait. With ``end_time`` > 0 it
 stops stepping at that simulated time and the node ends (``scripts/dlr_graph.sh
 --duration`` in lockstep). Realtime mode: steps on a 1 ms wall-clock timer with the
@@ -20,6 +23,7 @@ latest codes.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 
 import numpy as np
@@ -166,7 +170,10 @@ class PlantNode(Node):
                                      hardware_id=self.config["device"],
                                      warn_prefixes=("late", "rejected", "unconverged"),
                                      clock=self._wall, timing=self.timing)
-        self._last_publish = -float("inf")
+        # Wall seconds watched since the last sample went out (inf: none yet, so the
+        # first watchdog tick offers it).
+        self._waited = math.inf
+        self._last_check: float | None = None
         board = self.board.channel_map.board
         self._inputs_msg = Int32MultiArray()
         self._inputs_msg.layout.dim = [
@@ -175,8 +182,8 @@ class PlantNode(Node):
         if self.lockstep:
             # The first sample goes out on the first watchdog tick, not from here, so that
             # nodes created after the plant (a recorder) can subscribe first.
-            self.create_timer(min(0.05, self.config["lockstep_timeout"] / 4), self._watchdog,
-                              clock=self._wall)
+            self._check_period = min(0.05, self.config["lockstep_timeout"] / 4)
+            self.create_timer(self._check_period, self._watchdog, clock=self._wall)
         else:
             period = self.board.channel_map.period
             timer = self.create_timer(period, self._advance, clock=self._wall)
@@ -207,12 +214,19 @@ class PlantNode(Node):
             self._advance()
 
     def _watchdog(self) -> None:
-        if time.monotonic() - self._last_publish < self.config["lockstep_timeout"]:
+        # Only time this watchdog watched counts: a tick that comes late (this process or
+        # the machine held up) adds two check periods at most, and a DAC write already in
+        # the reader is taken before the wait is called a stall.
+        now = time.monotonic()
+        if self._last_check is not None:
+            self._waited += min(now - self._last_check, 2 * self._check_period)
+        self._last_check = now
+        if self._waited < self.config["lockstep_timeout"]:
             return
         if self.status.counters["writes"] == 0:
             self._publish_sample()      # nobody is listening yet: offer the sample again
             return
-        if self.finished:
+        if self.finished or self._take_waiting_write():
             return
         self.status.counters["late_commands"] += 1
         self.status.error = True
@@ -222,6 +236,21 @@ class PlantNode(Node):
                                f"with the held codes")
         self.status.publish()
         self._advance()
+
+    def _take_waiting_write(self) -> bool:
+        """Lockstep: the DAC write this node's reader holds, taken and acted on; whether
+        there was one (none when the bridge hands its writes over in-process)."""
+        reader = self.streams.readers.get("board/dac")
+        if reader is None:
+            return False
+        subscription = reader[0]
+        with subscription.handle:
+            waiting = subscription.handle.take_message(subscription.msg_type,
+                                                        subscription.raw)
+        if waiting is None:
+            return False
+        self._on_dac(waiting[0])
+        return True
 
     def _integration_counters(self) -> dict:
         stats = self.board.model.integration
@@ -277,7 +306,7 @@ class PlantNode(Node):
             truth = self.board.outputs()
             self._truth_pub.publish(joint_state(self, list(truth),
                                                 position=list(truth.values()), stamp=stamp))
-        self._last_publish = time.monotonic()
+        self._waited = 0.0
 
     @property
     def late_commands(self) -> int:
