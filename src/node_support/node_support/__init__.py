@@ -27,7 +27,7 @@ _HOMES = {
     "stream_qos": ".qos",
     "SimulatedTicks": ".simulated_ticks",
     "StatusReporter": ".status",
-    "Streams": ".streams", "connect_streams": ".streams",
+    "Streams": ".streams", "connect_streams": ".streams", "take_waiting": ".streams",
 }
 __all__ = sorted(_HOMES)
 

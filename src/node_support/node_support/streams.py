@@ -57,6 +57,15 @@ class Streams:
         self.readers[topic] = (subscription, callback)
 
 
+def take_waiting(subscription):
+    """The oldest message ``subscription``'s reader holds, taken as its callback would
+    get it (the wire bytes for a raw one), or None when it holds none: for a node that
+    must see what has already come before it concludes that nothing has."""
+    with subscription.handle:
+        waiting = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+    return None if waiting is None else waiting[0]
+
+
 def connect_streams(writer: Streams, reader: Streams, topic: str,
                     publish_outside: bool = True) -> None:
     """Hand ``topic`` from ``writer``'s node to ``reader``'s directly (same process, same

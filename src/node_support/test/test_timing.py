@@ -1,8 +1,10 @@
-"""Loop timing statistics, on hand-made cycle times."""
+"""Loop timing statistics and watched waits, on hand-made times."""
+import math
+
 import numpy as np
 import pytest
 
-from node_support.core.timing import LoopTiming
+from node_support.core.timing import LoopTiming, WatchedWait
 
 
 def test_latency_period_error_and_late_share():
@@ -53,3 +55,18 @@ def test_the_percentiles_of_a_sorted_window_are_numpys():
         values = np.sort(rng.exponential(1e-4, size))
         assert percentiles(values, (0.0, 50.0, 99.0, 99.9, 100.0)) == pytest.approx(
             np.percentile(values, [0.0, 50.0, 99.0, 99.9, 100.0]), rel=1e-12, abs=0.0)
+
+
+def test_a_watched_wait_counts_a_late_check_as_two_check_periods_at_most():
+    wait = WatchedWait(0.05)
+    wait.restart(10.0)
+    assert wait.check(10.05) == pytest.approx(0.05)
+    # Held up 3 s (the guard's process kept from running): 0.1 s of it counts.
+    assert wait.check(13.05) == pytest.approx(0.15)
+    assert wait.check(13.10) == pytest.approx(0.20)
+    wait.restart(13.12)
+    assert wait.check(13.17) == pytest.approx(0.05)
+
+
+def test_a_wait_over_from_the_start_is_over_at_the_first_check():
+    assert WatchedWait(0.05, math.inf).check(1.0) == math.inf

@@ -75,3 +75,35 @@ def percentiles(ordered: np.ndarray, q) -> list[float]:
         high = min(low + 1, last)
         values.append(float(ordered[low] + (ordered[high] - ordered[low]) * (position - low)))
     return values
+
+
+class WatchedWait:
+    """How long a guard that checks every ``check_period`` [s] has watched a wait: each
+    :meth:`check` adds the time since the previous check or :meth:`restart`, two check
+    periods at most, so that time the guard's own process (or the whole machine) was
+    held up is not counted as the others' silence. Times are seconds on one monotonic
+    clock; the caller reads it.
+
+    Parameters
+    ----------
+    check_period : float
+        How often the guard checks [s], > 0.
+    waited : float
+        The wait already watched before the first check [s] (``math.inf``: over at once).
+    """
+
+    def __init__(self, check_period: float, waited: float = 0.0):
+        self.check_period = check_period
+        self.waited = waited
+        self._last: float | None = None
+
+    def restart(self, now: float) -> None:
+        """A new wait begins at ``now`` [s]."""
+        self.waited, self._last = 0.0, now
+
+    def check(self, now: float) -> float:
+        """The wait watched up to ``now`` [s]."""
+        if self._last is not None:
+            self.waited += min(now - self._last, 2.0 * self.check_period)
+        self._last = now
+        return self.waited

@@ -104,10 +104,11 @@ from ..core.limits import DlrLimits, HandLimits, Message, PendulumLimits, StuckR
 from ..core.sample_barrier import SampleBarrier
 from ..core.watchdog import Lateness, Watchdog
 from node_support.core.cdr import DecodedJointState, JointStateDecoder
+from node_support.core.timing import WatchedWait
 from node_support.core.verdicts import new_token, verdict_frame
 from node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
                           node_options, run_node, setpoint_qos, stamp_from_nanoseconds,
-                          stream_qos)
+                          stream_qos, take_waiting)
 
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
@@ -274,8 +275,8 @@ class SupervisorNode(Node):
             self.barrier = SampleBarrier(
                 {n: round(p * 1e9) for n, p in zip(c["streams"], c["periods"])},
                 "motor_states")
-            # (sample, wall seconds owed so far, the guard's last check [s, monotonic])
-            self._waiting_since: tuple[int, float, float] | None = None
+            self._owed_sample: int | None = None        # [ns] the sample a stream owes
+            self._stall_wait = WatchedWait(STALL_CHECK_PERIOD)
             self.create_timer(STALL_CHECK_PERIOD, self._guard_stalls,
                               clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_service(Trigger, "supervisor/reset", self._on_reset)
@@ -430,12 +431,10 @@ class SupervisorNode(Node):
         taken_messages = []
         for name, subscription in self._stream_readers.items():
             for _ in range(REALTIME_READER_DEPTH):
-                with subscription.handle:
-                    waiting = subscription.handle.take_message(subscription.msg_type,
-                                                                subscription.raw)
+                waiting = take_waiting(subscription)
                 if waiting is None:
                     break
-                message = self._decoded(name, waiting[0])
+                message = self._decoded(name, waiting)
                 if message is None:
                     continue
                 taken = message.stamp
@@ -495,7 +494,7 @@ class SupervisorNode(Node):
             # judged now: its fault is stamped with the time it was seen, not its own.
             seen = seconds if previous is None else max(seconds, previous * 1e-9)
             self.watchdog.signal(name, not reason, reason, seen)
-        self._waiting_since = None
+        self._owed_sample = None
         now = sample * 1e-9
         limit = self.config["clock_jump_limit"]
         if previous is not None and (sample - previous) * 1e-9 > limit + 1e-9:
@@ -516,7 +515,7 @@ class SupervisorNode(Node):
             frontier, judged = self.barrier.frontier(), self.barrier.judged
             period = self.barrier.periods["motor_states"]
             if judged is None or frontier is None or frontier < judged + period:
-                self._waiting_since = None
+                self._owed_sample = None
                 return
             sample, missing = judged + period, ["motor_states"]
             missing += [m for m in self.barrier.missing(sample) if m != "motor_states"]
@@ -525,16 +524,13 @@ class SupervisorNode(Node):
             if not missing:
                 return
         wall = time.monotonic()
-        if self._waiting_since is None or self._waiting_since[0] != sample:
-            self._waiting_since = (sample, 0.0, wall)
+        if self._owed_sample != sample:
+            self._owed_sample = sample
+            self._stall_wait.restart(wall)
             return
-        # Only time this guard watched counts: a check that comes late (this process or
-        # the whole machine held up) adds two check periods at most, so a supervisor
-        # kept from running does not take its own wait for a stopped task.
-        _, owed, last = self._waiting_since
-        owed += min(wall - last, 2 * STALL_CHECK_PERIOD)
-        self._waiting_since = (sample, owed, wall)
-        if owed < self.config["stall_timeout"]:
+        # Only time this guard watched counts, so that a supervisor kept from running
+        # does not take its own wait for a stopped task.
+        if self._stall_wait.check(wall) < self.config["stall_timeout"]:
             return
         if self._take_waiting(missing):
             return                          # it had come, behind this process's queue
@@ -543,7 +539,7 @@ class SupervisorNode(Node):
             # outputs stay off until every stream has delivered, and no time passes.
             self._waiting_for = sorted(missing)
             self._publish_diagnostics()
-            self._waiting_since = (sample, 0.0, wall)
+            self._stall_wait.restart(wall)
             return
         # The fault names the stream furthest upstream: a set-point source that stopped
         # leaves the command waiting too ('streams' run from the samples upstream).
@@ -559,15 +555,9 @@ class SupervisorNode(Node):
         have come; whether there was any."""
         taken = False
         for name in streams:
-            subscription = self._stream_readers[name]
-            while True:
-                with subscription.handle:
-                    waiting = subscription.handle.take_message(subscription.msg_type,
-                                                                subscription.raw)
-                if waiting is None:
-                    break
+            while (waiting := take_waiting(self._stream_readers[name])) is not None:
                 taken = True
-                self._on_stream(name, waiting[0])
+                self._on_stream(name, waiting)
         return taken
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:

@@ -34,11 +34,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
-from node_support.core.timing import LoopTiming
+from node_support.core.timing import LoopTiming, WatchedWait
 from node_support import (ConfigError, DeadlineTask, Field, StatusReporter, Streams,
                           declare_validated, int32_codes, joint_state, next_deadline,
                           node_options, run_node, stamp_from_seconds, stream_qos,
-                          wall_stamp)
+                          take_waiting, wall_stamp)
 
 from ubhand_description.models.integrators import ExecutionStats
 from ..core.plants import DEVICES, TENDON_MODELS, build_plant
@@ -172,8 +172,7 @@ class PlantNode(Node):
                                      clock=self._wall, timing=self.timing)
         # Wall seconds watched since the last sample went out (inf: none yet, so the
         # first watchdog tick offers it).
-        self._waited = math.inf
-        self._last_check: float | None = None
+        self._wait = WatchedWait(min(0.05, self.config["lockstep_timeout"] / 4), math.inf)
         board = self.board.channel_map.board
         self._inputs_msg = Int32MultiArray()
         self._inputs_msg.layout.dim = [
@@ -182,8 +181,7 @@ class PlantNode(Node):
         if self.lockstep:
             # The first sample goes out on the first watchdog tick, not from here, so that
             # nodes created after the plant (a recorder) can subscribe first.
-            self._check_period = min(0.05, self.config["lockstep_timeout"] / 4)
-            self.create_timer(self._check_period, self._watchdog, clock=self._wall)
+            self.create_timer(self._wait.check_period, self._watchdog, clock=self._wall)
         else:
             period = self.board.channel_map.period
             timer = self.create_timer(period, self._advance, clock=self._wall)
@@ -214,14 +212,9 @@ class PlantNode(Node):
             self._advance()
 
     def _watchdog(self) -> None:
-        # Only time this watchdog watched counts: a tick that comes late (this process or
-        # the machine held up) adds two check periods at most, and a DAC write already in
-        # the reader is taken before the wait is called a stall.
-        now = time.monotonic()
-        if self._last_check is not None:
-            self._waited += min(now - self._last_check, 2 * self._check_period)
-        self._last_check = now
-        if self._waited < self.config["lockstep_timeout"]:
+        # Only time this watchdog watched counts, and a DAC write already in the reader
+        # is taken before the wait is called a stall.
+        if self._wait.check(time.monotonic()) < self.config["lockstep_timeout"]:
             return
         if self.status.counters["writes"] == 0:
             self._publish_sample()      # nobody is listening yet: offer the sample again
@@ -241,15 +234,10 @@ class PlantNode(Node):
         """Lockstep: the DAC write this node's reader holds, taken and acted on; whether
         there was one (none when the bridge hands its writes over in-process)."""
         reader = self.streams.readers.get("board/dac")
-        if reader is None:
-            return False
-        subscription = reader[0]
-        with subscription.handle:
-            waiting = subscription.handle.take_message(subscription.msg_type,
-                                                        subscription.raw)
+        waiting = None if reader is None else take_waiting(reader[0])
         if waiting is None:
             return False
-        self._on_dac(waiting[0])
+        self._on_dac(waiting)
         return True
 
     def _integration_counters(self) -> dict:
@@ -306,7 +294,7 @@ class PlantNode(Node):
             truth = self.board.outputs()
             self._truth_pub.publish(joint_state(self, list(truth),
                                                 position=list(truth.values()), stamp=stamp))
-        self._waited = 0.0
+        self._wait.restart(time.monotonic())
 
     @property
     def late_commands(self) -> int:
