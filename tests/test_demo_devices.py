@@ -76,6 +76,7 @@ def test_the_emulated_glove_closes_the_hand_through_the_kinematics_task(tmp_path
     from node_support.core.bag import bag_file
     from ubhand_bringup.device_demo import main as demo
     from ubhand_control.core.glove import load_calibration
+    from ubhand_control.glove_emulator import emulator_for
 
     monkeypatch.chdir(ROOT)
     out = tmp_path / "glove"
@@ -97,6 +98,12 @@ def test_the_emulated_glove_closes_the_hand_through_the_kinematics_task(tmp_path
                 truth[stamp_nanoseconds(msg.header.stamp)] = named
     stamps = np.array([t for t, _ in setpoints])
     assert stamps[0] == 0 and np.all(np.diff(stamps) == 4_000_000)   # every grid point
+    # Grid point k takes the emulator's k-th record: the session is the same in every
+    # run, however slowly the emulator on the pty answers beside busy processes.
+    emulator, angles = emulator_for(calibration), calibration.rest()
+    for k, (_, named) in enumerate(setpoints):
+        angles, _ = calibration.apply(emulator.raw(k * 0.004).astype(float), angles)
+        assert np.allclose([named[n] for n in calibration.names], angles), k
     index = [named["index_proximal"] for _, named in setpoints]
     assert index[0] == 0.0 and max(index) > 1.4
     last_stamp, last = setpoints[-1]

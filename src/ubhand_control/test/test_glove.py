@@ -2,6 +2,7 @@
 import os
 import time
 import tty
+from contextlib import contextmanager
 
 import numpy as np
 import pytest
@@ -185,3 +186,85 @@ def test_the_emulator_speaks_the_protocol_the_parser_reads():
     assert parser.framing_errors == 0
     unplugged = GloveEmulator(18, flexion=[5], unplugged=True)
     assert parser.feed(unplugged.answer(b"G")) == [] and parser.glove_errors == ["g"]
+
+
+class LateGlove:
+    """The emulator's records, each answered ``delay`` seconds after its request."""
+
+    def __init__(self, delay):
+        from ubhand_control.core.glove_emulator import GloveEmulator
+
+        self.emulator = GloveEmulator(4, flexion=[0, 2], cycle=0.4, period=0.004)
+        self.delay = delay
+
+    def answer(self, received):
+        time.sleep(self.delay)
+        return self.emulator.answer(received)
+
+
+@contextmanager
+def lockstep_glove(tmp_path, port, **overrides):
+    """A glove node in lockstep on ``port`` (its grid point 0 already run) and the
+    positions it publishes; destroyed, with its context, however the test ends."""
+    calibration = tmp_path / "cal.yaml"
+    calibration.write_text(CALIBRATION)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = GloveNode(context=context, parameter_overrides=[
+            Parameter("calibration_file", value=str(calibration)),
+            Parameter("port", value=port), Parameter("use_sim_time", value=True)]
+            + [Parameter(name, value=value) for name, value in overrides.items()])
+        try:
+            published = []
+            publish = node._pub.publish
+            node._pub.publish = lambda msg: (published.append(list(msg.position)),
+                                             publish(msg))
+            yield node, published
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+def test_in_lockstep_grid_point_k_takes_the_gloves_kth_record_however_late_it_comes(
+        tmp_path):
+    """The emulator's motion is a function of the records it has sent, so a lockstep
+    session is reproducible only if each cycle takes the answer to its own request: a
+    glove that answers 20 ms late (five periods) must still give grid point k the k-th
+    record, never the rest posture or a held value."""
+    from ubhand_control.core.glove_emulator import GloveEmulator
+    from ubhand_control.glove_emulator import serve_pty
+
+    path, stop, thread = serve_pty(LateGlove(delay=0.02))
+    try:
+        with lockstep_glove(tmp_path, path) as (node, published):
+            for k in range(1, 30):
+                node.ticks.reach(k * 4_000_000)
+            expected = GloveEmulator(4, flexion=[0, 2], cycle=0.4, period=0.004)
+            raw_a = [expected.raw(k * 0.004)[0] for k in range(1, 30)]
+            assert len(set(raw_a)) > 20                   # the records differ tick by tick
+            assert np.allclose([p[0] for p in published], [r * 0.01 - 0.5 for r in raw_a])
+            assert node.status.counters["records"] == 30 and not node.stopped
+    finally:
+        stop.set()
+        thread.join()
+
+
+def test_in_lockstep_a_silent_glove_still_stops_safely_on_its_simulated_timeout(tmp_path):
+    """Each cycle's wait for an answer is bounded: a glove that never answers is stopped
+    after the calibration's 0.1 s of simulated time (grid point 0.104 s)."""
+    master, slave = os.openpty()
+    try:
+        tty.setraw(slave)
+        with lockstep_glove(tmp_path, os.ttyname(slave),
+                            lockstep_answer_timeout=0.01) as (node, published):
+            for k in range(1, 25):
+                node.ticks.reach(k * 4_000_000)
+            assert not node.stopped and published == [[0.0, 0.0]] * 24   # the rest posture
+            node.ticks.reach(26 * 4_000_000)
+            assert node.stopped and node.status.counters["safe_stops"] == 1
+            assert len(published) == 24 and "safe stop" in node.status.message
+    finally:
+        os.close(master)
+        os.close(slave)

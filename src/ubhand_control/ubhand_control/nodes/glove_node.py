@@ -16,11 +16,16 @@ Lockstep: simulated time advances only once every source has spoken for its grid
 so the glove publishes on the grid k ``period`` from t = 0 as /clock reaches it
 (:class:`node_support.SimulatedTicks`), stamped with the grid point (the rest posture
 until the first good record, whose ``timeout`` counts from the start).
-A serial glove answers on the wall clock, so which cycle takes which record can differ
-between two runs; a recorded session (``csv_file``) is read by simulated time and does
-not.
+A serial glove answers on the wall clock, so in lockstep each cycle waits (for at most
+``lockstep_answer_timeout`` of wall time) until the glove has answered its own request:
+the cycle at grid point k then takes the glove's k-th answer however slowly the glove
+or the machine runs, and a session with the emulator is the same in every run. A
+recorded session (``csv_file``) is read by simulated time.
 """
 from __future__ import annotations
+
+import select
+import time
 
 import numpy as np
 from rclpy.node import Node
@@ -40,6 +45,9 @@ SCHEMA = {
     "csv_file": Field("str", default="", doc="replay this recording instead of the port"),
     "period": Field("float", default=0.004, positive=True, doc="task period [s]"),
     "reopen_period": Field("float", default=0.5, positive=True, doc="[s] between re-opens"),
+    "lockstep_answer_timeout": Field(
+        "float", default=0.5, positive=True,
+        doc="lockstep: wall time [s] a cycle waits for the glove's answer to its request"),
 }
 
 
@@ -62,7 +70,8 @@ class GloveNode(Node):
         self._last_good = None
         self._last_open_attempt = None
         self.stopped = False
-        if is_lockstep(self):
+        self.lockstep = is_lockstep(self)
+        if self.lockstep:
             self.ticks = SimulatedTicks(self, round(c["period"] * 1e9), self._tick)
         else:
             self.create_timer(c["period"], self._cycle)
@@ -95,18 +104,39 @@ class GloveNode(Node):
                 return []
         try:
             self._serial.write(REQUEST)
-            data = self._serial.read(self._serial.in_waiting or 1)
+            if self.lockstep:
+                records = self._answer()
+            else:
+                records = self.parser.feed(self._serial.read(self._serial.in_waiting or 1))
         except (serial.SerialException, OSError) as error:
             self.status.counters["disconnects"] += 1
             self.status.message = f"lost {self.config['port']}: {error}"
             self._serial.close()
             self._serial = None
             return []
-        records = self.parser.feed(data)
         # The parser counts for the node's whole life; the report shows its totals.
         self.status.counters["rejected_frames"] = self.parser.framing_errors
         self.status.counters["glove_errors"] = len(self.parser.glove_errors)
         return records
+
+    def _answer(self) -> list[np.ndarray]:
+        """Lockstep: what the glove sends until it has answered this cycle's request (a
+        record, an error reply or a bad frame), read for at most
+        ``lockstep_answer_timeout`` of wall time; a late answer is taken next cycle."""
+        answers = self._answers_parsed()
+        deadline = time.monotonic() + self.config["lockstep_answer_timeout"]
+        records = []
+        while True:
+            # Nonblocking (timeout 0); a port that reports data it does not give raises.
+            records += self.parser.feed(self._serial.read(self._serial.in_waiting or 1))
+            remaining = deadline - time.monotonic()
+            if records or self._answers_parsed() > answers or remaining <= 0:
+                return records
+            select.select([self._serial.fileno()], [], [], remaining)
+
+    def _answers_parsed(self) -> int:
+        """The parser's answers that carry no record: error replies and bad frames."""
+        return len(self.parser.glove_errors) + self.parser.framing_errors
 
     def _replay_records(self, now: float) -> list[np.ndarray]:
         times, raw = self.replay
