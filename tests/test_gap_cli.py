@@ -263,3 +263,55 @@ def test_a_benchmark_case_read_with_a_wrong_sign_is_refused_not_diagnosed():
     assert result["truth"]["effect"] == "no_valid_replay"
     assert result["truth"]["location"] in (*model.inputs, *model.outputs)
     assert result["verdict"]["effect"] == "no_valid_replay" and result["correct"]
+
+
+def test_a_benchmark_case_of_an_arm_balanced_upright_is_refused_not_diagnosed():
+    """An arm held upright by a loop the diagnosis is not told of: an open-loop replay of
+    its recorded commands falls over (its unstable mode grows e^6 or more within the
+    shortest segment), so whatever effect the case was drawn with, no valid replay is
+    the right answer, and the summary counts it apart from a wrong sign."""
+    from tendon_sim.gap.benchmark import UNSTABLE_RATES, run_case
+
+    result = run_case("upright", 170003)
+    truth = result["truth"]
+    assert truth["effect"] == "no_valid_replay" and "drawn_with" in truth
+    assert UNSTABLE_RATES[0] <= truth["unstable_rate"] <= UNSTABLE_RATES[1]
+    assert result["verdict"]["effect"] == "no_valid_replay" and result["correct"]
+    s = summarize([result])
+    assert s["unstable_cases"] == 1 and s["unstable_refused"] == 1.0
+    assert s["wrong_sign_cases"] == 0
+
+
+def test_the_upright_arms_runs_are_not_the_replays_own_arithmetic():
+    """A simulated run replayed open loop from its exact commands repeats the run's
+    arithmetic, and an upright arm then tracks for seconds, as no real one does; the
+    benchmark's torque noise (unrecorded, under 1 % of the commands' spread) is what a
+    real actuator adds, and with it the replay leaves the record by more than its
+    spread."""
+    from tendon_sim.gap.benchmark import _measured, _template, _upright
+    from tendon_sim.gap.diagnose import normalised_residual
+    from tendon_sim.gap.replay import replay
+
+    rng = np.random.default_rng(5)
+    scenario, rate = _upright(rng)
+    template = _template(scenario, rng, spacing=0.2)
+    run = _measured(scenario, template, None, None, rng, scenario.controller)
+    assert np.abs(run.signals["q"]).max() < 0.5                       # balanced
+    assert scenario.process_noise[0] < 1e-2 * np.ptp(run.signals["u"])
+    with np.errstate(all="ignore"):
+        replayed = replay(scenario.model, run, "open_loop")
+        nrmse = np.sqrt(np.nanmean(normalised_residual(scenario.model, run, replayed) ** 2))
+    assert not np.all(np.isfinite(replayed)) or nrmse > 3.0, nrmse
+
+
+def test_a_benchmark_asked_for_nonsense_says_which_flag_and_runs_nothing(tmp_path, capsys):
+    out = tmp_path / "bench"
+    assert cli.main(["benchmark", "--unstable", "-1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == "error: --unstable -1: expected at least 0.\n"       # only what is wrong
+    assert cli.main(["benchmark", "--models", "drive", "rocket", "--cases", "0",
+                     "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--models rocket: unknown (known: axis dlr_joint drive" in err
+    assert "--cases 0: expected at least 1" in err and "--pairs" not in err
+    assert not out.exists()

@@ -21,6 +21,13 @@ was drawn with, the only right answer is "no valid replay", never a verdict.
 Pair cases (``--pairs``) draw two effects of different names that a replay can run
 together (:func:`.replay.composable`), each sized as a single one; the right answer names
 both, at their places, in the verdict's effects (a third may come with them).
+
+Unstable cases (``--unstable``) hold an arm upright (the drive with m_g < 0, its unstable
+mode's rate drawn in ``UNSTABLE_RATES``), balanced by a PD loop the diagnosis is not told
+of, the loop's commands recorded as the input, with an effect drawn as for a single case.
+An open-loop replay of such a run falls over within the shortest segment the diagnosis
+may choose (50 ms is 6-20 e-folds of the mode), so the only right answer is again "no
+valid replay".
 """
 from __future__ import annotations
 
@@ -41,6 +48,13 @@ NONE_SHARE = 0.25         # of the cases have no effect: enough to measure false
 WRONG_SIGN_EVERY = 10     # every 10th round of the models reads one signal with the other sign
 RAMP_IN = 0.3             # [s] a closed-loop reference's start from the rest position
 CASCADE_SHARE = 1 / 3     # of the closed-loop cases run a cascade (CascadeLoop), not a PID
+UPRIGHT = "upright"       # the unstable cases' model name
+UNSTABLE_RATES = (120.0, 400.0)   # [1/s] the upright arm's unstable mode, drawn per case
+UPRIGHT_INERTIA = 0.002   # [kg m^2]
+# The upright arm's torque noise [N m] per N m / rad of its gravity: 1 % of the gravity's
+# torque at the reference's 0.1 rad. Without it the open-loop replay of a simulated run
+# repeats the run's arithmetic exactly, and no unstable mode shows.
+PROCESS_NOISE = 1e-3
 
 
 @dataclass(frozen=True)
@@ -57,6 +71,9 @@ class Scenario:
     board_step: tuple[float, ...]
     bias: tuple[float, ...] = ()
     controller: PidSpec | None = None
+    bound: float = 1e3        # a run whose outputs leave +-bound left the plant's range
+    # Standard deviation of an unrecorded input noise per input (closed loop only).
+    process_noise: tuple[float, ...] = ()
 
 
 SCENARIOS = {
@@ -96,6 +113,24 @@ SCENARIOS = {
         amplitude=(0.6,), rest=(0.0,), noise=(2e-5,), board_step=(2 * math.pi / 65536,),
         controller=PidSpec(reference="r", measured="q", output="u", kp=200.0, kd=4.0)),
 }
+
+
+def _upright(rng) -> tuple[Scenario, float]:
+    """An unstable case's scenario and its mode's rate [1/s]: the drive's arm upright
+    (m_g = -rate^2 J), a 4096-count encoder, tracking +-0.1 rad under a PD loop of
+    closed-loop stiffness 1-3 times the gravity's, damping 0.5-0.9."""
+    rate = rng.uniform(*UNSTABLE_RATES)
+    gravity = rate ** 2 * UPRIGHT_INERTIA                  # [N m / rad] about upright
+    kp = gravity * (1.0 + rng.uniform(1.0, 3.0))
+    kd = 2.0 * rng.uniform(0.5, 0.9) * math.sqrt((kp - gravity) * UPRIGHT_INERTIA)
+    model = MODELS["drive"].with_params({"J": UPRIGHT_INERTIA, "k_u": 1.0, "F_v": 0.047,
+                                         "m_g": -gravity}, "benchmark")
+    scenario = Scenario(model, amplitude=(0.1,), rest=(0.0,), noise=(2e-4,),
+                        board_step=(2 * math.pi / 4096,),
+                        controller=PidSpec("r", "q", "u", kp=float(kp), kd=float(kd)),
+                        bound=1.0,                         # still balanced
+                        process_noise=(PROCESS_NOISE * gravity,))
+    return scenario, float(rate)
 
 
 def _input(rng, amplitude, spacing, n, bias=0.0):
@@ -187,8 +222,11 @@ def _measured(scenario: Scenario, template: Experiment, effect, theta, rng,
             noisy = readings + rng.normal(0.0, noise, readings.shape)
             return step * np.floor(noisy / step + 0.5)
 
-        truth = replay(model, template, "closed_loop", effect=effect, theta=theta,
-                       controller=controller, engine="python", commands=True, board=board)
+        disturbance = _unrecorded_noise(scenario, rng, len(template.t))
+        with np.errstate(over="ignore", invalid="ignore"):   # a fallen arm: drawn again
+            truth = replay(model, template, "closed_loop", effect=effect, theta=theta,
+                           controller=controller, engine="python", commands=True,
+                           board=board, disturbance=disturbance)
         signals.update(dict(zip(model.outputs, truth[:, :-1].T)))
         signals[controller.drives[0]] = truth[:, -1]
         return Experiment("benchmark", template.t, signals)
@@ -197,6 +235,15 @@ def _measured(scenario: Scenario, template: Experiment, effect, theta, rng,
         noisy = truth[:, i] + rng.normal(0.0, scenario.noise[i], len(truth))
         signals[name] = scenario.board_step[i] * np.floor(noisy / scenario.board_step[i] + 0.5)
     return Experiment("benchmark", template.t, signals)
+
+
+def _unrecorded_noise(scenario: Scenario, rng, n: int):
+    """``disturbance(index)`` for :func:`.replay.replay`: the scenario's input noise
+    over a run of ``n`` samples, or None without one."""
+    if not scenario.process_noise:
+        return None
+    noise = rng.normal(0.0, scenario.process_noise, (n, len(scenario.process_noise)))
+    return lambda index: noise[np.minimum(index, n - 1)]
 
 
 def _true_parameters(effect, rng, scale, u_max, spans) -> np.ndarray:
@@ -266,26 +313,34 @@ def _runs(scenario: Scenario, templates, effect, rng, draw,
             theta = draw()
         train, test = (_measured(scenario, template, effect, theta, rng, controller)
                        for template in templates)
-        if all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < 1e3
-               for e in (train, test) for n in scenario.model.outputs):
+        if _within(scenario, (train, test)):
             break
     return train, test, theta
+
+
+def _within(scenario: Scenario, runs) -> bool:
+    """Every output of ``runs`` finite and inside the scenario's bound."""
+    return all(np.all(np.isfinite(e.signals[n])) and np.abs(e.signals[n]).max() < scenario.bound
+               for e in runs for n in scenario.model.outputs)
 
 
 def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = False
              ) -> dict:
     """One blind case: its truth, the verdict, and the diagnosis's gap closed; with
     ``wrong_sign`` one signal, drawn, read with the other sign in both runs (truth: no
-    valid replay, at that signal); with ``pair`` two effects at once."""
+    valid replay, at that signal); with ``pair`` two effects at once; ``model_name``
+    ``UPRIGHT``, an unstable case (truth: no valid replay)."""
     rng = np.random.default_rng(seed)
-    scenario = SCENARIOS[model_name]
+    unstable = model_name == UPRIGHT
+    scenario, rate = _upright(rng) if unstable else (SCENARIOS[model_name], None)
     model = scenario.model
     train_template = _template(scenario, rng, spacing=0.2)
     test_template = _template(scenario, rng, spacing=0.3)
     # Drawn apart, so that a case's other draws do not depend on its loop's kind.
     style = np.random.default_rng([seed, 1])
     cascade = style.random() < CASCADE_SHARE
-    controller = _loop(scenario, rng, style.uniform(0.001, 0.004) if cascade else None)
+    controller = (scenario.controller if unstable
+                  else _loop(scenario, rng, style.uniform(0.001, 0.004) if cascade else None))
     if controller is None:
         nominal = replay(model, train_template, "open_loop")
         inputs = train_template.signals
@@ -307,14 +362,19 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
     if pair:
         return _run_pair(model_name, effects, rng, train_template, test_template, seed,
                          (u_max * gain, u_max, spans), controller)
-    drawn = "none" if rng.random() < NONE_SHARE else names[int(rng.integers(len(names)))]
-    effect = None
-    if drawn != "none":
-        choices = [e for e in effects if e.name == drawn]
-        effect = choices[int(rng.integers(len(choices)))]
-    train, test, theta = _runs(scenario, (train_template, test_template), effect, rng,
-                               lambda: _true_parameters(effect, rng, u_max * gain, u_max,
-                                                        spans), controller)
+    # An unstable case draws again an effect its loop cannot balance (a delay of
+    # several e-folds of the mode): a fallen arm is a different run.
+    for _ in range(20 if unstable else 1):
+        drawn = "none" if rng.random() < NONE_SHARE else names[int(rng.integers(len(names)))]
+        effect = None
+        if drawn != "none":
+            choices = [e for e in effects if e.name == drawn]
+            effect = choices[int(rng.integers(len(choices)))]
+        train, test, theta = _runs(scenario, (train_template, test_template), effect, rng,
+                                   lambda: _true_parameters(effect, rng, u_max * gain, u_max,
+                                                            spans), controller)
+        if _within(scenario, (train, test)):
+            break
     truth = {"effect": drawn, "location": effect.location if effect else "",
              "params": dict(zip(effect.param_names, map(float, theta))) if effect else {}}
     if wrong_sign:
@@ -324,9 +384,13 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
         train, test = train.reversed(reading), test.reversed(reading)
         truth = {"effect": NO_VALID_REPLAY, "location": flipped, "params": {},
                  "drawn_with": drawn}
-    result = diagnose(model, train, test, controller=controller)
+    if unstable:
+        truth = {"effect": NO_VALID_REPLAY, "location": "", "params": {},
+                 "drawn_with": drawn, "unstable_rate": rate}
+    # The unstable cases' loop is not declared: the runs look open loop.
+    result = diagnose(model, train, test, controller=None if unstable else controller)
     verdict = result["verdict"]
-    if wrong_sign:
+    if wrong_sign or unstable:
         correct = verdict["effect"] == NO_VALID_REPLAY
     else:
         correct = verdict["effect"] == drawn and (effect is None
@@ -335,7 +399,8 @@ def run_case(model_name: str, seed: int, wrong_sign: bool = False, pair: bool = 
     if correct and truth["params"]:
         error = float(np.mean([abs(verdict["params"][k] / v - 1.0)
                                for k, v in truth["params"].items() if v != 0.0]))
-    return {"seed": seed, "model": model_name, "loop": _kind(controller), "truth": truth,
+    return {"seed": seed, "model": model_name,
+            "loop": "pid, not declared" if unstable else _kind(controller), "truth": truth,
             "verdict": {k: verdict[k] for k in ("effect", "location", "gap_closed")},
             "correct": bool(correct), "param_error": error,
             "gap_closed": (float(verdict["gap_closed"])
@@ -385,16 +450,19 @@ def summarize(cases: list[dict]) -> dict:
     conventions: top-1 accuracy, false alarms on ``none`` (an effect named where there
     is none; ``no_valid_replay`` names none), the share refused as without a valid replay,
     gap closed, error; over those read with a wrong sign, the share refused (the right
-    answer); over the pair cases, the share with both effects found and the mean of the
-    verdict's holdout gap closed where both were."""
+    answer); over the unstable cases, the share refused (the right answer too); over the
+    pair cases, the share with both effects found and the mean of the verdict's holdout
+    gap closed where both were."""
     pairs = [c for c in cases if c.get("pair")]
     cases = [c for c in cases if not c.get("pair")]
+    unstable = [c for c in cases if "unstable_rate" in c["truth"]]
     labels = sorted({c["truth"]["effect"] for c in cases} | {c["verdict"]["effect"]
                                                              for c in cases})
     confusion = {a: {b: 0 for b in labels} for a in labels}
     for c in cases:
         confusion[c["truth"]["effect"]][c["verdict"]["effect"]] += 1
-    wrong_sign = [c for c in cases if c["truth"]["effect"] == NO_VALID_REPLAY]
+    wrong_sign = [c for c in cases if c["truth"]["effect"] == NO_VALID_REPLAY
+                  and "unstable_rate" not in c["truth"]]
     cases = [c for c in cases if c["truth"]["effect"] != NO_VALID_REPLAY]
     effect_cases = [c for c in cases if c["truth"]["effect"] != "none"]
     none_cases = [c for c in cases if c["truth"]["effect"] == "none"]
@@ -409,6 +477,9 @@ def summarize(cases: list[dict]) -> dict:
         "wrong_sign_cases": len(wrong_sign),
         "wrong_sign_refused": (float(np.mean([c["correct"] for c in wrong_sign]))
                                if wrong_sign else None),
+        "unstable_cases": len(unstable),
+        "unstable_refused": (float(np.mean([c["correct"] for c in unstable]))
+                             if unstable else None),
         "none_cases": len(none_cases),
         "mean_holdout_gap_closed": (float(np.mean([c["verdict"]["gap_closed"]
                                                    if c["correct"] else 0.0
@@ -427,9 +498,9 @@ def summarize(cases: list[dict]) -> dict:
 
 
 def benchmark(cases: int, seed: int, models=("drive", "pendulum"), jobs: int = 1,
-              progress=lambda message: None, pairs: int = 0) -> dict:
-    """Run ``cases`` blind cases and ``pairs`` pair cases (models in turn), ``jobs``
-    processes at a time."""
+              progress=lambda message: None, pairs: int = 0, unstable: int = 0) -> dict:
+    """Run ``cases`` blind cases and ``pairs`` pair cases (models in turn), then
+    ``unstable`` unstable cases, ``jobs`` processes at a time."""
     # Models in turn; the wrong sign in every WRONG_SIGN_EVERY-th round of them, so each
     # model has its share. Pair cases come after, on seeds of their own.
     plan = [(models[i % len(models)], seed * 100003 + i,
@@ -437,6 +508,7 @@ def benchmark(cases: int, seed: int, models=("drive", "pendulum"), jobs: int = 1
             for i in range(cases)]
     plan += [(models[i % len(models)], seed * 100003 + 50000 + i, False, True)
              for i in range(pairs)]
+    plan += [(UPRIGHT, seed * 100003 + 70000 + i, False, False) for i in range(unstable)]
     cases = len(plan)
     results = []
     if jobs > 1:
@@ -461,7 +533,10 @@ def _run_planned(item):
 def _line(i, n, result):
     mark = "ok " if result["correct"] else "MISS"
     truth, verdict = result["truth"], result["verdict"]
-    if "drawn_with" in truth:
+    if "unstable_rate" in truth:
+        truth = {**truth, "effect": f"{truth['drawn_with']}, upright (unstable mode "
+                                    f"{truth['unstable_rate']:.0f} 1/s, loop not declared)"}
+    elif "drawn_with" in truth:
         truth = {**truth, "effect": f"{truth['drawn_with']}, {truth['location']} reversed",
                  "location": ""}
     model = result["model"] + (" (cascade)" if result.get("loop") == "cascade" else "")

@@ -167,15 +167,21 @@ def summary(result: dict) -> str:
 
 def _benchmark(args) -> int:
     unknown = sorted(set(args.models) - set(SCENARIOS))
-    if unknown or args.cases < 1 or args.pairs < 0:
-        print(f"error: --models {unknown} unknown (known: {sorted(SCENARIOS)}), or --cases "
-              f"{args.cases} < 1, or --pairs {args.pairs} < 0.", file=sys.stderr)
+    problems = ([f"--models {' '.join(unknown)}: unknown (known: {' '.join(sorted(SCENARIOS))})"]
+                if unknown else [])
+    problems += [f"{flag} {value}: expected at least {least}"
+                 for flag, value, least in (("--cases", args.cases, 1), ("--pairs", args.pairs, 0),
+                                            ("--unstable", args.unstable, 0))
+                 if value < least]
+    if problems:
+        print("error: " + "; ".join(problems) + ".", file=sys.stderr)
         return 2
     command = (f"sim2real benchmark --cases {args.cases} --seed {args.seed} --models "
-               f"{' '.join(args.models)}" + (f" --pairs {args.pairs}" if args.pairs else ""))
+               f"{' '.join(args.models)}" + (f" --pairs {args.pairs}" if args.pairs else "")
+               + (f" --unstable {args.unstable}" if args.unstable else ""))
     result = benchmark(args.cases, args.seed, tuple(args.models), args.jobs,
                        progress=lambda message: print(message, file=sys.stderr),
-                       pairs=args.pairs)
+                       pairs=args.pairs, unstable=args.unstable)
     result["command"] = command
     s = result["summary"]
     out = Path(args.out)
@@ -197,6 +203,10 @@ def _benchmark(args) -> int:
     if s["wrong_sign_cases"]:
         print(f"read with a wrong sign convention: {s['wrong_sign_cases']} cases, refused "
               f"(no valid replay, the right answer) {100 * s['wrong_sign_refused']:.1f} %")
+    if s["unstable_cases"]:
+        print(f"an unstable plant balanced by a loop not declared: {s['unstable_cases']} "
+              f"cases, refused (no valid replay, the right answer) "
+              f"{100 * s['unstable_refused']:.1f} %")
     if s["pair_cases"]:
         print(f"pairs of effects: {s['pair_cases']} cases, both found "
               f"{100 * s['pairs_both_found']:.1f} %, one of the two "
@@ -246,7 +256,8 @@ def main(argv=None) -> int:
                     "verdict is the one that closes most of those blocks' gap, with up to "
                     "two more added one by one while each closes at least 10 % of the gap "
                     "left there (then all fitted together), and what they close of "
-                    "HOLDOUT, another run that chose nothing, is the figure reported. A nominal replay that diverges, misses an output by more "
+                    "HOLDOUT, another run that chose nothing, is the figure reported. "
+                    "A nominal replay that diverges, misses an output by more "
                     "than three times its spread, moves one against the data or tracks it "
                     "far better with an input reversed is not vouched for: no verdict, exit "
                     "status 3. The models, their signals, units and conventions: sim2real "
@@ -284,6 +295,10 @@ def main(argv=None) -> int:
     bench.add_argument("--pairs", type=int, default=0,
                        help="cases with two effects at once, after the others (default: "
                             "%(default)s)")
+    bench.add_argument("--unstable", type=int, default=0,
+                       help="cases of an arm balanced upright by a loop the diagnosis is "
+                            "not told of, whose only right answer is no valid replay, "
+                            "after the others (default: %(default)s)")
     bench.add_argument("--models", nargs="+", default=["drive", "pendulum"])
     bench.add_argument("--jobs", type=int, default=2, help="processes (default: %(default)s)")
     bench.add_argument("--out", default="benchmark", help="output folder (default: %(default)s)")

@@ -267,7 +267,7 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
            horizon: float = 0.5, effect: Effect | None = None, theta=None,
            controller: "PidSpec | ObjectSpec | None" = None, engine: str = "compiled",
            smoothing: float = RATE_WINDOW, segments=None, table_rates: bool = True,
-           commands: bool = False, board=None) -> np.ndarray:
+           commands: bool = False, board=None, disturbance=None) -> np.ndarray:
     """Outputs simulated by ``method``, shape (m, n_outputs); each segment's first sample
     equals the measurement; its rates are the table's where ``table_rates`` (see
     :func:`measured_rates`). ``segments`` (indices into the multiple-shooting segments)
@@ -280,7 +280,9 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     engine only: what a
     board reads of the outputs (B, n_outputs) at samples ``index`` (B,), noise and
     quantization, which the controller then sees and the replay returns (a rig made
-    from the model, as the blind benchmark makes its closed-loop runs)."""
+    from the model, as the blind benchmark makes its closed-loop runs);
+    ``disturbance(index)``, python engine only: what the plant gets (B, n_inputs) beside
+    its inputs at samples ``index``, recorded nowhere (a real actuator's torque noise)."""
     params = model.params
     t = exp.t
     m, h = len(t), exp.dt
@@ -337,8 +339,8 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
     # The recorded command where the loop gives none (the last sample).
     commanded = (u[:, loop_columns].copy() if commands and controller is not None
                  else None)
-    if board is not None and engine != "python":
-        raise ValueError("a board reading the outputs needs engine='python'")
+    if (board is not None or disturbance is not None) and engine != "python":
+        raise ValueError("a board reading the outputs or a disturbance needs engine='python'")
     if getattr(model, "compiled", None) is not None and engine == "compiled":
         if isinstance(controller, ObjectSpec):
             simulated = _run_stepped(model, params, u, y, x, starts, steps, h, forces,
@@ -377,6 +379,8 @@ def replay(model: GapModel, exp: Experiment, method: str = "multiple_shooting",
                 command = command.copy()
                 command[:, delayed] = history.applied(index, command[:, delayed])
             u_now[:, loop_columns] = command
+        if disturbance is not None:
+            u_now += disturbance(index)
         x = advance(model, params, applied, x, u_now, h)
         out = np.array(model.output(x, params), dtype=float)
         for k, ((part, values), column) in enumerate(zip(sensors, sensor_columns)):
