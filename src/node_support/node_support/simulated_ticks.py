@@ -4,20 +4,25 @@ from __future__ import annotations
 from typing import Callable
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
+
+from .qos import stream_qos
 
 # Reliable: the graph waits on what a task publishes for a grid point, so the clock
 # sample that reaches it must not be lost. rclpy's own TimeSource takes /clock
 # best-effort, and a ROS-time timer fires on what it delivers: beside busy processes
 # the DLR graph's trajectory once skipped t = 84 ms (no set-point so stamped in the
-# bag), and the graph waited on it until the supervisor's stall guard tripped. So the
-# /clock writer must be reliable too (the plant's and the lockstep graph's clock driver
-# are). Volatile, as a reader: it then matches volatile clock writers as well, and no
-# time passes in the graph before a task's first grid point, which it runs at start.
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                       reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+# bag), and the graph waited on it until the supervisor's stall guard tripped.
+# Transient-local, as the lockstep streams are: discovery matches each pair of
+# endpoints on its own, as slowly as the machine's load makes it. Once a trajectory's
+# /clock reader matched the plant's writer only after t = 1-4 ms had been published
+# (its bag: the set-point stamped 4 ms came after /clock had reached 5 ms, which the
+# graph reached only once the supervisor's stall guard had tripped on that set-point
+# 2 s later), while its set-point writer had matched in time: the graph ran to 4 ms
+# and waited there on a task that never heard of 4 ms. A late reader now gets the
+# writer's newest time as they match. So the /clock writers (the plant's, the lockstep
+# graph's clock driver) are reliable and transient-local too.
+CLOCK_QOS = stream_qos(lockstep=True)
 
 
 class SimulatedTicks:

@@ -64,6 +64,25 @@ def test_the_last_clock_of_a_burst_reaches_the_task(graph):
     assert all(t % (4 * MS) == 0 for t in ticks) and ticks == sorted(set(ticks))
 
 
+def test_a_task_whose_clock_reader_matches_late_still_reaches_the_graphs_time(graph):
+    """Discovery matches each pair of endpoints on its own: a task's /clock reader can
+    match the plant's writer after the clock has moved on, and the graph then waits on
+    the task's output for a grid point it never heard of. It must reach the newest
+    grid point of the time published before it matched."""
+    task, plant, executor = graph
+    clock = plant.create_publisher(Clock, "/clock", stream_qos(True, writer=True))
+    for step in range(1, 14):                   # to 13 ms, nobody listening yet
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(step * MS, 1_000_000_000)
+        clock.publish(msg)
+    ticks = []
+    SimulatedTicks(task, 4 * MS, ticks.append)
+    deadline = time.monotonic() + 30.0          # bounds on a hang, not rates
+    while ticks[-1] < 12 * MS and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    assert ticks == [0, 12 * MS]
+
+
 def test_a_period_that_is_no_positive_number_of_nanoseconds_is_refused(graph):
     task, _, _ = graph
     with pytest.raises(ValueError, match="period must be a positive"):

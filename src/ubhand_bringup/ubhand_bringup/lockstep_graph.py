@@ -25,6 +25,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from daq_bridge.nodes.bridge_node import BridgeNode
+from node_support import stream_qos
 from supervisor.nodes.recorder_node import RecorderNode
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
@@ -71,7 +72,9 @@ class ClockDriver(Node):
 
     def __init__(self, context):
         super().__init__("clock_driver", context=context)
-        self._publisher = self.create_publisher(Clock, "/clock", 10)
+        # Reliable and transient-local, as the tasks read it (node_support.SimulatedTicks).
+        self._publisher = self.create_publisher(Clock, "/clock",
+                                                stream_qos(lockstep=True, writer=True))
         self.time_ns = 0
 
     def tick(self, period_ns: int = 1_000_000) -> None:
