@@ -101,23 +101,27 @@ def _rhs_into(x, u, n, q, dx):
     sub-steps a millisecond, allocating them cost more than the arithmetic)."""
     m, c, k, mu, gamma, K_b, k_env, m_act, m_load, b_act, b_load, k_v, floor, mode = q
     nodes = n + 2
+    # Out of the element loop, which runs 312 times a simulated millisecond: with the
+    # bound's factor and 1/m taken once, a step took 0.89 (n = 15) and 0.80 (n = 40) of
+    # the time (docs/benchmarks.md).
+    bound_per_stretch = mu * gamma * k / (2.0 * n)
+    inverse_m = 1.0 / m
+    dahl, karnopp = mode == 1, mode == 2
     for i in range(nodes):
         dx[i] = x[nodes + i]
     v0, v1 = x[nodes], x[nodes + 1]
     dx[nodes] = (u[0] - b_act * v0 - c * (v0 - v1) - k * (x[0] - x[1])) / m_act
     for i in range(1, n + 1):
-        bound = mu * gamma * k * abs(x[i - 1] - x[i + 1]) / (2.0 * n)
-        if bound < floor:
-            bound = floor
+        bound = max(bound_per_stretch * abs(x[i - 1] - x[i + 1]), floor)
         vel = x[nodes + i]
-        if mode == 1:
+        if dahl:
             f_i = min(max(x[2 * nodes + i - 1], -bound), bound)
             dx[2 * nodes + i - 1] = K_b * (vel - f_i * abs(vel) / bound)
         else:
-            f_i = bound * math.tanh(k_v * vel) if mode == 2 else 0.0
+            f_i = bound * math.tanh(k_v * vel) if karnopp else 0.0
             dx[2 * nodes + i - 1] = 0.0
         dx[nodes + i] = (c * (x[nodes + i + 1] - 2.0 * vel + x[nodes + i - 1])
-                         + k * (x[i + 1] - 2.0 * x[i] + x[i - 1]) - f_i) / m
+                         + k * (x[i + 1] - 2.0 * x[i] + x[i - 1]) - f_i) * inverse_m
     vn, vl = x[nodes + n], x[2 * nodes - 1]
     dx[2 * nodes - 1] = (c * (vn - vl) + k * (x[n] - x[n + 1]) - b_load * vl
                          - k_env * x[n + 1] + u[1]) / m_load
