@@ -113,6 +113,30 @@ def glove(tmp_path):
     h.close()
 
 
+@contextmanager
+def glove_node(tmp_path, **parameters):
+    """A glove node with the test's calibration and ``parameters``, and the positions it
+    publishes; destroyed, with its context, however the test ends."""
+    calibration = tmp_path / "cal.yaml"
+    calibration.write_text(CALIBRATION)
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        node = GloveNode(context=context, parameter_overrides=[
+            Parameter("calibration_file", value=str(calibration))]
+            + [Parameter(name, value=value) for name, value in parameters.items()])
+        try:
+            published = []
+            publish = node._pub.publish
+            node._pub.publish = lambda msg: (published.append(list(msg.position)),
+                                             publish(msg))
+            yield node, published
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
 def test_good_records_become_calibrated_setpoints(glove):
     glove.send(record(100, 7, 60, 7))
     assert glove.spin_until(lambda: glove.received and glove.received[-1] != [0.0, 0.0])
@@ -154,22 +178,16 @@ def test_a_disconnected_port_holds_then_stops_safely(glove):
 def test_a_recorded_session_replays_through_the_calibration(tmp_path):
     csv = tmp_path / "session.csv"
     csv.write_text("t,s0,s1,s2,s3\n0.0,100,1,60,1\n0.05,150,1,80,1\n")
-    calibration = tmp_path / "cal.yaml"
-    calibration.write_text(CALIBRATION)
-    context = Context()
-    rclpy.init(context=context)
-    node = GloveNode(context=context, parameter_overrides=[
-        Parameter("calibration_file", value=str(calibration)),
-        Parameter("csv_file", value=str(csv))])
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    deadline = time.monotonic() + 5.0
-    while not np.allclose(node.angles, [1.0, 0.4]) and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.005)
-    assert np.allclose(node.angles, [1.0, 0.4])
-    node.destroy_node()
-    executor.shutdown()
-    rclpy.shutdown(context=context)
+    with glove_node(tmp_path, csv_file=str(csv)) as (node, _):
+        executor = SingleThreadedExecutor(context=node.context)
+        try:
+            executor.add_node(node)
+            deadline = time.monotonic() + 5.0
+            while not np.allclose(node.angles, [1.0, 0.4]) and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.005)
+            assert np.allclose(node.angles, [1.0, 0.4])
+        finally:
+            executor.shutdown()
 
 
 def test_the_emulator_speaks_the_protocol_the_parser_reads():
@@ -202,31 +220,6 @@ class LateGlove:
         return self.emulator.answer(received)
 
 
-@contextmanager
-def lockstep_glove(tmp_path, port, **overrides):
-    """A glove node in lockstep on ``port`` (its grid point 0 already run) and the
-    positions it publishes; destroyed, with its context, however the test ends."""
-    calibration = tmp_path / "cal.yaml"
-    calibration.write_text(CALIBRATION)
-    context = Context()
-    rclpy.init(context=context)
-    try:
-        node = GloveNode(context=context, parameter_overrides=[
-            Parameter("calibration_file", value=str(calibration)),
-            Parameter("port", value=port), Parameter("use_sim_time", value=True)]
-            + [Parameter(name, value=value) for name, value in overrides.items()])
-        try:
-            published = []
-            publish = node._pub.publish
-            node._pub.publish = lambda msg: (published.append(list(msg.position)),
-                                             publish(msg))
-            yield node, published
-        finally:
-            node.destroy_node()
-    finally:
-        rclpy.shutdown(context=context)
-
-
 def test_in_lockstep_grid_point_k_takes_the_gloves_kth_record_however_late_it_comes(
         tmp_path):
     """The emulator's motion is a function of the records it has sent, so a lockstep
@@ -238,7 +231,7 @@ def test_in_lockstep_grid_point_k_takes_the_gloves_kth_record_however_late_it_co
 
     path, stop, thread = serve_pty(LateGlove(delay=0.02))
     try:
-        with lockstep_glove(tmp_path, path) as (node, published):
+        with glove_node(tmp_path, port=path, use_sim_time=True) as (node, published):
             for k in range(1, 30):
                 node.ticks.reach(k * 4_000_000)
             expected = GloveEmulator(4, flexion=[0, 2], cycle=0.4, period=0.004)
@@ -257,8 +250,8 @@ def test_in_lockstep_a_silent_glove_still_stops_safely_on_its_simulated_timeout(
     master, slave = os.openpty()
     try:
         tty.setraw(slave)
-        with lockstep_glove(tmp_path, os.ttyname(slave),
-                            lockstep_answer_timeout=0.01) as (node, published):
+        with glove_node(tmp_path, port=os.ttyname(slave), use_sim_time=True,
+                        lockstep_answer_timeout=0.01) as (node, published):
             for k in range(1, 25):
                 node.ticks.reach(k * 4_000_000)
             assert not node.stopped and published == [[0.0, 0.0]] * 24   # the rest posture
