@@ -10,7 +10,7 @@ every 10 s, stops the graph with SIGTERM (so the recorder finishes its file) and
 the recording:
 
 * CPU: each process's CPU time over the measured span (after the start-up: 5 s, and in the
-  chain layout until both relay processes run), per simulated ms (the plant's samples,
+  chain layout until the relay serves both loops), per simulated ms (the plant's samples,
   ``motor_states``, count the simulated time), and the machine's total over the same
   span (all processes, this one's sleep loop too); each process's wait on a run queue
   (ms a second, its threads' together: runnable, kept from a CPU);
@@ -70,9 +70,9 @@ MIN_SPAN = 5.0          # [s]: the shortest span measured once they run
 
 
 def _children(pid: int) -> dict[int, str]:
-    """Children of ``pid`` and theirs (the relay processes of the chain and of the
-    tasks): pid -> executable name (a module run with ``python -m``: the module's; a
-    relay: its parent's, then " relay")."""
+    """Children of ``pid`` and theirs (the relay process the chain or the tasks
+    spawned): pid -> executable name (a module run with ``python -m``: the module's; the
+    relay: "relay")."""
     found = {}
     for entry in Path("/proc").iterdir():
         if not entry.name.isdigit():
@@ -91,9 +91,22 @@ def _children(pid: int) -> dict[int, str]:
         found[int(entry.name)] = Path(program.decode()).name
     for child in list(found):
         if found[child] not in ("sleep", "bash"):
-            found.update({grandchild: f"{found[child]} relay" if name == "node_support.relay"
-                          else name for grandchild, name in _children(child).items()})
+            found.update({grandchild: "relay" if name == "node_support.relay" else name
+                          for grandchild, name in _children(child).items()})
     return found
+
+
+def _relayed_rings(pid: int) -> int:
+    """How many loops' rings the relay among the children of ``pid`` holds (its
+    descriptors of their shared memory, node_support.core.ring); 0 without a relay."""
+    for child, name in _children(pid).items():
+        if name == "relay":
+            try:
+                return sum(os.readlink(fd).startswith("/memfd:ubhand-ring")
+                           for fd in Path(f"/proc/{child}/fd").iterdir())
+            except OSError:
+                return 0
+    return 0
 
 
 def _cpu_seconds(pid: int) -> float | None:
@@ -172,11 +185,12 @@ def run_graph(config: str, seconds: float, output: Path, sample_every: float = 1
     watchers = []
     try:
         time.sleep(5.0)                         # the graph starting up
-        # The chain and the tasks start their relays once their nodes are built, which
-        # on a busy machine can take longer: the span measured starts when both run.
-        expected = {"chain relay", "tasks relay"} if layout == "chain" else set()
+        # The chain and the tasks hand their rings to the relay once their nodes are
+        # built, which on a busy machine can take longer: the span measured starts when
+        # the relay holds both.
+        loops = 2 if layout == "chain" else 0
         ready_by = time.monotonic() + STARTUP_WAIT
-        while (not expected <= set(_children(process.pid).values())
+        while (_relayed_rings(process.pid) < loops
                and time.monotonic() < ready_by and process.poll() is None):
             time.sleep(0.2)
         seconds = max(seconds, time.monotonic() - start + MIN_SPAN)

@@ -95,7 +95,7 @@ def wait_for_relay(outside, executor, topics):
     """Until ``outside`` sees the relay process's publisher on each of ``topics``
     (it is a process of its own: it starts and is discovered after the chain's nodes)."""
     def matched():
-        return all(any(info.node_name == "chain_relay"
+        return all(any(info.node_name == "relay"
                        for info in outside.get_publishers_info_by_topic(f"/{topic}"))
                    for topic in topics)
     assert spin_until(executor, matched, rounds=3000), "the relay was never discovered"

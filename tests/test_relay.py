@@ -1,39 +1,128 @@
-"""The chain's relay (node_support.relay): what the loop hands it goes into the ring as
-the message's wire form, and a message too long for a slot is published by the chain
-itself, never dropped; so is one sent once the relay is gone. (tests/test_chain.py runs
-the relay process itself.)"""
+"""The realtime graph's relay (node_support.relay): the loops (the chain, the 4 ms tasks)
+share one relay process, which publishes what each hands it with the topic and QoS of the
+publisher it stands in for, outlives the loop that spawned it while another loop uses it,
+and ends with the last; a message too long for a slot, or sent while no relay is there,
+is published by the loop itself. (tests/test_chain.py and tests/test_tasks.py run the
+relay behind the graph's own nodes.)"""
 import os
+import signal
+import subprocess
 
+import pytest
 import rclpy
-from rclpy.serialization import deserialize_message
+from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 
+from graph_helpers import spin_until
 from node_support import stream_qos
-from node_support.core.ring import RingReader
-from node_support.relay import StreamRelay
+from node_support.relay import GONE_CHECK, StreamRelay
+
+QOS = stream_qos(False, True)
 
 
-def test_a_relayed_message_enters_the_ring_and_one_too_long_goes_out_directly(context):
-    node = rclpy.create_node("relayed", context=context)
-    relay = StreamRelay(slots=4, slot_bytes=256)
+def joint_state(sec: int, names=("alpha", "beta")) -> JointState:
+    msg = JointState(name=list(names), position=[0.1 * k for k in range(len(names))])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, 8
+    return msg
+
+
+@pytest.fixture
+def loops(context):
+    """``(relays, heard, executor)``: two loops' relays ("one" on topic ``one``, "two" on
+    ``two``), each standing in for a publisher of a node of its own, and what a reader
+    outside heard on each topic; every relay is stopped and every node destroyed after
+    the test, and a relay process still running then is killed and fails it."""
+    outside = rclpy.create_node("outside", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(outside)
+    heard = {"one": [], "two": []}
+    for topic in heard:
+        outside.create_subscription(JointState, topic, heard[topic].append, QOS)
+    nodes, relays = [], {}
+    for name in heard:
+        node = rclpy.create_node(f"loop_{name}", context=context)
+        relay = StreamRelay(name)
+        relays[name] = (relay, relay.take_over(node.create_publisher(JointState, name, QOS)))
+        nodes.append(node)
+    processes = []
     try:
-        publisher = node.create_publisher(JointState, "motor_states", stream_qos(False, True))
-        relayed = relay.take_over(publisher)
-        direct = []
-        publisher.publish = direct.append
-        reader = RingReader(os.dup(relay._ring.fd))
-        small = JointState(name=["alpha", "beta"], position=[0.1, 0.2])
-        small.header.stamp.sec, small.header.stamp.nanosec = 7, 8
-        relayed.publish(small)
-        (message,) = reader.take()
-        assert deserialize_message(message.data, JointState) == small and direct == []
-        large = JointState(name=[f"motor_{k}" for k in range(40)], position=[0.0] * 40)
-        relayed.publish(large)
-        assert direct == [large] and relay.oversize == 1 and reader.take() == []
-        reader.close()
-        relay.stop()                    # the relay gone: the chain publishes for itself
-        relayed.publish(small)
-        assert direct == [large, small]
+        yield relays, heard, executor, processes
     finally:
-        relay.stop()
-        node.destroy_node()
+        for relay, _ in relays.values():
+            if relay.process is not None:
+                processes.append(relay.process)
+            relay.stop()
+        executor.shutdown(timeout_sec=1.0)
+        for node in [outside, *nodes]:
+            node.destroy_node()
+        left = []
+        for process in processes:
+            try:
+                process.wait(timeout=10.0)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+                left.append(process.pid)
+        assert not left, f"relay processes {left} outlived their loops"
+
+
+def test_two_loops_share_one_relay_which_outlives_its_spawner(loops):
+    relays, heard, executor, processes = loops
+    (one, to_one), (two, to_two) = relays["one"], relays["two"]
+    one.start(executor.context)
+    two.start(executor.context)
+    assert one.connected and two.connected
+    # The first loop spawned the relay; the second found it.
+    assert one.process is not None and two.process is None
+    spawned = one.process
+    processes.append(spawned)
+    to_one.publish(joint_state(1))
+    to_two.publish(joint_state(2))
+    assert spin_until(executor, lambda: heard["one"] and heard["two"])
+    assert heard["one"][0] == joint_state(1) and heard["two"][0] == joint_state(2)
+    # The spawner leaves; the relay still publishes for the other loop.
+    one.stop()
+    assert spawned.poll() is None
+    to_two.publish(joint_state(3))
+    assert spin_until(executor, lambda: len(heard["two"]) == 2)
+    assert heard["two"][1] == joint_state(3)
+    # The last loop leaves: the relay ends.
+    two.stop()
+    assert spawned.wait(timeout=10.0) == 0
+
+
+def test_a_message_too_long_or_without_a_relay_goes_out_directly(loops):
+    relays, heard, executor, processes = loops
+    one, to_one = relays["one"]
+    direct = []
+    to_one.fallback.publish = direct.append
+    early = joint_state(1)
+    to_one.publish(early)                  # before start: no relay yet
+    assert direct == [early]
+    one.start(executor.context)
+    processes.append(one.process)
+    large = joint_state(2, names=[f"motor_{k}" for k in range(400)])
+    to_one.publish(large)
+    assert direct == [early, large] and one.oversize == 1
+    one.stop()
+    late = joint_state(3)
+    to_one.publish(late)
+    assert direct == [early, large, late]
+
+
+def test_a_loop_whose_relay_dies_publishes_for_itself(loops):
+    relays, heard, executor, processes = loops
+    one, to_one = relays["one"]
+    one.start(executor.context)
+    processes.append(one.process)
+    direct = []
+    to_one.fallback.publish = direct.append
+    os.kill(one.process.pid, signal.SIGKILL)
+    one.process.wait(timeout=10.0)
+    sent = [joint_state(k) for k in range(2 * GONE_CHECK)]
+    for msg in sent:
+        to_one.publish(msg)
+    # At most the messages before its next look went into the dead relay's ring.
+    assert not one.connected
+    assert direct == sent[len(sent) - len(direct):]
+    assert len(direct) > len(sent) - GONE_CHECK

@@ -24,10 +24,11 @@ def test_the_realtime_soak_runs_the_chain_and_reports_each_process(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     results = json.loads(report.read_text())
     assert results["layout"] == "chain"
-    # One process for the chain and one for the 4 ms tasks, each with its relay, one for
+    # One process for the chain and one for the 4 ms tasks, one relay for both, one for
     # each other node; the machine's total and what the host took from it beside them.
-    assert {"chain", "chain relay", "tasks", "tasks relay", "supervisor", "recorder",
+    assert {"chain", "tasks", "relay", "supervisor", "recorder",
             "machine (all processes)", "stolen by the host (steal)"} <= set(results["cpu"])
+    assert not {"chain relay", "tasks relay"} & set(results["cpu"])
     assert not {"daq_bridge", "plant", "trajectory", "kinematics"} & set(results["cpu"])
     assert set(results["after_first_enable"]) == {"first_enable_s", "faults", "disables",
                                                   "first_fault"}

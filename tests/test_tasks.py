@@ -73,7 +73,7 @@ def test_each_period_the_kinematics_works_on_that_periods_setpoint(tasks, config
     # with the graph's discovery, which may lag behind the data).
     assert spin_until(executor, lambda: seen["setpoint"] and seen["actuator_setpoint"])
     assert spin_until(executor, lambda: all(
-        any(info.node_name == "tasks_relay"
+        any(info.node_name == "relay"
             for info in outside.get_publishers_info_by_topic(f"/{topic}")) for topic in seen))
 
 

@@ -1,31 +1,45 @@
-"""The chain's outside streams published by a process of their own, so that the 1 ms loop
-never waits on DDS.
+"""The realtime graph's outside streams published by a process of their own, so that no
+loop waits on DDS.
 
 A DDS publish here goes through a lock in shared memory that the readers' processes
 take too (Fast DDS's shared-memory port: ``perf record -e sched:sched_switch`` on the
 realtime graph showed the chain's loop thread blocked there 77 times a second, for up
 to 6 ms, by threads of the supervisor and the recorder that the scheduler had put
-aside), and rclpy holds the GIL while it waits, so no thread of the chain's process can
-publish for it. :class:`StreamRelay` takes over chosen publishers of the chain's nodes
-(its 1 ms streams and its status reports): each message is encoded to its wire form (a
+aside), and rclpy holds the GIL while it waits, so no thread of the loop's process can
+publish for it. :class:`StreamRelay` takes over chosen publishers of a loop's nodes
+(its streams and its status reports): each message is encoded to its wire form (a
 ``JointState`` by :mod:`.core.cdr`, about 5 us; anything else by rclpy's serializer,
-about 120) into a ring in shared memory (:mod:`.core.ring`; never waits), and a child
-process (node ``chain_relay`` for the chain, ``tasks_relay`` for the 4 ms tasks) publishes
-the bytes with the publisher's own topic and QoS.
-Stamps are the chain's: a reader judges the samples by them, not by when they come. A
-message longer than a ring slot, or one sent once the relay is gone, is published by
-the chain itself (:attr:`StreamRelay.oversize` counts the former): nothing is dropped.
-The child ends with the chain (:meth:`StreamRelay.stop`, or when it sees its parent
-gone); its ``diagnostics`` report what it relayed and what the ring lost.
+about 120) into a ring in shared memory (:mod:`.core.ring`; never waits), and the relay
+process (node ``relay``) publishes the bytes with the publisher's own topic and QoS.
+
+One relay serves every loop of a graph (the 1 ms chain and the 4 ms tasks): the first
+to start spawns it, the others find it at a Unix socket named after the user, the ROS
+domain and the namespace (:func:`rendezvous_address`), and each hands it its ring's and
+its wake-up's descriptors over that socket. Why one: the supervisor judges each stream
+by the newest stamp of any (:mod:`supervisor.core.watchdog`); with a relay per loop, one
+relay kept from a CPU for 50 ms while the other ran made a stream look silent that was
+not (most faults of the one-minute hand soaks, docs/benchmarks.md). Through one relay, the streams
+are late together or not at all.
+
+Stamps are the loop's: a reader judges the samples by them, not by when they come. A
+message longer than a ring slot, one sent before the relay is reached, or once it is
+gone, is published by the loop's process itself (:attr:`StreamRelay.oversize` counts the
+first): nothing is dropped, but for the under ``GONE_CHECK`` messages a relay that dies
+took before its loop noticed (the loop looks every ``GONE_CHECK`` messages, a system
+call each time). The relay publishes what a loop put in its ring until that
+loop's process leaves (:meth:`StreamRelay.stop`, or its end), and ends when no loop is
+left; its ``diagnostics`` report what it relayed and what the rings lost.
 """
 from __future__ import annotations
 
 import atexit
 import gc
+import hashlib
 import json
 import os
 import select
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -38,9 +52,21 @@ from .core.ring import RingReader, RingWriter
 
 RING_SLOTS = 1024          # 0.4 s of the chain's streams: the relay may be kept that long
 SLOT_BYTES = 4096          # the UB Hand's 16-motor motor_states serializes to under 1 kB
-PARENT_CHECK = 0.1         # [s]: how often the relay looks whether the chain is still there
-READY_WAIT = 5.0           # [s] the relay waits for its readers before it says it is ready
-START_TIMEOUT = 30.0       # [s] the chain waits for that (a Python process with rclpy)
+IDLE_CHECK = 0.1           # [s]: how often the relay serves its node and its socket
+READY_WAIT = 5.0           # [s] the relay waits for a loop's readers before it says ready
+START_TIMEOUT = 30.0       # [s] a loop waits for the relay (a Python process with rclpy)
+STOP_TIMEOUT = 5.0         # [s] a leaving loop waits for the relay to drain its ring
+GONE_CHECK = 16            # messages between two looks whether the relay is still there
+HANDSHAKE_BYTES = 65536    # longest hand-over a loop sends (its topics, as JSON)
+
+
+def rendezvous_address(namespace: str) -> bytes:
+    """The relay's socket for this user's graph in this process's ROS domain and under
+    ``namespace``: a name in Linux's abstract socket namespace (nothing on disk; it goes
+    with the socket)."""
+    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+    graph = hashlib.sha1(f"{os.getuid()}/{domain}/{namespace}".encode()).hexdigest()
+    return f"\0ubhand-relay/{graph}".encode()
 
 
 class RelayedPublisher:
@@ -67,23 +93,32 @@ class RelayedPublisher:
 
 
 class StreamRelay:
-    """The chain's side: :meth:`take_over` the chain's outside stream writers, then
-    :meth:`start` the relay process; :meth:`stop` ends it (also at exit)."""
+    """A loop's side: :meth:`take_over` its outside stream writers, then :meth:`start`,
+    which reaches the graph's relay process (spawning it when there is none);
+    :meth:`stop` leaves it (also at exit). ``name`` says whose ring it is in the relay's
+    diagnostics."""
 
-    def __init__(self, name: str = "chain_relay", slots: int = RING_SLOTS,
+    def __init__(self, name: str = "chain", slots: int = RING_SLOTS,
                  slot_bytes: int = SLOT_BYTES):
         self.name = name
         self._ring = RingWriter(slots, slot_bytes)
         self._event = os.eventfd(0, os.EFD_CLOEXEC | os.EFD_NONBLOCK)
         self._topics: list[dict] = []
         self._relayed: list[RelayedPublisher] = []
-        self.process: subprocess.Popen | None = None
+        self._socket: socket.socket | None = None
+        self._sent = 0
+        self.process: subprocess.Popen | None = None     # the relay, when spawned here
         self.oversize = 0
+
+    @property
+    def connected(self) -> bool:
+        """Whether the relay publishes what :meth:`send` is given."""
+        return self._socket is not None
 
     def take_over(self, publisher) -> RelayedPublisher:
         """The stand-in that publishes ``publisher``'s messages through the relay (with
         its topic and QoS); ``publisher`` itself stays for messages too long for a ring
-        slot. Before :meth:`start`."""
+        slot, and for those sent while the relay is not reached. Before :meth:`start`."""
         qos = publisher.qos_profile
         self._topics.append({
             "topic": publisher.topic_name,
@@ -96,8 +131,11 @@ class StreamRelay:
 
     def send(self, channel: int, data: bytes) -> bool:
         """One serialized message into the ring and the relay woken; False when it is
-        too long for a slot or the relay is gone. Never waits."""
-        if self._ring is None:
+        too long for a slot or the relay is not there. Never waits."""
+        if self._socket is None:
+            return False
+        self._sent += 1
+        if self._sent % GONE_CHECK == 0 and self._relay_gone():
             return False
         if not self._ring.write(channel, data):
             self.oversize += 1
@@ -108,50 +146,108 @@ class StreamRelay:
             pass                    # the counter is full: the relay is awake anyway
         return True
 
+    def _relay_gone(self) -> bool:
+        """Whether the relay has hung up (it never writes unasked); if so the loop's
+        process publishes for itself from now on."""
+        try:
+            gone = self._socket.recv(1, socket.MSG_DONTWAIT | socket.MSG_PEEK) == b""
+        except BlockingIOError:
+            return False
+        except OSError:
+            gone = True
+        if gone:
+            self._socket.close()
+            self._socket = None
+            print(f"warning: the relay process went away; {self.name} publishes its outside "
+                  f"streams itself (its loop now waits on DDS)", file=sys.stderr)
+        return gone
+
     def start(self, context, namespace: str = "/") -> None:
-        """Start the relay process (``sys.executable -m node_support.relay``), which
-        inherits this process's environment (its ROS domain and discovery range); it
-        is stopped when ``context`` (the chain nodes' rclpy context) shuts down, or at
-        exit."""
+        """Hand the ring to the graph's relay, and wait until it says it is ready (its
+        publishers matched the readers this process's publishers have, or
+        ``READY_WAIT`` passed). A relay this process spawns (``sys.executable -m
+        node_support.relay``) inherits its environment (its ROS domain and discovery
+        range). ``context`` (the nodes' rclpy context) shutting down, or the exit,
+        :meth:`stop` it."""
         for topic, relayed in zip(self._topics, self._relayed):
             topic["readers"] = relayed.fallback.get_subscription_count()
-        ready, ready_writer = os.pipe()
-        command = [sys.executable, "-m", "node_support.relay", "--ring-fd", str(self._ring.fd),
-                   "--event-fd", str(self._event), "--ready-fd", str(ready_writer),
-                   "--parent", str(os.getpid()), "--topics", json.dumps(self._topics),
-                   "--name", self.name,
-                   "--ros-args", "-r", f"__ns:={namespace}"]
-        self.process = subprocess.Popen(command,
-                                        pass_fds=(self._ring.fd, self._event, ready_writer))
-        os.close(ready_writer)
+        address = rendezvous_address(namespace)
+        deadline = time.monotonic() + START_TIMEOUT
         context.on_shutdown(self.stop)
         atexit.register(self.stop)
+        while self._socket is None and time.monotonic() < deadline:
+            connection = self._connect(address, namespace, deadline)
+            if connection is None:
+                break
+            if self._hand_over(connection, deadline):
+                connection.setblocking(False)
+                self._socket = connection
+            else:
+                connection.close()      # a relay on its way out, or one that failed
+        if self._socket is None:
+            print(f"warning: the relay process did not come up within "
+                  f"{START_TIMEOUT:.0f} s; {self.name} publishes its outside streams "
+                  f"itself (its loop then waits on DDS)", file=sys.stderr)
+
+    def _connect(self, address: bytes, namespace: str, deadline: float):
+        """A connection to the relay at ``address``, spawning one while none listens
+        there (two loops starting at once may both spawn one: the second to bind the
+        address gives way); None by ``deadline``."""
+        while time.monotonic() < deadline:
+            connection = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+            try:
+                connection.connect(address)
+                return connection
+            except (ConnectionRefusedError, FileNotFoundError):
+                connection.close()
+            if self.process is None or self.process.poll() is not None:
+                self.process = subprocess.Popen(
+                    [sys.executable, "-m", "node_support.relay", "--address",
+                     address.hex(), "--ros-args", "-r", f"__ns:={namespace}"],
+                    start_new_session=True)    # a Ctrl-C to one loop's terminal is not its
+            time.sleep(0.02)
+        return None
+
+    def _hand_over(self, connection: socket.socket, deadline: float) -> bool:
+        """Give the relay this ring (its topics, the ring's and the wake-up's
+        descriptors) and wait for its word that it publishes them."""
+        request = json.dumps({"name": self.name, "topics": self._topics}).encode()
         try:
-            readable, _, _ = select.select([ready], [], [], START_TIMEOUT)
-            came_up = bool(readable) and os.read(ready, 1) == b"r"
-        finally:
-            os.close(ready)
-        if not came_up:
-            print(f"warning: the relay process {self.name} did not come up within "
-                  f"{START_TIMEOUT:.0f} s; its parent publishes its outside streams itself "
-                  f"(its loop then waits on DDS)", file=sys.stderr)
-            self.stop()
+            connection.settimeout(max(0.1, deadline - time.monotonic()))
+            socket.send_fds(connection, [request], [self._ring.fd, self._event])
+            return connection.recv(16) == b"ready"
+        except OSError:
+            return False
 
     def stop(self) -> None:
-        """End the relay process (what it has taken it still publishes) and free the
-        ring. Idempotent."""
+        """Leave the relay once it has published what this ring holds, and free the
+        ring; a relay spawned here that has no loop left is waited for. Idempotent."""
+        connection, self._socket = self._socket, None
+        reply = b""
+        if connection is not None:
+            try:
+                connection.settimeout(STOP_TIMEOUT)
+                connection.send(b"bye")
+                reply = connection.recv(16)
+            except OSError:
+                pass
+            connection.close()
         process, self.process = self.process, None
         if process is not None:
-            process.terminate()
-            try:
-                process.wait(timeout=5.0)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+            if reply == b"last":
+                try:
+                    process.wait(timeout=STOP_TIMEOUT)
+                except subprocess.TimeoutExpired:
+                    pass        # a loop came meanwhile: it ends once that one leaves
+            _spawned.append(process)
+        _spawned[:] = [p for p in _spawned if p.poll() is None]    # reaps those ended
         if self._ring is not None:
             ring, self._ring = self._ring, None
             os.close(self._event)
             ring.close()
+
+
+_spawned: list[subprocess.Popen] = []
 
 
 def _message_type(spec: str):
@@ -161,14 +257,53 @@ def _message_type(spec: str):
     return getattr(importlib.import_module(module), name)
 
 
+class _Loop:
+    """The relay's side of one loop: its ring, wake-up, publishers and socket."""
+
+    def __init__(self, node, connection: socket.socket):
+        request, fds, _, _ = socket.recv_fds(connection, HANDSHAKE_BYTES, 2)
+        if len(fds) != 2:
+            for fd in fds:
+                os.close(fd)
+            raise ValueError(f"a loop's hand-over needs 2 descriptors, got {len(fds)}")
+        hand_over = json.loads(request)
+        from rclpy.qos import QoSProfile
+
+        self.name = hand_over["name"]
+        self.topics = hand_over["topics"]
+        self.connection = connection
+        self.ring, self.event = RingReader(fds[0]), fds[1]
+        self.publishers = [node.create_publisher(_message_type(t["type"]), t["topic"],
+                                                 QoSProfile(**t["qos"]))
+                           for t in self.topics]
+        self.ready_by = time.monotonic() + READY_WAIT
+        self.ready = False
+
+    def matched(self) -> bool:
+        return all(p.get_subscription_count() >= t["readers"]
+                   for p, t in zip(self.publishers, self.topics))
+
+    def relay(self, counters: dict) -> None:
+        for message in self.ring.take():
+            self.publishers[message.channel].publish(message.data)
+            counters["relayed"] += 1
+
+    def close(self, node) -> None:
+        for publisher in self.publishers:
+            node.destroy_publisher(publisher)
+        self.connection.close()
+        os.close(self.event)
+        self.ring.close()
+
+
 def main(argv=None) -> None:
-    """The relay process: publishes what its parent (the chain, the 4 ms tasks) puts in
-    the ring until SIGTERM or until its parent is gone."""
+    """The relay process: publishes what the graph's loops put in their rings, from the
+    first loop's hand-over until the last has left, or SIGTERM. Exits at once when
+    another relay already serves its address."""
     import argparse
 
     import rclpy
     from rclpy.experimental import EventsExecutor
-    from rclpy.qos import QoSProfile
     from rclpy.signals import SignalHandlerOptions
 
     from .status import StatusReporter
@@ -176,67 +311,98 @@ def main(argv=None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
     parser = argparse.ArgumentParser(prog="node_support.relay", description=__doc__)
-    parser.add_argument("--ring-fd", type=int, required=True)
-    parser.add_argument("--event-fd", type=int, required=True)
-    parser.add_argument("--ready-fd", type=int, required=True)
-    parser.add_argument("--parent", type=int, required=True)
-    parser.add_argument("--topics", required=True)
-    parser.add_argument("--name", default="chain_relay", help="the relay's node name")
+    parser.add_argument("--address", required=True,
+                        help="the socket's address, hex (rendezvous_address)")
     args = parser.parse_args(argv[:len(argv) - len(ros_args)])
+    listener = socket.socket(socket.AF_UNIX, socket.SOCK_SEQPACKET)
+    try:
+        listener.bind(bytes.fromhex(args.address))
+    except OSError:
+        return                      # another relay was first: the loops use that one
+    listener.listen(8)
     stop = []
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.append(True))
-    ring = RingReader(args.ring_fd)
-    rclpy.init(args=[args.name, *ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node(args.name)
-    topics = json.loads(args.topics)
-    publishers = [node.create_publisher(_message_type(t["type"]), t["topic"],
-                                        QoSProfile(**t["qos"]))
-                  for t in topics]
-    counters = {"relayed": 0, "lost_in_ring": 0}
+    rclpy.init(args=["relay", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node("relay")
+    counters = {"relayed": 0, "lost_in_ring": 0, "loops": 0}
     StatusReporter(node, "relay", counters, warn_prefixes=("lost",))
     executor = EventsExecutor()
     executor.add_node(node)
-    ready_by = time.monotonic() + READY_WAIT
-    while time.monotonic() < ready_by and any(
-            p.get_subscription_count() < t["readers"] for p, t in zip(publishers, topics)):
-        executor.spin_once(timeout_sec=0.05)
     # What start-up built (rclpy and the message types, some 36 k objects) lives as long
     # as the process; frozen, the collector's full passes skip it, as in every node's
     # process (node_support.loop.run_nodes). Unfrozen, each pass, about one in 25 s, held
     # the relay's streams back 20-34 ms (gc callbacks in DLR soaks; 0.03-0.05 ms frozen).
     gc.collect()
     gc.freeze()
-    ring.read = ring.written()      # the chain's loop starts after this: nothing is skipped
-    os.write(args.ready_fd, b"r")
-    os.close(args.ready_fd)
+    loops: list[_Loop] = []
+    lost_before = 0                 # what the rings of loops that have left lost
+    idle_until = time.monotonic() + START_TIMEOUT
     served = time.monotonic()
 
-    def relay() -> None:
-        for message in ring.take():
-            publishers[message.channel].publish(message.data)
-            counters["relayed"] += 1
-        counters["lost_in_ring"] = ring.lost
+    def relay_all() -> None:
+        for loop in loops:
+            if loop.ready:
+                loop.relay(counters)
+        counters["lost_in_ring"] = lost_before + sum(loop.ring.lost for loop in loops)
 
     try:
-        while not stop and os.getppid() == args.parent:
-            readable, _, _ = select.select([args.event_fd], [], [], PARENT_CHECK)
-            if readable:
+        while not stop and (loops or time.monotonic() < idle_until):
+            watched = [listener, *(loop.connection for loop in loops),
+                       *(loop.event for loop in loops if loop.ready)]
+            readable, _, _ = select.select(watched, [], [], IDLE_CHECK)
+            for loop in loops:
+                if loop.event in readable:
+                    try:
+                        os.eventfd_read(loop.event)
+                    except BlockingIOError:
+                        pass
+            relay_all()
+            if listener in readable:
+                connection, _ = listener.accept()
+                connection.settimeout(1.0)      # a loop sends its hand-over at once
                 try:
-                    os.eventfd_read(args.event_fd)
-                except BlockingIOError:
-                    pass
-            relay()
-            if time.monotonic() - served >= PARENT_CHECK:
+                    loops.append(_Loop(node, connection))
+                except (OSError, ValueError) as error:
+                    print(f"relay: a loop's hand-over refused: {error}", file=sys.stderr)
+                    connection.close()
+            for loop in loops:
+                if not loop.ready and (loop.matched() or time.monotonic() >= loop.ready_by):
+                    loop.ring.read = loop.ring.written()   # the loop starts after this
+                    loop.ready = True
+                    try:
+                        loop.connection.send(b"ready")
+                    except OSError:
+                        pass        # it has gone meanwhile: its hang-up ends it below
+            for loop in [loop for loop in loops if loop.connection in readable]:
+                try:
+                    word = loop.connection.recv(16)
+                except OSError:
+                    word = b""
+                relay_all()         # what the loop wrote before it left
+                loops.remove(loop)
+                lost_before += loop.ring.lost
+                if word == b"bye":
+                    try:
+                        loop.connection.send(b"last" if not loops else b"done")
+                    except OSError:
+                        pass
+                loop.close(node)
+                idle_until = time.monotonic()
+            counters["loops"] = len(loops)
+            if time.monotonic() - served >= IDLE_CHECK:
                 executor.spin_once(timeout_sec=0.0)      # its status report
                 served = time.monotonic()
-        relay()
+        listener.close()            # a loop coming now spawns a relay of its own
+        relay_all()
     finally:
+        listener.close()
+        for loop in loops:
+            loop.close(node)
         executor.remove_node(node)
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
         rclpy.try_shutdown()
-        ring.close()
 
 
 if __name__ == "__main__":

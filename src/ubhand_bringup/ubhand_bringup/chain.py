@@ -13,7 +13,7 @@ the DAC at once, all in one call. ``motor_states`` and ``motor_command`` are sti
 published every period for the supervisor, the recorder and any user, ``plant/state``
 every ``STATE_DECIMATION``-th period (an override of the ``plant`` section's
 ``state_decimation`` given to :func:`build_chain` wins), by the relay process
-(:mod:`node_support.relay`, node ``chain_relay``), and so are the nodes' status
+(:mod:`node_support.relay`, node ``relay``, shared with the 4 ms tasks), and so are the nodes' status
 reports: the loop hands each message over without waiting, and never waits on DDS. The
 board codes (``board/*``) stay inside the process, as they do on a real board. The
 supervisor's ``enable`` and heartbeat reach the bridge over DDS, served between two
@@ -67,7 +67,7 @@ def build_chain(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
                                      **node_kwargs)
     connect_streams(bridge.streams, joint_control.streams, "motor_states")
     connect_streams(joint_control.streams, bridge.streams, "motor_command")
-    relay = StreamRelay("chain_relay")
+    relay = StreamRelay("chain")
     outside = [bridge.streams.writers["motor_states"],
                joint_control.streams.writers["motor_command"]]
     if bridge.config["backend"] != "sim":

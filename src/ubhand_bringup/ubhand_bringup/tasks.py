@@ -8,8 +8,8 @@ Each node is the one ``ros2 run`` starts, with its own parameters (the file's
 the trajectory publishes its set-point, which the kinematics task takes at once
 (:func:`node_support.connect_streams`), and the kinematics task publishes the actuator
 set-point. ``setpoint``, ``actuator_setpoint`` and the kinematics task's status reports
-are published by a relay process (:mod:`node_support.relay`, node ``tasks_relay``), as
-the chain's streams are: the loop never waits on DDS, and each message carries the stamp
+are published by the relay process of the chain's streams (:mod:`node_support.relay`,
+node ``relay``): the loop never waits on DDS, and each message carries the stamp
 of the period that made it, however late the relay hands it on.
 
 Why one loop and not two nodes on rclpy timers (measured on the realtime hand graph,
@@ -78,7 +78,7 @@ def build_tasks(overrides: Mapping[str, Mapping] | None = None, **node_kwargs) -
 
     kinematics.deadline_task = DeadlineTask(period, cycle, kinematics.cycle_timer,
                                             serve_between=True, priority=TASK_PRIORITY)
-    return relay_streams(StreamRelay("tasks_relay"), [trajectory, kinematics],
+    return relay_streams(StreamRelay("tasks"), [trajectory, kinematics],
                          [trajectory.streams.writers["setpoint"],
                           kinematics.streams.writers["actuator_setpoint"]])
 
