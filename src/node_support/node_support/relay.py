@@ -296,6 +296,93 @@ class _Loop:
         self.ring.close()
 
 
+class _RelayProcess:
+    """The relay process's state between two wake-ups: the socket it listens on, the loops
+    it serves, and its node's counters; one method per thing that can happen."""
+
+    def __init__(self, node, listener: socket.socket, counters: dict):
+        self.node, self.listener, self.counters = node, listener, counters
+        self.loops: list[_Loop] = []
+        self.lost_before = 0            # what the rings of loops that have left lost
+        self.idle_until = time.monotonic() + START_TIMEOUT
+
+    @property
+    def serving(self) -> bool:
+        """Until the last loop has left (or, before the first came, ``START_TIMEOUT``)."""
+        return bool(self.loops) or time.monotonic() < self.idle_until
+
+    def wait(self) -> list:
+        """What became readable within ``IDLE_CHECK``: the socket, a loop's connection (it
+        leaves), a ready loop's wake-up (its wake-ups are read here)."""
+        watched = [self.listener, *(loop.connection for loop in self.loops),
+                   *(loop.event for loop in self.loops if loop.ready)]
+        readable, _, _ = select.select(watched, [], [], IDLE_CHECK)
+        for loop in self.loops:
+            if loop.event in readable:
+                try:
+                    os.eventfd_read(loop.event)
+                except BlockingIOError:
+                    pass
+        return readable
+
+    def relay(self) -> None:
+        """Publish what every ready loop's ring holds."""
+        for loop in self.loops:
+            if loop.ready:
+                loop.relay(self.counters)
+        self.counters["lost_in_ring"] = self.lost_before + sum(loop.ring.lost
+                                                                for loop in self.loops)
+        self.counters["loops"] = len(self.loops)
+
+    def accept(self) -> None:
+        """A loop has connected: take its hand-over."""
+        connection, _ = self.listener.accept()
+        connection.settimeout(1.0)      # a loop sends its hand-over at once
+        try:
+            self.loops.append(_Loop(self.node, connection))
+        except (OSError, ValueError) as error:
+            print(f"relay: a loop's hand-over refused: {error}", file=sys.stderr)
+            connection.close()
+
+    def make_ready(self) -> None:
+        """Tell each new loop to start once its readers have matched (or ``READY_WAIT``
+        has passed); what its ring held before is skipped."""
+        for loop in self.loops:
+            if not loop.ready and (loop.matched() or time.monotonic() >= loop.ready_by):
+                loop.ring.read = loop.ring.written()
+                loop.ready = True
+                try:
+                    loop.connection.send(b"ready")
+                except OSError:
+                    pass        # it has gone meanwhile: its hang-up ends it in leave()
+
+    def leave(self, readable: list) -> None:
+        """The loops whose connection is readable are leaving (a "bye", or their process
+        has ended): what they wrote is published, a "bye" answered ("last" when no loop
+        is left), and their publishers go."""
+        for loop in [loop for loop in self.loops if loop.connection in readable]:
+            try:
+                word = loop.connection.recv(16)
+            except OSError:
+                word = b""
+            self.relay()                # what the loop wrote before it left
+            self.loops.remove(loop)
+            self.lost_before += loop.ring.lost
+            if word == b"bye":
+                try:
+                    loop.connection.send(b"last" if not self.loops else b"done")
+                except OSError:
+                    pass
+            loop.close(self.node)
+            self.idle_until = time.monotonic()
+
+    def close(self) -> None:
+        self.listener.close()
+        for loop in self.loops:
+            loop.close(self.node)
+        self.loops.clear()
+
+
 def main(argv=None) -> None:
     """The relay process: publishes what the graph's loops put in their rings, from the
     first loop's hand-over until the last has left, or SIGTERM. Exits at once when
@@ -335,70 +422,23 @@ def main(argv=None) -> None:
     # the relay's streams back 20-34 ms (gc callbacks in DLR soaks; 0.03-0.05 ms frozen).
     gc.collect()
     gc.freeze()
-    loops: list[_Loop] = []
-    lost_before = 0                 # what the rings of loops that have left lost
-    idle_until = time.monotonic() + START_TIMEOUT
+    relay = _RelayProcess(node, listener, counters)
     served = time.monotonic()
-
-    def relay_all() -> None:
-        for loop in loops:
-            if loop.ready:
-                loop.relay(counters)
-        counters["lost_in_ring"] = lost_before + sum(loop.ring.lost for loop in loops)
-
     try:
-        while not stop and (loops or time.monotonic() < idle_until):
-            watched = [listener, *(loop.connection for loop in loops),
-                       *(loop.event for loop in loops if loop.ready)]
-            readable, _, _ = select.select(watched, [], [], IDLE_CHECK)
-            for loop in loops:
-                if loop.event in readable:
-                    try:
-                        os.eventfd_read(loop.event)
-                    except BlockingIOError:
-                        pass
-            relay_all()
+        while not stop and relay.serving:
+            readable = relay.wait()
+            relay.relay()
             if listener in readable:
-                connection, _ = listener.accept()
-                connection.settimeout(1.0)      # a loop sends its hand-over at once
-                try:
-                    loops.append(_Loop(node, connection))
-                except (OSError, ValueError) as error:
-                    print(f"relay: a loop's hand-over refused: {error}", file=sys.stderr)
-                    connection.close()
-            for loop in loops:
-                if not loop.ready and (loop.matched() or time.monotonic() >= loop.ready_by):
-                    loop.ring.read = loop.ring.written()   # the loop starts after this
-                    loop.ready = True
-                    try:
-                        loop.connection.send(b"ready")
-                    except OSError:
-                        pass        # it has gone meanwhile: its hang-up ends it below
-            for loop in [loop for loop in loops if loop.connection in readable]:
-                try:
-                    word = loop.connection.recv(16)
-                except OSError:
-                    word = b""
-                relay_all()         # what the loop wrote before it left
-                loops.remove(loop)
-                lost_before += loop.ring.lost
-                if word == b"bye":
-                    try:
-                        loop.connection.send(b"last" if not loops else b"done")
-                    except OSError:
-                        pass
-                loop.close(node)
-                idle_until = time.monotonic()
-            counters["loops"] = len(loops)
+                relay.accept()
+            relay.make_ready()
+            relay.leave(readable)
             if time.monotonic() - served >= IDLE_CHECK:
                 executor.spin_once(timeout_sec=0.0)      # its status report
                 served = time.monotonic()
         listener.close()            # a loop coming now spawns a relay of its own
-        relay_all()
+        relay.relay()
     finally:
-        listener.close()
-        for loop in loops:
-            loop.close(node)
+        relay.close()
         executor.remove_node(node)
         executor.shutdown(timeout_sec=1.0)
         node.destroy_node()
