@@ -44,6 +44,7 @@ import subprocess
 import sys
 import time
 
+from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
@@ -106,7 +107,6 @@ class StreamRelay:
         self._topics: list[dict] = []
         self._relayed: list[RelayedPublisher] = []
         self._socket: socket.socket | None = None
-        self._sent = 0
         self.process: subprocess.Popen | None = None     # the relay, when spawned here
         self.oversize = 0
 
@@ -134,8 +134,7 @@ class StreamRelay:
         too long for a slot or the relay is not there. Never waits."""
         if self._socket is None:
             return False
-        self._sent += 1
-        if self._sent % GONE_CHECK == 0 and self._relay_gone():
+        if self._ring.written % GONE_CHECK == GONE_CHECK - 1 and self._relay_gone():
             return False
         if not self._ring.write(channel, data):
             self.oversize += 1
@@ -267,8 +266,6 @@ class _Loop:
                 os.close(fd)
             raise ValueError(f"a loop's hand-over needs 2 descriptors, got {len(fds)}")
         hand_over = json.loads(request)
-        from rclpy.qos import QoSProfile
-
         self.name = hand_over["name"]
         self.topics = hand_over["topics"]
         self.connection = connection

@@ -13,8 +13,9 @@ the DAC at once, all in one call. ``motor_states`` and ``motor_command`` are sti
 published every period for the supervisor, the recorder and any user, ``plant/state``
 every ``STATE_DECIMATION``-th period (an override of the ``plant`` section's
 ``state_decimation`` given to :func:`build_chain` wins), by the relay process
-(:mod:`node_support.relay`, node ``relay``, shared with the 4 ms tasks), and so are the nodes' status
-reports: the loop hands each message over without waiting, and never waits on DDS. The
+(:mod:`node_support.relay`, node ``relay``, shared with the 4 ms tasks), and so are the
+nodes' status reports: the loop hands each message over without waiting, and never waits
+on DDS. The
 board codes (``board/*``) stay inside the process, as they do on a real board. The
 supervisor's ``enable`` and heartbeat reach the bridge over DDS, served between two
 periods (within 1 ms).
