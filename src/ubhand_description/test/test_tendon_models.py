@@ -6,6 +6,7 @@ against the load's 45 rad/s mode, so the characteristic is the static one of eq.
 import math
 
 import numpy as np
+from scipy.integrate import solve_ivp
 from scipy.linalg import expm, matrix_balance
 
 from ubhand_description.models import tendon_lumped as tl
@@ -94,10 +95,31 @@ def test_without_friction_the_lumped_model_is_the_linear_mass_spring_chain():
     for _ in range(30):
         x = tl.advance(x, np.array([5.0, 0.0]), p, 1e-3)
     # Positions to a thousandth of one spring's stretch; velocities carry the chain's top
-    # modes, where RK4 at |lambda| h ~ 2 has a phase error: 1e-3 of the peak velocity.
+    # modes, where the leapfrog at omega h ~ 1.6 has a phase error: 1e-3 of the peak
+    # velocity.
     assert np.allclose(x[:nodes], expected[:nodes], rtol=0, atol=1e-3 * 5.0 / p.k)
     velocity = expected[nodes:]
     assert np.allclose(x[nodes:2 * nodes], velocity, rtol=0, atol=1e-3 * np.max(np.abs(velocity)))
+
+
+def test_with_dahl_friction_the_leapfrog_follows_scipys_integrator_of_the_model():
+    """``advance`` is the model's right-hand side ``f`` integrated: against DOP853 on ``f``
+    (tolerance 1e-10), a pull from 2 N to 8 N, then a release to 5 N that leaves the Dahl
+    states beyond the shrunken bound mu gamma T / n (there only the bound acts)."""
+    p = tl.LumpedTendonParams(n=5)
+    nodes = p.n + 2
+    x = reference = tl.equilibrium(2.0, p)
+    for i in range(80):
+        pull = 2.0 + 6.0 * min(i / 40, 1.0) - 3.0 * min(max(i - 50, 0) / 20, 1.0)
+        u = np.array([pull, 0.0])
+        x = tl.advance(x, u, p, 1e-3)
+        reference = solve_ivp(tl.f, (0.0, 1e-3), reference, method="DOP853", rtol=1e-10,
+                              atol=1e-14, args=(u, p)).y[:, -1]
+    assert np.all(reference[2 * nodes:] > p.nu * 5.0 / p.n)
+    stretch = 8.0 / p.k
+    assert np.allclose(x[:nodes], reference[:nodes], rtol=0, atol=1e-3 * stretch)
+    assert np.allclose(x[2 * nodes:], reference[2 * nodes:], rtol=0, atol=1e-5)
+    assert np.allclose(tl.output(x, p)[2:], tl.output(reference, p)[2:], rtol=0, atol=1e-4)
 
 
 def test_dahl_lumped_model_shows_four_phases_with_slopes_exp_minus_and_plus_nu():

@@ -35,8 +35,16 @@ Derivations and departures from the printed text:
 Defaults: Table 7.2 (c = 0.004 N s/m, k = 6e4 N/m, m = 1e-5 kg, mu = 0.1186,
 K_b = 1e3 N/m, gamma = pi/4, n = 15, k_env = 100 N/m).
 
-The right-hand side is compiled with numba when it is installed; without it the same
-Python function runs (same numbers, much slower).
+``advance`` integrates f by a leapfrog (Stormer-Verlet, drift-kick-drift): the springs
+conserve energy and are stable up to omega h = 2, with one force evaluation a step
+where RK4 needs four and a step of 2.83 / omega at most. The dampers enter the kick by
+the trapezoidal rule (a tridiagonal solve, factored once per call), Karnopp friction
+linearised into it, the Dahl states by the trapezoidal rule split around the kick
+(explicit, then implicit Euler): second order, and no stiff Dahl rate near a slack
+element's floored bound can make it unstable.
+
+The integrator is compiled with numba when it is installed; without it the same Python
+functions run (same numbers, much slower).
 """
 from __future__ import annotations
 
@@ -96,16 +104,11 @@ class LumpedTendonParams:
 
 
 @njit(cache=True)
-def _rhs_into(x, u, n, q, dx):
-    """The right-hand side written into ``dx`` (the RK4 loop reuses its arrays: at 78
-    sub-steps a millisecond, allocating them cost more than the arithmetic)."""
+def _rhs(x, u, n, q):
     m, c, k, mu, gamma, K_b, k_env, m_act, m_load, b_act, b_load, k_v, floor, mode = q
     nodes = n + 2
-    # Out of the element loop, which runs 312 times a simulated millisecond: with the
-    # bound's factor and 1/m taken once, a step took 0.89 (n = 15) and 0.80 (n = 40) of
-    # the time (docs/benchmarks.md).
+    dx = np.empty_like(x)
     bound_per_stretch = mu * gamma * k / (2.0 * n)
-    inverse_m = 1.0 / m
     dahl, karnopp = mode == 1, mode == 2
     for i in range(nodes):
         dx[i] = x[nodes + i]
@@ -121,39 +124,96 @@ def _rhs_into(x, u, n, q, dx):
             f_i = bound * math.tanh(k_v * vel) if karnopp else 0.0
             dx[2 * nodes + i - 1] = 0.0
         dx[nodes + i] = (c * (x[nodes + i + 1] - 2.0 * vel + x[nodes + i - 1])
-                         + k * (x[i + 1] - 2.0 * x[i] + x[i - 1]) - f_i) * inverse_m
+                         + k * (x[i + 1] - 2.0 * x[i] + x[i - 1]) - f_i) / m
     vn, vl = x[nodes + n], x[2 * nodes - 1]
     dx[2 * nodes - 1] = (c * (vn - vl) + k * (x[n] - x[n + 1]) - b_load * vl
                          - k_env * x[n + 1] + u[1]) / m_load
-
-
-@njit(cache=True)
-def _rhs(x, u, n, q):
-    dx = np.empty_like(x)
-    _rhs_into(x, u, n, q, dx)
     return dx
 
 
 @njit(cache=True)
-def _rk4_run(x, u, n, q, h, steps):
-    x = x.copy()
-    size = x.shape[0]
-    k1, k2, k3, k4 = (np.empty(size), np.empty(size), np.empty(size), np.empty(size))
-    stage = np.empty(size)
+def _factor(diagonal, off, pivot_inverse, ratio):
+    """LU of the tridiagonal matrix (``diagonal``, ``off`` beside it) into
+    ``pivot_inverse`` and ``ratio`` (Thomas' algorithm)."""
+    d = diagonal[0]
+    pivot_inverse[0] = 1.0 / d
+    ratio[0] = off / d
+    for i in range(1, diagonal.shape[0]):
+        d = diagonal[i] - off * ratio[i - 1]
+        pivot_inverse[i] = 1.0 / d
+        ratio[i] = off / d
+
+
+# error_model="numpy": no zero-division checks (every divisor is a positive mass, pivot
+# or floored bound), so that LLVM vectorises the element loops; the numbers are the
+# interpreted function's.
+@njit(cache=True, error_model="numpy")
+def _leapfrog_run(x, u, n, q, h, steps):
+    m, c, k, mu, gamma, K_b, k_env, m_act, m_load, b_act, b_load, k_v, floor, mode = q
+    nodes = n + 2
+    pos = x[:nodes].copy()
+    vel = x[nodes:2 * nodes].copy()
+    dahl_state = x[2 * nodes:].copy()
+    dahl, karnopp = mode == 1, mode == 2
+    bound_per_stretch = mu * gamma * k / (2.0 * n)
+    half = 0.5 * h
+    dahl_gain = half * K_b
+    # The kick solves (M + h C / 2) v' = M v + h (forces - C v / 2), C the dampers'
+    # tridiagonal matrix (Karnopp friction's slope adds to its diagonal).
+    diagonal = np.empty(nodes)
+    diagonal[0] = m_act + half * (c + b_act)
+    diagonal[1:nodes - 1] = m + h * c
+    diagonal[nodes - 1] = m_load + half * (c + b_load)
+    off = -half * c
+    slope = np.zeros(nodes)
+    pivot_inverse, ratio, rhs = np.empty(nodes), np.empty(nodes), np.empty(nodes)
+    bound, friction = np.empty(n), np.zeros(n)
+    _factor(diagonal, off, pivot_inverse, ratio)
     for _ in range(steps):
-        _rhs_into(x, u, n, q, k1)
-        for i in range(size):
-            stage[i] = x[i] + 0.5 * h * k1[i]
-        _rhs_into(stage, u, n, q, k2)
-        for i in range(size):
-            stage[i] = x[i] + 0.5 * h * k2[i]
-        _rhs_into(stage, u, n, q, k3)
-        for i in range(size):
-            stage[i] = x[i] + h * k3[i]
-        _rhs_into(stage, u, n, q, k4)
-        for i in range(size):
-            x[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return x
+        for i in range(nodes):
+            pos[i] += half * vel[i]
+        for j in range(n):
+            bound[j] = max(bound_per_stretch * abs(pos[j] - pos[j + 2]), floor)
+        if dahl:
+            # First half of the trapezoidal rule: explicit Euler over h / 2.
+            for j in range(n):
+                v = vel[j + 1]
+                acting = min(max(dahl_state[j], -bound[j]), bound[j])
+                dahl_state[j] += dahl_gain * (v - acting / bound[j] * abs(v))
+                friction[j] = min(max(dahl_state[j], -bound[j]), bound[j])
+        elif karnopp:
+            for j in range(n):
+                t = math.tanh(k_v * vel[j + 1])
+                friction[j] = bound[j] * t
+                slope[j + 1] = half * bound[j] * k_v * (1.0 - t * t)
+        for i in range(1, nodes - 1):
+            force = k * (pos[i + 1] - 2.0 * pos[i] + pos[i - 1]) - friction[i - 1]
+            damping = c * (2.0 * vel[i] - vel[i - 1] - vel[i + 1])
+            rhs[i] = m * vel[i] + h * (force - 0.5 * damping) + slope[i] * vel[i]
+        v0, vl = vel[0], vel[nodes - 1]
+        rhs[0] = m_act * v0 + h * (u[0] - k * (pos[0] - pos[1])
+                                   - 0.5 * (c * (v0 - vel[1]) + b_act * v0))
+        rhs[nodes - 1] = m_load * vl + h * (k * (pos[n] - pos[n + 1]) - k_env * pos[n + 1]
+                                            + u[1] - 0.5 * (c * (vl - vel[n]) + b_load * vl))
+        if karnopp:
+            _factor(diagonal + slope, off, pivot_inverse, ratio)
+        rhs[0] *= pivot_inverse[0]
+        for i in range(1, nodes):
+            rhs[i] = (rhs[i] - off * rhs[i - 1]) * pivot_inverse[i]
+        vel[nodes - 1] = rhs[nodes - 1]
+        for i in range(nodes - 2, -1, -1):
+            vel[i] = rhs[i] - ratio[i] * vel[i + 1]
+        if dahl:
+            # Second half: implicit Euler over h / 2 at the new velocity (the bound
+            # multiplied through: one division). Beyond the bound the rate is constant.
+            for j in range(n):
+                v, state, b = vel[j + 1], dahl_state[j], bound[j]
+                within = (state * b + dahl_gain * v * b) / (b + dahl_gain * abs(v))
+                beyond = state + dahl_gain * (v - math.copysign(abs(v), state))
+                dahl_state[j] = within if abs(state) <= b else beyond
+        for i in range(nodes):
+            pos[i] += half * vel[i]
+    return np.concatenate((pos, vel, dahl_state))
 
 
 def f(t: float, x: np.ndarray, u: np.ndarray, p: LumpedTendonParams) -> np.ndarray:
@@ -168,21 +228,21 @@ def output(x: np.ndarray, p: LumpedTendonParams) -> np.ndarray:
 
 
 def stable_substeps(p: LumpedTendonParams, dt: float) -> int:
-    """RK4 sub-steps per ``dt`` for the chain's fastest mode.
+    """Sub-steps per ``dt`` for the chain's fastest mode.
 
-    The highest mode of a chain of masses m joined by springs k is close to
-    2 sqrt(k/m); RK4 is stable on the imaginary axis for |lambda| h < 2.83, taken here
-    with a margin (|lambda| h <= 2).
+    The highest mode of a chain of masses m joined by springs k is below 2 sqrt(k/m);
+    the leapfrog is stable for omega h < 2, taken here with a margin (omega h <= 1.6).
     """
     omega = 2.0 * math.sqrt(p.k / p.m)
-    return max(1, math.ceil(dt * omega / 2.0))
+    return max(1, math.ceil(dt * omega / 1.6))
 
 
 def advance(x: np.ndarray, u: np.ndarray, p: LumpedTendonParams, dt: float,
             substeps: int | None = None) -> np.ndarray:
-    """State after ``dt`` with ``u`` held, by compiled RK4 (``stable_substeps`` default)."""
+    """State after ``dt`` [s] with ``u`` held, shape (3 n + 4,): ``substeps`` leapfrog steps
+    (module docstring; ``stable_substeps`` by default)."""
     steps = stable_substeps(p, dt) if substeps is None else substeps
-    return _rk4_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.n,
+    return _leapfrog_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.n,
                     p.as_array(), dt / steps, steps)
 
 
