@@ -95,7 +95,7 @@ def test_without_friction_the_lumped_model_is_the_linear_mass_spring_chain():
     for _ in range(30):
         x = tl.advance(x, np.array([5.0, 0.0]), p, 1e-3)
     # Positions to a thousandth of one spring's stretch; velocities carry the chain's top
-    # modes, where the leapfrog at omega h ~ 1.6 has a phase error: 1e-3 of the peak
+    # modes, where the leapfrog at omega h ~ 1.8 has a phase error: 1e-3 of the peak
     # velocity.
     assert np.allclose(x[:nodes], expected[:nodes], rtol=0, atol=1e-3 * 5.0 / p.k)
     velocity = expected[nodes:]

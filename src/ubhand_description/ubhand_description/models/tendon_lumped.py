@@ -50,6 +50,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -96,11 +97,15 @@ class LumpedTendonParams:
         """Length of the state vector, 3 n + 4."""
         return 3 * self.n + 4
 
-    def as_array(self) -> np.ndarray:
-        """The numbers the compiled kernel takes, in its order."""
-        return np.array([self.m, self.c, self.k, self.mu, self.gamma, self.K_b, self.k_env,
-                         self.m_act, self.m_load, self.b_act, self.b_load, self.k_v,
-                         self.friction_floor, float(FRICTION_MODES[self.friction])])
+    @cached_property
+    def packed(self) -> np.ndarray:
+        """The numbers the compiled kernels take, in their order (read-only; built once:
+        building it cost 1.5 us of a 20 us step at n = 15)."""
+        packed = np.array([self.m, self.c, self.k, self.mu, self.gamma, self.K_b, self.k_env,
+                           self.m_act, self.m_load, self.b_act, self.b_load, self.k_v,
+                           self.friction_floor, float(FRICTION_MODES[self.friction])])
+        packed.flags.writeable = False
+        return packed
 
 
 @njit(cache=True)
@@ -169,9 +174,10 @@ def _leapfrog_run(x, u, n, q, h, steps):
     pivot_inverse, ratio, rhs = np.empty(nodes), np.empty(nodes), np.empty(nodes)
     bound, friction = np.empty(n), np.zeros(n)
     _factor(diagonal, off, pivot_inverse, ratio)
-    for _ in range(steps):
-        for i in range(nodes):
-            pos[i] += half * vel[i]
+    # One step's closing half-drift and the next one's opening half-drift are one drift.
+    for i in range(nodes):
+        pos[i] += half * vel[i]
+    for step in range(steps):
         for j in range(n):
             bound[j] = max(bound_per_stretch * abs(pos[j] - pos[j + 2]), floor)
         if dahl:
@@ -211,14 +217,15 @@ def _leapfrog_run(x, u, n, q, h, steps):
                 within = (state * b + dahl_gain * v * b) / (b + dahl_gain * abs(v))
                 beyond = state + dahl_gain * (v - math.copysign(abs(v), state))
                 dahl_state[j] = within if abs(state) <= b else beyond
+        drift = h if step < steps - 1 else half
         for i in range(nodes):
-            pos[i] += half * vel[i]
+            pos[i] += drift * vel[i]
     return np.concatenate((pos, vel, dahl_state))
 
 
 def f(t: float, x: np.ndarray, u: np.ndarray, p: LumpedTendonParams) -> np.ndarray:
     """Time derivative of the state, shape (3 n + 4,); see the module docstring."""
-    return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.n, p.as_array())
+    return _rhs(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.n, p.packed)
 
 
 def output(x: np.ndarray, p: LumpedTendonParams) -> np.ndarray:
@@ -231,10 +238,10 @@ def stable_substeps(p: LumpedTendonParams, dt: float) -> int:
     """Sub-steps per ``dt`` for the chain's fastest mode.
 
     The highest mode of a chain of masses m joined by springs k is below 2 sqrt(k/m);
-    the leapfrog is stable for omega h < 2, taken here with a margin (omega h <= 1.6).
+    the leapfrog is stable for omega h < 2, taken here with a margin (omega h <= 1.8).
     """
     omega = 2.0 * math.sqrt(p.k / p.m)
-    return max(1, math.ceil(dt * omega / 1.6))
+    return max(1, math.ceil(dt * omega / 1.8))
 
 
 def advance(x: np.ndarray, u: np.ndarray, p: LumpedTendonParams, dt: float,
@@ -243,7 +250,7 @@ def advance(x: np.ndarray, u: np.ndarray, p: LumpedTendonParams, dt: float,
     (module docstring; ``stable_substeps`` by default)."""
     steps = stable_substeps(p, dt) if substeps is None else substeps
     return _leapfrog_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.n,
-                    p.as_array(), dt / steps, steps)
+                    p.packed, dt / steps, steps)
 
 
 def equilibrium(tension: float, p: LumpedTendonParams) -> np.ndarray:
