@@ -42,8 +42,8 @@ waiting in the readers, up to its stamp, taken first, and all are judged in stam
 thus means behind the newest sample (a joint control task answering an old one), or a
 stream stamped slower than its period; a bridge late against the wall clock reports it
 itself (``timing_reporters``). The wall clock judges only a graph gone silent
-altogether: checked every ``check_period`` once no message has come for as long, a
-silence latches when a second check in a row still sees it and the readers hold no
+altogether: checked every ``check_period``, a silence latches when the second check
+after the last message still sees it and the readers hold no
 message (messages waiting there mean this process is behind on its queue, not that
 the graph is silent: they are taken and judged at their stamps), and it too is judged
 ``delivery_allowance`` back from the wall clock: the 1 kHz streams come through the
@@ -157,8 +157,8 @@ SCHEMA = {
                           doc="command swing that must move a motor [N m]; negative = "
                               "10 % of effort_limit"),
     "check_period": Field("float", default=0.001, positive=True,
-                          doc="realtime: how long without any message before the wall "
-                              "clock checks for silence, and then how often [s]"),
+                          doc="realtime: how often the wall clock checks for silence; "
+                              "the second check after the last message judges it [s]"),
     "steady_before_enable": Field("float", default=0.2, low=0.0,
                                   doc="realtime: how long every stream must have kept "
                                       "time before the outputs are first enabled (a graph "
@@ -308,9 +308,14 @@ class SupervisorNode(Node):
         else:
             self._present: float | None = None     # [s] the newest stamp heard
             self._silence_suspected = False
-            self._check_timer = self.create_timer(c["check_period"], self._check)
+            # Neither timer is ever reset: rclpy's events executor re-evaluates its timers
+            # on every reset, and dispatches a timer due meanwhile once per evaluation,
+            # each call pushing its next time a period on (its callbacks in a burst, then
+            # as many periods of silence). Reset on every message, the heartbeat came in
+            # bursts and paused for 336-342 ms in most hand soaks (docs/benchmarks.md).
+            self.create_timer(c["check_period"], self._check)
             self._next_beat = 0.0                   # [s] time.monotonic()
-            self._beat_timer = self.create_timer(c["heartbeat_period"], self._beat)
+            self.create_timer(c["heartbeat_period"] / 2, self._beat_when_due)
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_enable()
 
@@ -319,7 +324,12 @@ class SupervisorNode(Node):
                                            frame_id=self._verdict()))
         if not self._lockstep:
             self._next_beat = time.monotonic() + self.config["heartbeat_period"]
-            self._beat_timer.reset()
+
+    def _beat_when_due(self) -> None:
+        """Realtime, every half ``heartbeat_period``: the heartbeat, unless the message
+        path has sent it within the period."""
+        if time.monotonic() >= self._next_beat:
+            self._beat()
 
     def _verdict(self) -> str:
         return verdict_frame(self.watchdog.enabled, self.token)
@@ -459,7 +469,6 @@ class SupervisorNode(Node):
             if time.monotonic() >= self._next_beat:
                 self._beat()                # on time while a long backlog is judged
         self._silence_suspected = False
-        self._check_timer.reset()
 
     def _take(self, name: str, msg: DecodedJointState, stamp: int) -> bool:
         """Realtime: one message of stream ``name`` stamped ``stamp`` [ns] heard and its
@@ -584,8 +593,8 @@ class SupervisorNode(Node):
                              f"(limit {100 * limit:.1f} %)", self._now())
 
     def _check(self) -> None:
-        """Wall clock, realtime: no message for ``check_period``. The first check after
-        the last message only suspects a silence (module docstring); the next judges it,
+        """Wall clock, realtime, every ``check_period``. The first check after the last
+        message only suspects a silence (module docstring); the next judges it,
         unless messages wait in the readers: then this process is behind on its queue
         and the graph is not silent, and they are judged at their stamps instead."""
         if not self._silence_suspected:
