@@ -311,8 +311,8 @@ class SupervisorNode(Node):
             # Neither timer is ever reset: rclpy's events executor re-evaluates its timers
             # on every reset, and dispatches a timer due meanwhile once per evaluation,
             # each call pushing its next time a period on (its callbacks in a burst, then
-            # as many periods of silence). Reset on every message, the heartbeat came in
-            # bursts and paused for 336-342 ms in most hand soaks (docs/benchmarks.md).
+            # as many periods of silence; reset on every message, 172 of a hand soak's 1538
+            # heartbeats came within 1 ms of the one before: docs/benchmarks.md).
             self.create_timer(c["check_period"], self._check)
             self._next_beat = 0.0                   # [s] time.monotonic()
             self.create_timer(c["heartbeat_period"] / 2, self._beat_when_due)
