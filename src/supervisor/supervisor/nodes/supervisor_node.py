@@ -317,13 +317,25 @@ class SupervisorNode(Node):
             self._next_beat = 0.0                   # [s] time.monotonic()
             self.create_timer(c["heartbeat_period"] / 2, self._beat_when_due)
         self.create_timer(1.0, self._publish_diagnostics)
+        # Said now, not first at a fault: the first log call of a process builds the
+        # caches of the frame inspection rclpy's logger does (23 ms in a calm process,
+        # the supervisor's heartbeat held 240 ms at a fault in a hand soak; later calls
+        # take under a millisecond).
+        self.get_logger().info(f"watching {', '.join(c['streams'])} "
+                               f"({'lockstep' if lockstep else 'realtime'})")
         self._publish_enable()
 
     def _beat(self) -> None:
         self._heartbeat_pub.publish(Header(stamp=self.get_clock().now().to_msg(),
                                            frame_id=self._verdict()))
         if not self._lockstep:
-            self._next_beat = time.monotonic() + self.config["heartbeat_period"]
+            # On a grid of periods, so that beats found due late (the message path checks
+            # on each message, the timer every half period) keep the period on average; a
+            # beat sent early (a change of state) or more than a period late starts the
+            # grid again.
+            now, period = time.monotonic(), self.config["heartbeat_period"]
+            on_grid = 0.0 <= now - self._next_beat < period
+            self._next_beat = (self._next_beat if on_grid else now) + period
 
     def _beat_when_due(self) -> None:
         """Realtime, every half ``heartbeat_period``: the heartbeat, unless the message
