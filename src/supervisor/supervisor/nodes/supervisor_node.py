@@ -338,8 +338,8 @@ class SupervisorNode(Node):
             self._next_beat = (self._next_beat if on_grid else now) + period
 
     def _beat_when_due(self) -> None:
-        """Realtime, every half ``heartbeat_period``: the heartbeat, unless the message
-        path has sent it within the period."""
+        """Realtime: the heartbeat, when it is due (asked by a timer every half
+        ``heartbeat_period`` and by the message path after each message judged)."""
         if time.monotonic() >= self._next_beat:
             self._beat()
 
@@ -478,8 +478,7 @@ class SupervisorNode(Node):
             if self._take(stream, message, stamp):
                 self.watchdog.check(self._present)
                 self._publish_enable()
-            if time.monotonic() >= self._next_beat:
-                self._beat()                # on time while a long backlog is judged
+            self._beat_when_due()           # on time while a long backlog is judged
         self._silence_suspected = False
 
     def _take(self, name: str, msg: DecodedJointState, stamp: int) -> bool:

@@ -250,7 +250,7 @@ def advance(x: np.ndarray, u: np.ndarray, p: LumpedTendonParams, dt: float,
     (module docstring; ``stable_substeps`` by default)."""
     steps = stable_substeps(p, dt) if substeps is None else substeps
     return _leapfrog_run(np.asarray(x, dtype=float), np.asarray(u, dtype=float), p.n,
-                    p.packed, dt / steps, steps)
+                         p.packed, dt / steps, steps)
 
 
 def equilibrium(tension: float, p: LumpedTendonParams) -> np.ndarray:
