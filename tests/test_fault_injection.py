@@ -41,22 +41,29 @@ def _injector(graph):
     return node
 
 
-def _inject(graph, publisher, message):
-    """Publish a forged sensor message in the bridge's place: the bridge is held for
-    that sample (in lockstep, time waits), since a 1 ms stream keeps only its newest
-    message and the bridge's next one would replace the forged one unread."""
+def _inject(graph, publisher, message) -> float:
+    """Publish a forged sensor message in the bridge's place, stamped with the sample the
+    bridge would publish next, and return that time [s]. The bridge is held for that
+    sample (in lockstep, time waits), since a 1 ms stream keeps only its newest message
+    and the bridge's next one would replace the forged one unread."""
     watchdog = graph.nodes["supervisor"].watchdog
     subscribers = len(graph.nodes["supervisor"].get_subscriptions_info_by_topic(
         publisher.topic_name))
     assert graph.spin_until(lambda: publisher.get_subscription_count() >= subscribers, 5.0)
     stream = watchdog.streams[publisher.topic_name.lstrip("/")]
+    bridge = graph.nodes["daq_bridge"]
     graph.remove("daq_bridge")
-    for _ in range(20):                      # let the bridge's last message land first
+    # The executor may still serve a sample that reached the bridge before it was
+    # removed: let it land, then forge the one after it.
+    for _ in range(20):
         graph.executor.spin_once(timeout_sec=0.005)
+    injected_at = bridge.guard.sample_time + PERIOD
+    message.header.stamp = stamp_from_seconds(injected_at)
     heard = stream.count
     publisher.publish(message)
     assert graph.spin_until(lambda: stream.count > heard, 2.0)
-    graph.executor.add_node(graph.nodes["daq_bridge"])
+    graph.executor.add_node(bridge)
+    return injected_at
 
 
 @pytest.mark.parametrize("message, reason", [
@@ -204,10 +211,9 @@ def test_a_hand_tendon_beyond_70_n_reaches_zero_torque(make_graph):
     assert graph.nodes["supervisor"].watchdog.enabled
     publisher = _injector(graph).create_publisher(JointState, "motor_states",
                                                   stream_qos(True))
-    injected_at = graph.board.time
-    _inject(graph, publisher, joint_state(graph.nodes["supervisor"], ["index_medial_tendon"],
-                                          position=[1.0], effort=[80.0],
-                                          stamp=stamp_from_seconds(injected_at)))
+    injected_at = _inject(graph, publisher,
+                          joint_state(graph.nodes["supervisor"], ["index_medial_tendon"],
+                                      position=[1.0], effort=[80.0]))
     times, applied = _hand_run(graph, 0.42)
     fault = graph.nodes["supervisor"].watchdog.fault
     assert fault is not None and "80.0 N beyond 70 N" in fault.reason

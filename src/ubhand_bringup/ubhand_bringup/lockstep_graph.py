@@ -84,6 +84,24 @@ class ClockDriver(Node):
         self._publisher.publish(msg)
 
 
+def share_clock_reader(nodes) -> None:
+    """Let one /clock reader set the simulated time of every node on it.
+
+    Each node on simulated time has its own rclpy TimeSource, and each of those reads
+    /clock: nine deliveries a simulated millisecond in the DLR graph, a third of all. In
+    one process one reader can set every node's clock (:meth:`TimeSource.attach_clock`);
+    the nodes keep ``use_sim_time`` true and judge time by stamps as before. rclpy has no
+    public handle on a node's TimeSource, hence ``_time_source``.
+    """
+    on_sim_time = [n for n in nodes if n.get_parameter("use_sim_time").value]
+    if not on_sim_time:
+        return
+    reader = on_sim_time[0]._time_source
+    for node in on_sim_time[1:]:
+        node._time_source.detach_node()          # its /clock subscription goes
+        reader.attach_clock(node.get_clock())
+
+
 class LockstepGraph:
     """Build and run the graph.
 
@@ -126,6 +144,7 @@ class LockstepGraph:
         except Exception:
             self.close()
             raise
+        share_clock_reader(self.nodes.values())
         self._external_board = board
         if board is not None:
             self.clock = ClockDriver(self.context)
