@@ -1,9 +1,10 @@
 """The whole graph in one process, on simulated time: for the demo and the tests.
 
 Every node is built exactly as ``ros2 run`` builds it (same classes, the same
-``--params-file``), in one fresh rclpy Context, spun by one executor in bounded
-``spin_once`` loops. Simulated time advances only when the control loop closes, so a
-run is deterministic and not bound to the wall clock.
+``--params-file``), in one fresh rclpy Context, spun by one executor, each run for a
+bounded wall time. Simulated time advances only when the control loop closes, so a run
+is deterministic and not bound to the wall clock. One /clock reader sets every node's
+clock (:func:`share_clock_reader`).
 
 The default executor is rclpy's EventsExecutor: it handles events in arrival order and
 does not rebuild a wait set per callback, which made the DLR graph about 4x faster here
@@ -22,6 +23,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental.events_executor import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from daq_bridge.nodes.bridge_node import BridgeNode
@@ -179,6 +181,36 @@ class LockstepGraph:
         TimeoutError
             When the wall-clock budget runs out first.
         """
+        if self.clock is not None:
+            self._drive_clock_until(sim_time, wall_timeout)
+            return
+        board, due = self.board, Future()
+        last_wall = time.perf_counter()
+
+        def stepped() -> None:
+            nonlocal last_wall
+            now = time.perf_counter()
+            self.step_wall_times.append(now - last_wall)
+            last_wall = now
+            if board.time >= sim_time - 1e-12:
+                due.set_result(None)
+
+        if board.time >= sim_time - 1e-12:
+            return
+        # Spun inside the executor until the step that reaches sim_time: a spin_once
+        # from Python for each of the 20-30 events of a simulated ms cost 10 % of a run.
+        self.plant.step_observers.append(stepped)
+        try:
+            self.executor.spin_until_future_complete(due, timeout_sec=wall_timeout)
+        finally:
+            self.plant.step_observers.remove(stepped)
+        if not due.done():
+            raise TimeoutError(f"simulated time reached only {board.time:.3f} s of "
+                               f"{sim_time:.3f} s in {wall_timeout:.0f} s of wall time")
+
+    def _drive_clock_until(self, sim_time: float, wall_timeout: float) -> None:
+        """:meth:`run_until` for a board the bridge reaches by itself: one /clock tick
+        each time the bridge has written the sample's command."""
         board = self.board
         deadline = time.monotonic() + wall_timeout
         last_tick, last_wall = board.tick, time.perf_counter()
@@ -187,14 +219,10 @@ class LockstepGraph:
             if time.monotonic() > deadline:
                 raise TimeoutError(f"simulated time reached only {board.time:.3f} s of "
                                    f"{sim_time:.3f} s in {wall_timeout:.0f} s of wall time")
-            if self.clock is not None:
-                writes = bridge.counters["writes"]
-                self.clock.tick()
-                if not self.spin_until(lambda writes=writes: bridge.counters["writes"] > writes,
-                                       deadline - time.monotonic()):
-                    continue
-            else:
-                self.executor.spin_once(timeout_sec=0.01)
+            writes = bridge.counters["writes"]
+            self.clock.tick()
+            self.spin_until(lambda writes=writes: bridge.counters["writes"] > writes,
+                            deadline - time.monotonic())
             if board.tick != last_tick:
                 now = time.perf_counter()
                 self.step_wall_times.append((now - last_wall) / (board.tick - last_tick))

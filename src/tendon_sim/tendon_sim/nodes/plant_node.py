@@ -163,6 +163,9 @@ class PlantNode(Node):
         # Realtime: each step's completion against its 1 ms deadline (latency, late share).
         self.timing = None if self.lockstep else LoopTiming(self.board.channel_map.period)
         self._served: float | None = None
+        # Called, without arguments, after each step has gone out: an in-process runner
+        # (ubhand_bringup.lockstep_graph) spins its executor until simulated time is due.
+        self.step_observers: list = []
         self.status = StatusReporter(self, "plant", {"writes": 0, "late_commands": 0,
                                                      "rejected_writes": 0, "step_mean_us": 0.0,
                                                      "step_p99_us": 0.0, "step_max_us": 0.0,
@@ -278,6 +281,8 @@ class PlantNode(Node):
         self._publish_sample()
         if self._clock_pub is None:
             self.timing.cycle(time.perf_counter(), self._served)
+        for observer in self.step_observers:
+            observer()
 
     def _publish_sample(self) -> None:
         if self._clock_pub is not None:
