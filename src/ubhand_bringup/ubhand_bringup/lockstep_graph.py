@@ -90,8 +90,8 @@ def share_clock_reader(nodes) -> None:
     """Let one /clock reader set the simulated time of every node on it.
 
     Each node on simulated time has its own rclpy TimeSource, and each of those reads
-    /clock: nine deliveries a simulated millisecond in the DLR graph, a third of all. In
-    one process one reader can set every node's clock (:meth:`TimeSource.attach_clock`);
+    /clock: eight of the DLR graph's 27 deliveries a simulated millisecond. In one
+    process one reader can set every node's clock (:meth:`TimeSource.attach_clock`);
     the nodes keep ``use_sim_time`` true and judge time by stamps as before. rclpy has no
     public handle on a node's TimeSource, hence ``_time_source``.
     """
