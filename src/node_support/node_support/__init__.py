@@ -20,7 +20,7 @@ _HOMES = {
     "read_partial_joint_state": ".messages", "stamp_from_seconds": ".messages",
     "stamp_seconds": ".messages", "stamp_nanoseconds": ".messages",
     "stamp_from_nanoseconds": ".messages",
-    "wall_stamp": ".messages",
+    "wall_stamp": ".messages", "clock_nanoseconds": ".messages",
     "ROS_PARAMETERS": ".parameters", "declare_validated": ".parameters",
     "is_lockstep": ".parameters", "node_options": ".parameters",
     "LOCKSTEP_WRITER_DEPTH": ".qos", "latched_qos": ".qos", "setpoint_qos": ".qos",

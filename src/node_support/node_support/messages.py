@@ -176,3 +176,12 @@ def wall_stamp() -> Time:
     false: ``node.get_clock().now().to_msg()`` at a fifth of its cost (~3 against
     ~15 us here, every sample of a realtime loop)."""
     return stamp_from_nanoseconds(time.time_ns())
+
+
+def clock_nanoseconds(clock) -> int:
+    """``clock.now().nanoseconds`` (an rclpy Clock: simulated time under ``use_sim_time``)
+    without building a Time: 1.8 against 4.4 us here, for readers that stamp every
+    message."""
+    handle = clock.handle
+    with handle:                # as Clock.now: the clock is not destroyed meanwhile
+        return handle.get_now().nanoseconds

@@ -31,8 +31,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from node_support import (ConfigError, Field, StatusReporter, declare_validated,
-                          node_options, run_node)
+from node_support import (ConfigError, Field, StatusReporter, clock_nanoseconds,
+                          declare_validated, node_options, run_node)
 from node_support.core.bag import BagInfo, Topic, mcap_name, qos_profile, qos_yaml
 
 from ..core.bag_recovery import recover
@@ -157,7 +157,7 @@ class RecorderNode(Node):
         if self._closed:
             self.status.counters["dropped"] += 1
             return
-        now = self.get_clock().now().nanoseconds
+        now = clock_nanoseconds(self.get_clock())
         try:
             self._writer.add_message(self._channels[topic], log_time=now, data=data,
                                      publish_time=now, sequence=self.counts[topic])

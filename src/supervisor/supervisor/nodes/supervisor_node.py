@@ -106,9 +106,9 @@ from ..core.watchdog import Lateness, Watchdog
 from node_support.core.cdr import DecodedJointState, JointStateDecoder
 from node_support.core.timing import WatchedWait
 from node_support.core.verdicts import new_token, verdict_frame
-from node_support import (ConfigError, Field, declare_validated, is_lockstep, latched_qos,
-                          node_options, run_node, setpoint_qos, stamp_from_nanoseconds,
-                          stream_qos, take_waiting)
+from node_support import (ConfigError, Field, clock_nanoseconds, declare_validated,
+                          is_lockstep, latched_qos, node_options, run_node, setpoint_qos,
+                          stamp_from_nanoseconds, stream_qos, take_waiting)
 
 
 SETPOINT_STREAMS = ("setpoint", "actuator_setpoint")
@@ -426,7 +426,7 @@ class SupervisorNode(Node):
             return
         stamp = msg.stamp
         if self._lockstep:
-            if self._from_the_future(name, stamp, self.get_clock().now().nanoseconds):
+            if self._from_the_future(name, stamp, clock_nanoseconds(self.get_clock())):
                 return
             if name in self.barrier.stalled and (self.barrier.judged is None
                                                  or stamp > self.barrier.judged):

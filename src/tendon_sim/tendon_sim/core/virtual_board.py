@@ -118,11 +118,11 @@ class VirtualBoard:
 
     def outputs(self) -> dict[str, float]:
         """True (unquantized) outputs by name."""
-        return dict(zip(self.model.output_names, self._output_values()))
+        return dict(zip(self.model.output_names, self.output_values()))
 
-    def _output_values(self) -> np.ndarray:
-        """The model's outputs at the current state, shape (n_outputs,), computed once
-        per state (shared: copy to change)."""
+    def output_values(self) -> np.ndarray:
+        """The model's outputs at the current state, shape (n_outputs,), in the order of
+        ``model.output_names``; computed once per state (shared: copy to change)."""
         if self._outputs_of is not self.x:
             self._outputs = np.asarray(self.model.output(self.x), dtype=float)
             self._outputs_of = self.x
@@ -137,7 +137,7 @@ class VirtualBoard:
     def read(self) -> np.ndarray:
         """Board input message: ADC codes (of the addressed slot's sensors), counter values
         and, with a multiplexer, that slot: shape (n_adc + n_counter [+ 1],)."""
-        values = self._output_values()
+        values = self.output_values()
         if self.stuck:
             values = values.copy()
             for name, value in self.stuck.items():

@@ -35,8 +35,8 @@ from std_msgs.msg import Int32MultiArray, MultiArrayDimension
 
 from daq_bridge.core.channels import load_channel_map
 from node_support.core.timing import LoopTiming, WatchedWait
-from node_support import (ConfigError, DeadlineTask, Field, StatusReporter, Streams,
-                          declare_validated, int32_codes, joint_state, next_deadline,
+from node_support import (ConfigError, DeadlineTask, Field, JointStateBuffer,
+                          StatusReporter, Streams, declare_validated, int32_codes, next_deadline,
                           node_options, run_node, stamp_from_seconds, stream_qos,
                           take_waiting, wall_stamp)
 
@@ -178,6 +178,7 @@ class PlantNode(Node):
         self._wait = WatchedWait(min(0.05, self.config["lockstep_timeout"] / 4), math.inf)
         board = self.board.channel_map.board
         self._inputs_msg = Int32MultiArray()
+        self._truth_msg = JointStateBuffer()
         self._inputs_msg.layout.dim = [
             MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc),
             MultiArrayDimension(label="counter", size=board.n_counter, stride=board.n_counter)]
@@ -296,9 +297,8 @@ class PlantNode(Node):
         self._inputs_pub.publish(self._inputs_msg)
         decimation = self.config["state_decimation"]
         if decimation and self.board.tick % decimation == 0:
-            truth = self.board.outputs()
-            self._truth_pub.publish(joint_state(self, list(truth),
-                                                position=list(truth.values()), stamp=stamp))
+            self._truth_pub.publish(self._truth_msg.fill(self.board.model.output_names, stamp,
+                                                         position=self.board.output_values()))
         self._wait.restart(time.monotonic())
 
     @property
