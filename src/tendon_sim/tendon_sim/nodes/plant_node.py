@@ -204,7 +204,8 @@ class PlantNode(Node):
         selects = [int(v) for v in data[n_dac:]] if muxed else [0, 0]
         if (len(data) != n_dac + 2 * int(muxed) or codes.min() < 0
                 or codes.max() > channel_map.board.dac.maxdata
-                or not (0 <= selects[0] <= channel_map.slots and 0 <= selects[1] < channel_map.slots)):
+                or not (0 <= selects[0] <= channel_map.slots
+                        and 0 <= selects[1] < channel_map.slots)):
             self.status.counters["rejected_writes"] += 1
             return
         self.status.counters["writes"] += 1
