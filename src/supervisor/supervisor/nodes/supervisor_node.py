@@ -200,7 +200,12 @@ SCHEMA = {
 }
 
 
-REALTIME_READER_DEPTH = 200     # 0.2 s of a 1 kHz stream
+# 1 s of a 1 kHz stream. A supervisor kept from running falls behind its readers, and a
+# reader that overflows drops the oldest samples: with 200 (a 1-min hand soak, this
+# machine busy) the supervisor judged up to 272 ms behind the stamps, and each time it was
+# more than 200 behind it heard gaps of 24-93 ms in motor_states that the recorder did not
+# (the chain's largest was 8.9 ms), and faulted the stream for them.
+REALTIME_READER_DEPTH = 1000
 
 
 class SupervisorNode(Node):
