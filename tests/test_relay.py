@@ -76,19 +76,29 @@ def test_two_loops_share_one_relay_which_outlives_its_spawner(loops):
     assert one.process is not None and two.process is None
     spawned = one.process
     processes.append(spawned)
-    to_one.publish(joint_state(1))
-    to_two.publish(joint_state(2))
-    assert spin_until(executor, lambda: heard["one"] and heard["two"])
-    assert heard["one"][0] == joint_state(1) and heard["two"][0] == joint_state(2)
+    direct = []                     # what the loops publish themselves: nothing, here
+    to_one.fallback.publish = to_two.fallback.publish = direct.append
+    assert _publish_until_heard(executor, to_one, joint_state(1), heard["one"])
+    assert _publish_until_heard(executor, to_two, joint_state(2), heard["two"])
     # The spawner leaves; the relay still publishes for the other loop.
     one.stop()
     assert spawned.poll() is None
-    to_two.publish(joint_state(3))
-    assert spin_until(executor, lambda: len(heard["two"]) == 2)
-    assert heard["two"][1] == joint_state(3)
+    assert _publish_until_heard(executor, to_two, joint_state(3), heard["two"])
+    assert direct == []
     # The last loop leaves: the relay ends.
     two.stop()
     assert spawned.wait(timeout=10.0) == 0
+
+
+def _publish_until_heard(executor, publisher, msg, heard: list) -> bool:
+    """Publish ``msg`` every 0.1 s until the outside reader has it (at most 30 s): the
+    streams are best-effort and volatile, so a message the relay publishes before its
+    writer has matched the reader is gone, and on a busy machine matching takes a while."""
+    for _ in range(300):
+        publisher.publish(msg)
+        if spin_until(executor, lambda: bool(heard) and heard[-1] == msg, rounds=10):
+            return True
+    return False
 
 
 def test_a_message_too_long_or_without_a_relay_goes_out_directly(loops):
