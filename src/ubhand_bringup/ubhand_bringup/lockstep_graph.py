@@ -184,8 +184,10 @@ class LockstepGraph:
         if self.clock is not None:
             self._drive_clock_until(sim_time, wall_timeout)
             return
-        board, due = self.board, Future()
-        last_wall = time.perf_counter()
+        board = self.board
+        if board.time >= sim_time - 1e-12:
+            return
+        due, last_wall = Future(), time.perf_counter()
 
         def stepped() -> None:
             nonlocal last_wall
@@ -195,8 +197,6 @@ class LockstepGraph:
             if board.time >= sim_time - 1e-12:
                 due.set_result(None)
 
-        if board.time >= sim_time - 1e-12:
-            return
         # Spun inside the executor until the step that reaches sim_time: a spin_once
         # from Python for each of the 20-30 events of a simulated ms cost 10 % of a run.
         self.plant.step_observers.append(stepped)
@@ -205,8 +205,7 @@ class LockstepGraph:
         finally:
             self.plant.step_observers.remove(stepped)
         if not due.done():
-            raise TimeoutError(f"simulated time reached only {board.time:.3f} s of "
-                               f"{sim_time:.3f} s in {wall_timeout:.0f} s of wall time")
+            raise self._timed_out(sim_time, wall_timeout)
 
     def _drive_clock_until(self, sim_time: float, wall_timeout: float) -> None:
         """:meth:`run_until` for a board the bridge reaches by itself: one /clock tick
@@ -217,8 +216,7 @@ class LockstepGraph:
         bridge = self.nodes["daq_bridge"]
         while board.time < sim_time - 1e-12:
             if time.monotonic() > deadline:
-                raise TimeoutError(f"simulated time reached only {board.time:.3f} s of "
-                                   f"{sim_time:.3f} s in {wall_timeout:.0f} s of wall time")
+                raise self._timed_out(sim_time, wall_timeout)
             writes = bridge.counters["writes"]
             self.clock.tick()
             self.spin_until(lambda writes=writes: bridge.counters["writes"] > writes,
@@ -227,6 +225,10 @@ class LockstepGraph:
                 now = time.perf_counter()
                 self.step_wall_times.append((now - last_wall) / (board.tick - last_tick))
                 last_tick, last_wall = board.tick, now
+
+    def _timed_out(self, sim_time: float, wall_timeout: float) -> TimeoutError:
+        return TimeoutError(f"simulated time reached only {self.board.time:.3f} s of "
+                            f"{sim_time:.3f} s in {wall_timeout:.0f} s of wall time")
 
     def remove(self, name: str) -> None:
         """Stop spinning one node (a stalled task), without destroying it."""

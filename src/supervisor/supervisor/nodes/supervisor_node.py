@@ -201,10 +201,11 @@ SCHEMA = {
 
 
 # 1 s of a 1 kHz stream. A supervisor kept from running falls behind its readers, and a
-# reader that overflows drops the oldest samples: with 200 (a 1-min hand soak, this
-# machine busy) the supervisor judged up to 272 ms behind the stamps, and each time it was
-# more than 200 behind it heard gaps of 24-93 ms in motor_states that the recorder did not
-# (the chain's largest was 8.9 ms), and faulted the stream for them.
+# reader that overflows drops the oldest samples. With 200 a hand soak faulted on 21 ms of
+# silence in motor_states that its recording (nothing lost, largest gap 8.9 ms) did not
+# have; in another, on a busy machine, the supervisor judged up to 272 ms behind the
+# stamps, and the gaps over 20 ms it heard came while it was 219-239 ms behind
+# (docs/benchmarks.md).
 REALTIME_READER_DEPTH = 1000
 
 

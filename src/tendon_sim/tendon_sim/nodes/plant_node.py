@@ -178,10 +178,10 @@ class PlantNode(Node):
         self._wait = WatchedWait(min(0.05, self.config["lockstep_timeout"] / 4), math.inf)
         board = self.board.channel_map.board
         self._inputs_msg = Int32MultiArray()
-        self._truth_msg = JointStateBuffer()
         self._inputs_msg.layout.dim = [
             MultiArrayDimension(label="adc", size=board.n_adc, stride=board.n_adc),
             MultiArrayDimension(label="counter", size=board.n_counter, stride=board.n_counter)]
+        self._truth_msg = JointStateBuffer()
         if self.lockstep:
             # The first sample goes out on the first watchdog tick, not from here, so that
             # nodes created after the plant (a recorder) can subscribe first.
