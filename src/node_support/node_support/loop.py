@@ -39,6 +39,10 @@ class DeadlineTask:
 
 DEADLINE_LEAD = 50e-6   # [s]: woken this early, the last stretch is spun, not slept
 FINISH_GRACE = 1.0      # [s] of wall time a finished node still serves its readers
+# [s] of wall time the nodes' teardown may take (their last moves -- the bridge's outputs
+# zeroed, the recorder's file closed -- come first and take well under a second), below
+# the 20 s after which scripts/dlr_graph.sh kills a node that did not stop.
+TEARDOWN_LIMIT = 15.0
 
 
 def next_deadline(deadline: float, now: float, period: float) -> float:
@@ -234,7 +238,8 @@ def run_nodes(build: Callable[[], list], args=None) -> None:
     their last moves (the bridge zeroes its outputs, the recorder closes its file).
     Instead SIGINT and SIGTERM set a flag that the spin loop checks between bounded
     waits, so no exception is thrown into the middle of a callback or of the executor,
-    and the nodes are destroyed while the context still works.
+    and the nodes are destroyed while the context still works. The teardown is bounded
+    by :data:`TEARDOWN_LIMIT`: a process asked to stop ends.
     """
     import faulthandler
     import gc
@@ -296,6 +301,11 @@ def run_nodes(build: Callable[[], list], args=None) -> None:
         # Take the nodes out of the executor before destroying them: destroying a node
         # an executor still holds can spin forever in rclpy's destroy_node (its guard
         # condition stays in use), which hung stops here.
+        # Bounded: rclpy's last call of a node's teardown (destroy_when_not_in_use, the DDS
+        # node's end) has hung in a process stopped with the rest of its graph, the nodes'
+        # last moves already made. Past the limit faulthandler prints every thread's stack
+        # ("Timeout (0:00:15)!") and ends the process with status 1.
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT, exit=True)
         if executor is not None:
             for node in nodes:
                 executor.remove_node(node)
@@ -303,3 +313,4 @@ def run_nodes(build: Callable[[], list], args=None) -> None:
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
+        faulthandler.cancel_dump_traceback_later()
