@@ -15,7 +15,8 @@ from sensor_msgs.msg import JointState
 
 from graph_helpers import spin_until
 from node_support import stream_qos
-from node_support.relay import GONE_CHECK, StreamRelay
+from node_support.core.ring import RingReader, RingWriter
+from node_support.relay import GONE_CHECK, StreamRelay, _RelayProcess
 
 QOS = stream_qos(False, True)
 
@@ -136,3 +137,40 @@ def test_a_loop_whose_relay_dies_publishes_for_itself(loops):
     assert not one.connected
     assert direct == sent[len(sent) - len(direct):]
     assert len(direct) > len(sent) - GONE_CHECK
+
+
+class _RingLoop:
+    """The relay's side of a loop with its ring and a publisher that notes what it got."""
+
+    def __init__(self, name: str, published: list):
+        self.name, self.published, self.ready = name, published, True
+        self.writer = RingWriter(slots=16, slot_bytes=16)
+        self.ring = RingReader(os.dup(self.writer.fd))      # as the relay inherits it
+
+    def publish(self, message) -> None:
+        self.published.append((self.name, message.data))
+
+    def close(self) -> None:
+        self.ring.close()
+        self.writer.close()
+
+
+def test_the_relay_publishes_the_rings_messages_in_the_order_they_were_written():
+    # Ring by ring, a relay kept from running sent the 4 ms loop's newest set-point before
+    # the 1 ms loop's older samples, which the supervisor then found silent beside it.
+    published = []
+    tasks, chain = _RingLoop("tasks", published), _RingLoop("chain", published)
+    try:
+        relay = _RelayProcess(None, None, {"relayed": 0})
+        relay.loops = [tasks, chain]                # the tasks connected first
+        written = []
+        for k in range(12):
+            loop = tasks if k % 4 == 3 else chain
+            loop.writer.write(0, bytes([k]))
+            written.append((loop.name, bytes([k])))
+        relay.relay()
+        assert published == written
+        assert relay.counters["relayed"] == 12 and relay.counters["lost_in_ring"] == 0
+    finally:
+        tasks.close()
+        chain.close()

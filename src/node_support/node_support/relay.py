@@ -18,8 +18,9 @@ domain and the namespace (:func:`rendezvous_address`), and each hands it its rin
 its wake-up's descriptors over that socket. Why one: the supervisor judges each stream
 by the newest stamp of any (:mod:`supervisor.core.watchdog`); with a relay per loop, one
 relay kept from a CPU for 50 ms while the other ran made a stream look silent that was
-not (most faults of the one-minute hand soaks, docs/benchmarks.md). Through one relay, the streams
-are late together or not at all.
+not (most faults of the one-minute hand soaks, docs/benchmarks.md). Through one relay, the
+streams are late together or not at all, and it publishes the rings' messages in the order
+they were written.
 
 Stamps are the loop's: a reader judges the samples by them, not by when they come. A
 message longer than a ring slot, one sent before the relay is reached, or once it is
@@ -49,7 +50,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from .core.cdr import JointStateEncoder
-from .core.ring import RingReader, RingWriter
+from .core.ring import Message, RingReader, RingWriter
 
 RING_SLOTS = 1024          # 0.4 s of the chain's streams: the relay may be kept that long
 SLOT_BYTES = 4096          # the UB Hand's 16-motor motor_states serializes to under 1 kB
@@ -280,10 +281,8 @@ class _Loop:
         return all(p.get_subscription_count() >= t["readers"]
                    for p, t in zip(self.publishers, self.topics))
 
-    def relay(self, counters: dict) -> None:
-        for message in self.ring.take():
-            self.publishers[message.channel].publish(message.data)
-            counters["relayed"] += 1
+    def publish(self, message: Message) -> None:
+        self.publishers[message.channel].publish(message.data)
 
     def close(self, node) -> None:
         for publisher in self.publishers:
@@ -323,10 +322,17 @@ class _RelayProcess:
         return readable
 
     def relay(self) -> None:
-        """Publish what every ready loop's ring holds."""
-        for loop in self.loops:
-            if loop.ready:
-                loop.relay(self.counters)
+        """Publish what every ready loop's ring holds, all rings' messages in the order
+        they were written: ring by ring, after the relay was kept from running the 4 ms
+        set-points went out before the 1 ms samples of the same span, and the supervisor,
+        judging each stream by the newest stamp of any, found the samples silent (a hand
+        soak's fault: motor_states 52.9 ms behind the newest stamp)."""
+        taken = [(message, loop) for loop in self.loops if loop.ready
+                 for message in loop.ring.take()]
+        taken.sort(key=lambda entry: entry[0].written_ns)
+        for message, loop in taken:
+            loop.publish(message)
+        self.counters["relayed"] += len(taken)
         self.counters["lost_in_ring"] = self.lost_before + sum(loop.ring.lost
                                                                 for loop in self.loops)
         self.counters["loops"] = len(self.loops)

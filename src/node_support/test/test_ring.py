@@ -64,3 +64,16 @@ def test_the_writer_never_waits_for_a_reader():
         assert writer.written == 10_000
     finally:
         writer.close()
+
+
+def test_each_message_carries_the_monotonic_time_it_was_written(ring):
+    import time
+
+    writer, reader = ring
+    before = time.monotonic_ns()
+    writer.write(0, b"a")
+    between = time.monotonic_ns()
+    writer.write(0, b"b")
+    after = time.monotonic_ns()
+    first, second = reader.take()
+    assert before <= first.written_ns <= between <= second.written_ns <= after

@@ -9,8 +9,10 @@ another process, and rclpy holds the GIL while it waits, so no thread of the cha
 process can publish for it.
 
 Layout: a header of ``HEADER`` bytes (int64: messages written, slots, slot size), then
-per slot an int64 pair (sequence number, channel << 32 | length), then the slots'
-bytes. The writer fills a slot, then its sequence number (the message's count, from 1),
+per slot three int64 (sequence number, channel << 32 | length, the write's
+``CLOCK_MONOTONIC`` time in ns: one clock for every process of the machine, so that a
+reader of several rings can put their messages in the order they were written), then
+the slots' bytes. The writer fills a slot, then its sequence number (the message's count, from 1),
 then the header's count. The reader copies a slot and checks its sequence number before
 and after: a slot the writer came round to meanwhile is counted lost, never half read.
 The order of those stores is the order the reader sees them where stores are not
@@ -21,12 +23,13 @@ from __future__ import annotations
 
 import mmap
 import os
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
 HEADER = 64             # [bytes]
-SLOT_META = 16          # [bytes]: sequence number, channel and length
+SLOT_META = 24          # [bytes]: sequence number, channel and length, write time
 
 
 def ring_bytes(slots: int, slot_bytes: int) -> int:
@@ -40,7 +43,7 @@ class _Ring:
         self.slots, self.slot_bytes = slots, slot_bytes
         buffer = self._map = mmap.mmap(fd, ring_bytes(slots, slot_bytes))
         self._header = np.ndarray((3,), np.int64, buffer, 0)
-        self._meta = np.ndarray((slots, 2), np.int64, buffer, HEADER)
+        self._meta = np.ndarray((slots, 3), np.int64, buffer, HEADER)
         self._data_offset = HEADER + slots * SLOT_META
         self._buffer = buffer
 
@@ -91,6 +94,7 @@ class RingWriter(_Ring):
         start = self._start(index)
         self._buffer[start:start + length] = data
         meta[1] = (channel << 32) | length
+        meta[2] = time.monotonic_ns()
         self.written += 1
         meta[0] = self.written
         self._header[0] = self.written
@@ -99,8 +103,12 @@ class RingWriter(_Ring):
 
 @dataclass(frozen=True)
 class Message:
+    """One message taken: its channel, its bytes, and when it was written
+    (``time.monotonic_ns()`` of the writer) [ns]."""
+
     channel: int
     data: bytes
+    written_ns: int
 
 
 class RingReader(_Ring):
@@ -134,10 +142,11 @@ class RingReader(_Ring):
                 continue
             info = int(meta[1])
             channel, length = info >> 32, info & 0xFFFFFFFF
+            written_ns = int(meta[2])
             start = self._start(index)
             data = bytes(self._buffer[start:start + length])
             if int(meta[0]) != sequence:        # overwritten while copied
                 self.lost += 1
                 continue
-            messages.append(Message(channel, data))
+            messages.append(Message(channel, data, written_ns))
         return messages
