@@ -325,10 +325,11 @@ def test_streams_delivered_out_of_step_are_neither_silent_nor_late(stamped_tasks
 
 def test_a_stream_that_skips_a_few_samples_misses_them_one_that_skips_more_is_a_fault():
     """Every stream skips samples 41 to 43 (the chain, or the machine, kept from running
-    for 4 ms) and comes back at 44: over the 2.5 ms timeout, within the 20 ms gap limit,
-    a miss. Then every stream skips 45 to 67 and comes back at 68: 24 ms, over the gap
-    limit, a silence, however far behind one another the streams may come (an allowance
-    of an hour): the fault is stamped with the sample they came back with."""
+    for 4 ms) and comes back at 44: over the 2.5 ms timeout, within the stream's 1 ms
+    period plus the 20 ms gap limit, a miss. Then every stream skips 45 to 67 and comes
+    back at 68: 24 ms, over those 21 ms, a silence, however far behind one another the
+    streams may come (an allowance of an hour): the fault is stamped with the sample they
+    came back with."""
     with armed_tasks(3600.0) as tasks:
         watchdog = tasks.supervisor.watchdog
         _publish_and_take(tasks, 44, 1)
@@ -336,7 +337,7 @@ def test_a_stream_that_skips_a_few_samples_misses_them_one_that_skips_more_is_a_
         assert watchdog.streams["motor_states"].missed == 1
         _publish_and_take(tasks, 68, 1)
         assert_fault(watchdog, "motor_states",
-                     "silent for 24.0 ms (limit 20.0 ms) in its own stamps", 68)
+                     "silent for 24.0 ms (limit 21.0 ms) in its own stamps", 68)
 
 
 def test_a_stream_that_misses_more_than_miss_limit_times_in_a_second_is_a_fault():

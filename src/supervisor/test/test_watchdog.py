@@ -233,3 +233,29 @@ def test_a_stream_whose_timeout_is_over_the_gap_limit_has_no_misses():
     w.heard("a", 1.0)
     assert w.streams["a"].missed == 0
     assert w.fault.reason == "silent for 600.0 ms (limit 500.0 ms) in its own stamps"
+
+
+def test_the_gap_limit_is_on_the_silence_beyond_a_streams_period():
+    """One stall of the machine, 18 ms, leaves a gap of 19 ms in a 1 ms stream and of
+    22 ms in a 4 ms one: both are misses under a 20 ms limit, which bounds the stall;
+    a 4 ms stream's gap of 25 ms (21 ms beyond its period) is a silence."""
+    def armed():
+        w = Watchdog({"fast": 0.0025, "slow": 0.0105}, {"fast": 0.001, "slow": 0.004},
+                     skew=1.0, gap_limit=0.020, miss_limit=3)
+        for k in range(9):
+            w.heard("fast", k * 1e-3)
+            if k % 4 == 0:
+                w.heard("slow", k * 1e-3)
+            w.check(k * 1e-3)
+        assert w.enabled
+        return w
+
+    w = armed()
+    w.heard("fast", 0.027)                   # 19 ms after the stamp at 8 ms
+    w.heard("slow", 0.030)                   # 22 ms after the stamp at 8 ms
+    assert w.fault is None
+    assert w.streams["fast"].missed == 1 and w.streams["slow"].missed == 1
+    w = armed()
+    w.heard("slow", 0.033)                   # 25 ms after the stamp at 8 ms
+    assert w.fault is not None and w.fault.source == "slow"
+    assert w.fault.reason == "silent for 25.0 ms (limit 24.0 ms) in its own stamps"

@@ -12,9 +12,11 @@ the node feeds it arrivals and signal checks and publishes what it decides.
   moment it is back, from its stamps alone), or when "now" (the caller's present) is
   more than its timeout plus ``skew`` past its last stamp (a stream that stops while
   others go on). With a ``gap_limit``, a gap in its own stamps over the timeout but not
-  over ``gap_limit`` is a miss instead (samples missed by a task, or by the whole
-  machine, kept from running for a few periods, that runs on time again): a fault only
-  when the stream has more than ``miss_limit`` of them within ``MISS_WINDOW``.
+  over its period plus ``gap_limit`` is a miss instead (samples missed by a task, or by
+  the whole machine, kept from running for a few periods, that runs on time again: a
+  stall of s leaves a gap of about s plus the period in any stream, so that the limit is
+  on the stall, alike for a 1 ms and a 4 ms stream): a fault only when the stream has
+  more than ``miss_limit`` of them within ``MISS_WINDOW``.
 * In realtime (the caller gives a :class:`Lateness`), a stream is late when ``count``
   messages in a row each arrived more than ``tolerance`` after their stamp, beyond the
   ``skew`` (arrival: the caller's present; the realtime supervisor's is the newest stamp
@@ -93,9 +95,10 @@ class Watchdog:
         Realtime: how far behind one another the streams' messages may be delivered [s]
         (module docstring); None (lockstep): every stream is judged at "now".
     gap_limit : float, optional
-        Realtime (with a ``skew``): the longest gap in a stream's own stamps that is a
-        miss rather than a silence [s] (a stream with a longer timeout has no misses);
-        None: every gap over the timeout is a silence.
+        Realtime (with a ``skew``): how much longer than its period a gap in a stream's
+        own stamps may be and still be a miss rather than a silence [s] (a stream whose
+        timeout is longer than that has no misses); None: every gap over the timeout is
+        a silence.
     miss_limit : int, optional
         With a ``gap_limit``: the misses a stream may have within ``MISS_WINDOW``; one
         more is a fault.
@@ -133,7 +136,7 @@ class Watchdog:
         if self.skew is not None and stream.last is not None:
             gap = stamp - stream.last
             if gap > stream.timeout:
-                limit = max(stream.timeout, self.gap_limit or 0.0)
+                limit = max(stream.timeout, (self.gap_limit or 0.0) + stream.period)
                 if not self.armed:
                     self._steady_since = None
                 elif gap > limit:

@@ -19,8 +19,9 @@ supervisor did not send is a fault ("enable: ... foreign"), and ``false`` is pub
 again at once.
 
 Realtime: each stream has a timeout; a gap in a stream's own stamps over it but not
-over ``gap_limit`` is a miss (the stream's ``missed`` on ``diagnostics``), a fault only
-when the stream has more than ``miss_limit`` within a second: on this machine nearly
+over its period plus ``gap_limit`` is a miss (the stream's ``missed`` on
+``diagnostics``), a fault only when the stream has more than ``miss_limit`` within a
+second: on this machine nearly
 every such gap is the host keeping a CPU from running for 3-10 ms (docs/benchmarks.md),
 which no task can help and after which the chain runs on time again. A stream whose
 messages come ``late_count`` times in a row more than ``late_tolerance`` after their
@@ -142,7 +143,8 @@ SCHEMA = {
     "timeouts": Field("float_list", default=[0.0025, 0.0025, 0.0105, 0.0105], positive=True,
                       doc="longest silence per stream [s] (the 1 kHz streams': one "
                           "missed sample passes, two in a row do not; in realtime a "
-                          "longer gap in its own stamps is a miss up to gap_limit)"),
+                          "longer gap in its own stamps is a miss up to its period "
+                          "plus gap_limit)"),
     "periods": Field("float_list", default=[0.001, 0.001, 0.004, 0.004], positive=True,
                      doc="nominal period per stream [s]"),
     "late_tolerance": Field("float", default=0.001, positive=True,
@@ -171,10 +173,11 @@ SCHEMA = {
                                     "gone silent, is judged [s]; a gap in a stream's own "
                                     "stamps is judged at once"),
     "gap_limit": Field("float", default=0.02, positive=True,
-                       doc="realtime: the longest gap in a stream's own stamps that counts "
-                           "as missed samples (a task, or the machine, kept from running "
-                           "for a few periods) rather than a stopped task [s]; a gap over "
-                           "a stream's timeout and up to this is a miss (a stream with a "
+                       doc="realtime: how much longer than its period a gap in a "
+                           "stream's own stamps may be and count as missed samples (a "
+                           "task, or the machine, kept from running for a few periods) "
+                           "rather than a stopped task [s]; a gap over a stream's timeout "
+                           "and up to its period plus this is a miss (a stream with a "
                            "longer timeout has none)"),
     "miss_limit": Field("int", default=3, low=0,
                         doc="realtime: misses a stream may have within any 1 s; one more "
