@@ -157,7 +157,7 @@ class _RingLoop:
 
 def test_the_relay_publishes_the_rings_messages_in_the_order_they_were_written():
     # Ring by ring, a relay kept from running sent the 4 ms loop's newest set-point before
-    # the 1 ms loop's older samples, which the supervisor then found silent beside it.
+    # the 1 ms loop's older samples, which the supervisor could then find silent beside it.
     published = []
     tasks, chain = _RingLoop("tasks", published), _RingLoop("chain", published)
     try:

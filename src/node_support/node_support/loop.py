@@ -298,19 +298,21 @@ def run_nodes(build: Callable[[], list], args=None) -> None:
         print(f"error: {error}", file=sys.stderr)
         sys.exit(2)
     finally:
-        # Take the nodes out of the executor before destroying them: destroying a node
-        # an executor still holds can spin forever in rclpy's destroy_node (its guard
-        # condition stays in use), which hung stops here.
         # Bounded: rclpy's last call of a node's teardown (destroy_when_not_in_use, the DDS
         # node's end) has hung in a process stopped with the rest of its graph, the nodes'
         # last moves already made. Past the limit faulthandler prints every thread's stack
         # ("Timeout (0:00:15)!") and ends the process with status 1.
         faulthandler.dump_traceback_later(TEARDOWN_LIMIT, exit=True)
-        if executor is not None:
-            for node in nodes:
-                executor.remove_node(node)
-            executor.shutdown(timeout_sec=1.0)
-        for node in reversed(nodes):
-            node.destroy_node()
-        rclpy.try_shutdown()
-        faulthandler.cancel_dump_traceback_later()
+        try:
+            # Take the nodes out of the executor before destroying them: destroying a
+            # node an executor still holds can spin forever in rclpy's destroy_node (its
+            # guard condition stays in use), which hung stops here.
+            if executor is not None:
+                for node in nodes:
+                    executor.remove_node(node)
+                executor.shutdown(timeout_sec=1.0)
+            for node in reversed(nodes):
+                node.destroy_node()
+            rclpy.try_shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()

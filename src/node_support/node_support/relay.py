@@ -323,10 +323,10 @@ class _RelayProcess:
 
     def relay(self) -> None:
         """Publish what every ready loop's ring holds, all rings' messages in the order
-        they were written: ring by ring, after the relay was kept from running the 4 ms
+        they were written: ring by ring, after the relay was kept from running, the 4 ms
         set-points went out before the 1 ms samples of the same span, and the supervisor,
-        judging each stream by the newest stamp of any, found the samples silent (a hand
-        soak's fault: motor_states 52.9 ms behind the newest stamp)."""
+        judging each stream by the newest stamp of any, could find the samples silent
+        beside them."""
         taken = [(message, loop) for loop in self.loops if loop.ready
                  for message in loop.ring.take()]
         taken.sort(key=lambda entry: entry[0].written_ns)

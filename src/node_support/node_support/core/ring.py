@@ -12,9 +12,10 @@ Layout: a header of ``HEADER`` bytes (int64: messages written, slots, slot size)
 per slot three int64 (sequence number, channel << 32 | length, the write's
 ``CLOCK_MONOTONIC`` time in ns: one clock for every process of the machine, so that a
 reader of several rings can put their messages in the order they were written), then
-the slots' bytes. The writer fills a slot, then its sequence number (the message's count, from 1),
-then the header's count. The reader copies a slot and checks its sequence number before
-and after: a slot the writer came round to meanwhile is counted lost, never half read.
+the slots' bytes. The writer fills a slot, then its sequence number (the message's
+count, from 1), then the header's count. The reader copies a slot and checks its
+sequence number before and after: a slot the writer came round to meanwhile is counted
+lost, never half read.
 The order of those stores is the order the reader sees them where stores are not
 reordered (x86-64); the writer's notification after each message (an eventfd write, a
 system call) orders them everywhere for a reader that keeps up.

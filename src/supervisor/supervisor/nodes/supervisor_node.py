@@ -21,9 +21,9 @@ again at once.
 Realtime: each stream has a timeout; a gap in a stream's own stamps over it but not
 over its period plus ``gap_limit`` is a miss (the stream's ``missed`` on
 ``diagnostics``), a fault only when the stream has more than ``miss_limit`` within a
-second: on this machine nearly
-every such gap is the host keeping a CPU from running for 3-10 ms (docs/benchmarks.md),
-which no task can help and after which the chain runs on time again. A stream whose
+second: on this machine nearly every such gap is the host keeping a CPU from running
+for 3-10 ms (docs/benchmarks.md), which no task can help and after which the chain runs
+on time again. A stream whose
 messages come ``late_count`` times in a row more than ``late_tolerance`` after their
 sample or their period is late; a node in ``timing_reporters`` whose ``late_share``
 exceeds ``late_share_limit`` is a fault; the heartbeat goes out every
