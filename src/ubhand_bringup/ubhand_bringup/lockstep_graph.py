@@ -184,8 +184,7 @@ class LockstepGraph:
         if self.clock is not None:
             self._drive_clock_until(sim_time, wall_timeout)
             return
-        board = self.board
-        if board.time >= sim_time - 1e-12:
+        if self._reached(sim_time):
             return
         due, last_wall = Future(), time.perf_counter()
 
@@ -194,7 +193,7 @@ class LockstepGraph:
             now = time.perf_counter()
             self.step_wall_times.append(now - last_wall)
             last_wall = now
-            if board.time >= sim_time - 1e-12:
+            if self._reached(sim_time):
                 due.set_result(None)
 
         # Spun inside the executor until the step that reaches sim_time: a spin_once
@@ -214,7 +213,7 @@ class LockstepGraph:
         deadline = time.monotonic() + wall_timeout
         last_tick, last_wall = board.tick, time.perf_counter()
         bridge = self.nodes["daq_bridge"]
-        while board.time < sim_time - 1e-12:
+        while not self._reached(sim_time):
             if time.monotonic() > deadline:
                 raise self._timed_out(sim_time, wall_timeout)
             writes = bridge.counters["writes"]
@@ -225,6 +224,11 @@ class LockstepGraph:
                 now = time.perf_counter()
                 self.step_wall_times.append((now - last_wall) / (board.tick - last_tick))
                 last_tick, last_wall = board.tick, now
+
+    def _reached(self, sim_time: float) -> bool:
+        """Whether the board's time is at ``sim_time`` [s] (sums of 1 ms steps: within
+        1e-12 s)."""
+        return self.board.time >= sim_time - 1e-12
 
     def _timed_out(self, sim_time: float, wall_timeout: float) -> TimeoutError:
         return TimeoutError(f"simulated time reached only {self.board.time:.3f} s of "
