@@ -68,7 +68,8 @@ def test_a_task_whose_clock_reader_matches_late_still_reaches_the_graphs_time(gr
     """Discovery matches each pair of endpoints on its own: a task's /clock reader can
     match the plant's writer after the clock has moved on, and the graph then waits on
     the task's output for a grid point it never heard of. It must reach the newest
-    grid point of the time published before it matched."""
+    grid point of the time published before it matched. The writer's history comes
+    sample by sample, so the task may also run points on the way there, each once."""
     task, plant, executor = graph
     clock = plant.create_publisher(Clock, "/clock", stream_qos(True, writer=True))
     for step in range(1, 14):                   # to 13 ms, nobody listening yet
@@ -80,7 +81,8 @@ def test_a_task_whose_clock_reader_matches_late_still_reaches_the_graphs_time(gr
     deadline = time.monotonic() + 30.0          # bounds on a hang, not rates
     while ticks[-1] < 12 * MS and time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.01)
-    assert ticks == [0, 12 * MS]
+    assert ticks[0] == 0 and ticks[-1] == 12 * MS
+    assert all(t % (4 * MS) == 0 for t in ticks) and ticks == sorted(set(ticks))
 
 
 def test_a_period_that_is_no_positive_number_of_nanoseconds_is_refused(graph):
