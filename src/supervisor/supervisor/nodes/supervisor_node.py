@@ -56,7 +56,9 @@ The heartbeat goes out from the message path too, so that it keeps its period wh
 the queue is worked off.
 
 The outputs are first enabled once every stream has kept time for
-``steady_before_enable`` (the chain's first periods after its start run slowly).
+``steady_before_enable`` (the chain's first periods after its start run slowly, and
+while its processes still match one another's endpoints the middleware can hold a
+process's input for a third of a second).
 
 Lockstep: stamps are the only clock. Sample t (a ``motor_states`` stamp) is judged once
 every stream has delivered what the chain owes for it (its message stamped at or after
@@ -161,10 +163,15 @@ SCHEMA = {
     "check_period": Field("float", default=0.001, positive=True,
                           doc="realtime: how often the wall clock checks for silence; "
                               "the second check after the last message judges it [s]"),
-    "steady_before_enable": Field("float", default=0.2, low=0.0,
+    # 3 s: in a graph just started, Fast DDS opens a remote process's shared-memory port on
+    # its first send there and waits out the port's health check inside the writer's
+    # matching; a process so held (the chain, the supervisor) took or sent nothing for
+    # 190-344 ms, 1.0-2.0 s after the chain's first heartbeat (docs/benchmarks.md).
+    "steady_before_enable": Field("float", default=3.0, low=0.0,
                                   doc="realtime: how long every stream must have kept "
                                       "time before the outputs are first enabled (a graph "
-                                      "just started runs its first periods slowly) [s]"),
+                                      "just started runs its first periods slowly, and its "
+                                      "processes still match one another's endpoints) [s]"),
     "delivery_allowance": Field("float", default=0.05, low=0.0,
                                 doc="realtime: how far behind the wall clock, and behind "
                                     "one another, the streams' messages may come (the "
