@@ -18,42 +18,40 @@ latched) announces the state to everyone else; it switches nothing. An ``enable`
 supervisor did not send is a fault ("enable: ... foreign"), and ``false`` is published
 again at once.
 
-Realtime: each stream has a timeout; a gap in a stream's own stamps over it but not
-over its period plus ``gap_limit`` is a miss (the stream's ``missed`` on
-``diagnostics``), a fault only when the stream has more than ``miss_limit`` within a
-second: on this machine nearly every such gap is the host keeping a CPU from running
-for 3-10 ms (docs/benchmarks.md), which no task can help and after which the chain runs
-on time again. A stream whose
-messages come ``late_count`` times in a row more than ``late_tolerance`` after their
-sample or their period is late; a node in ``timing_reporters`` whose ``late_share``
-exceeds ``late_share_limit`` is a fault; the heartbeat goes out every
-``heartbeat_period``. Each message is judged at the newest
+Realtime: each stream has a timeout; a gap in a stream's own stamps over it but not over
+its period plus ``gap_limit`` is a miss (the stream's ``missed`` on ``diagnostics``), a
+fault only when the stream has more than ``miss_limit`` within a second: on this machine
+nearly every such gap is the host keeping a CPU from running for 3-10 ms
+(docs/benchmarks.md), which no task can help and after which the chain runs on time
+again. A stream whose messages come ``late_count`` times in a row more than
+``late_tolerance`` after their sample or their period is late; a node in
+``timing_reporters`` whose ``late_share`` exceeds ``late_share_limit`` is a fault; the
+heartbeat goes out every ``heartbeat_period``. Each message is judged at the newest
 stamp heard on any stream (the samples' clock), not at the wall clock: on a busy machine
 this process can be kept from its queue for tens of ms, and judged at the wall clock the
 first message taken after such a delay made every other stream look silent and every
 message late. Nor do the streams come in step (each has its own DDS reader and its own
 path: measured, the set-points straight from their task 13 ms ahead of the samples
-through the chain's relay): a stream is silent when its own stamps skip more than
-``gap_limit``, judged the moment it is back, or when the newest stamp of any stream is
-past its last by its timeout plus ``delivery_allowance`` (a stream that stops while the
-others go on); a message is late behind the newest stamp only beyond that allowance.
-A message that makes another stream look silent at its stamp has the messages still
-waiting in the readers, up to its stamp, taken first, and all are judged in stamp order
-(the others may wait there, behind this one in the queue). Lateness
-thus means behind the newest sample (a joint control task answering an old one), or a
-stream stamped slower than its period; a bridge late against the wall clock reports it
-itself (``timing_reporters``). The wall clock judges only a graph gone silent
-altogether: checked every ``check_period``, a silence latches when the second check
-after the last message still sees it and the readers hold no
-message (messages waiting there mean this process is behind on its queue, not that
-the graph is silent: they are taken and judged at their stamps), and it too is judged
-``delivery_allowance`` back from the wall clock: the 1 kHz streams come through the
-chain's relay process (:mod:`node_support.relay`), which the machine may keep from
-running for tens of ms while the chain itself keeps time. A stopped chain shows in its
-next sample's stamp at once; one that never sends again, after its timeout plus the
-allowance (its outputs are its own to hold either way: a dead chain writes nothing).
-The heartbeat goes out from the message path too, so that it keeps its period while
-the queue is worked off.
+through the chain's relay): a stream is silent when its own stamps skip more than its
+period plus ``gap_limit``, judged the moment it is back, or when the newest stamp of any
+stream is past its last by its timeout plus ``delivery_allowance`` (a stream that stops
+while the others go on); a message is late behind the newest stamp only beyond that
+allowance. A message that makes another stream look silent at its stamp has the messages
+still waiting in the readers, up to its stamp, taken first, and all are judged in stamp
+order (the others may wait there, behind this one in the queue). Lateness thus means
+behind the newest sample (a joint control task answering an old one), or a stream
+stamped slower than its period; a bridge late against the wall clock reports it itself
+(``timing_reporters``). The wall clock judges only a graph gone silent altogether:
+checked every ``check_period``, a silence latches when the second check after the last
+message still sees it and the readers hold no message (messages waiting there mean this
+process is behind on its queue, not that the graph is silent: they are taken and judged
+at their stamps), and it too is judged ``delivery_allowance`` back from the wall clock:
+the 1 kHz streams come through the chain's relay process (:mod:`node_support.relay`),
+which the machine may keep from running for tens of ms while the chain itself keeps
+time. A stopped chain shows in its next sample's stamp at once; one that never sends
+again, after its timeout plus the allowance (its outputs are its own to hold either way:
+a dead chain writes nothing). The heartbeat goes out from the message path too, so that
+it keeps its period while the queue is worked off.
 
 The outputs are first enabled once every stream has kept time for
 ``steady_before_enable`` (the chain's first periods after its start run slowly, and
