@@ -22,37 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import shutil
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 OPTIONAL = ("recorder", "robot_state", "element_identification")
-
-
-def run(config: str, without: str | None, seconds: float) -> dict:
-    """One graph run: simulated s per wall s and CPU us per simulated ms."""
-    from ubhand_bringup.lockstep_graph import LockstepGraph, configured_nodes
-
-    nodes = [n for n in configured_nodes(config) if n != without]
-    folder = tempfile.mkdtemp(prefix="lockstep-shares-")
-    graph = LockstepGraph(config, nodes=nodes,
-                          overrides={"recorder": {"output": str(Path(folder) / "bag")}})
-    try:
-        graph.run_until(0.2)
-        start_sim, start_wall, start_cpu = (graph.board.time, time.perf_counter(),
-                                            time.process_time())
-        graph.run_until(start_sim + seconds)
-        simulated = graph.board.time - start_sim
-        return {"sim_s_per_wall_s": simulated / (time.perf_counter() - start_wall),
-                "cpu_us_per_sim_ms": (time.process_time() - start_cpu) / simulated * 1e3}
-    finally:
-        graph.close()
-        shutil.rmtree(folder, ignore_errors=True)
 
 
 def main(argv=None) -> int:
@@ -65,6 +41,9 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     from node_support.isolation import isolate
+    from ubhand_bringup.lockstep_graph import configured_nodes
+
+    from run import lockstep_run        # bench/run.py: the same run, measured the same way
 
     isolate()
     os.chdir(ROOT)
@@ -72,7 +51,8 @@ def main(argv=None) -> int:
     rows = {label: [] for label in variants}
     for round_index in range(args.rounds):
         for label, without in variants.items():
-            row = run(args.config, without, args.seconds)
+            row = lockstep_run(args.config, args.seconds,
+                               [n for n in configured_nodes(args.config) if n != without])
             rows[label].append(row)
             print(f"round {round_index + 1}  {label:26s}"
                   f"  {row['sim_s_per_wall_s']:5.2f} sim s/wall s"

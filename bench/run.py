@@ -89,34 +89,50 @@ def model_costs(steps: int) -> dict:
     return rows
 
 
+def lockstep_run(config: str, seconds: float, nodes=None) -> dict:
+    """One run of the one-process lockstep graph of ``config`` (``nodes``: default, all
+    the file configures): 0.2 simulated s of start-up (JIT caches), then ``seconds``
+    simulated seconds, measured: simulated s per wall s, the process's CPU time per
+    simulated ms [us] (every thread: the executor, Fast DDS's) and, with a recorder,
+    what it wrote per wall second and how many it dropped. The bag goes to a temporary
+    folder, removed after."""
+    import tempfile
+
+    from ubhand_bringup.lockstep_graph import LockstepGraph
+
+    folder = tempfile.mkdtemp(prefix="bench-lockstep-")
+    graph = LockstepGraph(config, nodes=nodes,
+                          overrides={"recorder": {"output": str(Path(folder) / "bag")}})
+    try:
+        graph.run_until(0.2)
+        recorder = graph.nodes.get("recorder")
+        written = recorder.status.counters["written"] if recorder is not None else 0
+        start_sim, start_wall, start_cpu = (graph.board.time, time.perf_counter(),
+                                            time.process_time())
+        graph.run_until(start_sim + seconds)
+        wall, simulated = time.perf_counter() - start_wall, graph.board.time - start_sim
+        row = {"sim_s_per_wall_s": simulated / wall,
+               "cpu_us_per_sim_ms": (time.process_time() - start_cpu) / simulated * 1e3}
+        if recorder is not None:
+            counters = recorder.status.counters
+            row["recorder_msgs_per_wall_s"] = (counters["written"] - written) / wall
+            row["recorder_dropped"] = counters["dropped"]
+        return row
+    finally:
+        graph.close()
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 def lockstep_throughput(seconds: float) -> dict:
     import os
 
     from node_support.isolation import isolate
-    from ubhand_bringup.lockstep_graph import LockstepGraph
 
     isolate()
     os.chdir(ROOT)
-    rows = {}
-    for label, config in (("DLR joint graph", "config/dlr_joint.yaml"),
-                          ("UB Hand graph", "config/ub_hand.yaml")):
-        stamp = time.strftime("%Y%m%d-%H%M%S")
-        output = Path("runs") / f"bench-{label.split()[0].lower()}-{stamp}"
-        graph = LockstepGraph(config, overrides={"recorder": {"output": str(output)}})
-        try:
-            graph.run_until(0.2)                     # start-up, JIT caches
-            start_sim, start = graph.board.time, time.perf_counter()
-            written = graph.nodes["recorder"].status.counters["written"]
-            graph.run_until(start_sim + seconds)
-            wall = time.perf_counter() - start
-            status = graph.nodes["recorder"].status.counters
-            rows[label] = {"sim_s_per_wall_s": (graph.board.time - start_sim) / wall,
-                           "recorder_msgs_per_wall_s": (status["written"] - written) / wall,
-                           "recorder_dropped": status["dropped"]}
-        finally:
-            graph.close()
-        shutil.rmtree(output, ignore_errors=True)          # the bag folder
-    return rows
+    return {label: lockstep_run(config, seconds)
+            for label, config in (("DLR joint graph", "config/dlr_joint.yaml"),
+                                  ("UB Hand graph", "config/ub_hand.yaml"))}
 
 
 def one_process_realtime(seconds: float) -> dict:
