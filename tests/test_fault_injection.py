@@ -41,16 +41,14 @@ def _injector(graph):
     return node
 
 
-def _inject(graph, publisher, message) -> float:
-    """Publish a forged sensor message in the bridge's place, stamped with the sample the
+def _inject(graph, message) -> float:
+    """Publish a forged sensor message in the bridge's place (through its motor_states
+    writer, which hands it to the joint control task too), stamped with the sample the
     bridge would publish next, and return that time [s]. The bridge is held for that
     sample (in lockstep, time waits), since a 1 ms stream keeps only its newest message
     and the bridge's next one would replace the forged one unread."""
     watchdog = graph.nodes["supervisor"].watchdog
-    subscribers = len(graph.nodes["supervisor"].get_subscriptions_info_by_topic(
-        publisher.topic_name))
-    assert graph.spin_until(lambda: publisher.get_subscription_count() >= subscribers, 5.0)
-    stream = watchdog.streams[publisher.topic_name.lstrip("/")]
+    stream = watchdog.streams["motor_states"]
     bridge = graph.nodes["daq_bridge"]
     graph.remove("daq_bridge")
     # The executor may still serve a sample that reached the bridge before it was
@@ -60,9 +58,9 @@ def _inject(graph, publisher, message) -> float:
     injected_at = bridge.guard.sample_time + PERIOD
     message.header.stamp = stamp_from_seconds(injected_at)
     heard = stream.count
-    publisher.publish(message)
+    bridge.streams.writers["motor_states"].publish(message)
     assert graph.spin_until(lambda: stream.count > heard, 2.0)
-    graph.executor.add_node(bridge)
+    graph.resume("daq_bridge")
     return injected_at
 
 
@@ -209,11 +207,8 @@ def test_a_hand_tendon_beyond_70_n_reaches_zero_torque(make_graph):
     graph = make_graph(HAND_HOLD, config=HAND_CONFIG)
     _hand_run(graph, 0.4)
     assert graph.nodes["supervisor"].watchdog.enabled
-    publisher = _injector(graph).create_publisher(JointState, "motor_states",
-                                                  stream_qos(True))
-    injected_at = _inject(graph, publisher,
-                          joint_state(graph.nodes["supervisor"], ["index_medial_tendon"],
-                                      position=[1.0], effort=[80.0]))
+    injected_at = _inject(graph, joint_state(graph.nodes["supervisor"], ["index_medial_tendon"],
+                                             position=[1.0], effort=[80.0]))
     times, applied = _hand_run(graph, 0.42)
     fault = graph.nodes["supervisor"].watchdog.fault
     assert fault is not None and "80.0 N beyond 70 N" in fault.reason

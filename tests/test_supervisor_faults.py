@@ -89,7 +89,7 @@ def test_a_supervisor_kept_from_running_does_not_take_its_wait_for_a_stopped_tas
     assert supervisor.watchdog.enabled
     graph.remove("supervisor")
     graph.spin_until(lambda: False, 5 * FAST_TIMEOUT["supervisor"]["stall_timeout"])
-    graph.executor.add_node(supervisor)
+    graph.resume("supervisor")
     record(graph, 0.45)
     assert supervisor.watchdog.fault is None, supervisor.watchdog.fault
     assert supervisor.watchdog.enabled
@@ -108,7 +108,7 @@ def test_a_plant_kept_from_running_does_not_step_on_its_timeout(make_graph):
     graph.remove("plant")
     graph.spin_until(lambda: False, 5 * timeout)
     plant._watchdog()
-    graph.executor.add_node(plant)
+    graph.resume("plant")
     record(graph, 0.45)
     assert plant.late_commands == 0 and not plant.status.error, plant.status.message
     assert graph.nodes["supervisor"].watchdog.enabled
@@ -124,7 +124,7 @@ def test_fault_latches_and_reset_is_refused_while_the_task_is_still_down(make_gr
     assert not answer.success and "refused" in answer.message
     assert "motor_command" in answer.message
     assert not supervisor_node.watchdog.enabled
-    graph.executor.add_node(graph.nodes["joint_control"])
+    graph.resume("joint_control")
     record(graph, 0.45)
     assert not supervisor_node.watchdog.enabled          # latched though the task is back
     answer = supervisor_node._on_reset(Trigger.Request(), Trigger.Response())

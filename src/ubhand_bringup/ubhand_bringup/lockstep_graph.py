@@ -4,7 +4,8 @@ Every node is built exactly as ``ros2 run`` builds it (same classes, the same
 ``--params-file``), in one fresh rclpy Context, spun by one executor, each run for a
 bounded wall time. Simulated time advances only when the control loop closes, so a run
 is deterministic and not bound to the wall clock. One /clock reader sets every node's
-clock (:func:`share_clock_reader`).
+clock (:func:`share_clock_reader`), and the bridge and the joint control task hand each
+other ``motor_states`` and ``motor_command`` directly (:func:`connect_chain`).
 
 The default executor is rclpy's EventsExecutor: it handles events in arrival order and
 does not rebuild a wait set per callback, which made the DLR graph about 4x faster here
@@ -27,7 +28,7 @@ from rclpy.task import Future
 from rosgraph_msgs.msg import Clock
 
 from daq_bridge.nodes.bridge_node import BridgeNode
-from node_support import stream_qos
+from node_support import connect_streams, stream_qos
 from supervisor.nodes.recorder_node import RecorderNode
 from supervisor.nodes.supervisor_node import SupervisorNode
 from tendon_sim.nodes.plant_node import PlantNode
@@ -104,6 +105,29 @@ def share_clock_reader(nodes) -> None:
         reader.attach_clock(node.get_clock())
 
 
+# The 1 ms chain's own streams, (topic, writer, reader): handed from node to node in the
+# writer's call (node_support.connect_streams), as the realtime chain does, and still
+# published for the supervisor, the recorder and any user. Each was a delivery through
+# DDS converted to a message object: handed over, the DLR graph runs about a sixth
+# faster (docs/benchmarks.md). The board codes stay on DDS: handed over directly, a write
+# without a supervisor to wait for would step the plant inside its own step.
+CHAIN_STREAMS = (("motor_states", "daq_bridge", "joint_control"),
+                 ("motor_command", "joint_control", "daq_bridge"))
+
+
+def connect_chain(nodes: Mapping[str, Node]) -> list[tuple[str, str, str, object]]:
+    """Connect the :data:`CHAIN_STREAMS` whose writer and reader are both in ``nodes``
+    (name -> node); return each connection as (topic, writer, reader, the reader's
+    callback)."""
+    connected = []
+    for topic, writer, reader in CHAIN_STREAMS:
+        if writer in nodes and reader in nodes:
+            callback = nodes[reader].streams.readers[topic][1]
+            connect_streams(nodes[writer].streams, nodes[reader].streams, topic)
+            connected.append((topic, writer, reader, callback))
+    return connected
+
+
 class LockstepGraph:
     """Build and run the graph.
 
@@ -147,6 +171,7 @@ class LockstepGraph:
             self.close()
             raise
         share_clock_reader(self.nodes.values())
+        self._direct = connect_chain(self.nodes)
         self._external_board = board
         if board is not None:
             self.clock = ClockDriver(self.context)
@@ -235,8 +260,20 @@ class LockstepGraph:
                             f"{sim_time:.3f} s in {wall_timeout:.0f} s of wall time")
 
     def remove(self, name: str) -> None:
-        """Stop spinning one node (a stalled task), without destroying it."""
+        """Stop spinning one node (a stalled task), without destroying it: nothing reaches
+        it, by DDS or handed over, until :meth:`resume`."""
         self.executor.remove_node(self.nodes[name])
+        for topic, writer, reader, callback in self._direct:
+            if reader == name:
+                self.nodes[writer].streams.writers[topic].direct_readers.remove(callback)
+
+    def resume(self, name: str) -> None:
+        """Spin a node :meth:`remove` stopped again; what was handed to it meanwhile is
+        lost, as a stalled task's 1 ms readers keep only their newest message."""
+        self.executor.add_node(self.nodes[name])
+        for topic, writer, reader, callback in self._direct:
+            if reader == name:
+                self.nodes[writer].streams.writers[topic].direct_readers.append(callback)
 
     def close(self) -> None:
         """Destroy every node (the recorder finishes its file) and shut the context down."""
