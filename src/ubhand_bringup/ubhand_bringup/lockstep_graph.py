@@ -4,8 +4,9 @@ Every node is built exactly as ``ros2 run`` builds it (same classes, the same
 ``--params-file``), in one fresh rclpy Context, spun by one executor, each run for a
 bounded wall time. Simulated time advances only when the control loop closes, so a run
 is deterministic and not bound to the wall clock. One /clock reader sets every node's
-clock (:func:`share_clock_reader`), and the bridge and the joint control task hand each
-other ``motor_states`` and ``motor_command`` directly (:func:`connect_chain`).
+clock (:func:`share_clock_reader`), and the bridge hands ``motor_states`` to the joint
+control task and to ``robot_state`` directly, the joint control task its
+``motor_command`` to the bridge (:func:`connect_chain`).
 
 The default executor is rclpy's EventsExecutor: it handles events in arrival order and
 does not rebuild a wait set per callback, which made the DLR graph about 4x faster here
@@ -105,22 +106,24 @@ def share_clock_reader(nodes) -> None:
         reader.attach_clock(node.get_clock())
 
 
-# The 1 ms chain's own streams, (topic, writer, reader): handed from node to node in the
-# writer's call (node_support.connect_streams), as the realtime chain does, and still
-# published for the supervisor, the recorder and any user. Each was a delivery through
-# DDS converted to a message object: handed over, the DLR graph runs about a sixth
-# faster (docs/benchmarks.md). The board codes stay on DDS: handed over directly, a write
-# without a supervisor to wait for would step the plant inside its own step.
-CHAIN_STREAMS = (("motor_states", "daq_bridge", "joint_control"),
-                 ("motor_command", "joint_control", "daq_bridge"))
+# The bridge's and the joint control task's 1 kHz streams, (topic, writer, reader),
+# handed from node to node in the writer's call (node_support.connect_streams), as the
+# realtime chain does, and still published for the supervisor, the recorder and any
+# user. Each was a delivery through DDS converted to a message object: handed over, the
+# DLR graph runs about a fifth faster (docs/benchmarks.md). The board codes stay on DDS:
+# handed over directly, a write without a supervisor to wait for would step the plant
+# inside its own step.
+HANDED_STREAMS = (("motor_states", "daq_bridge", "joint_control"),
+                  ("motor_command", "joint_control", "daq_bridge"),
+                  ("motor_states", "daq_bridge", "robot_state"))
 
 
 def connect_chain(nodes: Mapping[str, Node]) -> list[tuple[str, str, str, object]]:
-    """Connect the :data:`CHAIN_STREAMS` whose writer and reader are both in ``nodes``
+    """Connect the :data:`HANDED_STREAMS` whose writer and reader are both in ``nodes``
     (name -> node); return each connection as (topic, writer, reader, the reader's
     callback)."""
     connected = []
-    for topic, writer, reader in CHAIN_STREAMS:
+    for topic, writer, reader in HANDED_STREAMS:
         if writer in nodes and reader in nodes:
             callback = nodes[reader].streams.readers[topic][1]
             connect_streams(nodes[writer].streams, nodes[reader].streams, topic)

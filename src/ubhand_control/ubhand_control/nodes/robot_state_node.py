@@ -25,7 +25,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from node_support import (LOCKSTEP_WRITER_DEPTH, ConfigError, Field, StatusReporter,
-                          declare_validated, is_lockstep, joint_state, latched_qos,
+                          Streams, declare_validated, is_lockstep, joint_state, latched_qos,
                           node_options, read_partial_joint_state, run_node,
                           stamp_nanoseconds, stream_qos)
 from ubhand_description.core.dlr_joint import load_dlr_joint
@@ -79,7 +79,8 @@ class RobotStateNode(Node):
             # restart its grid at whatever reading came next (measured: 0-20 ms, then
             # 161, 165, ... ms), not the same whatever the load.
             readings.depth = LOCKSTEP_WRITER_DEPTH
-        self.create_subscription(JointState, "motor_states", self._on_reading, readings)
+        self.streams = Streams(self)
+        self.streams.reader(JointState, "motor_states", self._on_reading, readings)
         self.status = StatusReporter(self, "robot_state", {"readings": 0, "published": 0,
                                                            "rejected_readings": 0})
 
