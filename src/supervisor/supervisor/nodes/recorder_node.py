@@ -6,7 +6,8 @@ The bag is a folder (``output``, as ``ros2 bag record -o`` names it; default
 ``ros2msg`` with the full concatenated definition; channels with message encoding
 ``cdr`` and the publishers' complete QoS as ``offered_qos_profiles``; messages stored as
 received (serialized CDR), log and publish time = the node's clock at reception
-(simulated time in lockstep). A metadata record ``run`` holds the run's parameters
+(simulated time in lockstep: once /clock is recorded, the newest /clock message recorded,
+which is what the node's clock was set to). A metadata record ``run`` holds the run's parameters
 file. Topics are discovered as they appear; the QoS of each subscription matches its
 publishers (reliable only when all are). An existing output is never overwritten: the
 node refuses to start.
@@ -23,7 +24,9 @@ from __future__ import annotations
 
 import datetime
 import importlib
+import struct
 import sys
+import time
 from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
@@ -49,6 +52,11 @@ SCHEMA = {
                           doc="wall seconds after which a chunk is closed: the most a "
                               "SIGKILL can lose [s]"),
 }
+
+# /clock on the wire: the 4-byte encapsulation header, then builtin_interfaces/Time.
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+_CLOCK_STAMP = struct.Struct("<iI")
+
 
 def message_class(type_name: str):
     """The Python class of ``pkg/msg/Type``."""
@@ -112,6 +120,13 @@ class RecorderNode(Node):
         self.counts: dict[str, int] = {}
         self._recording_subscriptions = []
         self._closed = False
+        # Every message is stamped with the node's clock. Read through rclpy that costs
+        # 2 us a message, a sixth of a write; on simulated time it changes only with a
+        # /clock message, which this node records as well (in one process both of its
+        # /clock readers are served before any message published after it), and on the
+        # system clock it is time.time_ns(). use_sim_time is read once, at start.
+        self._sim_time = bool(self.get_parameter("use_sim_time").value)
+        self._recorded_clock_ns: int | None = None
         wall = Clock(clock_type=ClockType.STEADY_TIME)
         self.status = StatusReporter(self, "recorder", {"written": 0, "dropped": 0},
                                      hardware_id=str(self.folder), warn_prefixes=("dropped",),
@@ -157,7 +172,7 @@ class RecorderNode(Node):
         if self._closed:
             self.status.counters["dropped"] += 1
             return
-        now = clock_nanoseconds(self.get_clock())
+        now = self._clock_now(topic, data)
         try:
             self._writer.add_message(self._channels[topic], log_time=now, data=data,
                                      publish_time=now, sequence=self.counts[topic])
@@ -171,6 +186,18 @@ class RecorderNode(Node):
         self._topics[topic].count += 1
         self.bag.saw(now)
         self.status.counters["written"] += 1
+
+    def _clock_now(self, topic: str, data: bytes) -> int:
+        """The node's clock [ns] as message ``data`` of ``topic`` is received."""
+        if not self._sim_time:
+            return time.time_ns()
+        if (topic == "/clock" and self._topics[topic].type == CLOCK_TYPE
+                and len(data) >= 4 + _CLOCK_STAMP.size):
+            sec, nanosec = _CLOCK_STAMP.unpack_from(data, 4)
+            self._recorded_clock_ns = sec * 1_000_000_000 + nanosec
+        if self._recorded_clock_ns is None:
+            return clock_nanoseconds(self.get_clock())
+        return self._recorded_clock_ns
 
     def _close_chunk(self) -> None:
         """Close the open chunk and refresh metadata.yaml: what a SIGKILL can lose is
