@@ -134,3 +134,38 @@ def test_the_separate_process_graph_records_the_same_run_beside_busy_processes(c
     assert_same_run(*runs, least=int(0.9 * duration * 1000))
     samples = sorted(runs[0]["signals"]["/motor_states"])
     assert np.allclose(np.diff(samples), 1_000_000)       # every sample, once
+
+
+@pytest.mark.skipif(not (ROOT / ".venv" / "bin" / "plant").exists(),
+                    reason="needs the .venv made by 'make setup'")
+def test_the_one_process_graph_records_the_run_of_one_process_per_node(tmp_path,
+                                                                       monkeypatch):
+    """In one process the bridge and the joint control task hand each other their 1 ms
+    streams in the writer's call (``LockstepGraph``'s hand-over), one process per node
+    they go through DDS: the same control signals at the same stamps."""
+    from ubhand_bringup.lockstep_graph import LockstepGraph
+
+    monkeypatch.chdir(ROOT)
+    config, duration = ROOT / "config" / "dlr_joint.yaml", 0.4
+    bag = tmp_path / "one-process"
+    graph = LockstepGraph(config, overrides={"recorder": {"output": str(bag)}})
+    try:
+        handed = graph.nodes["daq_bridge"].streams.writers["motor_states"].direct_readers
+        assert len(handed) == 2                     # joint control and robot_state
+        graph.run_until(duration, wall_timeout=300.0)
+    finally:
+        graph.close()
+    one_process = control_signals(bag)
+    bag = tmp_path / "one-per-node"
+    script = subprocess.Popen(["bash", str(SCRIPT), "--config", str(config), "--duration",
+                               str(duration), "--output", str(bag)], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True)
+    try:
+        _, stderr = script.communicate(timeout=600)
+    finally:
+        if script.poll() is None:                     # the script and every node it started
+            os.killpg(script.pid, signal.SIGKILL)
+            script.wait()
+    assert script.returncode == 0, stderr[-2000:]
+    assert_same_run(one_process, control_signals(bag), least=int(0.9 * duration * 1000))
