@@ -60,6 +60,30 @@ def assert_same_run(first: dict, second: dict, least: int) -> None:
     assert not first["errors"] and not second["errors"], (first["errors"], second["errors"])
 
 
+def record_one_process_per_node(config, duration: float, bag, burners: int = 0) -> str:
+    """Run ``config``'s graph one process per node (``scripts/dlr_graph.sh``) for
+    ``duration`` simulated s into ``bag``, beside ``burners`` CPU-bound processes; assert
+    that it ended well and return its stderr. Every process started here is stopped,
+    also when the run fails."""
+    loads = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+             for _ in range(burners)]
+    script = subprocess.Popen(["bash", str(SCRIPT), "--config", str(config), "--duration",
+                               str(duration), "--output", str(bag)], cwd=ROOT,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                              start_new_session=True)
+    try:
+        _, stderr = script.communicate(timeout=600)
+    finally:
+        for load in loads:
+            load.kill()
+            load.wait()
+        if script.poll() is None:                     # the script and every node it started
+            os.killpg(script.pid, signal.SIGKILL)
+            script.wait()
+    assert script.returncode == 0, stderr[-2000:]
+    return stderr
+
+
 def _slowed(method, seconds):
     def slow(self, *args, **kwargs):
         time.sleep(seconds)
@@ -112,23 +136,8 @@ def test_the_separate_process_graph_records_the_same_run_beside_busy_processes(c
     duration = 0.4
     runs = []
     for busy in (False, True):
-        burners = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
-                   for _ in range(2 if busy else 0)]
         bag = tmp_path / f"run-{busy}"
-        script = subprocess.Popen(["bash", str(SCRIPT), "--config", config, "--duration",
-                                   str(duration), "--output", str(bag)], cwd=ROOT,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                                  start_new_session=True)
-        try:
-            _, stderr = script.communicate(timeout=600)
-        finally:
-            for burner in burners:
-                burner.kill()
-                burner.wait()
-            if script.poll() is None:                 # the script and every node it started
-                os.killpg(script.pid, signal.SIGKILL)
-                script.wait()
-        assert script.returncode == 0, stderr[-2000:]
+        stderr = record_one_process_per_node(config, duration, bag, burners=2 if busy else 0)
         assert "outputs disabled" not in stderr, stderr[-2000:]
         runs.append(control_signals(bag))
     assert_same_run(*runs, least=int(0.9 * duration * 1000))
@@ -157,15 +166,5 @@ def test_the_one_process_graph_records_the_run_of_one_process_per_node(tmp_path,
         graph.close()
     one_process = control_signals(bag)
     bag = tmp_path / "one-per-node"
-    script = subprocess.Popen(["bash", str(SCRIPT), "--config", str(config), "--duration",
-                               str(duration), "--output", str(bag)], cwd=ROOT,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                              start_new_session=True)
-    try:
-        _, stderr = script.communicate(timeout=600)
-    finally:
-        if script.poll() is None:                     # the script and every node it started
-            os.killpg(script.pid, signal.SIGKILL)
-            script.wait()
-    assert script.returncode == 0, stderr[-2000:]
+    record_one_process_per_node(config, duration, bag)
     assert_same_run(one_process, control_signals(bag), least=int(0.9 * duration * 1000))

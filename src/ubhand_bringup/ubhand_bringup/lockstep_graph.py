@@ -6,7 +6,7 @@ bounded wall time. Simulated time advances only when the control loop closes, so
 is deterministic and not bound to the wall clock. One /clock reader sets every node's
 clock (:func:`share_clock_reader`), and the bridge hands ``motor_states`` to the joint
 control task and to ``robot_state`` directly, the joint control task its
-``motor_command`` to the bridge (:func:`connect_chain`).
+``motor_command`` to the bridge (:func:`connect_handed_streams`).
 
 The default executor is rclpy's EventsExecutor: it handles events in arrival order and
 does not rebuild a wait set per callback, which made the DLR graph about 4x faster here
@@ -118,7 +118,7 @@ HANDED_STREAMS = (("motor_states", "daq_bridge", "joint_control"),
                   ("motor_states", "daq_bridge", "robot_state"))
 
 
-def connect_chain(nodes: Mapping[str, Node]) -> list[tuple[str, str, str, object]]:
+def connect_handed_streams(nodes: Mapping[str, Node]) -> list[tuple[str, str, str, object]]:
     """Connect the :data:`HANDED_STREAMS` whose writer and reader are both in ``nodes``
     (name -> node); return each connection as (topic, writer, reader, the reader's
     callback)."""
@@ -174,7 +174,7 @@ class LockstepGraph:
             self.close()
             raise
         share_clock_reader(self.nodes.values())
-        self._direct = connect_chain(self.nodes)
+        self._direct = connect_handed_streams(self.nodes)
         self._external_board = board
         if board is not None:
             self.clock = ClockDriver(self.context)
