@@ -20,12 +20,13 @@ from tendon_sim.gap.benchmark import SCENARIOS
 
 
 def pair_case(model_name: str, seed: int):
-    """The case's TRAIN and TEST runs, its effect library and its true effects, as the
-    benchmark makes them (the diagnosis itself is not run)."""
+    """The case's TRAIN and TEST runs, its effect library, its true effects and the loop
+    it is declared to run under, as the benchmark makes them (the diagnosis itself is not
+    run)."""
     made = {}
 
-    def keep(model, train, test, **_):
-        made.update(train=train, test=test)
+    def keep(model, train, test, controller=None, **_):
+        made.update(train=train, test=test, controller=controller)
         return {"verdict": {"effect": "none", "location": "", "gap_closed": 0.0,
                             "effects": []}}
 
@@ -40,7 +41,8 @@ def pair_case(model_name: str, seed: int):
         case = benchmark.run_case(model_name, seed, pair=True)
     finally:
         benchmark.diagnose, benchmark._run_pair = gap.diagnose, run_pair
-    return made["train"], made["test"], made["effects"], case["truth"]["effects"]
+    return (made["train"], made["test"], made["effects"], case["truth"]["effects"],
+            made["controller"])
 
 
 def main() -> None:
@@ -50,12 +52,13 @@ def main() -> None:
     args = parser.parse_args()
     scenario = SCENARIOS[args.model]
     model = scenario.model
-    train, test, effects, truth = pair_case(args.model, args.seed)
+    train, test, effects, truth, controller = pair_case(args.model, args.seed)
     parts = [next(e for e in effects if (e.name, e.location) == (t["effect"], t["location"]))
              for t in truth]
     values = [tuple(t["params"].values()) for t in truth]
     validating = gap.validation_blocks(train.t, gap.VALIDATION)
-    setup = gap.choose_replay(model, train, "auto", None, scenario.controller, test)
+    # The case's own loop: a closed-loop case draws its gains (and kind) per case.
+    setup = gap.choose_replay(model, train, "auto", None, controller, test)
     blocks, count = gap.numbered_blocks(train.t, validating)
     nominal_train, nominal_test = setup.residual(model, train), setup.residual(model, test)
     fitting = gap._Fitting(model, train, validating, test, setup, effects,

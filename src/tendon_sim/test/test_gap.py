@@ -8,7 +8,7 @@ import pytest
 
 from tendon_sim.gap import cli
 from tendon_sim.gap.data import DataError, Experiment, load_csv
-from tendon_sim.gap.diagnose import diagnose
+from tendon_sim.gap.diagnose import VALIDATION, diagnose, validation_blocks
 from tendon_sim.gap.models import DRIVE
 
 NOMINAL = DRIVE.with_params({"J": 0.0626, "k_u": 1.0, "F_v": 0.047, "m_g": 1.0}, "test")
@@ -23,11 +23,14 @@ def simulate(true_accel, seconds, seed, dt=1e-3, every=5, delay=0.0, sensor=None
     ``delay`` [s]: the plant sees the recorded torque that late. ``sensor(q)`` maps the
     true angle series to the reading. ``friction_state = (F_c, sigma)`` adds Dahl's
     friction F, F' = sigma (q' - |q'| F / F_c), as a third state acting as -F.
-    ``amplitude`` [N m] of the torque: above m_g = 1 N m the pendulum goes over the top.
+    ``amplitude`` [N m] of the torque: above m_g = 1 N m the pendulum goes over the top;
+    a function of the time [s] gives each knot (every 0.2 s) its own.
     """
     rng = np.random.default_rng(seed)
     n = round(seconds / dt)
-    knots = rng.uniform(-amplitude, amplitude, size=n // 200 + 2)
+    count = n // 200 + 2
+    knots = (rng.uniform(-1.0, 1.0, size=count) * amplitude(np.arange(count) * 0.2)
+             if callable(amplitude) else rng.uniform(-amplitude, amplitude, size=count))
     u = np.repeat(np.interp(np.arange(0, n, every), np.arange(len(knots)) * 200, knots),
                   every)[:n]
     applied = np.interp(np.arange(n) * dt - delay, np.arange(n) * dt, u, left=u[0])
@@ -135,6 +138,34 @@ def test_a_friction_and_an_offset_at_once_are_both_found():
     # The first one's figure is what it closes alone; the second's, both together.
     first, second = verdict["effects"]
     assert first["selection_gap_closed"] < second["selection_gap_closed"]
+
+
+def test_a_second_effect_seen_only_in_blocks_that_are_fitted_is_found():
+    """Coulomb friction 0.15 N m and a torque saturating at 0.7 N m, TRAIN's torque
+    past the saturation only in blocks that are fitted (0.5 N m elsewhere): the
+    validation part cannot see the saturation, and one split would leave it out; scored
+    cross-validated, each block by a fit that did not see it, both are named, the
+    limit within 5 %, and they close what the friction alone cannot on HOLDOUT."""
+    limit = 0.7
+    accel = plant(lambda q, qd, u: -0.15 * math.tanh(qd / 0.01),
+                  u_map=lambda u: max(-limit, min(limit, u)))
+    seconds = 6.0
+    validating = validation_blocks(np.arange(0.0, seconds, 1e-3), VALIDATION)
+
+    def amplitude(t):
+        # A knot acts over 0.2 s either side: loud only where all of that is fitted.
+        quiet = np.array([validating[max(0, round(1e3 * (k - 0.2))):
+                                     round(1e3 * (k + 0.2)) + 1].any() for k in t])
+        return np.where(quiet, 0.5, 1.2)
+
+    train = simulate(accel, seconds, seed=1, amplitude=amplitude)
+    assert np.abs(train.signals["u"][validation_blocks(train.t, VALIDATION)]).max() < limit
+    result = diagnose(NOMINAL, train, simulate(accel, seconds, seed=2), jobs=2)
+    verdict = result["verdict"]
+    found = {e["effect"]: e for e in verdict["effects"]}
+    assert set(found) == {"coulomb_friction", "saturation"}, verdict["effects"]
+    assert abs(found["saturation"]["params"]["limit"] / limit - 1) < 0.05
+    assert found["coulomb_friction"]["gap_closed"] < 0.7 < verdict["gap_closed"]
 
 
 def test_no_effect_gives_none():
@@ -378,6 +409,9 @@ def test_a_step_fits_again_jointly_the_first_rounds_best_even_at_a_bound(monkeyp
         return [*steps[:-1], gap._Step(steps[-1].effect, (size,), closed, closed)]
 
     monkeypatch.setattr(gap, "_refit_together", refit_together)
+    # Cross-validated as on the validation part.
+    monkeypatch.setattr(gap, "cross_validated",
+                        lambda fitting, sets, pool=None: [s[-1].selection for s in sets])
     chosen = [gap._Step(saturation, (0.3,), 0.80, 0.40)]
     steps = gap._next_effect(None, chosen, held_step, lambda message: None, first_round)
     assert refitted == ["play", "mismatch", "delay", "dahl"]

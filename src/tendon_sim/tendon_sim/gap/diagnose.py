@@ -46,10 +46,12 @@ construction.
 Forward selection then adds effects, up to ``MAX_EFFECTS`` in all, while what the
 chosen ones leave of the validation part is above ``MIN_NOMINAL_GAP``: every candidate
 a replay can run with them (:func:`.replay.composable`) is fitted with them held, the
-``REFINED`` best on validation, and the ``REFINED`` best of the first round (each effect
-fitted by itself), are each fitted again together with them, and the one
-whose joint fit closes most (at least ``MIN_GAP_CLOSED``) of the validation gap they
-leave, at a size that is not negligible, is added. Of several, each is then replaced in
+``REFINED`` best on validation and on the part fitted, and the ``REFINED`` best of the
+first round (each effect fitted by itself), are each fitted again together with them,
+and the one that closes most (at least ``MIN_GAP_CLOSED``) of the gap they leave on
+TRAIN cross-validated in ``FOLDS`` folds of blocks (:func:`cross_validated`; one split's
+few validation blocks may miss the only ones where a second effect shows), at a size
+that is not negligible, is added. Of several, each is then replaced in
 turn by every effect that may stand in for it (another force law at its joint, another
 parameter's mismatch), fitted jointly with the others, and the set with the fewest
 parameters within ``PARSIMONY`` of the best on validation is kept, until none replaces
@@ -122,6 +124,10 @@ MAX_EFFECTS = 3           # forward selection: at most this many effects in a ve
 # and nothing on HOLDOUT; run as part of the plant, it made the joint's stiffness
 # tracking 28 % off.
 MIN_STEP_SHARE = 0.05
+# Forward selection judges an added effect on TRAIN cross-validated in this many folds
+# (:func:`cross_validated`): a 6 s TRAIN has 12 blocks and 3 validate, and whether the
+# one or two blocks where a second effect shows are among them is luck.
+FOLDS = 4
 REFINED = 3               # forward selection: candidates of a step fitted again jointly
 REGIMES = ("velocity_reversal", "low_speed", "high_load", "slack", "input_saturation",
            "steady_motion")
@@ -791,50 +797,61 @@ def _refit_together(fitting: _Fitting, steps: list[_Step]) -> list[_Step]:
 
 
 def _next_effect(fitting: _Fitting, chosen: list[_Step], step: list[Candidate],
-                 progress: Callable[[str], None], alone: list[Candidate] = ()
+                 progress: Callable[[str], None], alone: list[Candidate] = (), pool=None
                  ) -> list[_Step] | None:
     """Forward selection's next step: of ``step`` (each candidate fitted with the effects
-    ``chosen`` held at their values, ranked on validation), the best ``REFINED`` that
-    may be chosen, and of ``alone`` (the first round: each effect fitted by itself,
-    ranked on validation) the best ``REFINED`` that ``step`` offers, at their values
-    alone and whether their fit found a size or not, are each fitted again together
-    with ``chosen`` (a held effect has absorbed part of the one sought, and moves once
-    that is there: a saturation fitted alone takes up a Dahl friction beside it, and
-    with the saturation held at that size the friction only makes things worse, while
-    the two fitted together find both); the one whose joint
-    fit closes most of the validation gap ``chosen`` leave (before, or at the joint fit's
-    values without it, whichever closes more) is added if it closes at least
-    ``MIN_GAP_CLOSED`` of it and ``MIN_STEP_SHARE`` of the nominal gap, and its size
-    was found (no parameter on a bound) and still matters (of those within
-    ``PARSIMONY`` of the best, the one with fewest parameters). Returns the steps with
-    it (each at the joint fit's values), or None."""
+    ``chosen`` held at their values), the best ``REFINED`` that may be chosen on
+    validation and the best ``REFINED`` on the part fitted (where the few blocks that
+    show the effect sought are all fitted, validation ranks it low), and of ``alone``
+    (the first round: each effect fitted by itself, ranked on validation) the best
+    ``REFINED`` that ``step`` offers, at their values alone and whether their fit found
+    a size or not, are each fitted again together with ``chosen`` (a held effect has
+    absorbed part of the one sought, and moves once that is there: a saturation fitted
+    alone takes up a Dahl friction beside it, and with the saturation held at that size
+    the friction only makes things worse, while the two fitted together find both). Of
+    those whose joint fit found a size (no parameter on a bound) that still matters,
+    the one that closes most of the gap ``chosen`` leave on TRAIN cross-validated
+    (:func:`cross_validated`, ``chosen`` fitted in the same folds) is added if that is
+    at least ``MIN_GAP_CLOSED`` of it and ``MIN_STEP_SHARE`` of the nominal gap (of
+    those within ``PARSIMONY`` of the best, the one with fewest parameters). Returns the
+    steps with it (each at the joint fit's values), or None."""
     previous = chosen[-1].selection
     offered = {id(c.effect) for c in step}
-    starts = [(c.effect, c.params) for c in _eligible(step)[:REFINED]]
-    starts += [(c.effect, c.params)
-               for c in [c for c in alone if id(c.effect) in offered][:REFINED]
-               if all(c.effect is not effect for effect, _ in starts)]
-    kept = []
+    eligible = _eligible(step)
+    starts = []
+    for c in [*eligible[:REFINED],
+              *sorted(eligible, key=lambda c: -c.train_gap_closed)[:REFINED],
+              *[c for c in alone if id(c.effect) in offered][:REFINED]]:
+        if all(c.effect is not effect for effect, _ in starts):
+            starts.append((c.effect, c.params))
+    trials = []
     for effect, params in starts:
         together = _refit_together(fitting, chosen + [_Step(
             effect, tuple(params.values()), 0.0, 0.0)])
         added = together[-1]
         # Against the better of what the chosen ones closed before and close at the
-        # joint fit's values without it: a joint fit that only improves them (a
-        # quantizer's step moved onto its lattice) is no gain of the one added.
+        # joint fit's values without it (a quantizer's step moved onto its lattice).
         before = max(previous, together[-2].selection)
-        gain = (added.selection - before) / max(1.0 - before, 1e-12)
         small = added.effect.negligible is not None and added.effect.negligible(
             np.array(added.values))
         # As in the first round: a fit that ended on a bound did not find a size.
         bound = _at_bound(added.effect, np.array(added.values))
-        share = added.selection - before
         progress(f"together with {added.effect.name} at {added.effect.location}: "
-                 f"{100 * gain:.0f} % of the validation gap left closed, "
-                 f"{100 * share:.1f} % of the nominal one"
-                 + (" (its size: negligible)" if small else "")
+                 f"{100 * (added.selection - before):.1f} % of the nominal validation "
+                 f"gap closed" + (" (its size: negligible)" if small else "")
                  + (f" ({', '.join(bound)} on a bound)" if bound else ""))
-        if not small and not bound and gain >= MIN_GAP_CLOSED and share >= MIN_STEP_SHARE:
+        if not small and not bound:
+            trials.append(together)
+    if not trials:
+        return None
+    base, *figures = cross_validated(fitting, [chosen] + trials, pool)
+    kept = []
+    for together, figure in zip(trials, figures):
+        gain = (figure - base) / max(1.0 - base, 1e-12)
+        progress(f"cross-validated, with {together[-1].effect.name} at "
+                 f"{together[-1].effect.location}: {100 * gain:.0f} % of the gap left "
+                 f"closed, {100 * (figure - base):.1f} % of the nominal one")
+        if gain >= MIN_GAP_CLOSED and figure - base >= MIN_STEP_SHARE:
             kept.append((gain, together))
     if not kept:
         return None
@@ -868,6 +885,55 @@ def _refit_indexed(fitting: _Fitting, task: tuple) -> list[tuple]:
 
 def _refit_in_worker(task: tuple) -> list[tuple]:
     return _refit_indexed(_worker_fitting, task)
+
+
+def held_out_folds(t: np.ndarray, folds: int = FOLDS, block: float = VALIDATION_BLOCK
+                   ) -> np.ndarray:
+    """Each sample's fold of TRAIN's cross-validation (blocks of ``block`` seconds dealt
+    to ``folds`` folds in turn), -1 for the first block, which every fold fits. Shape of
+    t, int."""
+    index = _block_index(t, block)
+    return np.where(index > 0, (index - 1) % folds, -1)
+
+
+def _fold_sse(fitting: _Fitting, task: tuple) -> float:
+    """Effects given by their index in ``fitting.effects`` (``task``: indices, their
+    starting values, a fold) fitted jointly on TRAIN without the fold: the squared
+    normalised residual on the fold's samples (inf when the replay broke)."""
+    indices, values, fold = task
+    together = Combination(tuple(fitting.effects[i] for i in indices), tuple(values),
+                           (True,) * len(indices))
+    held = held_out_folds(fitting.train.t) == fold
+    with np.errstate(all="ignore"):
+        theta = fit(fitting.model, fitting.train, together, fitting.setup, ~held)
+        sse = float(np.sum(fitting.setup.residual(fitting.model, fitting.train, together,
+                                                  theta)[held] ** 2))
+    return sse if np.isfinite(sse) else np.inf
+
+
+def _fold_in_worker(task: tuple) -> float:
+    return _fold_sse(_worker_fitting, task)
+
+
+def cross_validated(fitting: _Fitting, sets: list[list[_Step]], pool=None) -> list[float]:
+    """The gap each set of effects closes on TRAIN cross-validated: fitted jointly
+    (from its values) on TRAIN without each fold of :func:`held_out_folds` in turn and
+    scored on that fold, ``1 - sqrt(sum of the folds' squared residuals / the nominal
+    replay's)``. Every block but the first is scored once, by a fit that did not see
+    it, so no one split's luck (the few blocks where a second effect shows all fitted)
+    decides; one per set, -inf where a replay broke."""
+    nominal = fitting.setup.residual(fitting.model, fitting.train)
+    folds = held_out_folds(fitting.train.t)
+    nominal_sse = float(np.sum(nominal[folds >= 0] ** 2))
+    tasks = [([fitting.effects.index(s.effect) for s in steps],
+              [s.values for s in steps], fold)
+             for steps in sets for fold in range(FOLDS)]
+    results = (pool.map(_fold_in_worker, tasks) if pool is not None
+               else [_fold_sse(fitting, task) for task in tasks])
+    totals = np.array(results).reshape(len(sets), FOLDS).sum(axis=1)
+    with np.errstate(all="ignore"):
+        return [float(1.0 - np.sqrt(total / nominal_sse)) if np.isfinite(total)
+                else -np.inf for total in totals]
 
 
 def _simplest(options: list[list[_Step]], figures: np.ndarray | None = None) -> int:
@@ -967,7 +1033,7 @@ def _forward_selection(fitting: _Fitting, best: Candidate, pool,
         base = tuple((effects.index(c.effect), c.values) for c in chosen)
         step = _fit_candidates(fitting, options, base, pool, progress,
                                f"with {' + '.join(e.name for e in parts)}: ")
-        following = _next_effect(fitting, chosen, step, progress, alone)
+        following = _next_effect(fitting, chosen, step, progress, alone, pool)
         if following is None:
             break
         chosen = following
@@ -1056,6 +1122,7 @@ def diagnose(model: GapModel, train: Experiment, holdout: Experiment,
                                else "derivative")}
     roles = {"validation_share": float(validating.mean()),
              "validation_block": VALIDATION_BLOCK,
+             "folds": FOLDS,      # forward selection's cross-validation
              "validation": _intervals(train.t, validating)}     # TRAIN's time [s]
     fault = (replay_fault(model, train, setup, train_scored)
              or replay_fault(model, holdout, setup, holdout_scored))

@@ -245,6 +245,9 @@ def _page(result: dict, inline: dict) -> str:
                  ("chooses the verdict", f"TRAIN's validation part: "
                   f"{100 * roles.get('validation_share', 0.0):.0f} % of it, in blocks of "
                   f"{roles.get('validation_block', 0.0)} s"),
+                 ("adds a further effect", f"TRAIN cross-validated: its blocks but the "
+                  f"first dealt to {roles.get('folds', 0)} folds, each scored by a fit "
+                  f"without it"),
                  ("reports the verdict's figure", "HOLDOUT, which took no part in any choice")]
     nominal_rows = [(name, _number(result["nominal"]["train_nrmse"][name]), _number(value))
                     for name, value in result["nominal"]["holdout_nrmse"].items()]
