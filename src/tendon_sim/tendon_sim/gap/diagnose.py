@@ -70,6 +70,7 @@ and is never the verdict: its size was not found; nor is one whose size is
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from dataclasses import dataclass
 from typing import Callable
@@ -750,6 +751,18 @@ def _fitted_in_worker(task: tuple) -> tuple:
     return _worker_fitting.fitted(*task)
 
 
+def _in_worker(work: Callable, task: tuple):
+    return work(_worker_fitting, task)
+
+
+def _mapped(work: Callable, fitting: _Fitting, tasks: list, pool) -> list:
+    """``work(fitting, task)`` for each of ``tasks``, in order; in ``pool``'s workers
+    (each holding its fork's copy of ``fitting``) when there is one."""
+    if pool is None:
+        return [work(fitting, task) for task in tasks]
+    return pool.map(functools.partial(_in_worker, work), tasks)
+
+
 def _fit_candidates(fitting: _Fitting, indices: list[int], base: tuple, pool,
                     progress: Callable[[str], None], label: str) -> list[Candidate]:
     """Effects ``indices`` each fitted on top of ``base`` (:meth:`_Fitting.fitted`), in
@@ -883,10 +896,6 @@ def _refit_indexed(fitting: _Fitting, task: tuple) -> list[tuple]:
     return [(s.values, s.selection, s.holdout, s.block_sse) for s in steps]
 
 
-def _refit_in_worker(task: tuple) -> list[tuple]:
-    return _refit_indexed(_worker_fitting, task)
-
-
 def held_out_folds(t: np.ndarray, folds: int = FOLDS, block: float = VALIDATION_BLOCK
                    ) -> np.ndarray:
     """Each sample's fold of TRAIN's cross-validation (blocks of ``block`` seconds dealt
@@ -911,10 +920,6 @@ def _fold_sse(fitting: _Fitting, task: tuple) -> float:
     return sse if np.isfinite(sse) else np.inf
 
 
-def _fold_in_worker(task: tuple) -> float:
-    return _fold_sse(_worker_fitting, task)
-
-
 def cross_validated(fitting: _Fitting, sets: list[list[_Step]], pool=None) -> list[float]:
     """The gap each set of effects closes on TRAIN cross-validated: fitted jointly
     (from its values) on TRAIN without each fold of :func:`held_out_folds` in turn and
@@ -928,9 +933,8 @@ def cross_validated(fitting: _Fitting, sets: list[list[_Step]], pool=None) -> li
     tasks = [([fitting.effects.index(s.effect) for s in steps],
               [s.values for s in steps], fold)
              for steps in sets for fold in range(FOLDS)]
-    results = (pool.map(_fold_in_worker, tasks) if pool is not None
-               else [_fold_sse(fitting, task) for task in tasks])
-    totals = np.array(results).reshape(len(sets), FOLDS).sum(axis=1)
+    sse = np.array(_mapped(_fold_sse, fitting, tasks, pool)).reshape(len(sets), FOLDS)
+    totals = sse.sum(axis=1)
     with np.errstate(all="ignore"):
         return [float(1.0 - np.sqrt(total / nominal_sse)) if np.isfinite(total)
                 else -np.inf for total in totals]
@@ -987,8 +991,7 @@ def _swaps(fitting: _Fitting, chosen: list[_Step], pool, progress: Callable[[str
                 indices[k], values[k] = i, starts.get(id(effects[i]), effects[i].initial)
                 trials.append((k, tuple(indices), tuple(values)))
         tasks = [(indices, values) for _, indices, values in trials]
-        results = (pool.map(_refit_in_worker, tasks) if pool is not None
-                   else [_refit_indexed(fitting, task) for task in tasks])
+        results = _mapped(_refit_indexed, fitting, tasks, pool)
         options = [chosen]
         for (k, indices, _), steps in zip(trials, results):
             put_in = effects[indices[k]]
